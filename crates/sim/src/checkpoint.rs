@@ -1,0 +1,140 @@
+//! Checkpoints: the exact state of a run, so a resumed run continues bit for
+//! bit as if it had never stopped.
+//!
+//! Layout: the magic `CGCKPT01`, a little-endian u64 header length, a JSON
+//! header (parameters, protocol, clock, bookkeeping), the particle arrays as
+//! raw little-endian numbers, and an FNV-1a checksum of everything before it.
+//! Written under a temporary name and renamed, so the previous checkpoint
+//! survives a crash during the write.
+
+use std::fs;
+use std::io::Write;
+use std::path::Path;
+
+use glam::DVec3;
+use serde::{Deserialize, Serialize};
+
+use crate::boundary::LeesEdwardsBox;
+use crate::error::SimError;
+use crate::params::Params;
+use crate::prepare::Protocol;
+use crate::state::{Particles, State};
+
+const MAGIC: &[u8; 8] = b"CGCKPT01";
+
+/// Everything but the particle arrays.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Header {
+    /// The run's parameters.
+    pub params: Params,
+    /// How the packing was made.
+    pub protocol: Protocol,
+    /// Step since the shear started.
+    pub step: u64,
+    /// Time step.
+    pub dt: f64,
+    /// The box (offset included).
+    pub sim_box: LeesEdwardsBox,
+    /// Momentum handed out by boundary crossings so far.
+    pub crossing_momentum: f64,
+    /// Index of the next output part to write.
+    pub next_part: u64,
+    /// Neighbour-list builds so far (statistics only).
+    pub list_builds: u64,
+    /// Number of particles.
+    pub n: usize,
+}
+
+fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// Write a checkpoint of `state` atomically to `path`.
+pub fn write(path: &Path, header: &Header, state: &State) -> Result<(), SimError> {
+    let p = &state.particles;
+    let json = serde_json::to_vec(header).expect("header serialises");
+    let n = p.len();
+    let mut buf = Vec::with_capacity(64 + json.len() + n * (4 + 12 * 8));
+    buf.extend_from_slice(MAGIC);
+    buf.extend_from_slice(&(json.len() as u64).to_le_bytes());
+    buf.extend_from_slice(&json);
+    for &id in &p.id {
+        buf.extend_from_slice(&id.to_le_bytes());
+    }
+    for arr in [&p.radius, &p.mass, &p.inv_mass] {
+        for &v in arr.iter() {
+            buf.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    for arr in [&p.pos, &p.vel, &p.acc] {
+        for v in arr.iter() {
+            for c in v.to_array() {
+                buf.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+    }
+    let sum = fnv1a(&buf);
+    buf.extend_from_slice(&sum.to_le_bytes());
+    let tmp = path.with_file_name(format!(".{}.tmp", path.file_name().and_then(|s| s.to_str()).unwrap_or("checkpoint")));
+    let mut f = fs::File::create(&tmp).map_err(|e| SimError::io(&tmp, e))?;
+    f.write_all(&buf).map_err(|e| SimError::io(&tmp, e))?;
+    f.sync_all().map_err(|e| SimError::io(&tmp, e))?;
+    fs::rename(&tmp, path).map_err(|e| SimError::io(path, e))
+}
+
+/// Read a checkpoint back, verifying its checksum.
+pub fn read(path: &Path) -> Result<(Header, State), SimError> {
+    let buf = fs::read(path).map_err(|e| SimError::io(path, e))?;
+    let bad = |m: &str| SimError::format(path, format!("not a usable checkpoint: {m}"));
+    if buf.len() < 24 || &buf[..8] != MAGIC {
+        return Err(bad("wrong magic number (not a cg checkpoint)"));
+    }
+    let (body, tail) = buf.split_at(buf.len() - 8);
+    if fnv1a(body) != u64::from_le_bytes(tail.try_into().expect("8 bytes")) {
+        return Err(bad("checksum mismatch (truncated or damaged)"));
+    }
+    let hlen = u64::from_le_bytes(body[8..16].try_into().expect("8 bytes")) as usize;
+    let json = body.get(16..16 + hlen).ok_or_else(|| bad("header runs past the end"))?;
+    let header: Header = serde_json::from_slice(json).map_err(|e| bad(&format!("bad header: {e}")))?;
+    let n = header.n;
+    let mut at = 16 + hlen;
+    if body.len() != at + n * (4 + 12 * 8) {
+        return Err(bad("array section has the wrong length"));
+    }
+    let mut take = |len: usize| {
+        let s = &body[at..at + len];
+        at += len;
+        s
+    };
+    let id = take(4 * n).chunks_exact(4).map(|c| u32::from_le_bytes(c.try_into().expect("4"))).collect();
+    let mut floats = |count: usize| -> Vec<f64> {
+        take(8 * count)
+            .chunks_exact(8)
+            .map(|c| f64::from_le_bytes(c.try_into().expect("8")))
+            .collect()
+    };
+    let (radius, mass, inv_mass) = (floats(n), floats(n), floats(n));
+    let vecs = |v: Vec<f64>| -> Vec<DVec3> { v.chunks_exact(3).map(DVec3::from_slice).collect() };
+    let (pos, vel, acc) = (vecs(floats(3 * n)), vecs(floats(3 * n)), vecs(floats(3 * n)));
+    let state = State {
+        particles: Particles {
+            id,
+            radius,
+            mass,
+            inv_mass,
+            pos,
+            vel,
+            acc,
+        },
+        sim_box: header.sim_box,
+        step: header.step,
+        dt: header.dt,
+        crossing_momentum: header.crossing_momentum,
+    };
+    Ok((header, state))
+}

@@ -1,0 +1,198 @@
+//! Integration: one time step of velocity Verlet with a predicted velocity for
+//! the dashpot, as a pipeline of stages (drift, broad phase, narrow phase,
+//! kick) whose times are kept for `--verbose`.
+//!
+//! Plain velocity Verlet evaluates a velocity-dependent force with the
+//! half-step velocity `v(t + dt/2)`, an O(dt) error in the damping force that
+//! makes dissipation, and with it the restitution coefficient, only first
+//! order accurate. Here the dashpot sees the predicted full-step velocity
+//! `v(t) + dt a(t)` instead, which is second order; for conservative forces
+//! the scheme is exactly velocity Verlet (symplectic, time reversible).
+//! docs/physics.md has the argument and tests/ the measured orders.
+
+use std::time::{Duration, Instant};
+
+use glam::DVec3;
+use rayon::prelude::*;
+
+use crate::broad_phase::NeighborList;
+use crate::contact::ContactModel;
+use crate::drive::Drive;
+use crate::narrow_phase::{self, ForceSummary, PairInputs};
+use crate::state::State;
+
+/// Particles per parallel work item in the O(N) loops.
+const CHUNK: usize = 512;
+
+/// Wall time spent in each stage of the pipeline.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Timers {
+    /// Half kicks, drift, boundary crossings, displacement bookkeeping.
+    pub integrate: Duration,
+    /// Neighbour list rebuilds and re-sorting.
+    pub broad_phase: Duration,
+    /// Contact forces.
+    pub narrow_phase: Duration,
+    /// Global observables (stress, energy).
+    pub observe: Duration,
+}
+
+impl Timers {
+    /// Sum of all stages.
+    pub fn total(&self) -> Duration {
+        self.integrate + self.broad_phase + self.narrow_phase + self.observe
+    }
+}
+
+/// The scratch a step needs besides the state: the neighbour list, the
+/// dashpot velocities, the fluctuations, and the stage timers.
+#[derive(Debug, Clone)]
+pub struct Stepper {
+    /// The Verlet list.
+    pub list: NeighborList,
+    /// Velocities the dashpot sees at the end of the step being taken.
+    contact_vel: Vec<DVec3>,
+    /// Predicted fluctuating velocities (for the drag).
+    fluct: Vec<DVec3>,
+    /// Stage timers, accumulated over all steps.
+    pub timers: Timers,
+    /// What the last force evaluation saw.
+    pub last: ForceSummary,
+}
+
+impl Stepper {
+    /// A stepper for `state` with Verlet skin `skin`; builds the list (and
+    /// re-sorts the particles). The accelerations in `state` are used as
+    /// they are: a fresh state needs [`Self::start_forces`] first, a state
+    /// read from a checkpoint already holds the right ones.
+    pub fn new(state: &mut State, skin: f64) -> Self {
+        let mut s = Self {
+            list: NeighborList::new(skin),
+            contact_vel: Vec::new(),
+            fluct: Vec::new(),
+            timers: Timers::default(),
+            last: ForceSummary::default(),
+        };
+        s.rebuild(state);
+        s
+    }
+
+    /// Evaluate the accelerations of a state at rest in time (no predictor:
+    /// the stored velocities are those of this instant), observing.
+    pub fn start_forces<C: ContactModel, D: Drive>(&mut self, state: &mut State, model: &C, drive: &D) -> ForceSummary {
+        self.forces(state, model, drive, true, 0.0)
+    }
+
+    /// Rebuild the neighbour list now (and re-sort the particles).
+    pub fn rebuild(&mut self, state: &mut State) {
+        let t = Instant::now();
+        self.list.build(state);
+        self.timers.broad_phase += t.elapsed();
+    }
+
+    /// Advance `state` by one time step. With `observe`, the returned summary
+    /// also holds the contact virial, elastic energy and contact count.
+    pub fn step<C: ContactModel, D: Drive>(&mut self, state: &mut State, model: &C, drive: &D, observe: bool) -> ForceSummary {
+        let t0 = Instant::now();
+        let dt = state.dt;
+        state.step += 1;
+        let time = state.time();
+        state.sim_box.offset = state.sim_box.offset_after(time);
+        let b = state.sim_box;
+        let p = &mut state.particles;
+        let disp = &mut self.list.disp;
+        // half kick, drift, fold back into the box, and the non-affine
+        // displacement for the rebuild criterion
+        let (max_disp2, kicked) = (p.pos.par_chunks_mut(CHUNK), p.vel.par_chunks_mut(CHUNK), p.acc.par_chunks(CHUNK), disp.par_chunks_mut(CHUNK), p.mass.par_chunks(CHUNK))
+            .into_par_iter()
+            .map(|(pos, vel, acc, disp, mass)| {
+                let mut max2 = 0.0f64;
+                let mut kicked = 0.0;
+                for k in 0..pos.len() {
+                    let v = vel[k] + 0.5 * dt * acc[k];
+                    let y = pos[k].y;
+                    let step = dt * (v + DVec3::new(drive.advection(&b, y), 0.0, 0.0));
+                    // the step minus what the imposed profile alone would do
+                    disp[k] += step - DVec3::new(dt * b.stream_velocity(y), 0.0, 0.0);
+                    max2 = max2.max(disp[k].length_squared());
+                    let (folded, crossed) = b.wrap(pos[k] + step);
+                    pos[k] = folded;
+                    let kick = drive.crossing_kick(&b, crossed);
+                    vel[k] = DVec3::new(v.x + kick, v.y, v.z);
+                    kicked += mass[k] * kick;
+                }
+                (max2, kicked)
+            })
+            .collect::<Vec<_>>()
+            .into_iter()
+            .fold((0.0f64, 0.0), |(m, s), (m2, k)| (m.max(m2), s + k));
+        state.crossing_momentum += kicked;
+        self.list.add_affine_strain(b.shear_rate * dt);
+        self.timers.integrate += t0.elapsed();
+
+        if self.list.needs_rebuild(max_disp2.sqrt()) {
+            self.rebuild(state);
+        }
+        let summary = self.forces(state, model, drive, observe, 0.5 * dt);
+
+        let t1 = Instant::now();
+        let p = &mut state.particles;
+        (p.vel.par_chunks_mut(CHUNK), p.acc.par_chunks(CHUNK)).into_par_iter().for_each(|(vel, acc)| {
+            for (v, a) in vel.iter_mut().zip(acc) {
+                *v += 0.5 * dt * *a;
+            }
+        });
+        self.timers.integrate += t1.elapsed();
+        summary
+    }
+
+    /// Evaluate the accelerations at the current positions, with the dashpot
+    /// seeing the stored velocities advanced by `ahead * a` (the predictor;
+    /// 0 at rest or on the first evaluation).
+    fn forces<C: ContactModel, D: Drive>(&mut self, state: &mut State, model: &C, drive: &D, observe: bool, ahead: f64) -> ForceSummary {
+        let t = Instant::now();
+        let b = state.sim_box;
+        let p = &mut state.particles;
+        let n = p.len();
+        self.contact_vel.resize(n, DVec3::ZERO);
+        self.fluct.resize(n, DVec3::ZERO);
+        (self.contact_vel.par_chunks_mut(CHUNK), self.fluct.par_chunks_mut(CHUNK), p.vel.par_chunks(CHUNK), p.acc.par_chunks(CHUNK), p.pos.par_chunks(CHUNK))
+            .into_par_iter()
+            .for_each(|(cv, fl, vel, acc, pos)| {
+                for k in 0..cv.len() {
+                    let v = vel[k] + ahead * acc[k];
+                    cv[k] = drive.contact_velocity(&b, pos[k].y, v);
+                    fl[k] = drive.fluctuation(&b, pos[k].y, v);
+                }
+            });
+        let input = PairInputs {
+            sim_box: &state.sim_box,
+            radius: &p.radius,
+            pos: &p.pos,
+            vel: &self.contact_vel,
+            image_velocity: drive.dashpot_image_velocity(&b),
+        };
+        let summary = narrow_phase::accelerations(model, &input, &self.list, &p.inv_mass, drive.drag(), &self.fluct, &mut p.acc, observe);
+        self.last = summary;
+        self.timers.narrow_phase += t.elapsed();
+        summary
+    }
+
+    /// Every touching pair of the last force evaluation, once, with the force
+    /// it exerted in that evaluation.
+    pub fn contacts<C: ContactModel, D: Drive>(&self, state: &State, model: &C, drive: &D) -> Vec<(usize, usize, narrow_phase::PairContact)> {
+        let input = PairInputs {
+            sim_box: &state.sim_box,
+            radius: &state.particles.radius,
+            pos: &state.particles.pos,
+            vel: &self.contact_vel,
+            image_velocity: drive.dashpot_image_velocity(&state.sim_box),
+        };
+        narrow_phase::contacts(model, &input, &self.list)
+    }
+
+    /// Bytes of scratch held (list, dashpot velocities).
+    pub fn bytes(&self) -> usize {
+        self.list.bytes() + (self.contact_vel.capacity() + self.fluct.capacity()) * 24
+    }
+}

@@ -1,0 +1,34 @@
+//! `cg-sim`: a lean discrete-element simulator for steady simple shear of
+//! frictionless, polydisperse soft spheres in a Lees-Edwards periodic box.
+//!
+//! The pipeline, one module per stage: [`prepare`] makes the packing,
+//! [`integrate`] advances it (drift, [`broad_phase`], [`narrow_phase`],
+//! kick) under a [`drive`], [`observe`] measures the global time series,
+//! [`output`] writes Parquet and [`run`] strings it together with
+//! checkpoints and guards. [`units`] states the unit system; [`boundary`]
+//! owns the Lees-Edwards image rule that every crate of the workspace uses.
+
+pub mod boundary;
+pub mod broad_phase;
+pub mod checkpoint;
+pub mod collision;
+pub mod contact;
+pub mod drive;
+pub mod error;
+pub mod integrate;
+pub mod narrow_phase;
+pub mod observe;
+pub mod output;
+pub mod params;
+pub mod prepare;
+pub mod read;
+pub mod rng;
+pub mod run;
+pub mod schema;
+pub mod state;
+pub mod units;
+
+pub use boundary::LeesEdwardsBox;
+pub use error::SimError;
+pub use params::Params;
+pub use state::{Particles, State};

@@ -1,0 +1,122 @@
+//! Crash-safe Parquet output: a table is a folder of parts.
+//!
+//! A Parquet file is readable only once its footer is written, so a single
+//! growing file cannot survive a `kill -9`. Each table of a run is therefore
+//! a folder (`run.parquet/`, `contacts.parquet/`, `series.parquet/`) holding
+//! one complete file per snapshot interval, `part-000042.parquet`, written
+//! under a hidden temporary name and renamed into place, so a reader only
+//! ever sees whole parts. pyarrow, polars and DuckDB open such a folder by
+//! its name (DuckDB with `'run.parquet/*.parquet'`).
+
+use std::fs::{self, File};
+use std::path::{Path, PathBuf};
+
+use arrow_array::RecordBatch;
+use parquet::arrow::ArrowWriter;
+use parquet::basic::{Compression, ZstdLevel};
+use parquet::file::metadata::KeyValue;
+use parquet::file::properties::WriterProperties;
+
+use crate::error::SimError;
+
+/// Name of part `index` inside a table folder.
+pub fn part_name(index: u64) -> String {
+    format!("part-{index:06}.parquet")
+}
+
+/// The index of a part file name, if it is one.
+pub fn part_index(name: &str) -> Option<u64> {
+    name.strip_prefix("part-")?.strip_suffix(".parquet")?.parse().ok()
+}
+
+/// Writes the parts of one table.
+#[derive(Debug, Clone)]
+pub struct PartWriter {
+    dir: PathBuf,
+    metadata: Vec<KeyValue>,
+}
+
+impl PartWriter {
+    /// A writer into folder `dir` (created if missing), stamping every part
+    /// with the key-value `metadata`.
+    pub fn create(dir: impl Into<PathBuf>, metadata: Vec<(String, String)>) -> Result<Self, SimError> {
+        let dir = dir.into();
+        fs::create_dir_all(&dir).map_err(|e| SimError::io(&dir, e))?;
+        Ok(Self {
+            dir,
+            metadata: metadata.into_iter().map(|(k, v)| KeyValue::new(k, v)).collect(),
+        })
+    }
+
+    /// The table folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Write part `index` atomically: it appears whole or not at all.
+    pub fn write(&self, index: u64, batch: &RecordBatch) -> Result<(), SimError> {
+        let name = part_name(index);
+        let tmp = self.dir.join(format!(".{name}.tmp"));
+        let dest = self.dir.join(&name);
+        let props = WriterProperties::builder()
+            .set_compression(Compression::ZSTD(ZstdLevel::try_new(1).expect("level 1 is valid")))
+            .set_max_row_group_row_count(None)
+            .set_key_value_metadata(Some(self.metadata.clone()))
+            .build();
+        let file = File::create(&tmp).map_err(|e| SimError::io(&tmp, e))?;
+        let mut writer = ArrowWriter::try_new(file, batch.schema(), Some(props)).map_err(|e| SimError::parquet(&tmp, e))?;
+        writer.write(batch).map_err(|e| SimError::parquet(&tmp, e))?;
+        let file = writer.into_inner().map_err(|e| SimError::parquet(&tmp, e))?;
+        file.sync_all().map_err(|e| SimError::io(&tmp, e))?;
+        fs::rename(&tmp, &dest).map_err(|e| SimError::io(&dest, e))?;
+        Ok(())
+    }
+
+    /// Delete parts with index `>= first` (work done after the checkpoint a
+    /// run resumes from) and any temporary file left by a crash.
+    pub fn truncate(&self, first: u64) -> Result<(), SimError> {
+        let entries = fs::read_dir(&self.dir).map_err(|e| SimError::io(&self.dir, e))?;
+        for entry in entries {
+            let entry = entry.map_err(|e| SimError::io(&self.dir, e))?;
+            let name = entry.file_name().to_string_lossy().into_owned();
+            let stale = match part_index(&name) {
+                Some(k) => k >= first,
+                None => name.starts_with('.') && name.ends_with(".tmp"),
+            };
+            if stale {
+                fs::remove_file(entry.path()).map_err(|e| SimError::io(entry.path(), e))?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The part files of a table, in index order. `path` may be a folder of
+/// parts or a single Parquet file (a run written elsewhere).
+pub fn parts(path: &Path) -> Result<Vec<PathBuf>, SimError> {
+    if path.is_file() {
+        return Ok(vec![path.to_path_buf()]);
+    }
+    if !path.is_dir() {
+        return Err(SimError::io(path, std::io::Error::new(std::io::ErrorKind::NotFound, "no such file or folder")));
+    }
+    let mut found: Vec<(u64, PathBuf)> = Vec::new();
+    let mut others: Vec<PathBuf> = Vec::new();
+    for entry in fs::read_dir(path).map_err(|e| SimError::io(path, e))? {
+        let entry = entry.map_err(|e| SimError::io(path, e))?;
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if let Some(k) = part_index(&name) {
+            found.push((k, entry.path()));
+        } else if name.ends_with(".parquet") && !name.starts_with('.') && !name.starts_with('_') {
+            others.push(entry.path());
+        }
+    }
+    found.sort();
+    others.sort();
+    let mut all: Vec<PathBuf> = found.into_iter().map(|(_, p)| p).collect();
+    all.extend(others);
+    if all.is_empty() {
+        return Err(SimError::format(path, "folder holds no Parquet parts"));
+    }
+    Ok(all)
+}

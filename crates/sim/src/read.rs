@@ -1,0 +1,281 @@
+//! Readers for the files of a run, for the analysis crates: particle and
+//! contact snapshots and the time series, with the schema checked and every
+//! problem reported against the file it was found in.
+
+use std::collections::HashMap;
+use std::fs::File;
+use std::path::{Path, PathBuf};
+
+use arrow_array::{Array, Float64Array, Int64Array, RecordBatch, UInt32Array};
+use glam::DVec3;
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+
+use crate::boundary::LeesEdwardsBox;
+use crate::error::SimError;
+use crate::output::parts;
+use crate::params::Params;
+
+/// Where the three tables of a run live.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunPaths {
+    /// The run folder.
+    pub dir: PathBuf,
+    /// Particle snapshots.
+    pub particles: PathBuf,
+    /// Contact snapshots.
+    pub contacts: PathBuf,
+    /// Global time series.
+    pub series: PathBuf,
+}
+
+impl RunPaths {
+    /// Resolve a run from its folder or from the path of any of its tables
+    /// (`DIR/run.parquet` is what users usually pass).
+    pub fn resolve(path: &Path) -> Result<Self, SimError> {
+        if !path.exists() {
+            return Err(SimError::io(path, std::io::Error::new(std::io::ErrorKind::NotFound, "no such run file or folder")));
+        }
+        let is_run_dir = path.join("run.parquet").exists() || path.join("series.parquet").exists();
+        let (dir, particles) = if is_run_dir {
+            (path.to_path_buf(), path.join("run.parquet"))
+        } else {
+            let dir = match path.parent() {
+                Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+                _ => PathBuf::from("."),
+            };
+            let is_other_table = path.file_name().is_some_and(|n| n == "contacts.parquet" || n == "series.parquet");
+            let particles = if is_other_table { dir.join("run.parquet") } else { path.to_path_buf() };
+            (dir, particles)
+        };
+        Ok(Self {
+            particles,
+            contacts: dir.join("contacts.parquet"),
+            series: dir.join("series.parquet"),
+            dir,
+        })
+    }
+}
+
+/// A table read whole: its record batches and the key-value metadata of its
+/// first part.
+#[derive(Debug, Clone)]
+pub struct Table {
+    /// Where it was read from.
+    pub path: PathBuf,
+    /// Batches in part order.
+    pub batches: Vec<RecordBatch>,
+    /// Key-value metadata (`cg.config`, `cg.units`, ...).
+    pub metadata: HashMap<String, String>,
+}
+
+/// Read every part of a table (a folder of parts or a single file).
+pub fn read_table(path: &Path) -> Result<Table, SimError> {
+    let mut batches = Vec::new();
+    let mut metadata = HashMap::new();
+    for (k, part) in parts(path)?.iter().enumerate() {
+        let file = File::open(part).map_err(|e| SimError::io(part, e))?;
+        let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| {
+            SimError::format(part, format!("not a readable Parquet file ({e}); is it truncated or from another program?"))
+        })?;
+        if k == 0
+            && let Some(kv) = builder.metadata().file_metadata().key_value_metadata()
+        {
+            for item in kv {
+                if let Some(v) = &item.value {
+                    metadata.insert(item.key.clone(), v.clone());
+                }
+            }
+        }
+        let reader = builder.with_batch_size(1 << 16).build().map_err(|e| SimError::parquet(part, e))?;
+        for batch in reader {
+            batches.push(batch.map_err(|e| SimError::format(part, format!("corrupt data: {e}")))?);
+        }
+    }
+    Ok(Table {
+        path: path.to_path_buf(),
+        batches,
+        metadata,
+    })
+}
+
+impl Table {
+    /// Total rows.
+    pub fn rows(&self) -> usize {
+        self.batches.iter().map(|b| b.num_rows()).sum()
+    }
+
+    /// The run's parameters, if the file carries them.
+    pub fn params(&self) -> Option<Params> {
+        self.metadata.get("cg.config").and_then(|s| Params::from_json(s).ok())
+    }
+
+    fn column<'a, T: Array + 'static>(&'a self, batch: &'a RecordBatch, name: &str, kind: &str) -> Result<&'a T, SimError> {
+        let col = batch
+            .column_by_name(name)
+            .ok_or_else(|| SimError::format(&self.path, format!("missing column '{name}' (is this a cg run table of the right kind?)")))?;
+        col.as_any()
+            .downcast_ref::<T>()
+            .ok_or_else(|| SimError::format(&self.path, format!("column '{name}' has type {}, expected {kind}", col.data_type())))
+    }
+
+    /// A float column, all batches concatenated. Nulls and NaN are errors.
+    pub fn f64s(&self, name: &str) -> Result<Vec<f64>, SimError> {
+        let mut out = Vec::with_capacity(self.rows());
+        for b in &self.batches {
+            let c: &Float64Array = self.column(b, name, "Float64")?;
+            if c.null_count() > 0 {
+                return Err(SimError::format(&self.path, format!("column '{name}' has missing values")));
+            }
+            out.extend_from_slice(c.values());
+        }
+        if let Some(k) = out.iter().position(|v| !v.is_finite()) {
+            return Err(SimError::format(&self.path, format!("column '{name}' holds a non-finite value at row {k}")));
+        }
+        Ok(out)
+    }
+
+    /// An i64 column, all batches concatenated.
+    pub fn i64s(&self, name: &str) -> Result<Vec<i64>, SimError> {
+        let mut out = Vec::with_capacity(self.rows());
+        for b in &self.batches {
+            let c: &Int64Array = self.column(b, name, "Int64")?;
+            out.extend_from_slice(c.values());
+        }
+        Ok(out)
+    }
+
+    /// A u32 column, all batches concatenated.
+    pub fn u32s(&self, name: &str) -> Result<Vec<u32>, SimError> {
+        let mut out = Vec::with_capacity(self.rows());
+        for b in &self.batches {
+            let c: &UInt32Array = self.column(b, name, "UInt32")?;
+            out.extend_from_slice(c.values());
+        }
+        Ok(out)
+    }
+}
+
+/// Row ranges of consecutive equal `step` values.
+fn groups(step: &[i64]) -> Vec<(i64, std::ops::Range<usize>)> {
+    let mut out = Vec::new();
+    let mut start = 0;
+    for k in 1..=step.len() {
+        if k == step.len() || step[k] != step[start] {
+            if k > start {
+                out.push((step[start], start..k));
+            }
+            start = k;
+        }
+    }
+    out
+}
+
+/// One particle snapshot.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    /// Step since the shear started.
+    pub step: i64,
+    /// Time since the shear started.
+    pub time: f64,
+    /// Shear strain.
+    pub strain: f64,
+    /// The box (offset and shear rate of this instant).
+    pub sim_box: LeesEdwardsBox,
+    /// Particle ids.
+    pub id: Vec<u32>,
+    /// Radii.
+    pub radius: Vec<f64>,
+    /// Positions.
+    pub pos: Vec<DVec3>,
+    /// Lab-frame velocities.
+    pub vel: Vec<DVec3>,
+}
+
+/// Read all particle snapshots of a run (`run.parquet`, a folder or file).
+pub fn read_snapshots(path: &Path) -> Result<(Vec<Snapshot>, Table), SimError> {
+    let t = read_table(path)?;
+    let step = t.i64s("step")?;
+    let (time, strain) = (t.f64s("time")?, t.f64s("strain")?);
+    let id = t.u32s("id")?;
+    let radius = t.f64s("radius")?;
+    let (x, y, z) = (t.f64s("x")?, t.f64s("y")?, t.f64s("z")?);
+    let (vx, vy, vz) = (t.f64s("vx")?, t.f64s("vy")?, t.f64s("vz")?);
+    let (bx, by, bz, off) = (t.f64s("box_x")?, t.f64s("box_y")?, t.f64s("box_z")?, t.f64s("le_offset")?);
+    // older or foreign files may lack the rate column; the config knows it
+    let rate = match t.f64s("shear_rate") {
+        Ok(r) => r,
+        Err(_) => {
+            let p = t.params().ok_or_else(|| {
+                SimError::format(path, "no 'shear_rate' column and no cg.config metadata: the shear rate is unknown")
+            })?;
+            vec![p.shear.rate; step.len()]
+        }
+    };
+    let mut out = Vec::new();
+    for (s, r) in groups(&step) {
+        let k = r.start;
+        let sim_box = LeesEdwardsBox {
+            lx: bx[k],
+            ly: by[k],
+            lz: bz[k],
+            offset: off[k],
+            shear_rate: rate[k],
+        };
+        if !(sim_box.lx > 0.0 && sim_box.ly > 0.0 && sim_box.lz > 0.0) {
+            return Err(SimError::format(path, format!("snapshot at step {s} has a non-positive box side")));
+        }
+        let snap = Snapshot {
+            step: s,
+            time: time[k],
+            strain: strain[k],
+            sim_box,
+            id: id[r.clone()].to_vec(),
+            radius: radius[r.clone()].to_vec(),
+            pos: r.clone().map(|i| DVec3::new(x[i], y[i], z[i])).collect(),
+            vel: r.clone().map(|i| DVec3::new(vx[i], vy[i], vz[i])).collect(),
+        };
+        out.push(snap);
+    }
+    if out.is_empty() {
+        return Err(SimError::format(path, "holds no particle snapshot"));
+    }
+    Ok((out, t))
+}
+
+/// One contact snapshot.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ContactSnapshot {
+    /// Step since the shear started.
+    pub step: i64,
+    /// Id of the first particle.
+    pub i: Vec<u32>,
+    /// Id of the second particle.
+    pub j: Vec<u32>,
+    /// Force on `i` by `j`.
+    pub force: Vec<DVec3>,
+    /// Branch vector from `j`'s image to `i`.
+    pub branch: Vec<DVec3>,
+    /// Overlap.
+    pub overlap: Vec<f64>,
+}
+
+/// Read all contact snapshots of a run.
+pub fn read_contacts(path: &Path) -> Result<Vec<ContactSnapshot>, SimError> {
+    let t = read_table(path)?;
+    let step = t.i64s("step")?;
+    let (i, j) = (t.u32s("i")?, t.u32s("j")?);
+    let (fx, fy, fz) = (t.f64s("fx")?, t.f64s("fy")?, t.f64s("fz")?);
+    let (bx, by, bz) = (t.f64s("bx")?, t.f64s("by")?, t.f64s("bz")?);
+    let overlap = t.f64s("overlap")?;
+    Ok(groups(&step)
+        .into_iter()
+        .map(|(s, r)| ContactSnapshot {
+            step: s,
+            i: i[r.clone()].to_vec(),
+            j: j[r.clone()].to_vec(),
+            force: r.clone().map(|k| DVec3::new(fx[k], fy[k], fz[k])).collect(),
+            branch: r.clone().map(|k| DVec3::new(bx[k], by[k], bz[k])).collect(),
+            overlap: overlap[r].to_vec(),
+        })
+        .collect())
+}

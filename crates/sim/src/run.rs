@@ -1,0 +1,512 @@
+//! The run driver: prepare, shear, observe, write, checkpoint, guard.
+//!
+//! A run lives in one folder:
+//!
+//! | file | what |
+//! |---|---|
+//! | `run.toml` | the resolved parameters |
+//! | `run.parquet/` | particle snapshots, one part per snapshot |
+//! | `contacts.parquet/` | contact snapshots, one part per snapshot |
+//! | `series.parquet/` | global time series, one part per snapshot interval |
+//! | `checkpoint.bin` | the exact state at the last snapshot |
+//! | `status.json` | running / finished / failed, with the last message |
+//!
+//! At every snapshot the driver writes the three parts, rebuilds the
+//! neighbour list (so the resumed run, which must rebuild, sees the very same
+//! list) and then the checkpoint. A run killed at any moment therefore leaves
+//! whole parts up to its last snapshot and a checkpoint at or just before it;
+//! resuming deletes any part past the checkpoint and recomputes it, bit for
+//! bit.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use serde::{Deserialize, Serialize};
+
+use crate::checkpoint::{self, Header};
+use crate::contact::LinearSpringDashpot;
+use crate::drive::{AffineDrive, BoundaryDrive, Drive};
+use crate::error::SimError;
+use crate::integrate::{Stepper, Timers};
+use crate::observe::SeriesRow;
+use crate::output::PartWriter;
+use crate::params::{DriveKind, Params};
+use crate::prepare::{self, Protocol};
+use crate::schema;
+use crate::state::State;
+use crate::units;
+
+/// File names inside a run folder.
+pub mod files {
+    /// Resolved parameters.
+    pub const CONFIG: &str = "run.toml";
+    /// Particle snapshots.
+    pub const PARTICLES: &str = "run.parquet";
+    /// Contact snapshots.
+    pub const CONTACTS: &str = "contacts.parquet";
+    /// Time series.
+    pub const SERIES: &str = "series.parquet";
+    /// Exact state for resuming.
+    pub const CHECKPOINT: &str = "checkpoint.bin";
+    /// Progress and outcome.
+    pub const STATUS: &str = "status.json";
+}
+
+/// What stage a run is in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Phase {
+    /// Making the packing.
+    Preparing,
+    /// Shearing.
+    Shearing,
+    /// Done.
+    Finished,
+    /// Stopped by a guard or an error.
+    Failed,
+}
+
+/// Progress of a run, handed to the monitor a few times a second.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Progress {
+    /// Current stage.
+    pub phase: Phase,
+    /// Fraction of the stage done, in [0, 1].
+    pub fraction: f64,
+    /// Shear strain reached.
+    pub strain: f64,
+    /// Shear strain to reach.
+    pub strain_total: f64,
+    /// Time steps per second of wall time over the last interval.
+    pub steps_per_second: f64,
+}
+
+/// The outcome recorded in `status.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Status {
+    /// Stage reached.
+    pub phase: Phase,
+    /// Step reached.
+    pub step: u64,
+    /// Steps the run will take in all.
+    pub total_steps: u64,
+    /// Strain reached.
+    pub strain: f64,
+    /// Strain the run will reach.
+    pub strain_total: f64,
+    /// Why it failed, if it did.
+    pub message: Option<String>,
+}
+
+impl Status {
+    /// Read a run folder's status.
+    pub fn read(dir: &Path) -> Result<Self, SimError> {
+        let path = dir.join(files::STATUS);
+        let text = fs::read_to_string(&path).map_err(|e| SimError::io(&path, e))?;
+        serde_json::from_str(&text).map_err(|e| SimError::format(&path, e.to_string()))
+    }
+
+    fn write(&self, dir: &Path) -> Result<(), SimError> {
+        write_atomic(&dir.join(files::STATUS), serde_json::to_string_pretty(self).expect("serialises").as_bytes())
+    }
+}
+
+/// What a run invocation did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunReport {
+    /// The run folder.
+    pub dir: PathBuf,
+    /// Particles.
+    pub n: usize,
+    /// Shear steps taken by this invocation.
+    pub steps: u64,
+    /// Strain reached.
+    pub strain: f64,
+    /// Wall time of the shear stage (preparation excluded).
+    pub wall: Duration,
+    /// Wall time of the preparation.
+    pub prepare_wall: Duration,
+    /// Stage timers of the shear stage.
+    pub timers: Timers,
+    /// Wall time spent writing files.
+    pub output: Duration,
+    /// Neighbour-list builds during the shear stage.
+    pub list_builds: u64,
+    /// Bytes of state and scratch per particle.
+    pub bytes_per_particle: f64,
+}
+
+impl RunReport {
+    /// Particle-steps per second of the shear stage.
+    pub fn particle_steps_per_second(&self) -> f64 {
+        self.n as f64 * self.steps as f64 / self.wall.as_secs_f64().max(1e-9)
+    }
+}
+
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SimError> {
+    let tmp = path.with_file_name(format!(".{}.tmp", path.file_name().and_then(|s| s.to_str()).unwrap_or("file")));
+    fs::write(&tmp, bytes).map_err(|e| SimError::io(&tmp, e))?;
+    fs::rename(&tmp, path).map_err(|e| SimError::io(path, e))
+}
+
+/// Steps between series rows and between snapshots, and the total.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cadence {
+    /// Steps between series rows.
+    pub series: u64,
+    /// Steps between snapshots (a multiple of `series`).
+    pub snapshot: u64,
+    /// Shear steps in all.
+    pub total: u64,
+}
+
+impl Cadence {
+    /// The cadence the parameters ask for.
+    pub fn of(params: &Params) -> Self {
+        let strain_per_step = params.shear.rate * params.derived().dt;
+        let series = ((params.output.series_every / strain_per_step).round() as u64).max(1);
+        let per_snapshot = ((params.output.snapshot_every / (series as f64 * strain_per_step)).round() as u64).max(1);
+        Self {
+            series,
+            snapshot: series * per_snapshot,
+            total: (params.shear.strain / strain_per_step).round() as u64,
+        }
+    }
+}
+
+/// Receives progress reports (a progress bar, a log line, nothing).
+pub type Monitor<'a> = dyn FnMut(&Progress) + Send + 'a;
+
+/// Start a new run in `dir` (which must not hold one) and carry it to the
+/// end. `threads = 0` uses every core.
+pub fn start(params: &Params, dir: &Path, threads: usize, monitor: &mut Monitor<'_>) -> Result<RunReport, SimError> {
+    params.validate()?;
+    if dir.join(files::CONFIG).exists() || dir.join(files::CHECKPOINT).exists() {
+        return Err(SimError::Output {
+            path: dir.to_path_buf(),
+            message: "already holds a run: resume it with `cg run --resume DIR`, or choose another --out".into(),
+        });
+    }
+    fs::create_dir_all(dir).map_err(|e| SimError::io(dir, e))?;
+    write_atomic(&dir.join(files::CONFIG), params.to_toml().as_bytes())?;
+    with_threads(threads, || {
+        let t = Instant::now();
+        Status {
+            phase: Phase::Preparing,
+            step: 0,
+            total_steps: Cadence::of(params).total,
+            strain: 0.0,
+            strain_total: params.shear.strain,
+            message: None,
+        }
+        .write(dir)?;
+        let (mut state, protocol) = prepare::prepare(params, |f| {
+            monitor(&Progress {
+                phase: Phase::Preparing,
+                fraction: f,
+                strain: 0.0,
+                strain_total: params.shear.strain,
+                steps_per_second: 0.0,
+            })
+        })?;
+        state.sim_box.shear_rate = params.shear.rate;
+        state.sim_box.offset = 0.0;
+        let prepare_wall = t.elapsed();
+        let mut report = match params.shear.drive {
+            DriveKind::Boundary => fresh(params, protocol, dir, BoundaryDrive, state, monitor),
+            DriveKind::Affine => fresh(params, protocol, dir, affine(params), state, monitor),
+        }?;
+        report.prepare_wall = prepare_wall;
+        Ok(report)
+    })
+}
+
+fn fresh<D: Drive>(params: &Params, protocol: Protocol, dir: &Path, drive: D, mut state: State, monitor: &mut Monitor<'_>) -> Result<RunReport, SimError> {
+    let b = state.sim_box;
+    for (v, p) in state.particles.vel.iter_mut().zip(&state.particles.pos) {
+        *v = drive.on_profile(&b, p.y);
+    }
+    let mut runner = Runner::new(params.clone(), protocol, dir, drive, params.contact_model(), state, 0, 0)?;
+    runner.start_forces();
+    runner.snapshot()?;
+    runner.shear(monitor)
+}
+
+/// Continue the run in `dir` from its checkpoint to the end.
+pub fn resume(dir: &Path, threads: usize, monitor: &mut Monitor<'_>) -> Result<RunReport, SimError> {
+    let path = dir.join(files::CHECKPOINT);
+    if !path.exists() {
+        return Err(SimError::Output {
+            path: dir.to_path_buf(),
+            message: "has no checkpoint.bin to resume from (was the run started with `cg run --out`? a run killed \
+                      during preparation must be started again)"
+                .into(),
+        });
+    }
+    let (header, state) = checkpoint::read(&path)?;
+    header.params.validate()?;
+    with_threads(threads, || match header.params.shear.drive {
+        DriveKind::Boundary => resumed(header, dir, BoundaryDrive, state, monitor),
+        DriveKind::Affine => resumed(header.clone(), dir, affine(&header.params), state, monitor),
+    })
+}
+
+fn resumed<D: Drive>(header: Header, dir: &Path, drive: D, state: State, monitor: &mut Monitor<'_>) -> Result<RunReport, SimError> {
+    let model = header.params.contact_model();
+    let mut runner = Runner::new(header.params, header.protocol, dir, drive, model, state, header.next_part, header.list_builds)?;
+    for w in runner.writers() {
+        w.truncate(header.next_part)?;
+    }
+    runner.shear(monitor)
+}
+
+fn with_threads<T: Send>(threads: usize, f: impl FnOnce() -> Result<T, SimError> + Send) -> Result<T, SimError> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| SimError::Config(format!("cannot start {threads} threads: {e}")))?;
+    pool.install(f)
+}
+
+/// The affine drive the parameters describe.
+fn affine(params: &Params) -> AffineDrive {
+    AffineDrive {
+        dashpot: params.shear.affine_dashpot,
+        damping: params.shear.background_damping,
+    }
+}
+
+struct Runner<D: Drive> {
+    params: Params,
+    protocol: Protocol,
+    dir: PathBuf,
+    drive: D,
+    model: LinearSpringDashpot,
+    state: State,
+    stepper: Stepper,
+    particles: PartWriter,
+    contacts: PartWriter,
+    series: PartWriter,
+    next_part: u64,
+    builds_before: u64,
+    pending: Vec<SeriesRow>,
+    cadence: Cadence,
+    output: Duration,
+    overlap_limit: f64,
+    temperature_limit: f64,
+}
+
+impl<D: Drive> Runner<D> {
+    #[allow(clippy::too_many_arguments)]
+    fn new(params: Params, protocol: Protocol, dir: &Path, drive: D, model: LinearSpringDashpot, mut state: State, next_part: u64, builds: u64) -> Result<Self, SimError> {
+        let meta = |kind: &str| -> Vec<(String, String)> {
+            vec![
+                ("cg.schema".into(), schema::SCHEMA_VERSION.into()),
+                ("cg.kind".into(), kind.into()),
+                ("cg.config".into(), params.to_json()),
+                ("cg.protocol".into(), serde_json::to_string(&protocol).expect("serialises")),
+                ("cg.units".into(), serde_json::to_string(&units::COLUMN_UNITS.iter().copied().collect::<std::collections::BTreeMap<_, _>>()).expect("serialises")),
+                ("cg.conventions".into(), "stress compression positive; tau = -sigma_xy > 0 for shear_rate > 0; velocities in the lab frame; the image above is shifted by +le_offset in x".into()),
+            ]
+        };
+        let particles = PartWriter::create(dir.join(files::PARTICLES), meta("particles"))?;
+        let contacts = PartWriter::create(dir.join(files::CONTACTS), meta("contacts"))?;
+        let series = PartWriter::create(dir.join(files::SERIES), meta("series"))?;
+        let mut stepper = Stepper::new(&mut state, params.numerics.skin);
+        stepper.list.set_build_count(builds);
+        let d = params.derived();
+        let overlap_limit = params.numerics.max_overlap * d.r_min;
+        let wall_speed = params.shear.rate * state.sim_box.ly;
+        let temperature_limit = 100.0 * (wall_speed * wall_speed + params.contact.stiffness * overlap_limit * overlap_limit / d.min_mass);
+        Ok(Self {
+            cadence: Cadence::of(&params),
+            params,
+            protocol,
+            dir: dir.to_path_buf(),
+            drive,
+            model,
+            state,
+            stepper,
+            particles,
+            contacts,
+            series,
+            next_part,
+            builds_before: builds,
+            pending: Vec::new(),
+            output: Duration::ZERO,
+            overlap_limit,
+            temperature_limit,
+        })
+    }
+
+    fn writers(&self) -> [&PartWriter; 3] {
+        [&self.particles, &self.contacts, &self.series]
+    }
+
+    /// Forces and the first series row of a fresh start.
+    fn start_forces(&mut self) {
+        let forces = self.stepper.start_forces(&mut self.state, &self.model, &self.drive);
+        let row = SeriesRow::measure(&self.state, &self.drive, &forces);
+        self.pending.push(row);
+    }
+
+    fn status(&self, phase: Phase, message: Option<String>) -> Status {
+        Status {
+            phase,
+            step: self.state.step,
+            total_steps: self.cadence.total,
+            strain: self.state.strain(),
+            strain_total: self.params.shear.strain,
+            message,
+        }
+    }
+
+    /// Write the three parts, rebuild the list, checkpoint.
+    fn snapshot(&mut self) -> Result<(), SimError> {
+        let t = Instant::now();
+        let part = self.next_part;
+        self.particles.write(part, &schema::particle_batch(&self.state, &self.drive))?;
+        if self.params.output.contacts {
+            let c = self.stepper.contacts(&self.state, &self.model, &self.drive);
+            self.contacts.write(part, &schema::contact_batch(&self.state, &c))?;
+        }
+        self.series.write(part, &schema::series_batch(&self.pending))?;
+        self.pending.clear();
+        self.next_part += 1;
+        self.stepper.rebuild(&mut self.state);
+        let header = Header {
+            params: self.params.clone(),
+            protocol: self.protocol.clone(),
+            step: self.state.step,
+            dt: self.state.dt,
+            sim_box: self.state.sim_box,
+            crossing_momentum: self.state.crossing_momentum,
+            next_part: self.next_part,
+            list_builds: self.stepper.list.builds(),
+            n: self.state.particles.len(),
+        };
+        checkpoint::write(&self.dir.join(files::CHECKPOINT), &header, &self.state)?;
+        self.status(Phase::Shearing, None).write(&self.dir)?;
+        self.output += t.elapsed();
+        Ok(())
+    }
+
+    fn fail(&mut self, reason: String) -> SimError {
+        // keep the rows that show what went wrong; the parts before stay valid
+        if !self.pending.is_empty() {
+            let _ = self.series.write(self.next_part, &schema::series_batch(&self.pending));
+        }
+        let err = SimError::Unstable {
+            step: self.state.step,
+            strain: self.state.strain(),
+            reason,
+        };
+        let _ = self.status(Phase::Failed, Some(err.to_string())).write(&self.dir);
+        err
+    }
+
+    fn guard(&mut self, max_overlap: f64, row: Option<&SeriesRow>) -> Result<(), SimError> {
+        let p = &self.params;
+        if max_overlap.is_nan() || row.is_some_and(|r| !(r.temperature.is_finite() && r.pressure().is_finite())) {
+            return Err(self.fail(format!(
+                "non-finite forces or velocities: the time step is too large to be stable; raise \
+                 numerics.steps_per_contact (now {})",
+                p.numerics.steps_per_contact
+            )));
+        }
+        if max_overlap > self.overlap_limit {
+            return Err(self.fail(format!(
+                "an overlap reached {max_overlap:.4}, {:.0} % of the smallest radius, beyond numerics.max_overlap = {}: \
+                 shear rate {} is too fast for stiffness {} (soft-sphere regime left). Lower shear.rate, raise \
+                 contact.stiffness, or raise numerics.max_overlap to accept such overlaps",
+                100.0 * max_overlap / p.derived().r_min,
+                p.numerics.max_overlap,
+                p.shear.rate,
+                p.contact.stiffness
+            )));
+        }
+        if let Some(r) = row
+            && r.temperature > self.temperature_limit
+        {
+            return Err(self.fail(format!(
+                "granular temperature {:.3e} blew past {:.3e} (energy is not bounded): the time step is too large to be \
+                 stable; raise numerics.steps_per_contact (now {})",
+                r.temperature, self.temperature_limit, p.numerics.steps_per_contact
+            )));
+        }
+        Ok(())
+    }
+
+    fn shear(&mut self, monitor: &mut Monitor<'_>) -> Result<RunReport, SimError> {
+        let t0 = Instant::now();
+        let first = self.state.step;
+        let timers_before = self.stepper.timers;
+        let mut last_report = (Instant::now(), first);
+        while self.state.step < self.cadence.total {
+            let next = self.state.step + 1;
+            let observe = next % self.cadence.series == 0 || next == self.cadence.total;
+            let s = self.stepper.step(&mut self.state, &self.model, &self.drive, observe);
+            let row = observe.then(|| {
+                let t = Instant::now();
+                let r = SeriesRow::measure(&self.state, &self.drive, &s);
+                self.stepper.timers.observe += t.elapsed();
+                r
+            });
+            self.guard(s.max_overlap, row.as_ref())?;
+            if let Some(r) = row {
+                self.pending.push(r);
+            }
+            if next % self.cadence.snapshot == 0 || next == self.cadence.total {
+                self.snapshot()?;
+            }
+            if next % 64 == 0 {
+                let (t, s0) = last_report;
+                let dt = t.elapsed().as_secs_f64();
+                if dt > 0.2 {
+                    monitor(&Progress {
+                        phase: Phase::Shearing,
+                        fraction: next as f64 / self.cadence.total.max(1) as f64,
+                        strain: self.state.strain(),
+                        strain_total: self.params.shear.strain,
+                        steps_per_second: (next - s0) as f64 / dt,
+                    });
+                    last_report = (Instant::now(), next);
+                }
+            }
+        }
+        self.status(Phase::Finished, None).write(&self.dir)?;
+        monitor(&Progress {
+            phase: Phase::Finished,
+            fraction: 1.0,
+            strain: self.state.strain(),
+            strain_total: self.params.shear.strain,
+            steps_per_second: 0.0,
+        });
+        let mut timers = self.stepper.timers;
+        timers.integrate -= timers_before.integrate;
+        timers.broad_phase -= timers_before.broad_phase;
+        timers.narrow_phase -= timers_before.narrow_phase;
+        timers.observe -= timers_before.observe;
+        let n = self.state.particles.len();
+        Ok(RunReport {
+            dir: self.dir.clone(),
+            n,
+            steps: self.state.step - first,
+            strain: self.state.strain(),
+            wall: t0.elapsed(),
+            prepare_wall: Duration::ZERO,
+            timers,
+            output: self.output,
+            list_builds: self.stepper.list.builds() - self.builds_before,
+            bytes_per_particle: bytes_per_particle(&self.state, &self.stepper),
+        })
+    }
+}
+
+/// Bytes of particle state and step scratch per particle.
+pub fn bytes_per_particle(state: &State, stepper: &Stepper) -> f64 {
+    let p = &state.particles;
+    let state_bytes = p.id.capacity() * 4 + (p.radius.capacity() + p.mass.capacity() + p.inv_mass.capacity()) * 8 + (p.pos.capacity() + p.vel.capacity() + p.acc.capacity()) * 24;
+    (state_bytes + stepper.bytes()) as f64 / p.len().max(1) as f64
+}

@@ -1,0 +1,121 @@
+//! The simulated system: particles (one array per quantity) and the box.
+
+use glam::DVec3;
+
+use crate::boundary::LeesEdwardsBox;
+
+/// The particles, one array per quantity, all in the same (spatially sorted)
+/// order. `id` maps a slot back to the particle's permanent identity.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Particles {
+    /// Permanent particle identity, stable across re-sorting.
+    pub id: Vec<u32>,
+    /// Radius, length units.
+    pub radius: Vec<f64>,
+    /// Mass, mass units.
+    pub mass: Vec<f64>,
+    /// 1 / mass.
+    pub inv_mass: Vec<f64>,
+    /// Position, length units, inside the box.
+    pub pos: Vec<DVec3>,
+    /// Velocity, length/time. Under the boundary drive the full (lab)
+    /// velocity; under the affine drive the fluctuation about the streaming
+    /// profile (see [`crate::drive`]).
+    pub vel: Vec<DVec3>,
+    /// Acceleration from the last force evaluation, length/time^2.
+    pub acc: Vec<DVec3>,
+}
+
+impl Particles {
+    /// Particles at rest at the given positions.
+    pub fn new(radius: Vec<f64>, density: f64, pos: Vec<DVec3>) -> Self {
+        assert_eq!(radius.len(), pos.len());
+        let n = radius.len();
+        let mass: Vec<f64> = radius
+            .iter()
+            .map(|r| density * 4.0 / 3.0 * std::f64::consts::PI * r * r * r)
+            .collect();
+        Self {
+            id: (0..n as u32).collect(),
+            inv_mass: mass.iter().map(|m| 1.0 / m).collect(),
+            mass,
+            radius,
+            pos,
+            vel: vec![DVec3::ZERO; n],
+            acc: vec![DVec3::ZERO; n],
+        }
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.id.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.id.is_empty()
+    }
+
+    /// Total particle volume, length^3.
+    pub fn volume(&self) -> f64 {
+        self.radius
+            .iter()
+            .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r)
+            .sum()
+    }
+
+    /// Reorder every array so that slot `k` holds what slot `order[k]` held.
+    pub fn permute(&mut self, order: &[u32]) {
+        fn apply<T: Copy>(v: &mut Vec<T>, order: &[u32]) {
+            let permuted: Vec<T> = order.iter().map(|&k| v[k as usize]).collect();
+            *v = permuted;
+        }
+        apply(&mut self.id, order);
+        apply(&mut self.radius, order);
+        apply(&mut self.mass, order);
+        apply(&mut self.inv_mass, order);
+        apply(&mut self.pos, order);
+        apply(&mut self.vel, order);
+        apply(&mut self.acc, order);
+    }
+}
+
+/// Everything that evolves: the particles, the box, the clock.
+#[derive(Debug, Clone, PartialEq)]
+pub struct State {
+    /// The particles.
+    pub particles: Particles,
+    /// The box at the current time (its offset follows `time`).
+    pub sim_box: LeesEdwardsBox,
+    /// Steps taken since the shear started.
+    pub step: u64,
+    /// Time step, time units.
+    pub dt: f64,
+    /// x momentum handed to particles by Lees-Edwards crossings under the
+    /// boundary drive (each crossing changes `v_x` by `-+ shear_rate * ly`),
+    /// mass length/time. Total momentum minus this is conserved.
+    pub crossing_momentum: f64,
+}
+
+impl State {
+    /// Time since the shear started, `step * dt`.
+    pub fn time(&self) -> f64 {
+        self.step as f64 * self.dt
+    }
+
+    /// Accumulated shear strain `shear_rate * time`.
+    pub fn strain(&self) -> f64 {
+        self.sim_box.shear_rate * self.time()
+    }
+
+    /// Solid volume fraction.
+    pub fn phi(&self) -> f64 {
+        self.particles.volume() / self.sim_box.volume()
+    }
+
+    /// Total momentum, mass length/time, of the stored velocities.
+    pub fn momentum(&self) -> DVec3 {
+        let p = &self.particles;
+        p.mass.iter().zip(&p.vel).map(|(m, v)| *m * *v).sum()
+    }
+}
