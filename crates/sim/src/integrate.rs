@@ -3,12 +3,14 @@
 //! kick) whose times are kept for `--verbose`.
 //!
 //! Plain velocity Verlet evaluates a velocity-dependent force with the
-//! half-step velocity `v(t + dt/2)`, an O(dt) error in the damping force that
-//! makes dissipation, and with it the restitution coefficient, only first
-//! order accurate. Here the dashpot sees the predicted full-step velocity
-//! `v(t) + dt a(t)` instead, which is second order; for conservative forces
-//! the scheme is exactly velocity Verlet (symplectic, time reversible).
-//! docs/physics.md has the argument and tests/ the measured orders.
+//! half-step velocity `v(t + dt/2)`, an O(dt) error in the damping force
+//! throughout every contact. Here the dashpot sees the predicted full-step
+//! velocity `v(t) + dt a(t)` instead, so the dissipation inside a contact is
+//! second order; what remains first order is intrinsic to the contact law,
+//! whose force jumps by `gamma vn` at first and last touch (bounded and
+//! tested in `collision`). For conservative forces the scheme is exactly
+//! velocity Verlet (symplectic, time reversible). docs/physics.md has the
+//! argument and the measured orders.
 
 use std::time::{Duration, Instant};
 
@@ -194,5 +196,71 @@ impl Stepper {
     /// Bytes of scratch held (list, dashpot velocities).
     pub fn bytes(&self) -> usize {
         self.list.bytes() + (self.contact_vel.capacity() + self.fluct.capacity()) * 24
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::boundary::LeesEdwardsBox;
+    use crate::contact::LinearSpringDashpot;
+    use crate::drive::{AffineDrive, BoundaryDrive};
+    use crate::params::AffineDashpot;
+    use crate::state::Particles;
+
+    fn lone_particle(offset_time: f64) -> State {
+        let mut b = LeesEdwardsBox::cubic(12.0);
+        b.shear_rate = 0.5;
+        let mut state = State {
+            particles: Particles::new(vec![1.0], 1.0, vec![DVec3::new(3.0, 11.95, 4.0)]),
+            sim_box: b,
+            step: (offset_time / 0.01).round() as u64,
+            dt: 0.01,
+            crossing_momentum: 0.0,
+        };
+        state.sim_box.offset = b.offset_after(state.time());
+        state
+    }
+
+    #[test]
+    fn a_particle_crossing_the_top_reappears_shifted_and_slowed() {
+        let model = LinearSpringDashpot { stiffness: 1.0, damping: 0.0 };
+        let mut state = lone_particle(0.8);
+        // moving up and with the local profile
+        state.particles.vel[0] = DVec3::new(BoundaryDrive.on_profile(&state.sim_box, 11.95).x, 10.0, 0.0);
+        let vx_before = state.particles.vel[0].x;
+        let mut stepper = Stepper::new(&mut state, 0.2);
+        stepper.step(&mut state, &model, &BoundaryDrive, false);
+        let b = state.sim_box;
+        let p = state.particles.pos[0];
+        // crossed: y = 11.95 + 0.1 - 12, x = 3 + vx dt - offset (folded)
+        assert!((p.y - 0.05).abs() < 1e-12, "{p}");
+        let expect_x = (3.0 + vx_before * 0.01 - b.offset).rem_euclid(12.0);
+        assert!((p.x - expect_x).abs() < 1e-12, "{p} vs {expect_x}");
+        // and re-enters with the velocity of the bottom of the profile
+        assert!((state.particles.vel[0].x - (vx_before - 0.5 * 12.0)).abs() < 1e-12);
+        assert!((state.crossing_momentum - state.particles.mass[0] * (-6.0)).abs() < 1e-9);
+        // which is (to O(dt)) the streaming velocity there
+        assert!((state.particles.vel[0].x - b.stream_velocity(p.y)).abs() < 0.5 * 0.1 + 1e-9);
+    }
+
+    #[test]
+    fn under_the_affine_drive_the_fluctuation_crosses_unchanged() {
+        let model = LinearSpringDashpot { stiffness: 1.0, damping: 0.0 };
+        let drive = AffineDrive {
+            dashpot: AffineDashpot::Full,
+            damping: 0.0,
+        };
+        let mut state = lone_particle(1.7);
+        state.particles.vel[0] = DVec3::new(0.3, 10.0, 0.0);
+        let mut stepper = Stepper::new(&mut state, 0.2);
+        stepper.step(&mut state, &model, &drive, false);
+        let b = state.sim_box;
+        let p = state.particles.pos[0];
+        assert!((p.y - 0.05).abs() < 1e-12);
+        let advected = 3.0 + 0.01 * (0.3 + b.stream_velocity(11.95)) - b.offset;
+        assert!((p.x - advected.rem_euclid(12.0)).abs() < 1e-12);
+        assert_eq!(state.particles.vel[0], DVec3::new(0.3, 10.0, 0.0));
+        assert_eq!(state.crossing_momentum, 0.0);
     }
 }

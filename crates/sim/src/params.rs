@@ -138,9 +138,10 @@ pub struct NumericsParams {
     /// gap. Default 0.3 (measured fastest at phi = 0.62, rate 0.1).
     pub skin: f64,
     /// Stop the run when an overlap exceeds this fraction of the smallest
-    /// radius. Default 0.5. Overlaps that large mean the shear rate is too
-    /// high for this stiffness (soft-sphere regime left behind); raise it only
-    /// to explore that regime knowingly.
+    /// radius. Default 1: beyond it a small sphere's centre can sit inside
+    /// its partner and pairs start to pass through each other, so the shear
+    /// rate is too high for this stiffness (the soft-sphere regime is left
+    /// behind). Raise it only to explore that regime knowingly.
     pub max_overlap: f64,
 }
 
@@ -217,7 +218,7 @@ impl Default for NumericsParams {
         Self {
             steps_per_contact: 50.0,
             skin: 0.3,
-            max_overlap: 0.5,
+            max_overlap: 1.0,
         }
     }
 }

@@ -117,6 +117,9 @@ impl Status {
 pub struct RunReport {
     /// The run folder.
     pub dir: PathBuf,
+    /// Whether the run reached its final strain (false: stopped early by
+    /// the monitor, resumable).
+    pub finished: bool,
     /// Particles.
     pub n: usize,
     /// Shear steps taken by this invocation.
@@ -150,33 +153,62 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SimError> {
     fs::rename(&tmp, path).map_err(|e| SimError::io(path, e))
 }
 
-/// Steps between series rows and between snapshots, and the total.
+/// When series rows and snapshots fall, in steps, and the total.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Cadence {
-    /// Steps between series rows.
-    pub series: u64,
-    /// Steps between snapshots (a multiple of `series`).
-    pub snapshot: u64,
+    /// Steps between series rows (fractional: rows fall on the step nearest
+    /// each multiple of the requested strain, so no rounding accumulates).
+    pub series: f64,
+    /// Steps between snapshots, likewise.
+    pub snapshot: f64,
     /// Shear steps in all.
     pub total: u64,
 }
 
+/// Whether `k` is the step nearest to a positive multiple of `every` steps.
+fn on_grid(k: u64, every: f64) -> bool {
+    let m = (k as f64 / every).round();
+    m >= 1.0 && (m * every).round() as u64 == k
+}
+
 impl Cadence {
-    /// The cadence the parameters ask for.
+    /// The cadence the parameters ask for (intervals of at least one step).
     pub fn of(params: &Params) -> Self {
         let strain_per_step = params.shear.rate * params.derived().dt;
-        let series = ((params.output.series_every / strain_per_step).round() as u64).max(1);
-        let per_snapshot = ((params.output.snapshot_every / (series as f64 * strain_per_step)).round() as u64).max(1);
+        let steps = |strain: f64| (strain / strain_per_step).max(1.0);
         Self {
-            series,
-            snapshot: series * per_snapshot,
+            series: steps(params.output.series_every),
+            snapshot: steps(params.output.snapshot_every),
             total: (params.shear.strain / strain_per_step).round() as u64,
         }
     }
+
+    /// Whether step `k` ends with a snapshot: on the snapshot grid and at
+    /// the last step, skipping a grid point within half an interval of the
+    /// last.
+    pub fn is_snapshot(&self, k: u64) -> bool {
+        k == self.total || (on_grid(k, self.snapshot) && (self.total.saturating_sub(k) as f64) >= 0.5 * self.snapshot)
+    }
+
+    /// Whether step `k` records a series row (every snapshot step too).
+    pub fn is_series(&self, k: u64) -> bool {
+        on_grid(k, self.series) || self.is_snapshot(k)
+    }
 }
 
-/// Receives progress reports (a progress bar, a log line, nothing).
-pub type Monitor<'a> = dyn FnMut(&Progress) + Send + 'a;
+/// Whether a run should go on, as the monitor sees it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Control {
+    /// Keep running.
+    Continue,
+    /// Stop now, leaving the run as a kill would (resumable from its last
+    /// snapshot).
+    Stop,
+}
+
+/// Receives progress reports (a progress bar, a log line, nothing) and may
+/// ask the run to stop.
+pub type Monitor<'a> = dyn FnMut(&Progress) -> Control + Send + 'a;
 
 /// Start a new run in `dir` (which must not hold one) and carry it to the
 /// end. `threads = 0` uses every core.
@@ -202,13 +234,14 @@ pub fn start(params: &Params, dir: &Path, threads: usize, monitor: &mut Monitor<
         }
         .write(dir)?;
         let (mut state, protocol) = prepare::prepare(params, |f| {
-            monitor(&Progress {
+            // the packing is not saved until it is done: a stop waits
+            let _ = monitor(&Progress {
                 phase: Phase::Preparing,
                 fraction: f,
                 strain: 0.0,
                 strain_total: params.shear.strain,
                 steps_per_second: 0.0,
-            })
+            });
         })?;
         state.sim_box.shear_rate = params.shear.rate;
         state.sim_box.offset = 0.0;
@@ -445,7 +478,7 @@ impl<D: Drive> Runner<D> {
         let mut last_report = (Instant::now(), first);
         while self.state.step < self.cadence.total {
             let next = self.state.step + 1;
-            let observe = next % self.cadence.series == 0 || next == self.cadence.total;
+            let observe = self.cadence.is_series(next);
             let s = self.stepper.step(&mut self.state, &self.model, &self.drive, observe);
             let row = observe.then(|| {
                 let t = Instant::now();
@@ -457,40 +490,48 @@ impl<D: Drive> Runner<D> {
             if let Some(r) = row {
                 self.pending.push(r);
             }
-            if next % self.cadence.snapshot == 0 || next == self.cadence.total {
+            if self.cadence.is_snapshot(next) {
                 self.snapshot()?;
             }
             if next % 64 == 0 {
                 let (t, s0) = last_report;
                 let dt = t.elapsed().as_secs_f64();
                 if dt > 0.2 {
-                    monitor(&Progress {
+                    let control = monitor(&Progress {
                         phase: Phase::Shearing,
                         fraction: next as f64 / self.cadence.total.max(1) as f64,
                         strain: self.state.strain(),
                         strain_total: self.params.shear.strain,
                         steps_per_second: (next - s0) as f64 / dt,
                     });
+                    if control == Control::Stop {
+                        return Ok(self.report(t0, first, timers_before, false));
+                    }
                     last_report = (Instant::now(), next);
                 }
             }
         }
         self.status(Phase::Finished, None).write(&self.dir)?;
-        monitor(&Progress {
+        let _ = monitor(&Progress {
             phase: Phase::Finished,
             fraction: 1.0,
             strain: self.state.strain(),
             strain_total: self.params.shear.strain,
             steps_per_second: 0.0,
         });
+        Ok(self.report(t0, first, timers_before, true))
+    }
+
+    fn report(&self, t0: Instant, first: u64, timers_before: Timers, finished: bool) -> RunReport {
         let mut timers = self.stepper.timers;
         timers.integrate -= timers_before.integrate;
         timers.broad_phase -= timers_before.broad_phase;
         timers.narrow_phase -= timers_before.narrow_phase;
         timers.observe -= timers_before.observe;
         let n = self.state.particles.len();
-        Ok(RunReport {
+        RunReport {
             dir: self.dir.clone(),
+            finished,
             n,
             steps: self.state.step - first,
             strain: self.state.strain(),
@@ -500,7 +541,7 @@ impl<D: Drive> Runner<D> {
             output: self.output,
             list_builds: self.stepper.list.builds() - self.builds_before,
             bytes_per_particle: bytes_per_particle(&self.state, &self.stepper),
-        })
+        }
     }
 }
 
@@ -509,4 +550,27 @@ pub fn bytes_per_particle(state: &State, stepper: &Stepper) -> f64 {
     let p = &state.particles;
     let state_bytes = p.id.capacity() * 4 + (p.radius.capacity() + p.mass.capacity() + p.inv_mass.capacity()) * 8 + (p.pos.capacity() + p.vel.capacity() + p.acc.capacity()) * 24;
     (state_bytes + stepper.bytes()) as f64 / p.len().max(1) as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn snapshots_fall_on_their_strains_and_at_the_end() {
+        let mut p = Params::default();
+        p.shear.rate = 0.2;
+        p.shear.strain = 1.0;
+        p.output.snapshot_every = 0.25;
+        let c = Cadence::of(&p);
+        let snaps: Vec<u64> = (1..=c.total).filter(|&k| c.is_snapshot(k)).collect();
+        assert_eq!(snaps.len(), 4, "{snaps:?} of {c:?}");
+        assert_eq!(*snaps.last().unwrap(), c.total);
+        let strain_per_step = p.shear.rate * p.derived().dt;
+        for (k, s) in snaps.iter().enumerate() {
+            // within half a step of the requested strain
+            assert!((*s as f64 * strain_per_step - 0.25 * (k + 1) as f64).abs() <= 0.5 * strain_per_step + 1e-12);
+        }
+        assert!(snaps.iter().all(|&k| c.is_series(k)));
+    }
 }

@@ -1,0 +1,301 @@
+//! Physics and file-level tests of the simulator: conservation laws,
+//! convergence order, determinism, resume, and the files a run leaves.
+
+use std::path::Path;
+
+use cg_sim::drive::{AffineDrive, BoundaryDrive, Drive};
+use cg_sim::integrate::Stepper;
+use cg_sim::observe::SeriesRow;
+use cg_sim::params::{AffineDashpot, DriveKind};
+use cg_sim::read::{read_contacts, read_snapshots, read_table};
+use cg_sim::rng::Rng;
+use cg_sim::run::{self, Control, Phase, Status};
+use cg_sim::{Params, State, prepare};
+use glam::DVec3;
+
+fn small(n: usize, phi: f64, rate: f64) -> Params {
+    let mut p = Params::default();
+    p.system.n = n;
+    p.system.phi = phi;
+    p.shear.rate = rate;
+    p.prepare.relax_time = 5.0;
+    p
+}
+
+fn continue_always(_: &run::Progress) -> Control {
+    Control::Continue
+}
+
+/// Total momentum minus what the Lees-Edwards crossings handed out is
+/// conserved, under both drives.
+#[test]
+fn momentum_is_conserved_in_shear() {
+    for kind in [DriveKind::Boundary, DriveKind::Affine] {
+        let mut p = small(400, 0.6, 0.5);
+        p.shear.drive = kind;
+        let (mut state, _) = prepare::prepare(&p, |_| {}).unwrap();
+        state.sim_box.shear_rate = p.shear.rate;
+        let model = p.contact_model();
+        let check = |state: &mut State, drive: &dyn Fn(&mut Stepper, &mut State)| {
+            let mut stepper = Stepper::new(state, p.numerics.skin);
+            let p0 = state.momentum();
+            let scale = |s: &State| s.particles.mass.iter().zip(&s.particles.vel).map(|(m, v)| m * v.length()).sum::<f64>();
+            let before = scale(state);
+            for _ in 0..3000 {
+                drive(&mut stepper, state);
+            }
+            // under the affine drive the stored velocities start at zero
+            let scale = before.max(scale(state));
+            let drift = state.momentum() - DVec3::new(state.crossing_momentum, 0.0, 0.0) - p0;
+            // Pair forces are exactly antisymmetric; what is left is the
+            // round-off of summing and of m * (F / m), about 1e-16 of the
+            // momentum scale per step, a random walk over 3000 steps: 1e-11
+            // is orders of magnitude above that and orders below any
+            // physical leak (a missing image force changes it by O(1)).
+            assert!(drift.length() < 1e-11 * scale, "{kind:?}: drift {drift} vs scale {scale}");
+            stepper.list.builds()
+        };
+        let builds = match kind {
+            DriveKind::Boundary => {
+                let d = BoundaryDrive;
+                for (v, x) in state.particles.vel.iter_mut().zip(&state.particles.pos) {
+                    *v = d.on_profile(&state.sim_box, x.y);
+                }
+                check(&mut state, &|st, s| {
+                    st.step(s, &model, &d, false);
+                })
+            }
+            DriveKind::Affine => {
+                let d = AffineDrive {
+                    dashpot: AffineDashpot::Full,
+                    damping: 0.0,
+                };
+                check(&mut state, &|st, s| {
+                    st.step(s, &model, &d, false);
+                })
+            }
+        };
+        assert!(builds > 1, "the run should have rebuilt its lists");
+        if kind == DriveKind::Boundary {
+            assert!(state.crossing_momentum != 0.0, "particles should have crossed the sheared boundary");
+        }
+    }
+}
+
+/// With e_n = 1 and no shear, energy is conserved with an error that falls
+/// as dt^2 (velocity Verlet is second order).
+#[test]
+fn elastic_energy_error_is_second_order() {
+    let mut errors = Vec::new();
+    let mut p = small(300, 0.45, 0.1);
+    p.contact.restitution = 1.0;
+    let (base, _) = prepare::prepare(&p, |_| {}).unwrap();
+    for spc in [20.0, 40.0, 80.0] {
+        p.numerics.steps_per_contact = spc;
+        let mut state = base.clone();
+        state.dt = p.derived().dt;
+        state.sim_box.shear_rate = 0.0;
+        let mut rng = Rng::new(4);
+        // thermal velocities of 0.05: collisions overlap by ~1 % of a radius
+        for v in &mut state.particles.vel {
+            *v = 0.05 * DVec3::new(rng.normal(), rng.normal(), rng.normal());
+        }
+        let model = p.contact_model();
+        let drive = BoundaryDrive;
+        let mut stepper = Stepper::new(&mut state, p.numerics.skin);
+        let energy = |state: &State, f: &cg_sim::narrow_phase::ForceSummary| {
+            let r = SeriesRow::measure(state, &drive, f);
+            r.kinetic_energy + r.elastic_energy
+        };
+        let f0 = stepper.start_forces(&mut state, &model, &drive);
+        let e0 = energy(&state, &f0);
+        let t_end = 20.0;
+        let steps = (t_end / state.dt).round() as u64;
+        let mut worst = 0.0f64;
+        let mut contacts = 0;
+        for _ in 0..steps {
+            let f = stepper.step(&mut state, &model, &drive, true);
+            contacts = contacts.max(f.contacts);
+            worst = worst.max((energy(&state, &f) - e0).abs() / e0);
+        }
+        assert!(contacts > 10, "the gas should collide");
+        errors.push(worst);
+    }
+    // Second order: halving dt divides the error by 4. The kink of the
+    // linear spring at first touch adds a little higher-order noise, so
+    // accept a ratio above 3 (first order would give 2).
+    for w in errors.windows(2) {
+        assert!(w[0] / w[1] > 3.0, "energy errors {errors:?}");
+    }
+    assert!(errors[1] < 1e-3, "energy errors {errors:?}");
+}
+
+fn run_to_end(p: &Params, dir: &Path, threads: usize) -> run::RunReport {
+    run::start(p, dir, threads, &mut continue_always).unwrap()
+}
+
+fn bytes_of(dir: &Path, table: &str) -> Vec<Vec<u8>> {
+    let mut parts: Vec<_> = std::fs::read_dir(dir.join(table)).unwrap().map(|e| e.unwrap().path()).collect();
+    parts.sort();
+    parts.iter().map(|p| std::fs::read(p).unwrap()).collect()
+}
+
+fn shear_params() -> Params {
+    let mut p = small(300, 0.6, 0.2);
+    p.shear.strain = 1.0;
+    p.output.snapshot_every = 0.25;
+    p
+}
+
+/// The same parameters and seed give the same files, whatever the thread
+/// count; a run stopped mid-way and resumed ends bit for bit the same.
+#[test]
+fn deterministic_across_threads_and_resume() {
+    let tmp = tempfile::tempdir().unwrap();
+    let p = shear_params();
+    let a = tmp.path().join("a");
+    let b = tmp.path().join("b");
+    let c = tmp.path().join("c");
+    let ra = run_to_end(&p, &a, 1);
+    assert!(ra.finished);
+    run_to_end(&p, &b, 2);
+    for table in ["run.parquet", "contacts.parquet", "series.parquet"] {
+        assert_eq!(bytes_of(&a, table), bytes_of(&b, table), "{table} differs between 1 and 2 threads");
+    }
+    // stop at the first progress report past a quarter of the strain
+    let stopped = run::start(&p, &c, 1, &mut |pr: &run::Progress| {
+        if pr.strain > 0.3 { Control::Stop } else { Control::Continue }
+    })
+    .unwrap();
+    if stopped.finished {
+        // the machine ran the whole thing between two reports; nothing to resume
+        return;
+    }
+    assert_eq!(Status::read(&c).unwrap().phase, Phase::Shearing);
+    let resumed = run::resume(&c, 2, &mut continue_always).unwrap();
+    assert!(resumed.finished);
+    for table in ["run.parquet", "contacts.parquet", "series.parquet"] {
+        assert_eq!(bytes_of(&a, table), bytes_of(&c, table), "{table} differs after resume");
+    }
+    assert_eq!(Status::read(&c).unwrap().phase, Phase::Finished);
+}
+
+/// The files hold the documented columns, one snapshot per part, and the
+/// resolved configuration; the series holds the stress it promises.
+#[test]
+fn files_follow_the_schema() {
+    let tmp = tempfile::tempdir().unwrap();
+    let p = shear_params();
+    let dir = tmp.path().join("r");
+    run_to_end(&p, &dir, 0);
+    let (snaps, table) = read_snapshots(&dir.join("run.parquet")).unwrap();
+    let strains: Vec<f64> = snaps.iter().map(|s| s.strain).collect();
+    assert_eq!(snaps.len(), 5, "snapshots at strain 0, 0.25, 0.5, 0.75, 1: {strains:?}");
+    assert_eq!(table.params().unwrap(), p);
+    assert!(table.metadata.contains_key("cg.protocol"));
+    let last = snaps.last().unwrap();
+    assert!((last.strain - 1.0).abs() < 0.01);
+    assert_eq!(last.id, (0..300).collect::<Vec<u32>>());
+    for s in &snaps {
+        assert!(s.pos.iter().all(|r| (0.0..s.sim_box.lx).contains(&r.x) && (0.0..s.sim_box.ly).contains(&r.y)));
+        // the recorded offset is the one the strain implies
+        assert!((s.sim_box.offset - s.sim_box.offset_after(s.time)).abs() < 1e-9);
+    }
+    let contacts = read_contacts(&dir.join("contacts.parquet")).unwrap();
+    assert!(contacts.iter().all(|c| c.i.iter().zip(&c.j).all(|(i, j)| i != j)));
+    // each contact's force is along its branch vector and repulsive-ish:
+    // f x b = 0 for central forces
+    for c in &contacts {
+        for (f, b) in c.force.iter().zip(&c.branch) {
+            assert!(f.cross(*b).length() <= 1e-9 * f.length() * b.length());
+        }
+    }
+    let series = read_table(&dir.join("series.parquet")).unwrap();
+    let (pr, sxx, syy, szz) = (series.f64s("p").unwrap(), series.f64s("sxx").unwrap(), series.f64s("syy").unwrap(), series.f64s("szz").unwrap());
+    for k in 0..pr.len() {
+        assert!((pr[k] - (sxx[k] + syy[k] + szz[k]) / 3.0).abs() <= 1e-12 * pr[k].abs().max(1.0));
+    }
+    let toml = std::fs::read_to_string(dir.join("run.toml")).unwrap();
+    assert_eq!(Params::from_toml(&toml).unwrap(), p);
+}
+
+/// Under positive shear the shear stress is positive (tau = -sigma_xy > 0)
+/// and the contact virial of the snapshot matches the series.
+#[test]
+fn shear_stress_sign_and_virial_consistency() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut p = shear_params();
+    p.shear.strain = 2.0;
+    let dir = tmp.path().join("r");
+    run_to_end(&p, &dir, 0);
+    let series = read_table(&dir.join("series.parquet")).unwrap();
+    let (strain, tau) = (series.f64s("strain").unwrap(), series.f64s("tau").unwrap());
+    let late: Vec<f64> = strain.iter().zip(&tau).filter(|(s, _)| **s > 1.0).map(|(_, t)| *t).collect();
+    let mean = late.iter().sum::<f64>() / late.len() as f64;
+    assert!(mean > 0.0, "mean tau {mean} should be positive under positive shear");
+    // the contact stress of the last snapshot, recomputed from the contact
+    // file, equals the series row of the same step to round-off
+    let contacts = read_contacts(&dir.join("contacts.parquet")).unwrap();
+    let (snaps, _) = read_snapshots(&dir.join("run.parquet")).unwrap();
+    let (c, s) = (contacts.last().unwrap(), snaps.last().unwrap());
+    assert_eq!(c.step, s.step);
+    let sxy: f64 = c.force.iter().zip(&c.branch).map(|(f, b)| f.x * b.y).sum::<f64>() / s.sim_box.volume();
+    let steps = series.i64s("step").unwrap();
+    let row = steps.iter().position(|&k| k == s.step).unwrap();
+    let sxy_series = series.f64s("sxy_con").unwrap()[row];
+    assert!((sxy - sxy_series).abs() <= 1e-9 * sxy.abs().max(1e-6), "{sxy} vs {sxy_series}");
+}
+
+/// A run refuses to overwrite an existing one, and a resume of a finished
+/// run has nothing left to do.
+#[test]
+fn existing_runs_are_not_overwritten() {
+    let tmp = tempfile::tempdir().unwrap();
+    let p = shear_params();
+    let dir = tmp.path().join("r");
+    run_to_end(&p, &dir, 0);
+    let before = bytes_of(&dir, "run.parquet");
+    let e = run::start(&p, &dir, 0, &mut continue_always).unwrap_err();
+    assert!(e.to_string().contains("already holds a run"), "{e}");
+    assert_eq!(before, bytes_of(&dir, "run.parquet"));
+    let r = run::resume(&dir, 0, &mut continue_always).unwrap();
+    assert_eq!(r.steps, 0);
+}
+
+/// Guards: an overlap beyond the limit stops the run with a message naming
+/// the parameter, and the files written before stay readable.
+#[test]
+fn overlap_guard_stops_with_a_clear_message() {
+    let tmp = tempfile::tempdir().unwrap();
+    // at shear rate 20 collisions at ~40 length/time overlap by several radii
+    let mut p = small(300, 0.62, 20.0);
+    p.shear.strain = 20.0;
+    p.output.snapshot_every = 1.0;
+    p.output.series_every = 0.5;
+    let dir = tmp.path().join("r");
+    let e = run::start(&p, &dir, 0, &mut continue_always).unwrap_err();
+    let msg = e.to_string();
+    assert!(msg.contains("numerics.max_overlap") && msg.contains("shear.rate"), "{msg}");
+    let status = Status::read(&dir).unwrap();
+    assert_eq!(status.phase, Phase::Failed);
+    read_snapshots(&dir.join("run.parquet")).unwrap();
+    read_table(&dir.join("series.parquet")).unwrap();
+}
+
+/// A corrupted checkpoint is refused with a message, not a panic.
+#[test]
+fn damaged_checkpoint_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let p = shear_params();
+    let dir = tmp.path().join("r");
+    run_to_end(&p, &dir, 0);
+    let ck = dir.join("checkpoint.bin");
+    let mut bytes = std::fs::read(&ck).unwrap();
+    let mid = bytes.len() / 2;
+    bytes[mid] ^= 0xff;
+    std::fs::write(&ck, &bytes).unwrap();
+    let e = run::resume(&dir, 0, &mut continue_always).unwrap_err();
+    assert!(e.to_string().contains("checksum"), "{e}");
+    std::fs::write(&ck, &bytes[..100]).unwrap();
+    assert!(run::resume(&dir, 0, &mut continue_always).is_err());
+}
