@@ -1,2 +1,33 @@
-//! cg
-fn main() {}
+//! `cg`: the command line of the toolkit. A thin layer: parse the flags,
+//! turn them into a validated configuration, call the library crates, report.
+//! One module per subcommand under `cmd/`.
+
+mod args;
+mod cmd;
+mod error;
+mod progress;
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+use crate::args::{Cli, Command};
+use crate::error::CliError;
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<(), CliError> {
+    match cli.command {
+        Command::Run(a) => cmd::run::run(a),
+        Command::Contact(a) => cmd::contact::run(a),
+    }
+}

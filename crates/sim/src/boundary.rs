@@ -189,7 +189,11 @@ mod tests {
     use crate::rng::Rng;
 
     fn random_point(rng: &mut Rng, b: &LeesEdwardsBox) -> DVec3 {
-        DVec3::new(rng.range(0.0, b.lx), rng.range(0.0, b.ly), rng.range(0.0, b.lz))
+        DVec3::new(
+            rng.range(0.0, b.lx),
+            rng.range(0.0, b.ly),
+            rng.range(0.0, b.lz),
+        )
     }
 
     fn sheared(offset: f64) -> LeesEdwardsBox {
@@ -250,7 +254,10 @@ mod tests {
                 // Whenever some image lies within half the smallest side, it
                 // is unique and the rule must find exactly it.
                 if best < (0.5 * b.min_side()).powi(2) {
-                    assert!((got - best).abs() <= 1e-12 * b.lx * b.lx, "offset {offset}: {got} vs {best}");
+                    assert!(
+                        (got - best).abs() <= 1e-12 * b.lx * b.lx,
+                        "offset {offset}: {got} vs {best}"
+                    );
                 }
             }
         }

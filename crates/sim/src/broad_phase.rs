@@ -138,7 +138,10 @@ impl NeighborList {
         if self.sort && n > 0 {
             state.particles.permute(&grid.members);
             // after the permutation the members of each cell are contiguous
-            grid.members.iter_mut().enumerate().for_each(|(k, m)| *m = k as u32);
+            grid.members
+                .iter_mut()
+                .enumerate()
+                .for_each(|(k, m)| *m = k as u32);
         }
         let p = &state.particles;
         let b = &state.sim_box;
@@ -195,7 +198,11 @@ impl Grid {
         if n.iter().any(|&k| k < 3) {
             n = [1, 1, 1];
         }
-        let width = [sides[0] / n[0] as f64, sides[1] / n[1] as f64, sides[2] / n[2] as f64];
+        let width = [
+            sides[0] / n[0] as f64,
+            sides[1] / n[1] as f64,
+            sides[2] / n[2] as f64,
+        ];
         let ncells = n[0] * n[1] * n[2];
         let cell_of: Vec<u32> = pos
             .iter()
@@ -230,7 +237,13 @@ impl Grid {
     /// `reach` of a point at `p`, each slot once. Along y the cells past the
     /// top and bottom are the sheared images: there the x range searched is
     /// shifted by the image's offset.
-    fn for_each_candidate(&self, b: &LeesEdwardsBox, p: DVec3, reach: f64, mut f: impl FnMut(usize)) {
+    fn for_each_candidate(
+        &self,
+        b: &LeesEdwardsBox,
+        p: DVec3,
+        reach: f64,
+        mut f: impl FnMut(usize),
+    ) {
         let [nx, ny, nz] = self.n;
         if nx == 1 {
             for &j in &self.members {
@@ -238,7 +251,8 @@ impl Grid {
             }
             return;
         }
-        let range = |v: f64, w: f64| ((v - reach) / w).floor() as i64..=((v + reach) / w).floor() as i64;
+        let range =
+            |v: f64, w: f64| ((v - reach) / w).floor() as i64..=((v + reach) / w).floor() as i64;
         let wrap = |k: i64, n: usize| k.rem_euclid(n as i64) as usize;
         for cz in range(p.z, self.width[2]) {
             let cz = wrap(cz, nz);
@@ -257,7 +271,10 @@ impl Grid {
                 for cx in range(xs, self.width[0]) {
                     let cx = wrap(cx, nx);
                     let cell = cx + nx * (cy + ny * cz);
-                    let (a, e) = (self.cell_start[cell] as usize, self.cell_start[cell + 1] as usize);
+                    let (a, e) = (
+                        self.cell_start[cell] as usize,
+                        self.cell_start[cell + 1] as usize,
+                    );
                     for &j in &self.members[a..e] {
                         f(j as usize);
                     }
@@ -278,7 +295,13 @@ mod tests {
         let mut rng = Rng::new(seed);
         let radius: Vec<f64> = (0..n).map(|_| rng.range(0.8, 1.2)).collect();
         let pos = (0..n)
-            .map(|_| DVec3::new(rng.range(0.0, side[0]), rng.range(0.0, side[1]), rng.range(0.0, side[2])))
+            .map(|_| {
+                DVec3::new(
+                    rng.range(0.0, side[0]),
+                    rng.range(0.0, side[1]),
+                    rng.range(0.0, side[2]),
+                )
+            })
             .collect();
         State {
             particles: Particles::new(radius, 1.0, pos),
@@ -353,7 +376,11 @@ mod tests {
                     let mut list = NeighborList::new(0.3);
                     list.build(&mut s);
                     let expect = brute_force_pairs(&s, 0.3);
-                    assert_eq!(listed_pairs(&s, &list), expect, "n {n} offset {offset} side {side:?}");
+                    assert_eq!(
+                        listed_pairs(&s, &list),
+                        expect,
+                        "n {n} offset {offset} side {side:?}"
+                    );
                 }
             }
         }
@@ -369,7 +396,10 @@ mod tests {
         la.build(&mut a);
         lb.build(&mut b);
         assert_eq!(listed_pairs(&a, &la), listed_pairs(&b, &lb));
-        assert_ne!(a.particles.id, b.particles.id, "the sorted build should have reordered");
+        assert_ne!(
+            a.particles.id, b.particles.id,
+            "the sorted build should have reordered"
+        );
         // sorting an already sorted state changes nothing
         let before = a.particles.clone();
         la.build(&mut a);

@@ -80,7 +80,12 @@ pub fn write(path: &Path, header: &Header, state: &State) -> Result<(), SimError
     }
     let sum = fnv1a(&buf);
     buf.extend_from_slice(&sum.to_le_bytes());
-    let tmp = path.with_file_name(format!(".{}.tmp", path.file_name().and_then(|s| s.to_str()).unwrap_or("checkpoint")));
+    let tmp = path.with_file_name(format!(
+        ".{}.tmp",
+        path.file_name()
+            .and_then(|s| s.to_str())
+            .unwrap_or("checkpoint")
+    ));
     let mut f = fs::File::create(&tmp).map_err(|e| SimError::io(&tmp, e))?;
     f.write_all(&buf).map_err(|e| SimError::io(&tmp, e))?;
     f.sync_all().map_err(|e| SimError::io(&tmp, e))?;
@@ -99,8 +104,11 @@ pub fn read(path: &Path) -> Result<(Header, State), SimError> {
         return Err(bad("checksum mismatch (truncated or damaged)"));
     }
     let hlen = u64::from_le_bytes(body[8..16].try_into().expect("8 bytes")) as usize;
-    let json = body.get(16..16 + hlen).ok_or_else(|| bad("header runs past the end"))?;
-    let header: Header = serde_json::from_slice(json).map_err(|e| bad(&format!("bad header: {e}")))?;
+    let json = body
+        .get(16..16 + hlen)
+        .ok_or_else(|| bad("header runs past the end"))?;
+    let header: Header =
+        serde_json::from_slice(json).map_err(|e| bad(&format!("bad header: {e}")))?;
     let n = header.n;
     let mut at = 16 + hlen;
     if body.len() != at + n * (4 + 12 * 8) {
@@ -111,7 +119,10 @@ pub fn read(path: &Path) -> Result<(Header, State), SimError> {
         at += len;
         s
     };
-    let id = take(4 * n).chunks_exact(4).map(|c| u32::from_le_bytes(c.try_into().expect("4"))).collect();
+    let id = take(4 * n)
+        .chunks_exact(4)
+        .map(|c| u32::from_le_bytes(c.try_into().expect("4")))
+        .collect();
     let mut floats = |count: usize| -> Vec<f64> {
         take(8 * count)
             .chunks_exact(8)
@@ -120,7 +131,11 @@ pub fn read(path: &Path) -> Result<(Header, State), SimError> {
     };
     let (radius, mass, inv_mass) = (floats(n), floats(n), floats(n));
     let vecs = |v: Vec<f64>| -> Vec<DVec3> { v.chunks_exact(3).map(DVec3::from_slice).collect() };
-    let (pos, vel, acc) = (vecs(floats(3 * n)), vecs(floats(3 * n)), vecs(floats(3 * n)));
+    let (pos, vel, acc) = (
+        vecs(floats(3 * n)),
+        vecs(floats(3 * n)),
+        vecs(floats(3 * n)),
+    );
     let state = State {
         particles: Particles {
             id,

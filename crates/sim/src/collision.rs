@@ -61,7 +61,10 @@ pub fn collide(params: &Params, r1: f64, r2: f64, speed: f64) -> Result<Collisio
     // start just apart, two steps before touching
     let gap = 2.0 * speed * dt;
     let c = 0.5 * side;
-    let pos = vec![DVec3::new(c - 0.5 * (reach + gap), c, c), DVec3::new(c + 0.5 * (reach + gap), c, c)];
+    let pos = vec![
+        DVec3::new(c - 0.5 * (reach + gap), c, c),
+        DVec3::new(c + 0.5 * (reach + gap), c, c),
+    ];
     let mut particles = Particles::new(vec![r1, r2], params.system.density, pos);
     let (m1, m2) = (particles.mass[0], particles.mass[1]);
     let m_red = m1 * m2 / (m1 + m2);
@@ -158,7 +161,10 @@ mod tests {
             // depends on where the ends fall within a step.
             let bound = 2.0 * c.e_n.ln().abs() / spc;
             assert!((c.e_n_measured - c.e_n).abs() < bound, "spc {spc}: {c:?}");
-            single.push(((c.e_n_measured - c.e_n).abs(), (c.t_c_measured - c.t_c).abs() / c.t_c));
+            single.push((
+                (c.e_n_measured - c.e_n).abs(),
+                (c.t_c_measured - c.t_c).abs() / c.t_c,
+            ));
         }
         // the contact time comes from interpolated sign changes of a smooth
         // overlap: second order, so halving dt cuts the error about 4x (3

@@ -174,7 +174,10 @@ mod tests {
         assert_eq!(bd.fluctuation(&b, y, vb), DVec3::ZERO);
         assert_eq!(ad.fluctuation(&b, y, va), DVec3::ZERO);
         // and the full affine dashpot sees the same velocity as the boundary
-        assert_eq!(ad.contact_velocity(&b, y, va), bd.contact_velocity(&b, y, vb));
+        assert_eq!(
+            ad.contact_velocity(&b, y, va),
+            bd.contact_velocity(&b, y, vb)
+        );
         assert_eq!(ad.dashpot_image_velocity(&b), bd.dashpot_image_velocity(&b));
     }
 

@@ -81,7 +81,12 @@ impl Stepper {
 
     /// Evaluate the accelerations of a state at rest in time (no predictor:
     /// the stored velocities are those of this instant), observing.
-    pub fn start_forces<C: ContactModel, D: Drive>(&mut self, state: &mut State, model: &C, drive: &D) -> ForceSummary {
+    pub fn start_forces<C: ContactModel, D: Drive>(
+        &mut self,
+        state: &mut State,
+        model: &C,
+        drive: &D,
+    ) -> ForceSummary {
         self.forces(state, model, drive, true, 0.0)
     }
 
@@ -94,7 +99,13 @@ impl Stepper {
 
     /// Advance `state` by one time step. With `observe`, the returned summary
     /// also holds the contact virial, elastic energy and contact count.
-    pub fn step<C: ContactModel, D: Drive>(&mut self, state: &mut State, model: &C, drive: &D, observe: bool) -> ForceSummary {
+    pub fn step<C: ContactModel, D: Drive>(
+        &mut self,
+        state: &mut State,
+        model: &C,
+        drive: &D,
+        observe: bool,
+    ) -> ForceSummary {
         let t0 = Instant::now();
         let dt = state.dt;
         state.step += 1;
@@ -105,7 +116,13 @@ impl Stepper {
         let disp = &mut self.list.disp;
         // half kick, drift, fold back into the box, and the non-affine
         // displacement for the rebuild criterion
-        let (max_disp2, kicked) = (p.pos.par_chunks_mut(CHUNK), p.vel.par_chunks_mut(CHUNK), p.acc.par_chunks(CHUNK), disp.par_chunks_mut(CHUNK), p.mass.par_chunks(CHUNK))
+        let (max_disp2, kicked) = (
+            p.pos.par_chunks_mut(CHUNK),
+            p.vel.par_chunks_mut(CHUNK),
+            p.acc.par_chunks(CHUNK),
+            disp.par_chunks_mut(CHUNK),
+            p.mass.par_chunks(CHUNK),
+        )
             .into_par_iter()
             .map(|(pos, vel, acc, disp, mass)| {
                 let mut max2 = 0.0f64;
@@ -139,11 +156,13 @@ impl Stepper {
 
         let t1 = Instant::now();
         let p = &mut state.particles;
-        (p.vel.par_chunks_mut(CHUNK), p.acc.par_chunks(CHUNK)).into_par_iter().for_each(|(vel, acc)| {
-            for (v, a) in vel.iter_mut().zip(acc) {
-                *v += 0.5 * dt * *a;
-            }
-        });
+        (p.vel.par_chunks_mut(CHUNK), p.acc.par_chunks(CHUNK))
+            .into_par_iter()
+            .for_each(|(vel, acc)| {
+                for (v, a) in vel.iter_mut().zip(acc) {
+                    *v += 0.5 * dt * *a;
+                }
+            });
         self.timers.integrate += t1.elapsed();
         summary
     }
@@ -151,14 +170,27 @@ impl Stepper {
     /// Evaluate the accelerations at the current positions, with the dashpot
     /// seeing the stored velocities advanced by `ahead * a` (the predictor;
     /// 0 at rest or on the first evaluation).
-    fn forces<C: ContactModel, D: Drive>(&mut self, state: &mut State, model: &C, drive: &D, observe: bool, ahead: f64) -> ForceSummary {
+    fn forces<C: ContactModel, D: Drive>(
+        &mut self,
+        state: &mut State,
+        model: &C,
+        drive: &D,
+        observe: bool,
+        ahead: f64,
+    ) -> ForceSummary {
         let t = Instant::now();
         let b = state.sim_box;
         let p = &mut state.particles;
         let n = p.len();
         self.contact_vel.resize(n, DVec3::ZERO);
         self.fluct.resize(n, DVec3::ZERO);
-        (self.contact_vel.par_chunks_mut(CHUNK), self.fluct.par_chunks_mut(CHUNK), p.vel.par_chunks(CHUNK), p.acc.par_chunks(CHUNK), p.pos.par_chunks(CHUNK))
+        (
+            self.contact_vel.par_chunks_mut(CHUNK),
+            self.fluct.par_chunks_mut(CHUNK),
+            p.vel.par_chunks(CHUNK),
+            p.acc.par_chunks(CHUNK),
+            p.pos.par_chunks(CHUNK),
+        )
             .into_par_iter()
             .for_each(|(cv, fl, vel, acc, pos)| {
                 for k in 0..cv.len() {
@@ -173,8 +205,17 @@ impl Stepper {
             pos: &p.pos,
             vel: &self.contact_vel,
             image_velocity: drive.dashpot_image_velocity(&b),
+            inv_mass: &p.inv_mass,
         };
-        let summary = narrow_phase::accelerations(model, &input, &self.list, &p.inv_mass, drive.drag(), &self.fluct, &mut p.acc, observe);
+        let summary = narrow_phase::accelerations(
+            model,
+            &input,
+            &self.list,
+            drive.drag(),
+            &self.fluct,
+            &mut p.acc,
+            observe,
+        );
         self.last = summary;
         self.timers.narrow_phase += t.elapsed();
         summary
@@ -182,13 +223,19 @@ impl Stepper {
 
     /// Every touching pair of the last force evaluation, once, with the force
     /// it exerted in that evaluation.
-    pub fn contacts<C: ContactModel, D: Drive>(&self, state: &State, model: &C, drive: &D) -> Vec<(usize, usize, narrow_phase::PairContact)> {
+    pub fn contacts<C: ContactModel, D: Drive>(
+        &self,
+        state: &State,
+        model: &C,
+        drive: &D,
+    ) -> Vec<(usize, usize, narrow_phase::PairContact)> {
         let input = PairInputs {
             sim_box: &state.sim_box,
             radius: &state.particles.radius,
             pos: &state.particles.pos,
             vel: &self.contact_vel,
             image_velocity: drive.dashpot_image_velocity(&state.sim_box),
+            inv_mass: &state.particles.inv_mass,
         };
         narrow_phase::contacts(model, &input, &self.list)
     }
@@ -224,10 +271,14 @@ mod tests {
 
     #[test]
     fn a_particle_crossing_the_top_reappears_shifted_and_slowed() {
-        let model = LinearSpringDashpot { stiffness: 1.0, damping: 0.0 };
+        let model = LinearSpringDashpot {
+            stiffness: 1.0,
+            damping: 0.0,
+        };
         let mut state = lone_particle(0.8);
         // moving up and with the local profile
-        state.particles.vel[0] = DVec3::new(BoundaryDrive.on_profile(&state.sim_box, 11.95).x, 10.0, 0.0);
+        state.particles.vel[0] =
+            DVec3::new(BoundaryDrive.on_profile(&state.sim_box, 11.95).x, 10.0, 0.0);
         let vx_before = state.particles.vel[0].x;
         let mut stepper = Stepper::new(&mut state, 0.2);
         stepper.step(&mut state, &model, &BoundaryDrive, false);
@@ -246,7 +297,10 @@ mod tests {
 
     #[test]
     fn under_the_affine_drive_the_fluctuation_crosses_unchanged() {
-        let model = LinearSpringDashpot { stiffness: 1.0, damping: 0.0 };
+        let model = LinearSpringDashpot {
+            stiffness: 1.0,
+            damping: 0.0,
+        };
         let drive = AffineDrive {
             dashpot: AffineDashpot::Full,
             damping: 0.0,

@@ -58,6 +58,8 @@ pub struct PairInputs<'a> {
     pub vel: &'a [DVec3],
     /// x velocity of the image one box up, as the dashpot sees it.
     pub image_velocity: f64,
+    /// 1 / mass.
+    pub inv_mass: &'a [f64],
 }
 
 impl PairInputs<'_> {
@@ -72,7 +74,9 @@ impl PairInputs<'_> {
         }
         let r = r2.sqrt();
         let normal = im.d / r;
-        let dv = self.vel[i] - self.vel[j] - DVec3::new(f64::from(im.shift) * self.image_velocity, 0.0, 0.0);
+        let dv = self.vel[i]
+            - self.vel[j]
+            - DVec3::new(f64::from(im.shift) * self.image_velocity, 0.0, 0.0);
         let overlap = reach - r;
         let fn_ = model.normal_force(overlap, dv.dot(normal));
         Some(PairContact {
@@ -90,7 +94,6 @@ pub fn accelerations<C: ContactModel>(
     model: &C,
     input: &PairInputs<'_>,
     list: &NeighborList,
-    inv_mass: &[f64],
     drag: f64,
     fluct: &[DVec3],
     acc: &mut [DVec3],
@@ -122,7 +125,7 @@ pub fn accelerations<C: ContactModel>(
                         }
                     }
                 }
-                *a = f * inv_mass[i] - drag * fluct[i];
+                *a = f * input.inv_mass[i] - drag * fluct[i];
             }
             s
         })
@@ -142,7 +145,11 @@ pub fn accelerations<C: ContactModel>(
 }
 
 /// Every touching pair once (`i < j` by slot), for a contact snapshot.
-pub fn contacts<C: ContactModel>(model: &C, input: &PairInputs<'_>, list: &NeighborList) -> Vec<(usize, usize, PairContact)> {
+pub fn contacts<C: ContactModel>(
+    model: &C,
+    input: &PairInputs<'_>,
+    list: &NeighborList,
+) -> Vec<(usize, usize, PairContact)> {
     let n = input.pos.len();
     (0..n)
         .into_par_iter()
@@ -151,7 +158,11 @@ pub fn contacts<C: ContactModel>(model: &C, input: &PairInputs<'_>, list: &Neigh
             list.neighbors(i)
                 .iter()
                 .filter(move |&&j| (j as usize) > i)
-                .filter_map(move |&j| input.contact(model, i, j as usize).map(|pc| (i, j as usize, pc)))
+                .filter_map(move |&j| {
+                    input
+                        .contact(model, i, j as usize)
+                        .map(|pc| (i, j as usize, pc))
+                })
         })
         .collect()
 }

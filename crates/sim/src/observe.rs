@@ -66,7 +66,11 @@ impl SeriesRow {
     pub fn measure<D: Drive>(state: &State, drive: &D, forces: &ForceSummary) -> Self {
         let p = &state.particles;
         let b = state.sim_box;
-        let (kin, mass): (Sym, f64) = (p.pos.par_chunks(CHUNK), p.vel.par_chunks(CHUNK), p.mass.par_chunks(CHUNK))
+        let (kin, mass): (Sym, f64) = (
+            p.pos.par_chunks(CHUNK),
+            p.vel.par_chunks(CHUNK),
+            p.mass.par_chunks(CHUNK),
+        )
             .into_par_iter()
             .map(|(pos, vel, mass)| {
                 let mut k = [0.0; 6];
@@ -86,7 +90,9 @@ impl SeriesRow {
             })
             .collect::<Vec<_>>()
             .into_iter()
-            .fold(([0.0; 6], 0.0), |(a, m), (k, mk)| (std::array::from_fn(|j| a[j] + k[j]), m + mk));
+            .fold(([0.0; 6], 0.0), |(a, m), (k, mk)| {
+                (std::array::from_fn(|j| a[j] + k[j]), m + mk)
+            });
         let v = b.volume();
         let n = p.len().max(1) as f64;
         let twice_ke = kin[0] + kin[1] + kin[2];
@@ -96,7 +102,11 @@ impl SeriesRow {
             strain: state.strain(),
             kinetic: kin.map(|x| x / v),
             contact: forces.virial.map(|x| x / v),
-            temperature: if mass > 0.0 { twice_ke / (3.0 * mass) } else { 0.0 },
+            temperature: if mass > 0.0 {
+                twice_ke / (3.0 * mass)
+            } else {
+                0.0
+            },
             coordination: 2.0 * forces.contacts as f64 / n,
             kinetic_energy: 0.5 * twice_ke,
             elastic_energy: forces.elastic_energy,

@@ -26,7 +26,10 @@ pub fn part_name(index: u64) -> String {
 
 /// The index of a part file name, if it is one.
 pub fn part_index(name: &str) -> Option<u64> {
-    name.strip_prefix("part-")?.strip_suffix(".parquet")?.parse().ok()
+    name.strip_prefix("part-")?
+        .strip_suffix(".parquet")?
+        .parse()
+        .ok()
 }
 
 /// Writes the parts of one table.
@@ -39,12 +42,18 @@ pub struct PartWriter {
 impl PartWriter {
     /// A writer into folder `dir` (created if missing), stamping every part
     /// with the key-value `metadata`.
-    pub fn create(dir: impl Into<PathBuf>, metadata: Vec<(String, String)>) -> Result<Self, SimError> {
+    pub fn create(
+        dir: impl Into<PathBuf>,
+        metadata: Vec<(String, String)>,
+    ) -> Result<Self, SimError> {
         let dir = dir.into();
         fs::create_dir_all(&dir).map_err(|e| SimError::io(&dir, e))?;
         Ok(Self {
             dir,
-            metadata: metadata.into_iter().map(|(k, v)| KeyValue::new(k, v)).collect(),
+            metadata: metadata
+                .into_iter()
+                .map(|(k, v)| KeyValue::new(k, v))
+                .collect(),
         })
     }
 
@@ -59,14 +68,21 @@ impl PartWriter {
         let tmp = self.dir.join(format!(".{name}.tmp"));
         let dest = self.dir.join(&name);
         let props = WriterProperties::builder()
-            .set_compression(Compression::ZSTD(ZstdLevel::try_new(1).expect("level 1 is valid")))
+            .set_compression(Compression::ZSTD(
+                ZstdLevel::try_new(1).expect("level 1 is valid"),
+            ))
             .set_max_row_group_row_count(None)
             .set_key_value_metadata(Some(self.metadata.clone()))
             .build();
         let file = File::create(&tmp).map_err(|e| SimError::io(&tmp, e))?;
-        let mut writer = ArrowWriter::try_new(file, batch.schema(), Some(props)).map_err(|e| SimError::parquet(&tmp, e))?;
-        writer.write(batch).map_err(|e| SimError::parquet(&tmp, e))?;
-        let file = writer.into_inner().map_err(|e| SimError::parquet(&tmp, e))?;
+        let mut writer = ArrowWriter::try_new(file, batch.schema(), Some(props))
+            .map_err(|e| SimError::parquet(&tmp, e))?;
+        writer
+            .write(batch)
+            .map_err(|e| SimError::parquet(&tmp, e))?;
+        let file = writer
+            .into_inner()
+            .map_err(|e| SimError::parquet(&tmp, e))?;
         file.sync_all().map_err(|e| SimError::io(&tmp, e))?;
         fs::rename(&tmp, &dest).map_err(|e| SimError::io(&dest, e))?;
         Ok(())
@@ -98,7 +114,10 @@ pub fn parts(path: &Path) -> Result<Vec<PathBuf>, SimError> {
         return Ok(vec![path.to_path_buf()]);
     }
     if !path.is_dir() {
-        return Err(SimError::io(path, std::io::Error::new(std::io::ErrorKind::NotFound, "no such file or folder")));
+        return Err(SimError::io(
+            path,
+            std::io::Error::new(std::io::ErrorKind::NotFound, "no such file or folder"),
+        ));
     }
     let mut found: Vec<(u64, PathBuf)> = Vec::new();
     let mut others: Vec<PathBuf> = Vec::new();

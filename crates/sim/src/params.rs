@@ -303,8 +303,12 @@ impl Params {
         let mass = |r: f64| s.density * 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
         let min_mass = mass(r_min);
         let k = self.contact.stiffness;
-        let damping = LinearSpringDashpot::damping_for_restitution(k, self.contact.restitution, min_mass);
-        let model = LinearSpringDashpot { stiffness: k, damping };
+        let damping =
+            LinearSpringDashpot::damping_for_restitution(k, self.contact.restitution, min_mass);
+        let model = LinearSpringDashpot {
+            stiffness: k,
+            damping,
+        };
         let contact_time = model.contact_time(0.5 * min_mass);
         Derived {
             r_min,
@@ -324,7 +328,11 @@ impl Params {
             return Err(bad("system.n", s.n, "must be at least 1 (set it with --n)"));
         }
         if s.n > u32::MAX as usize {
-            return Err(bad("system.n", s.n, "particle ids are 32-bit; use fewer particles"));
+            return Err(bad(
+                "system.n",
+                s.n,
+                "particle ids are 32-bit; use fewer particles",
+            ));
         }
         positive("system.mean_diameter", s.mean_diameter)?;
         positive("system.density", s.density)?;
@@ -366,7 +374,11 @@ impl Params {
         }
         positive("numerics.skin", n.skin)?;
         if !(n.max_overlap > 0.0 && n.max_overlap.is_finite()) {
-            return Err(bad("numerics.max_overlap", n.max_overlap, "must be a positive fraction of the smallest radius"));
+            return Err(bad(
+                "numerics.max_overlap",
+                n.max_overlap,
+                "must be a positive fraction of the smallest radius",
+            ));
         }
         let p = &self.prepare;
         if !(p.insert_phi > 0.0 && p.insert_phi <= 0.35) {
@@ -415,7 +427,11 @@ impl Params {
         let d = self.derived();
         // <r^3> for r uniform in [a, b] is (b^4 - a^4) / (4 (b - a)).
         let (a, b) = (d.r_min, d.r_max);
-        let r3 = if b > a { (b.powi(4) - a.powi(4)) / (4.0 * (b - a)) } else { a.powi(3) };
+        let r3 = if b > a {
+            (b.powi(4) - a.powi(4)) / (4.0 * (b - a))
+        } else {
+            a.powi(3)
+        };
         let volume = self.system.n as f64 * 4.0 / 3.0 * std::f64::consts::PI * r3;
         (volume / self.system.phi).cbrt()
     }
@@ -462,8 +478,16 @@ mod tests {
         // Table 1 quotes gamma_n = 2159 and t_c = 0.49 to the digits shown;
         // the formula gives 2157.6 (the paper rounds m_s), so 0.1 % is the
         // precision of the table, not of our arithmetic.
-        assert!((d.damping / 2159.0 - 1.0).abs() < 1e-3, "gamma {}", d.damping);
-        assert!((d.contact_time - 0.49).abs() < 0.005, "t_c {}", d.contact_time);
+        assert!(
+            (d.damping / 2159.0 - 1.0).abs() < 1e-3,
+            "gamma {}",
+            d.damping
+        );
+        assert!(
+            (d.contact_time - 0.49).abs() < 0.005,
+            "t_c {}",
+            d.contact_time
+        );
         assert!((d.r_min - 2.0 / 2.4).abs() < 1e-12);
         assert!((d.r_max - 2.8 / 2.4).abs() < 1e-12);
         // m_s = m_p / ((1 + w)/2)^3 as the paper writes it
@@ -483,6 +507,12 @@ mod tests {
     }
 
     #[test]
+    fn the_shipped_paper_config_is_the_default() {
+        let text = include_str!("../../../data/paper.toml");
+        assert_eq!(Params::from_toml(text).unwrap(), Params::default());
+    }
+
+    #[test]
     fn unknown_keys_are_refused() {
         let e = Params::from_toml("[system]\nphii = 0.55\n").unwrap_err();
         assert!(e.to_string().contains("phii"), "{e}");
@@ -492,17 +522,27 @@ mod tests {
 
     #[test]
     fn impossible_values_name_the_key() {
-        let cases: Vec<(&str, Box<dyn Fn(&mut Params)>)> = vec![
+        type Edit = Box<dyn Fn(&mut Params)>;
+        let cases: Vec<(&str, Edit)> = vec![
             ("system.phi", Box::new(|p| p.system.phi = 0.9)),
             ("system.phi", Box::new(|p| p.system.phi = f64::NAN)),
             ("system.phi", Box::new(|p| p.system.phi = 0.0)),
             ("shear.rate", Box::new(|p| p.shear.rate = f64::NAN)),
             ("shear.rate", Box::new(|p| p.shear.rate = -1.0)),
-            ("numerics.steps_per_contact", Box::new(|p| p.numerics.steps_per_contact = 2.0)),
-            ("contact.restitution", Box::new(|p| p.contact.restitution = 1.5)),
+            (
+                "numerics.steps_per_contact",
+                Box::new(|p| p.numerics.steps_per_contact = 2.0),
+            ),
+            (
+                "contact.restitution",
+                Box::new(|p| p.contact.restitution = 1.5),
+            ),
             ("system.n", Box::new(|p| p.system.n = 0)),
             ("system.n", Box::new(|p| p.system.n = 20)),
-            ("output.series_every", Box::new(|p| p.output.series_every = 1.0)),
+            (
+                "output.series_every",
+                Box::new(|p| p.output.series_every = 1.0),
+            ),
         ];
         for (key, f) in cases {
             let mut p = Params::default();

@@ -52,7 +52,11 @@ impl Fire {
             fmax2 = fmax2.max(f.length_squared());
         }
         if power > 0.0 {
-            let scale = if f2 > 0.0 { self.alpha * (v2 / f2).sqrt() } else { 0.0 };
+            let scale = if f2 > 0.0 {
+                self.alpha * (v2 / f2).sqrt()
+            } else {
+                0.0
+            };
             for k in 0..p.len() {
                 p.vel[k] = (1.0 - self.alpha) * p.vel[k] + scale * p.mass[k] * p.acc[k];
             }
@@ -100,17 +104,25 @@ pub struct Protocol {
 /// Draw the radii: uniform in `[r_min, r_max]`.
 pub fn radii(params: &Params, rng: &mut Rng) -> Vec<f64> {
     let d = params.derived();
-    (0..params.system.n).map(|_| rng.range(d.r_min, d.r_max)).collect()
+    (0..params.system.n)
+        .map(|_| rng.range(d.r_min, d.r_max))
+        .collect()
 }
 
 /// Make the packing the parameters ask for, at rest, ready to shear. Calls
 /// `progress(fraction_done)` now and then.
-pub fn prepare(params: &Params, mut progress: impl FnMut(f64)) -> Result<(State, Protocol), SimError> {
+pub fn prepare(
+    params: &Params,
+    mut progress: impl FnMut(f64),
+) -> Result<(State, Protocol), SimError> {
     params.validate()?;
     let d = params.derived();
     let mut rng = Rng::new(params.system.seed);
     let radius = radii(params, &mut rng);
-    let volume: f64 = radius.iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r).sum();
+    let volume: f64 = radius
+        .iter()
+        .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r)
+        .sum();
     let side = (volume / params.system.phi).cbrt();
     let insert_phi = params.prepare.insert_phi.min(params.system.phi);
     let insert_side = (volume / insert_phi).cbrt();
@@ -140,7 +152,11 @@ pub fn prepare(params: &Params, mut progress: impl FnMut(f64)) -> Result<(State,
     let limit = params.numerics.max_overlap * d.r_min;
     let mut current = insert_side;
     for k in 0..compress_steps {
-        let next = if k + 1 == compress_steps { side } else { current * factor };
+        let next = if k + 1 == compress_steps {
+            side
+        } else {
+            current * factor
+        };
         let f = next / current;
         current = next;
         for p in &mut state.particles.pos {
@@ -246,7 +262,11 @@ fn insert(radius: &[f64], side: f64, rng: &mut Rng) -> Result<Vec<DVec3>, SimErr
     for (count, &i) in order.iter().enumerate() {
         let mut ok = false;
         for _ in 0..MAX_ATTEMPTS {
-            let p = DVec3::new(rng.range(0.0, side), rng.range(0.0, side), rng.range(0.0, side));
+            let p = DVec3::new(
+                rng.range(0.0, side),
+                rng.range(0.0, side),
+                rng.range(0.0, side),
+            );
             let (cx, cy, cz) = cell(p);
             let mut free = true;
             'search: for dz in [nc - 1, 0, 1] {
@@ -274,7 +294,11 @@ fn insert(radius: &[f64], side: f64, rng: &mut Rng) -> Result<Vec<DVec3>, SimErr
         if !ok {
             return Err(SimError::Preparation(format!(
                 "random insertion placed only {count} of {n} spheres at phi = {:.3}: lower prepare.insert_phi",
-                radius.iter().map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3)).sum::<f64>() / side.powi(3)
+                radius
+                    .iter()
+                    .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+                    .sum::<f64>()
+                    / side.powi(3)
             )));
         }
     }

@@ -33,7 +33,10 @@ impl RunPaths {
     /// (`DIR/run.parquet` is what users usually pass).
     pub fn resolve(path: &Path) -> Result<Self, SimError> {
         if !path.exists() {
-            return Err(SimError::io(path, std::io::Error::new(std::io::ErrorKind::NotFound, "no such run file or folder")));
+            return Err(SimError::io(
+                path,
+                std::io::Error::new(std::io::ErrorKind::NotFound, "no such run file or folder"),
+            ));
         }
         let is_run_dir = path.join("run.parquet").exists() || path.join("series.parquet").exists();
         let (dir, particles) = if is_run_dir {
@@ -43,8 +46,14 @@ impl RunPaths {
                 Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
                 _ => PathBuf::from("."),
             };
-            let is_other_table = path.file_name().is_some_and(|n| n == "contacts.parquet" || n == "series.parquet");
-            let particles = if is_other_table { dir.join("run.parquet") } else { path.to_path_buf() };
+            let is_other_table = path
+                .file_name()
+                .is_some_and(|n| n == "contacts.parquet" || n == "series.parquet");
+            let particles = if is_other_table {
+                dir.join("run.parquet")
+            } else {
+                path.to_path_buf()
+            };
             (dir, particles)
         };
         Ok(Self {
@@ -75,7 +84,12 @@ pub fn read_table(path: &Path) -> Result<Table, SimError> {
     for (k, part) in parts(path)?.iter().enumerate() {
         let file = File::open(part).map_err(|e| SimError::io(part, e))?;
         let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| {
-            SimError::format(part, format!("not a readable Parquet file ({e}); is it truncated or from another program?"))
+            SimError::format(
+                part,
+                format!(
+                    "not a readable Parquet file ({e}); is it truncated or from another program?"
+                ),
+            )
         })?;
         if k == 0
             && let Some(kv) = builder.metadata().file_metadata().key_value_metadata()
@@ -86,7 +100,10 @@ pub fn read_table(path: &Path) -> Result<Table, SimError> {
                 }
             }
         }
-        let reader = builder.with_batch_size(1 << 16).build().map_err(|e| SimError::parquet(part, e))?;
+        let reader = builder
+            .with_batch_size(1 << 16)
+            .build()
+            .map_err(|e| SimError::parquet(part, e))?;
         for batch in reader {
             batches.push(batch.map_err(|e| SimError::format(part, format!("corrupt data: {e}")))?);
         }
@@ -106,16 +123,32 @@ impl Table {
 
     /// The run's parameters, if the file carries them.
     pub fn params(&self) -> Option<Params> {
-        self.metadata.get("cg.config").and_then(|s| Params::from_json(s).ok())
+        self.metadata
+            .get("cg.config")
+            .and_then(|s| Params::from_json(s).ok())
     }
 
-    fn column<'a, T: Array + 'static>(&'a self, batch: &'a RecordBatch, name: &str, kind: &str) -> Result<&'a T, SimError> {
-        let col = batch
-            .column_by_name(name)
-            .ok_or_else(|| SimError::format(&self.path, format!("missing column '{name}' (is this a cg run table of the right kind?)")))?;
-        col.as_any()
-            .downcast_ref::<T>()
-            .ok_or_else(|| SimError::format(&self.path, format!("column '{name}' has type {}, expected {kind}", col.data_type())))
+    fn column<'a, T: Array + 'static>(
+        &'a self,
+        batch: &'a RecordBatch,
+        name: &str,
+        kind: &str,
+    ) -> Result<&'a T, SimError> {
+        let col = batch.column_by_name(name).ok_or_else(|| {
+            SimError::format(
+                &self.path,
+                format!("missing column '{name}' (is this a cg run table of the right kind?)"),
+            )
+        })?;
+        col.as_any().downcast_ref::<T>().ok_or_else(|| {
+            SimError::format(
+                &self.path,
+                format!(
+                    "column '{name}' has type {}, expected {kind}",
+                    col.data_type()
+                ),
+            )
+        })
     }
 
     /// A float column, all batches concatenated. Nulls and NaN are errors.
@@ -124,12 +157,18 @@ impl Table {
         for b in &self.batches {
             let c: &Float64Array = self.column(b, name, "Float64")?;
             if c.null_count() > 0 {
-                return Err(SimError::format(&self.path, format!("column '{name}' has missing values")));
+                return Err(SimError::format(
+                    &self.path,
+                    format!("column '{name}' has missing values"),
+                ));
             }
             out.extend_from_slice(c.values());
         }
         if let Some(k) = out.iter().position(|v| !v.is_finite()) {
-            return Err(SimError::format(&self.path, format!("column '{name}' holds a non-finite value at row {k}")));
+            return Err(SimError::format(
+                &self.path,
+                format!("column '{name}' holds a non-finite value at row {k}"),
+            ));
         }
         Ok(out)
     }
@@ -200,13 +239,21 @@ pub fn read_snapshots(path: &Path) -> Result<(Vec<Snapshot>, Table), SimError> {
     let radius = t.f64s("radius")?;
     let (x, y, z) = (t.f64s("x")?, t.f64s("y")?, t.f64s("z")?);
     let (vx, vy, vz) = (t.f64s("vx")?, t.f64s("vy")?, t.f64s("vz")?);
-    let (bx, by, bz, off) = (t.f64s("box_x")?, t.f64s("box_y")?, t.f64s("box_z")?, t.f64s("le_offset")?);
+    let (bx, by, bz, off) = (
+        t.f64s("box_x")?,
+        t.f64s("box_y")?,
+        t.f64s("box_z")?,
+        t.f64s("le_offset")?,
+    );
     // older or foreign files may lack the rate column; the config knows it
     let rate = match t.f64s("shear_rate") {
         Ok(r) => r,
         Err(_) => {
             let p = t.params().ok_or_else(|| {
-                SimError::format(path, "no 'shear_rate' column and no cg.config metadata: the shear rate is unknown")
+                SimError::format(
+                    path,
+                    "no 'shear_rate' column and no cg.config metadata: the shear rate is unknown",
+                )
             })?;
             vec![p.shear.rate; step.len()]
         }
@@ -222,7 +269,10 @@ pub fn read_snapshots(path: &Path) -> Result<(Vec<Snapshot>, Table), SimError> {
             shear_rate: rate[k],
         };
         if !(sim_box.lx > 0.0 && sim_box.ly > 0.0 && sim_box.lz > 0.0) {
-            return Err(SimError::format(path, format!("snapshot at step {s} has a non-positive box side")));
+            return Err(SimError::format(
+                path,
+                format!("snapshot at step {s} has a non-positive box side"),
+            ));
         }
         let snap = Snapshot {
             step: s,

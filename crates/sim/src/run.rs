@@ -108,7 +108,12 @@ impl Status {
     }
 
     fn write(&self, dir: &Path) -> Result<(), SimError> {
-        write_atomic(&dir.join(files::STATUS), serde_json::to_string_pretty(self).expect("serialises").as_bytes())
+        write_atomic(
+            &dir.join(files::STATUS),
+            serde_json::to_string_pretty(self)
+                .expect("serialises")
+                .as_bytes(),
+        )
     }
 }
 
@@ -148,7 +153,10 @@ impl RunReport {
 }
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SimError> {
-    let tmp = path.with_file_name(format!(".{}.tmp", path.file_name().and_then(|s| s.to_str()).unwrap_or("file")));
+    let tmp = path.with_file_name(format!(
+        ".{}.tmp",
+        path.file_name().and_then(|s| s.to_str()).unwrap_or("file")
+    ));
     fs::write(&tmp, bytes).map_err(|e| SimError::io(&tmp, e))?;
     fs::rename(&tmp, path).map_err(|e| SimError::io(path, e))
 }
@@ -187,7 +195,9 @@ impl Cadence {
     /// the last step, skipping a grid point within half an interval of the
     /// last.
     pub fn is_snapshot(&self, k: u64) -> bool {
-        k == self.total || (on_grid(k, self.snapshot) && (self.total.saturating_sub(k) as f64) >= 0.5 * self.snapshot)
+        k == self.total
+            || (on_grid(k, self.snapshot)
+                && (self.total.saturating_sub(k) as f64) >= 0.5 * self.snapshot)
     }
 
     /// Whether step `k` records a series row (every snapshot step too).
@@ -212,12 +222,19 @@ pub type Monitor<'a> = dyn FnMut(&Progress) -> Control + Send + 'a;
 
 /// Start a new run in `dir` (which must not hold one) and carry it to the
 /// end. `threads = 0` uses every core.
-pub fn start(params: &Params, dir: &Path, threads: usize, monitor: &mut Monitor<'_>) -> Result<RunReport, SimError> {
+pub fn start(
+    params: &Params,
+    dir: &Path,
+    threads: usize,
+    monitor: &mut Monitor<'_>,
+) -> Result<RunReport, SimError> {
     params.validate()?;
     if dir.join(files::CONFIG).exists() || dir.join(files::CHECKPOINT).exists() {
         return Err(SimError::Output {
             path: dir.to_path_buf(),
-            message: "already holds a run: resume it with `cg run --resume DIR`, or choose another --out".into(),
+            message:
+                "already holds a run: resume it with `cg run --resume DIR`, or choose another --out"
+                    .into(),
         });
     }
     fs::create_dir_all(dir).map_err(|e| SimError::io(dir, e))?;
@@ -255,19 +272,39 @@ pub fn start(params: &Params, dir: &Path, threads: usize, monitor: &mut Monitor<
     })
 }
 
-fn fresh<D: Drive>(params: &Params, protocol: Protocol, dir: &Path, drive: D, mut state: State, monitor: &mut Monitor<'_>) -> Result<RunReport, SimError> {
+fn fresh<D: Drive>(
+    params: &Params,
+    protocol: Protocol,
+    dir: &Path,
+    drive: D,
+    mut state: State,
+    monitor: &mut Monitor<'_>,
+) -> Result<RunReport, SimError> {
     let b = state.sim_box;
     for (v, p) in state.particles.vel.iter_mut().zip(&state.particles.pos) {
         *v = drive.on_profile(&b, p.y);
     }
-    let mut runner = Runner::new(params.clone(), protocol, dir, drive, params.contact_model(), state, 0, 0)?;
+    let mut runner = Runner::new(
+        params.clone(),
+        protocol,
+        dir,
+        drive,
+        params.contact_model(),
+        state,
+        0,
+        0,
+    )?;
     runner.start_forces();
     runner.snapshot()?;
     runner.shear(monitor)
 }
 
 /// Continue the run in `dir` from its checkpoint to the end.
-pub fn resume(dir: &Path, threads: usize, monitor: &mut Monitor<'_>) -> Result<RunReport, SimError> {
+pub fn resume(
+    dir: &Path,
+    threads: usize,
+    monitor: &mut Monitor<'_>,
+) -> Result<RunReport, SimError> {
     let path = dir.join(files::CHECKPOINT);
     if !path.exists() {
         return Err(SimError::Output {
@@ -285,16 +322,34 @@ pub fn resume(dir: &Path, threads: usize, monitor: &mut Monitor<'_>) -> Result<R
     })
 }
 
-fn resumed<D: Drive>(header: Header, dir: &Path, drive: D, state: State, monitor: &mut Monitor<'_>) -> Result<RunReport, SimError> {
+fn resumed<D: Drive>(
+    header: Header,
+    dir: &Path,
+    drive: D,
+    state: State,
+    monitor: &mut Monitor<'_>,
+) -> Result<RunReport, SimError> {
     let model = header.params.contact_model();
-    let mut runner = Runner::new(header.params, header.protocol, dir, drive, model, state, header.next_part, header.list_builds)?;
+    let mut runner = Runner::new(
+        header.params,
+        header.protocol,
+        dir,
+        drive,
+        model,
+        state,
+        header.next_part,
+        header.list_builds,
+    )?;
     for w in runner.writers() {
         w.truncate(header.next_part)?;
     }
     runner.shear(monitor)
 }
 
-fn with_threads<T: Send>(threads: usize, f: impl FnOnce() -> Result<T, SimError> + Send) -> Result<T, SimError> {
+fn with_threads<T: Send>(
+    threads: usize,
+    f: impl FnOnce() -> Result<T, SimError> + Send,
+) -> Result<T, SimError> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -332,7 +387,16 @@ struct Runner<D: Drive> {
 
 impl<D: Drive> Runner<D> {
     #[allow(clippy::too_many_arguments)]
-    fn new(params: Params, protocol: Protocol, dir: &Path, drive: D, model: LinearSpringDashpot, mut state: State, next_part: u64, builds: u64) -> Result<Self, SimError> {
+    fn new(
+        params: Params,
+        protocol: Protocol,
+        dir: &Path,
+        drive: D,
+        model: LinearSpringDashpot,
+        mut state: State,
+        next_part: u64,
+        builds: u64,
+    ) -> Result<Self, SimError> {
         let meta = |kind: &str| -> Vec<(String, String)> {
             vec![
                 ("cg.schema".into(), schema::SCHEMA_VERSION.into()),
@@ -351,7 +415,9 @@ impl<D: Drive> Runner<D> {
         let d = params.derived();
         let overlap_limit = params.numerics.max_overlap * d.r_min;
         let wall_speed = params.shear.rate * state.sim_box.ly;
-        let temperature_limit = 100.0 * (wall_speed * wall_speed + params.contact.stiffness * overlap_limit * overlap_limit / d.min_mass);
+        let temperature_limit = 100.0
+            * (wall_speed * wall_speed
+                + params.contact.stiffness * overlap_limit * overlap_limit / d.min_mass);
         Ok(Self {
             cadence: Cadence::of(&params),
             params,
@@ -379,7 +445,9 @@ impl<D: Drive> Runner<D> {
 
     /// Forces and the first series row of a fresh start.
     fn start_forces(&mut self) {
-        let forces = self.stepper.start_forces(&mut self.state, &self.model, &self.drive);
+        let forces = self
+            .stepper
+            .start_forces(&mut self.state, &self.model, &self.drive);
         let row = SeriesRow::measure(&self.state, &self.drive, &forces);
         self.pending.push(row);
     }
@@ -399,12 +467,15 @@ impl<D: Drive> Runner<D> {
     fn snapshot(&mut self) -> Result<(), SimError> {
         let t = Instant::now();
         let part = self.next_part;
-        self.particles.write(part, &schema::particle_batch(&self.state, &self.drive))?;
+        self.particles
+            .write(part, &schema::particle_batch(&self.state, &self.drive))?;
         if self.params.output.contacts {
             let c = self.stepper.contacts(&self.state, &self.model, &self.drive);
-            self.contacts.write(part, &schema::contact_batch(&self.state, &c))?;
+            self.contacts
+                .write(part, &schema::contact_batch(&self.state, &c))?;
         }
-        self.series.write(part, &schema::series_batch(&self.pending))?;
+        self.series
+            .write(part, &schema::series_batch(&self.pending))?;
         self.pending.clear();
         self.next_part += 1;
         self.stepper.rebuild(&mut self.state);
@@ -428,20 +499,26 @@ impl<D: Drive> Runner<D> {
     fn fail(&mut self, reason: String) -> SimError {
         // keep the rows that show what went wrong; the parts before stay valid
         if !self.pending.is_empty() {
-            let _ = self.series.write(self.next_part, &schema::series_batch(&self.pending));
+            let _ = self
+                .series
+                .write(self.next_part, &schema::series_batch(&self.pending));
         }
         let err = SimError::Unstable {
             step: self.state.step,
             strain: self.state.strain(),
             reason,
         };
-        let _ = self.status(Phase::Failed, Some(err.to_string())).write(&self.dir);
+        let _ = self
+            .status(Phase::Failed, Some(err.to_string()))
+            .write(&self.dir);
         err
     }
 
     fn guard(&mut self, max_overlap: f64, row: Option<&SeriesRow>) -> Result<(), SimError> {
         let p = &self.params;
-        if max_overlap.is_nan() || row.is_some_and(|r| !(r.temperature.is_finite() && r.pressure().is_finite())) {
+        if max_overlap.is_nan()
+            || row.is_some_and(|r| !(r.temperature.is_finite() && r.pressure().is_finite()))
+        {
             return Err(self.fail(format!(
                 "non-finite forces or velocities: the time step is too large to be stable; raise \
                  numerics.steps_per_contact (now {})",
@@ -479,7 +556,9 @@ impl<D: Drive> Runner<D> {
         while self.state.step < self.cadence.total {
             let next = self.state.step + 1;
             let observe = self.cadence.is_series(next);
-            let s = self.stepper.step(&mut self.state, &self.model, &self.drive, observe);
+            let s = self
+                .stepper
+                .step(&mut self.state, &self.model, &self.drive, observe);
             let row = observe.then(|| {
                 let t = Instant::now();
                 let r = SeriesRow::measure(&self.state, &self.drive, &s);
@@ -493,7 +572,7 @@ impl<D: Drive> Runner<D> {
             if self.cadence.is_snapshot(next) {
                 self.snapshot()?;
             }
-            if next % 64 == 0 {
+            if next.is_multiple_of(64) {
                 let (t, s0) = last_report;
                 let dt = t.elapsed().as_secs_f64();
                 if dt > 0.2 {
@@ -548,7 +627,9 @@ impl<D: Drive> Runner<D> {
 /// Bytes of particle state and step scratch per particle.
 pub fn bytes_per_particle(state: &State, stepper: &Stepper) -> f64 {
     let p = &state.particles;
-    let state_bytes = p.id.capacity() * 4 + (p.radius.capacity() + p.mass.capacity() + p.inv_mass.capacity()) * 8 + (p.pos.capacity() + p.vel.capacity() + p.acc.capacity()) * 24;
+    let state_bytes = p.id.capacity() * 4
+        + (p.radius.capacity() + p.mass.capacity() + p.inv_mass.capacity()) * 8
+        + (p.pos.capacity() + p.vel.capacity() + p.acc.capacity()) * 24;
     (state_bytes + stepper.bytes()) as f64 / p.len().max(1) as f64
 }
 
@@ -569,7 +650,10 @@ mod tests {
         let strain_per_step = p.shear.rate * p.derived().dt;
         for (k, s) in snaps.iter().enumerate() {
             // within half a step of the requested strain
-            assert!((*s as f64 * strain_per_step - 0.25 * (k + 1) as f64).abs() <= 0.5 * strain_per_step + 1e-12);
+            assert!(
+                (*s as f64 * strain_per_step - 0.25 * (k + 1) as f64).abs()
+                    <= 0.5 * strain_per_step + 1e-12
+            );
         }
         assert!(snaps.iter().all(|&k| c.is_series(k)));
     }

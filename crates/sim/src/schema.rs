@@ -106,7 +106,10 @@ pub fn particle_batch<D: Drive>(state: &State, drive: &D) -> RecordBatch {
         slot[id as usize] = k;
     }
     let b = state.sim_box;
-    let lab: Vec<_> = slot.iter().map(|&k| drive.lab_velocity(&b, p.pos[k].y, p.vel[k])).collect();
+    let lab: Vec<_> = slot
+        .iter()
+        .map(|&k| drive.lab_velocity(&b, p.pos[k].y, p.vel[k]))
+        .collect();
     let col = |f: &dyn Fn(usize) -> f64| f64s(slot.iter().map(|&k| f(k)).collect());
     let constant = |v: f64| f64s(vec![v; n]);
     let columns: Vec<ArrayRef> = vec![
@@ -134,13 +137,18 @@ pub fn particle_batch<D: Drive>(state: &State, drive: &D) -> RecordBatch {
 pub fn contact_batch(state: &State, contacts: &[(usize, usize, PairContact)]) -> RecordBatch {
     let n = contacts.len();
     let id = &state.particles.id;
-    let col = |f: &dyn Fn(&PairContact) -> f64| f64s(contacts.iter().map(|(_, _, c)| f(c)).collect());
+    let col =
+        |f: &dyn Fn(&PairContact) -> f64| f64s(contacts.iter().map(|(_, _, c)| f(c)).collect());
     let columns: Vec<ArrayRef> = vec![
         Arc::new(Int64Array::from(vec![state.step as i64; n])),
         f64s(vec![state.time(); n]),
         f64s(vec![state.strain(); n]),
-        Arc::new(UInt32Array::from(contacts.iter().map(|c| id[c.0]).collect::<Vec<_>>())),
-        Arc::new(UInt32Array::from(contacts.iter().map(|c| id[c.1]).collect::<Vec<_>>())),
+        Arc::new(UInt32Array::from(
+            contacts.iter().map(|c| id[c.0]).collect::<Vec<_>>(),
+        )),
+        Arc::new(UInt32Array::from(
+            contacts.iter().map(|c| id[c.1]).collect::<Vec<_>>(),
+        )),
         col(&|c| c.force.x),
         col(&|c| c.force.y),
         col(&|c| c.force.z),
@@ -157,7 +165,9 @@ pub fn series_batch(rows: &[SeriesRow]) -> RecordBatch {
     let names = series_columns();
     let col = |f: &dyn Fn(&SeriesRow) -> f64| f64s(rows.iter().map(f).collect());
     let mut columns: Vec<ArrayRef> = vec![
-        Arc::new(Int64Array::from(rows.iter().map(|r| r.step).collect::<Vec<_>>())),
+        Arc::new(Int64Array::from(
+            rows.iter().map(|r| r.step).collect::<Vec<_>>(),
+        )),
         col(&|r| r.time),
         col(&|r| r.strain),
         col(&|r| r.pressure()),
@@ -180,7 +190,17 @@ pub fn series_batch(rows: &[SeriesRow]) -> RecordBatch {
     let fields: Vec<Field> = names
         .iter()
         .enumerate()
-        .map(|(k, n)| Field::new(n, if k == 0 { DataType::Int64 } else { DataType::Float64 }, false))
+        .map(|(k, n)| {
+            Field::new(
+                n,
+                if k == 0 {
+                    DataType::Int64
+                } else {
+                    DataType::Float64
+                },
+                false,
+            )
+        })
         .collect();
     RecordBatch::try_new(Arc::new(Schema::new(fields)), columns).expect("columns match the schema")
 }

@@ -39,7 +39,14 @@ fn momentum_is_conserved_in_shear() {
         let check = |state: &mut State, drive: &dyn Fn(&mut Stepper, &mut State)| {
             let mut stepper = Stepper::new(state, p.numerics.skin);
             let p0 = state.momentum();
-            let scale = |s: &State| s.particles.mass.iter().zip(&s.particles.vel).map(|(m, v)| m * v.length()).sum::<f64>();
+            let scale = |s: &State| {
+                s.particles
+                    .mass
+                    .iter()
+                    .zip(&s.particles.vel)
+                    .map(|(m, v)| m * v.length())
+                    .sum::<f64>()
+            };
             let before = scale(state);
             for _ in 0..3000 {
                 drive(&mut stepper, state);
@@ -52,7 +59,10 @@ fn momentum_is_conserved_in_shear() {
             // momentum scale per step, a random walk over 3000 steps: 1e-11
             // is orders of magnitude above that and orders below any
             // physical leak (a missing image force changes it by O(1)).
-            assert!(drift.length() < 1e-11 * scale, "{kind:?}: drift {drift} vs scale {scale}");
+            assert!(
+                drift.length() < 1e-11 * scale,
+                "{kind:?}: drift {drift} vs scale {scale}"
+            );
             stepper.list.builds()
         };
         let builds = match kind {
@@ -77,7 +87,10 @@ fn momentum_is_conserved_in_shear() {
         };
         assert!(builds > 1, "the run should have rebuilt its lists");
         if kind == DriveKind::Boundary {
-            assert!(state.crossing_momentum != 0.0, "particles should have crossed the sheared boundary");
+            assert!(
+                state.crossing_momentum != 0.0,
+                "particles should have crossed the sheared boundary"
+            );
         }
     }
 }
@@ -135,7 +148,10 @@ fn run_to_end(p: &Params, dir: &Path, threads: usize) -> run::RunReport {
 }
 
 fn bytes_of(dir: &Path, table: &str) -> Vec<Vec<u8>> {
-    let mut parts: Vec<_> = std::fs::read_dir(dir.join(table)).unwrap().map(|e| e.unwrap().path()).collect();
+    let mut parts: Vec<_> = std::fs::read_dir(dir.join(table))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
     parts.sort();
     parts.iter().map(|p| std::fs::read(p).unwrap()).collect()
 }
@@ -160,11 +176,19 @@ fn deterministic_across_threads_and_resume() {
     assert!(ra.finished);
     run_to_end(&p, &b, 2);
     for table in ["run.parquet", "contacts.parquet", "series.parquet"] {
-        assert_eq!(bytes_of(&a, table), bytes_of(&b, table), "{table} differs between 1 and 2 threads");
+        assert_eq!(
+            bytes_of(&a, table),
+            bytes_of(&b, table),
+            "{table} differs between 1 and 2 threads"
+        );
     }
     // stop at the first progress report past a quarter of the strain
     let stopped = run::start(&p, &c, 1, &mut |pr: &run::Progress| {
-        if pr.strain > 0.3 { Control::Stop } else { Control::Continue }
+        if pr.strain > 0.3 {
+            Control::Stop
+        } else {
+            Control::Continue
+        }
     })
     .unwrap();
     if stopped.finished {
@@ -175,7 +199,11 @@ fn deterministic_across_threads_and_resume() {
     let resumed = run::resume(&c, 2, &mut continue_always).unwrap();
     assert!(resumed.finished);
     for table in ["run.parquet", "contacts.parquet", "series.parquet"] {
-        assert_eq!(bytes_of(&a, table), bytes_of(&c, table), "{table} differs after resume");
+        assert_eq!(
+            bytes_of(&a, table),
+            bytes_of(&c, table),
+            "{table} differs after resume"
+        );
     }
     assert_eq!(Status::read(&c).unwrap().phase, Phase::Finished);
 }
@@ -190,19 +218,31 @@ fn files_follow_the_schema() {
     run_to_end(&p, &dir, 0);
     let (snaps, table) = read_snapshots(&dir.join("run.parquet")).unwrap();
     let strains: Vec<f64> = snaps.iter().map(|s| s.strain).collect();
-    assert_eq!(snaps.len(), 5, "snapshots at strain 0, 0.25, 0.5, 0.75, 1: {strains:?}");
+    assert_eq!(
+        snaps.len(),
+        5,
+        "snapshots at strain 0, 0.25, 0.5, 0.75, 1: {strains:?}"
+    );
     assert_eq!(table.params().unwrap(), p);
     assert!(table.metadata.contains_key("cg.protocol"));
     let last = snaps.last().unwrap();
     assert!((last.strain - 1.0).abs() < 0.01);
     assert_eq!(last.id, (0..300).collect::<Vec<u32>>());
     for s in &snaps {
-        assert!(s.pos.iter().all(|r| (0.0..s.sim_box.lx).contains(&r.x) && (0.0..s.sim_box.ly).contains(&r.y)));
+        assert!(
+            s.pos
+                .iter()
+                .all(|r| (0.0..s.sim_box.lx).contains(&r.x) && (0.0..s.sim_box.ly).contains(&r.y))
+        );
         // the recorded offset is the one the strain implies
         assert!((s.sim_box.offset - s.sim_box.offset_after(s.time)).abs() < 1e-9);
     }
     let contacts = read_contacts(&dir.join("contacts.parquet")).unwrap();
-    assert!(contacts.iter().all(|c| c.i.iter().zip(&c.j).all(|(i, j)| i != j)));
+    assert!(
+        contacts
+            .iter()
+            .all(|c| c.i.iter().zip(&c.j).all(|(i, j)| i != j))
+    );
     // each contact's force is along its branch vector and repulsive-ish:
     // f x b = 0 for central forces
     for c in &contacts {
@@ -211,7 +251,12 @@ fn files_follow_the_schema() {
         }
     }
     let series = read_table(&dir.join("series.parquet")).unwrap();
-    let (pr, sxx, syy, szz) = (series.f64s("p").unwrap(), series.f64s("sxx").unwrap(), series.f64s("syy").unwrap(), series.f64s("szz").unwrap());
+    let (pr, sxx, syy, szz) = (
+        series.f64s("p").unwrap(),
+        series.f64s("sxx").unwrap(),
+        series.f64s("syy").unwrap(),
+        series.f64s("szz").unwrap(),
+    );
     for k in 0..pr.len() {
         assert!((pr[k] - (sxx[k] + syy[k] + szz[k]) / 3.0).abs() <= 1e-12 * pr[k].abs().max(1.0));
     }
@@ -230,20 +275,37 @@ fn shear_stress_sign_and_virial_consistency() {
     run_to_end(&p, &dir, 0);
     let series = read_table(&dir.join("series.parquet")).unwrap();
     let (strain, tau) = (series.f64s("strain").unwrap(), series.f64s("tau").unwrap());
-    let late: Vec<f64> = strain.iter().zip(&tau).filter(|(s, _)| **s > 1.0).map(|(_, t)| *t).collect();
+    let late: Vec<f64> = strain
+        .iter()
+        .zip(&tau)
+        .filter(|(s, _)| **s > 1.0)
+        .map(|(_, t)| *t)
+        .collect();
     let mean = late.iter().sum::<f64>() / late.len() as f64;
-    assert!(mean > 0.0, "mean tau {mean} should be positive under positive shear");
+    assert!(
+        mean > 0.0,
+        "mean tau {mean} should be positive under positive shear"
+    );
     // the contact stress of the last snapshot, recomputed from the contact
     // file, equals the series row of the same step to round-off
     let contacts = read_contacts(&dir.join("contacts.parquet")).unwrap();
     let (snaps, _) = read_snapshots(&dir.join("run.parquet")).unwrap();
     let (c, s) = (contacts.last().unwrap(), snaps.last().unwrap());
     assert_eq!(c.step, s.step);
-    let sxy: f64 = c.force.iter().zip(&c.branch).map(|(f, b)| f.x * b.y).sum::<f64>() / s.sim_box.volume();
+    let sxy: f64 = c
+        .force
+        .iter()
+        .zip(&c.branch)
+        .map(|(f, b)| f.x * b.y)
+        .sum::<f64>()
+        / s.sim_box.volume();
     let steps = series.i64s("step").unwrap();
     let row = steps.iter().position(|&k| k == s.step).unwrap();
     let sxy_series = series.f64s("sxy_con").unwrap()[row];
-    assert!((sxy - sxy_series).abs() <= 1e-9 * sxy.abs().max(1e-6), "{sxy} vs {sxy_series}");
+    assert!(
+        (sxy - sxy_series).abs() <= 1e-9 * sxy.abs().max(1e-6),
+        "{sxy} vs {sxy_series}"
+    );
 }
 
 /// A run refuses to overwrite an existing one, and a resume of a finished
@@ -275,7 +337,10 @@ fn overlap_guard_stops_with_a_clear_message() {
     let dir = tmp.path().join("r");
     let e = run::start(&p, &dir, 0, &mut continue_always).unwrap_err();
     let msg = e.to_string();
-    assert!(msg.contains("numerics.max_overlap") && msg.contains("shear.rate"), "{msg}");
+    assert!(
+        msg.contains("numerics.max_overlap") && msg.contains("shear.rate"),
+        "{msg}"
+    );
     let status = Status::read(&dir).unwrap();
     assert_eq!(status.phase, Phase::Failed);
     read_snapshots(&dir.join("run.parquet")).unwrap();

@@ -1,0 +1,224 @@
+//! Command-line flags, and their conversion into a validated configuration
+//! before any work starts.
+
+use std::path::PathBuf;
+
+use cg_sim::Params;
+use cg_sim::params::{AffineDashpot, DriveKind};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+use crate::error::CliError;
+
+/// Steady simple shear of frictionless soft spheres: simulate, coarse-grain,
+/// detect structure, plot.
+#[derive(Debug, Parser)]
+#[command(name = "cg", version, about, long_about = None, propagate_version = true)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run one shear simulation into a folder (or resume one).
+    #[command(allow_negative_numbers = true)]
+    Run(RunArgs),
+    /// Show the contact law's parameters and check them on a simulated
+    /// head-on collision.
+    #[command(allow_negative_numbers = true)]
+    Contact(ContactArgs),
+}
+
+/// The drive flag's values.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum DriveFlag {
+    /// Shear enters through the moving Lees-Edwards images only (default).
+    Boundary,
+    /// Every particle is advected by the mean profile (MercuryDPM-style).
+    Affine,
+}
+
+/// The affine dashpot flag's values.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum DashpotFlag {
+    /// The dashpot sees the true relative velocity (default).
+    Full,
+    /// The dashpot sees only the fluctuating relative velocity.
+    Fluctuating,
+}
+
+/// Parameter overrides shared by every command that builds a run
+/// configuration: a TOML file first, then the flags on top.
+#[derive(Debug, Args, Clone, Default)]
+pub struct ParamFlags {
+    /// TOML configuration (see data/paper.toml); flags override it.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Volume fraction phi.
+    #[arg(long)]
+    pub phi: Option<f64>,
+    /// Shear rate, 1/time units (1/us).
+    #[arg(long)]
+    pub rate: Option<f64>,
+    /// Number of particles.
+    #[arg(long)]
+    pub n: Option<usize>,
+    /// Total shear strain.
+    #[arg(long)]
+    pub strain: Option<f64>,
+    /// Seed of the radii and the random insertion.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// How the shear is driven.
+    #[arg(long, value_enum)]
+    pub drive: Option<DriveFlag>,
+    /// Under the affine drive, what the dashpot sees.
+    #[arg(long, value_enum)]
+    pub affine_dashpot: Option<DashpotFlag>,
+    /// Under the affine drive, background drag on the fluctuations, 1/time.
+    #[arg(long)]
+    pub background_damping: Option<f64>,
+    /// Strain between snapshots (and checkpoints).
+    #[arg(long, value_name = "STRAIN")]
+    pub snapshot_every: Option<f64>,
+    /// Time steps per contact duration (dt = t_c / this).
+    #[arg(long)]
+    pub steps_per_contact: Option<f64>,
+    /// Verlet skin, length units.
+    #[arg(long)]
+    pub skin: Option<f64>,
+}
+
+impl ParamFlags {
+    /// Whether any parameter flag (besides --config) was given.
+    pub fn params_given(&self) -> bool {
+        let Self {
+            config: _,
+            phi,
+            rate,
+            n,
+            strain,
+            seed,
+            drive,
+            affine_dashpot,
+            background_damping,
+            snapshot_every,
+            steps_per_contact,
+            skin,
+        } = self;
+        phi.is_some()
+            || rate.is_some()
+            || n.is_some()
+            || strain.is_some()
+            || seed.is_some()
+            || drive.is_some()
+            || affine_dashpot.is_some()
+            || background_damping.is_some()
+            || snapshot_every.is_some()
+            || steps_per_contact.is_some()
+            || skin.is_some()
+    }
+
+    /// The configuration these flags describe, validated.
+    pub fn params(&self) -> Result<Params, CliError> {
+        let mut p = match &self.config {
+            Some(path) => {
+                let text = std::fs::read_to_string(path).map_err(|e| CliError::io(path, e))?;
+                Params::from_toml(&text)
+                    .map_err(|e| CliError::Usage(format!("{}: {e}", path.display())))?
+            }
+            None => Params::default(),
+        };
+        if let Some(v) = self.phi {
+            p.system.phi = v;
+        }
+        if let Some(v) = self.rate {
+            p.shear.rate = v;
+        }
+        if let Some(v) = self.n {
+            p.system.n = v;
+        }
+        if let Some(v) = self.strain {
+            p.shear.strain = v;
+        }
+        if let Some(v) = self.seed {
+            p.system.seed = v;
+        }
+        if let Some(v) = self.drive {
+            p.shear.drive = match v {
+                DriveFlag::Boundary => DriveKind::Boundary,
+                DriveFlag::Affine => DriveKind::Affine,
+            };
+        }
+        if let Some(v) = self.affine_dashpot {
+            p.shear.affine_dashpot = match v {
+                DashpotFlag::Full => AffineDashpot::Full,
+                DashpotFlag::Fluctuating => AffineDashpot::Fluctuating,
+            };
+        }
+        if let Some(v) = self.background_damping {
+            p.shear.background_damping = v;
+        }
+        if let Some(v) = self.snapshot_every {
+            p.output.snapshot_every = v;
+            if p.output.series_every > v {
+                p.output.series_every = v;
+            }
+        }
+        if let Some(v) = self.steps_per_contact {
+            p.numerics.steps_per_contact = v;
+        }
+        if let Some(v) = self.skin {
+            p.numerics.skin = v;
+        }
+        p.validate()?;
+        Ok(p)
+    }
+}
+
+/// `cg run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Folder to write the run into (must not hold a run yet).
+    #[arg(
+        long,
+        value_name = "DIR",
+        required_unless_present = "resume",
+        conflicts_with = "resume"
+    )]
+    pub out: Option<PathBuf>,
+    /// Continue the run in this folder from its last checkpoint.
+    #[arg(long, value_name = "DIR")]
+    pub resume: Option<PathBuf>,
+    /// Worker threads (0: every core).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Print the time spent in each stage of the step.
+    #[arg(long, short)]
+    pub verbose: bool,
+    /// Parameters.
+    #[command(flatten)]
+    pub params: ParamFlags,
+}
+
+/// `cg contact`.
+#[derive(Debug, Args)]
+pub struct ContactArgs {
+    /// Radius of the first particle (default: the smallest radius).
+    #[arg(long)]
+    pub r1: Option<f64>,
+    /// Radius of the second particle (default: the smallest radius).
+    #[arg(long)]
+    pub r2: Option<f64>,
+    /// Approach speed, length/time.
+    #[arg(long, default_value_t = 0.1)]
+    pub speed: f64,
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Parameters (the contact law and time step are what matter here).
+    #[command(flatten)]
+    pub params: ParamFlags,
+}

@@ -1,0 +1,90 @@
+//! `cg run`: one simulation into a folder, or the continuation of one.
+
+use cg_sim::run::{self, RunReport};
+
+use crate::args::RunArgs;
+use crate::error::CliError;
+use crate::progress::RunBar;
+
+/// Run or resume, then report.
+pub fn run(a: RunArgs) -> Result<(), CliError> {
+    let report = if let Some(dir) = &a.resume {
+        if a.params.config.is_some() || a.params.params_given() {
+            return Err(CliError::Usage(
+                "--resume continues a run with its own parameters (DIR/run.toml); drop the parameter flags".into(),
+            ));
+        }
+        let mut bar = RunBar::new(&dir.display().to_string());
+        let r = run::resume(dir, a.threads, &mut |p| bar.update(p));
+        bar.finish();
+        r?
+    } else {
+        let dir = a
+            .out
+            .as_ref()
+            .expect("clap requires --out without --resume");
+        let params = a.params.params()?;
+        let mut bar = RunBar::new(&dir.display().to_string());
+        let r = run::start(&params, dir, a.threads, &mut |p| bar.update(p));
+        bar.finish();
+        r?
+    };
+    print_report(&report, a.verbose);
+    Ok(())
+}
+
+fn print_report(r: &RunReport, verbose: bool) {
+    if r.steps == 0 {
+        println!(
+            "{}: already finished at strain {:.4}; nothing to do",
+            r.dir.display(),
+            r.strain
+        );
+        return;
+    }
+    let wall = r.wall.as_secs_f64();
+    println!(
+        "{}: {} steps to strain {:.4} in {:.1} s ({:.0} ns per particle-step; preparation {:.1} s, output {:.2} s)",
+        r.dir.display(),
+        r.steps,
+        r.strain,
+        wall,
+        1e9 / r.particle_steps_per_second(),
+        r.prepare_wall.as_secs_f64(),
+        r.output.as_secs_f64()
+    );
+    if verbose {
+        let t = &r.timers;
+        let pct = |d: std::time::Duration| 100.0 * d.as_secs_f64() / wall.max(1e-12);
+        println!(
+            "  integrate    {:8.3} s {:5.1} %",
+            t.integrate.as_secs_f64(),
+            pct(t.integrate)
+        );
+        println!(
+            "  broad phase  {:8.3} s {:5.1} % ({} list builds)",
+            t.broad_phase.as_secs_f64(),
+            pct(t.broad_phase),
+            r.list_builds
+        );
+        println!(
+            "  narrow phase {:8.3} s {:5.1} %",
+            t.narrow_phase.as_secs_f64(),
+            pct(t.narrow_phase)
+        );
+        println!(
+            "  observe      {:8.3} s {:5.1} %",
+            t.observe.as_secs_f64(),
+            pct(t.observe)
+        );
+        println!(
+            "  output       {:8.3} s {:5.1} %",
+            r.output.as_secs_f64(),
+            pct(r.output)
+        );
+        println!(
+            "  memory       {:8.0} bytes per particle",
+            r.bytes_per_particle
+        );
+    }
+}

@@ -1,0 +1,43 @@
+//! The CLI's error type: every library error, reported in one readable line.
+
+/// Anything a subcommand can fail with.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    /// From the simulator.
+    #[error(transparent)]
+    Sim(#[from] cg_sim::SimError),
+    /// A file the CLI itself reads or writes.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// What went wrong.
+        source: std::io::Error,
+    },
+    /// Flags that do not fit together or a value out of range.
+    #[error("{0}")]
+    Usage(String),
+}
+
+impl CliError {
+    /// 2 for mistakes in the request, 1 for failures while doing the work.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            CliError::Usage(_)
+            | CliError::Sim(
+                cg_sim::SimError::InvalidParam { .. }
+                | cg_sim::SimError::Config(_)
+                | cg_sim::SimError::Output { .. },
+            ) => 2,
+            _ => 1,
+        }
+    }
+
+    /// Wrap an I/O error with its path.
+    pub fn io(path: impl AsRef<std::path::Path>, source: std::io::Error) -> Self {
+        Self::Io {
+            path: path.as_ref().display().to_string(),
+            source,
+        }
+    }
+}

@@ -1,0 +1,243 @@
+//! End-to-end tests: the real `cg` binary in temporary folders.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn cg() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_cg"))
+}
+
+fn ok(out: Output) -> String {
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "cg failed:\nstdout: {stdout}\nstderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    stdout
+}
+
+fn fails(out: Output) -> String {
+    assert!(!out.status.success(), "cg should have failed");
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(
+        !err.contains("panicked"),
+        "a panic is not an error message: {err}"
+    );
+    assert!(!err.contains("RUST_BACKTRACE"), "{err}");
+    err
+}
+
+/// A small, quick run (about a second of shear).
+fn small_run(dir: &Path) -> Vec<String> {
+    [
+        "--out",
+        dir.to_str().unwrap(),
+        "--n",
+        "400",
+        "--phi",
+        "0.6",
+        "--rate",
+        "0.05",
+        "--strain",
+        "0.6",
+        "--snapshot-every",
+        "0.1",
+        "--threads",
+        "1",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect()
+}
+
+fn parts(dir: &Path, table: &str) -> Vec<Vec<u8>> {
+    let mut p: Vec<PathBuf> = std::fs::read_dir(dir.join(table))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "parquet"))
+        .collect();
+    p.sort();
+    p.iter().map(|p| std::fs::read(p).unwrap()).collect()
+}
+
+#[test]
+fn contact_reports_the_paper_constants() {
+    let out = ok(cg().args(["contact", "--json"]).output().unwrap());
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    for key in [
+        "k_n",
+        "gamma_n",
+        "t_c",
+        "e_n",
+        "t_c_measured",
+        "e_n_measured",
+    ] {
+        assert!(v[key].is_f64(), "{key} missing in {out}");
+    }
+    // Table 1: gamma_n 2159 and t_c 0.49 to the digits the paper gives
+    assert!((v["gamma_n"].as_f64().unwrap() - 2159.0).abs() < 3.0);
+    assert!((v["t_c"].as_f64().unwrap() - 0.49).abs() < 0.005);
+    assert!((v["e_n"].as_f64().unwrap() - 0.804).abs() < 1e-9);
+    let human = ok(cg().arg("contact").output().unwrap());
+    assert!(human.contains("t_c") && human.contains("measured"));
+}
+
+#[test]
+fn bad_input_gets_one_readable_line() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("r");
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["run", "--out", out.to_str().unwrap(), "--phi", "0.95"],
+            "system.phi",
+        ),
+        (
+            vec!["run", "--out", out.to_str().unwrap(), "--phi", "NaN"],
+            "system.phi",
+        ),
+        (
+            vec![
+                "run",
+                "--out",
+                out.to_str().unwrap(),
+                "--steps-per-contact",
+                "1",
+            ],
+            "numerics.steps_per_contact",
+        ),
+        (
+            vec!["run", "--out", out.to_str().unwrap(), "--rate", "-1"],
+            "shear.rate",
+        ),
+        (
+            vec!["run", "--out", out.to_str().unwrap(), "--n", "10"],
+            "system.n",
+        ),
+        (
+            vec!["run", "--resume", tmp.path().to_str().unwrap()],
+            "no checkpoint.bin",
+        ),
+    ];
+    for (args, needle) in cases {
+        let err = fails(cg().args(&args).output().unwrap());
+        assert!(
+            err.contains(needle),
+            "{args:?}: expected '{needle}' in: {err}"
+        );
+        assert_eq!(err.trim().lines().count(), 1, "one line please: {err}");
+    }
+    assert!(!out.exists(), "a refused run must not create its folder");
+    // a config file with a typo
+    let cfg = tmp.path().join("bad.toml");
+    std::fs::write(&cfg, "[system]\nphii = 0.5\n").unwrap();
+    let err = fails(
+        cg().args([
+            "run",
+            "--out",
+            out.to_str().unwrap(),
+            "--config",
+            cfg.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap(),
+    );
+    assert!(err.contains("phii"), "{err}");
+}
+
+/// kill -9 in the middle of a run leaves every table readable up to the
+/// last snapshot and a checkpoint; resuming ends bit for bit where an
+/// uninterrupted run ends.
+#[test]
+fn kill_nine_then_resume_equals_uninterrupted() {
+    let tmp = tempfile::tempdir().unwrap();
+    let whole = tmp.path().join("whole");
+    let killed = tmp.path().join("killed");
+    ok(cg().arg("run").args(small_run(&whole)).output().unwrap());
+
+    let mut child = cg()
+        .arg("run")
+        .args(small_run(&killed))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // wait for the second snapshot to appear, then kill without warning
+    let start = Instant::now();
+    loop {
+        let n = std::fs::read_dir(killed.join("run.parquet"))
+            .map(|d| d.count())
+            .unwrap_or(0);
+        if n >= 2 {
+            break;
+        }
+        if child.try_wait().unwrap().is_some() || start.elapsed() > Duration::from_secs(120) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::thread::sleep(Duration::from_millis(30));
+    let _ = child.kill(); // SIGKILL on Unix
+    child.wait().unwrap();
+
+    // everything on disk is readable as it stands
+    for table in ["run.parquet", "contacts.parquet", "series.parquet"] {
+        cg_sim::read::read_table(&killed.join(table))
+            .unwrap_or_else(|e| panic!("{table} unreadable after kill: {e}"));
+    }
+    assert!(killed.join("checkpoint.bin").exists());
+
+    ok(cg()
+        .args([
+            "run",
+            "--resume",
+            killed.to_str().unwrap(),
+            "--threads",
+            "2",
+        ])
+        .output()
+        .unwrap());
+    for table in ["run.parquet", "contacts.parquet", "series.parquet"] {
+        assert_eq!(
+            parts(&whole, table),
+            parts(&killed, table),
+            "{table} differs after kill and resume"
+        );
+    }
+    let status: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(killed.join("status.json")).unwrap())
+            .unwrap();
+    assert_eq!(status["phase"], "finished");
+}
+
+/// Python readers (pyarrow, polars) open the files and find the documented
+/// columns. Runs when python3 with pyarrow and polars is available, and is
+/// required to run where CG_REQUIRE_PYTHON is set (CI).
+#[test]
+fn python_readers_open_the_run() {
+    let have = Command::new("python3")
+        .args(["-c", "import pyarrow, polars"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !have {
+        assert!(
+            std::env::var_os("CG_REQUIRE_PYTHON").is_none(),
+            "CG_REQUIRE_PYTHON is set but python3 lacks pyarrow/polars"
+        );
+        eprintln!(
+            "skipped: python3 with pyarrow and polars not found (pip install -r tests/python/requirements.txt)"
+        );
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("r");
+    ok(cg().arg("run").args(small_run(&dir)).output().unwrap());
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/python/check_run.py");
+    let out = ok(Command::new("python3")
+        .arg(script)
+        .arg(&dir)
+        .output()
+        .unwrap());
+    assert!(out.starts_with("ok:"), "{out}");
+}
