@@ -29,6 +29,9 @@ pub enum Command {
     /// head-on collision.
     #[command(allow_negative_numbers = true)]
     Contact(ContactArgs),
+    /// Time the simulator: prepare a packing, then time shear steps without
+    /// output.
+    Bench(BenchArgs),
 }
 
 /// The drive flag's values.
@@ -219,6 +222,39 @@ pub struct ContactArgs {
     #[arg(long)]
     pub json: bool,
     /// Parameters (the contact law and time step are what matter here).
+    #[command(flatten)]
+    pub params: ParamFlags,
+}
+
+/// `cg bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Number of particles.
+    #[arg(long, default_value_t = 4096)]
+    pub n: usize,
+    /// Volume fraction.
+    #[arg(long, default_value_t = 0.62)]
+    pub phi: f64,
+    /// Shear rate.
+    #[arg(long, default_value_t = 0.1)]
+    pub rate: f64,
+    /// Timed steps.
+    #[arg(long, default_value_t = 2000)]
+    pub steps: u64,
+    /// Untimed shear steps before timing (to leave the start-up transient).
+    #[arg(long, default_value_t = 1000)]
+    pub warmup: u64,
+    /// Worker threads (0: every core). Several values time each in turn on
+    /// the same packing, e.g. --threads 1,2.
+    #[arg(long, value_delimiter = ',', default_value = "1")]
+    pub threads: Vec<usize>,
+    /// Repeat each timing this many times (the JSON holds every repeat).
+    #[arg(long, default_value_t = 1)]
+    pub repeat: usize,
+    /// Print JSON (one object per timing, in an array).
+    #[arg(long)]
+    pub json: bool,
+    /// Further parameters (skin, steps per contact, drive, ...).
     #[command(flatten)]
     pub params: ParamFlags,
 }

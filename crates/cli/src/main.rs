@@ -29,5 +29,6 @@ fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Run(a) => cmd::run::run(a),
         Command::Contact(a) => cmd::contact::run(a),
+        Command::Bench(a) => cmd::bench::run(a),
     }
 }

@@ -103,6 +103,16 @@ pub struct AffineDrive {
     pub damping: f64,
 }
 
+impl AffineDrive {
+    /// The affine drive a run's parameters describe.
+    pub fn from_params(p: &crate::params::Params) -> Self {
+        Self {
+            dashpot: p.shear.affine_dashpot,
+            damping: p.shear.background_damping,
+        }
+    }
+}
+
 impl Drive for AffineDrive {
     #[inline(always)]
     fn advection(&self, b: &LeesEdwardsBox, y: f64) -> f64 {

@@ -64,28 +64,7 @@ impl PartWriter {
 
     /// Write part `index` atomically: it appears whole or not at all.
     pub fn write(&self, index: u64, batch: &RecordBatch) -> Result<(), SimError> {
-        let name = part_name(index);
-        let tmp = self.dir.join(format!(".{name}.tmp"));
-        let dest = self.dir.join(&name);
-        let props = WriterProperties::builder()
-            .set_compression(Compression::ZSTD(
-                ZstdLevel::try_new(1).expect("level 1 is valid"),
-            ))
-            .set_max_row_group_row_count(None)
-            .set_key_value_metadata(Some(self.metadata.clone()))
-            .build();
-        let file = File::create(&tmp).map_err(|e| SimError::io(&tmp, e))?;
-        let mut writer = ArrowWriter::try_new(file, batch.schema(), Some(props))
-            .map_err(|e| SimError::parquet(&tmp, e))?;
-        writer
-            .write(batch)
-            .map_err(|e| SimError::parquet(&tmp, e))?;
-        let file = writer
-            .into_inner()
-            .map_err(|e| SimError::parquet(&tmp, e))?;
-        file.sync_all().map_err(|e| SimError::io(&tmp, e))?;
-        fs::rename(&tmp, &dest).map_err(|e| SimError::io(&dest, e))?;
-        Ok(())
+        write_file(&self.dir.join(part_name(index)), batch, &self.metadata)
     }
 
     /// Delete parts with index `>= first` (work done after the checkpoint a
@@ -105,6 +84,44 @@ impl PartWriter {
         }
         Ok(())
     }
+}
+
+/// Write `batch` as one zstd-compressed Parquet file at `dest`, atomically
+/// (under a hidden temporary name, synced, then renamed), with key-value
+/// `metadata`. An existing file at `dest` is replaced only once the new one
+/// is complete.
+pub fn write_file(dest: &Path, batch: &RecordBatch, metadata: &[KeyValue]) -> Result<(), SimError> {
+    let name = dest
+        .file_name()
+        .and_then(|n| n.to_str())
+        .unwrap_or("table.parquet");
+    let tmp = dest.with_file_name(format!(".{name}.tmp"));
+    let props = WriterProperties::builder()
+        .set_compression(Compression::ZSTD(
+            ZstdLevel::try_new(1).expect("level 1 is valid"),
+        ))
+        .set_max_row_group_row_count(None)
+        .set_key_value_metadata(Some(metadata.to_vec()))
+        .build();
+    let file = File::create(&tmp).map_err(|e| SimError::io(&tmp, e))?;
+    let mut writer = ArrowWriter::try_new(file, batch.schema(), Some(props))
+        .map_err(|e| SimError::parquet(&tmp, e))?;
+    writer
+        .write(batch)
+        .map_err(|e| SimError::parquet(&tmp, e))?;
+    let file = writer
+        .into_inner()
+        .map_err(|e| SimError::parquet(&tmp, e))?;
+    file.sync_all().map_err(|e| SimError::io(&tmp, e))?;
+    fs::rename(&tmp, dest).map_err(|e| SimError::io(dest, e))
+}
+
+/// Key-value pairs as Parquet metadata.
+pub fn key_values(pairs: Vec<(String, String)>) -> Vec<KeyValue> {
+    pairs
+        .into_iter()
+        .map(|(k, v)| KeyValue::new(k, v))
+        .collect()
 }
 
 /// The part files of a table, in index order. `path` may be a folder of

@@ -265,7 +265,14 @@ pub fn start(
         let prepare_wall = t.elapsed();
         let mut report = match params.shear.drive {
             DriveKind::Boundary => fresh(params, protocol, dir, BoundaryDrive, state, monitor),
-            DriveKind::Affine => fresh(params, protocol, dir, affine(params), state, monitor),
+            DriveKind::Affine => fresh(
+                params,
+                protocol,
+                dir,
+                AffineDrive::from_params(params),
+                state,
+                monitor,
+            ),
         }?;
         report.prepare_wall = prepare_wall;
         Ok(report)
@@ -318,7 +325,13 @@ pub fn resume(
     header.params.validate()?;
     with_threads(threads, || match header.params.shear.drive {
         DriveKind::Boundary => resumed(header, dir, BoundaryDrive, state, monitor),
-        DriveKind::Affine => resumed(header.clone(), dir, affine(&header.params), state, monitor),
+        DriveKind::Affine => resumed(
+            header.clone(),
+            dir,
+            AffineDrive::from_params(&header.params),
+            state,
+            monitor,
+        ),
     })
 }
 
@@ -355,14 +368,6 @@ fn with_threads<T: Send>(
         .build()
         .map_err(|e| SimError::Config(format!("cannot start {threads} threads: {e}")))?;
     pool.install(f)
-}
-
-/// The affine drive the parameters describe.
-fn affine(params: &Params) -> AffineDrive {
-    AffineDrive {
-        dashpot: params.shear.affine_dashpot,
-        damping: params.shear.background_damping,
-    }
 }
 
 struct Runner<D: Drive> {

@@ -1,0 +1,247 @@
+//! Reading a run for coarse-graining, choosing the strain window, and
+//! writing fields to Parquet.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use arrow_array::{ArrayRef, Float64Array, Int64Array, RecordBatch};
+use arrow_schema::{DataType, Field, Schema};
+use cg_sim::Params;
+use cg_sim::read::{ContactSnapshot, RunPaths, Snapshot, read_contacts, read_snapshots};
+use serde::{Deserialize, Serialize};
+
+use crate::error::FieldsError;
+use crate::profile::{Profile, ProfileSpec};
+
+/// Material constants needed to turn radii into masses and stresses into
+/// dimensionless numbers; from the run's metadata, or given for runs made
+/// elsewhere.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Material {
+    /// Particle density, mass/length^3.
+    pub density: f64,
+    /// Mean diameter `d_p`, length units.
+    pub diameter: f64,
+    /// Normal stiffness `k_n`, mass/time^2.
+    pub stiffness: f64,
+}
+
+impl Material {
+    /// The material of a run's parameters.
+    pub fn of(p: &Params) -> Self {
+        Self {
+            density: p.system.density,
+            diameter: p.system.mean_diameter,
+            stiffness: p.contact.stiffness,
+        }
+    }
+}
+
+/// A run's snapshots, with their contacts and parameters.
+#[derive(Debug, Clone)]
+pub struct RunData {
+    /// Particle snapshots in order.
+    pub snapshots: Vec<Snapshot>,
+    /// Contact snapshots (empty when the run wrote none).
+    pub contacts: Vec<ContactSnapshot>,
+    /// The run's parameters, if its files carry them.
+    pub params: Option<Params>,
+}
+
+/// Read a run from its folder or from `DIR/run.parquet`.
+pub fn load_run(path: &Path) -> Result<RunData, FieldsError> {
+    let paths = RunPaths::resolve(path)?;
+    let (snapshots, table) = read_snapshots(&paths.particles)?;
+    let contacts = if paths.contacts.exists() {
+        read_contacts(&paths.contacts)?
+    } else {
+        Vec::new()
+    };
+    Ok(RunData {
+        snapshots,
+        contacts,
+        params: table.params(),
+    })
+}
+
+/// The snapshots with strain in `[from, to]` (either bound optional).
+pub fn window<'a>(
+    snaps: &'a [Snapshot],
+    from: Option<f64>,
+    to: Option<f64>,
+) -> Result<Vec<&'a Snapshot>, FieldsError> {
+    let lo = from.unwrap_or(f64::NEG_INFINITY);
+    let hi = to.unwrap_or(f64::INFINITY);
+    let chosen: Vec<&Snapshot> = snaps
+        .iter()
+        .filter(|s| s.strain >= lo - 1e-9 && s.strain <= hi + 1e-9)
+        .collect();
+    if chosen.is_empty() {
+        let last = snaps.last().map_or(0.0, |s| s.strain);
+        return Err(FieldsError::Invalid(format!(
+            "no snapshot has strain in [{lo}, {hi}]: the run's snapshots span strain {:.4} to {last:.4}",
+            snaps.first().map_or(0.0, |s| s.strain)
+        )));
+    }
+    Ok(chosen)
+}
+
+/// Columns of a profile file, in order.
+pub const PROFILE_COLUMNS: &[&str] = &[
+    "window",
+    "strain_from",
+    "strain_to",
+    "snapshots",
+    "y",
+    "density",
+    "volume_fraction",
+    "jx",
+    "jy",
+    "jz",
+    "vx",
+    "vy",
+    "vz",
+    "sxx",
+    "syy",
+    "szz",
+    "sxy",
+    "sxz",
+    "syz",
+    "sxx_kin",
+    "syy_kin",
+    "szz_kin",
+    "sxy_kin",
+    "sxz_kin",
+    "syz_kin",
+    "sxx_con",
+    "syy_con",
+    "szz_con",
+    "sxy_con",
+    "sxz_con",
+    "syz_con",
+    "p",
+    "tau",
+    "temperature",
+    "shear_rate",
+    "inertial_number",
+    "friction",
+    "p_star",
+    "t_star",
+];
+
+/// The profile table: one row per bin per window.
+pub fn profile_batch(windows: &[Profile], m: &Material) -> RecordBatch {
+    let mut cols: Vec<Vec<f64>> = vec![Vec::new(); PROFILE_COLUMNS.len()];
+    let mut window_col: Vec<i64> = Vec::new();
+    let mut snaps_col: Vec<i64> = Vec::new();
+    for (w, p) in windows.iter().enumerate() {
+        for k in 0..p.y.len() {
+            let s = p.stress(k);
+            let (pr, tau, t) = (p.pressure(k), p.shear_stress(k), p.temperature(k));
+            let rate = p.shear_rate[k];
+            let mut row = vec![
+                0.0,
+                p.strain_from,
+                p.strain_to,
+                0.0,
+                p.y[k],
+                p.density[k],
+                p.volume_fraction[k],
+                p.momentum[k].x,
+                p.momentum[k].y,
+                p.momentum[k].z,
+                p.velocity[k].x,
+                p.velocity[k].y,
+                p.velocity[k].z,
+            ];
+            row.extend_from_slice(&s);
+            row.extend_from_slice(&p.kinetic[k]);
+            row.extend_from_slice(&p.contact[k]);
+            row.extend_from_slice(&[
+                pr,
+                tau,
+                t,
+                rate,
+                if pr > 0.0 {
+                    rate.abs() * m.diameter / (pr / m.density).sqrt()
+                } else {
+                    f64::NAN
+                },
+                if pr > 0.0 { tau / pr } else { f64::NAN },
+                pr * m.diameter / m.stiffness,
+                t * m.density * m.diameter / m.stiffness,
+            ]);
+            for (c, v) in cols.iter_mut().zip(row) {
+                c.push(v);
+            }
+            window_col.push(w as i64);
+            snaps_col.push(p.snapshots as i64);
+        }
+    }
+    let mut arrays: Vec<ArrayRef> = Vec::new();
+    let mut fields = Vec::new();
+    for (k, name) in PROFILE_COLUMNS.iter().enumerate() {
+        let (field, array): (Field, ArrayRef) = match *name {
+            "window" => (
+                Field::new(*name, DataType::Int64, false),
+                Arc::new(Int64Array::from(window_col.clone())),
+            ),
+            "snapshots" => (
+                Field::new(*name, DataType::Int64, false),
+                Arc::new(Int64Array::from(snaps_col.clone())),
+            ),
+            _ => (
+                Field::new(*name, DataType::Float64, false),
+                Arc::new(Float64Array::from(std::mem::take(&mut cols[k]))),
+            ),
+        };
+        fields.push(field);
+        arrays.push(array);
+    }
+    RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays).expect("columns match")
+}
+
+/// Write profiles to `path` (one Parquet file), with the kernel, width,
+/// windows and the run's configuration in the metadata.
+pub fn write_profiles(
+    path: &Path,
+    windows: &[Profile],
+    spec: &ProfileSpec,
+    m: &Material,
+    run_config: Option<&Params>,
+) -> Result<(), FieldsError> {
+    let mut meta = vec![
+        ("cg.kind".to_string(), "profile".to_string()),
+        (
+            "cg.kernel".to_string(),
+            serde_json::to_string(&spec.kernel).expect("serialises"),
+        ),
+        (
+            "cg.profile".to_string(),
+            serde_json::to_string(spec).expect("serialises"),
+        ),
+        (
+            "cg.material".to_string(),
+            serde_json::to_string(m).expect("serialises"),
+        ),
+        (
+            "cg.windows".to_string(),
+            serde_json::to_string(
+                &windows
+                    .iter()
+                    .map(|w| (w.strain_from, w.strain_to, w.snapshots))
+                    .collect::<Vec<_>>(),
+            )
+            .expect("serialises"),
+        ),
+    ];
+    if let Some(p) = run_config {
+        meta.push(("cg.config".to_string(), p.to_json()));
+    }
+    cg_sim::output::write_file(
+        path,
+        &profile_batch(windows, m),
+        &cg_sim::output::key_values(meta),
+    )?;
+    Ok(())
+}

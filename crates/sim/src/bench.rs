@@ -1,0 +1,148 @@
+//! The throughput benchmark behind `cg bench` and `cargo bench`: prepare a
+//! packing (untimed), shear it for a warm-up, then time shear steps without
+//! any output.
+
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+
+use crate::drive::{AffineDrive, BoundaryDrive, Drive};
+use crate::error::SimError;
+use crate::integrate::{Stepper, Timers};
+use crate::params::{DriveKind, Params};
+use crate::prepare;
+use crate::run::bytes_per_particle;
+use crate::state::State;
+
+/// A sheared packing ready to be timed.
+pub struct Bench {
+    params: Params,
+    state: State,
+    stepper: Stepper,
+}
+
+/// What a timed stretch of steps measured.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchReport {
+    /// Particles.
+    pub n: usize,
+    /// Volume fraction.
+    pub phi: f64,
+    /// Shear rate.
+    pub rate: f64,
+    /// Timed steps.
+    pub steps: u64,
+    /// Worker threads.
+    pub threads: usize,
+    /// Wall time of the timed steps, seconds.
+    pub seconds: f64,
+    /// Particle-steps per second.
+    pub particle_steps_per_second: f64,
+    /// Nanoseconds per particle-step.
+    pub ns_per_particle_step: f64,
+    /// Neighbour-list builds during the timed steps.
+    pub neighbor_rebuilds: u64,
+    /// Average list entries per particle (full list: both partners count).
+    pub neighbors_per_particle: f64,
+    /// Bytes of state and scratch per particle.
+    pub bytes_per_particle: f64,
+    /// Seconds in each stage: integrate, broad phase, narrow phase.
+    pub stage_seconds: [f64; 3],
+}
+
+impl Bench {
+    /// Prepare the packing of `params` and shear it for `warmup` steps.
+    pub fn new(params: &Params, warmup: u64) -> Result<Self, SimError> {
+        let (mut state, _) = prepare::prepare(params, |_| {})?;
+        state.sim_box.shear_rate = params.shear.rate;
+        if params.shear.drive == DriveKind::Boundary {
+            let b = state.sim_box;
+            for k in 0..state.particles.len() {
+                state.particles.vel[k] = BoundaryDrive.on_profile(&b, state.particles.pos[k].y);
+            }
+        }
+        let mut stepper = Stepper::new(&mut state, params.numerics.skin);
+        let model = params.contact_model();
+        match params.shear.drive {
+            DriveKind::Boundary => stepper.start_forces(&mut state, &model, &BoundaryDrive),
+            DriveKind::Affine => {
+                stepper.start_forces(&mut state, &model, &AffineDrive::from_params(params))
+            }
+        };
+        let mut b = Self {
+            params: params.clone(),
+            state,
+            stepper,
+        };
+        b.time(warmup, 1)?;
+        Ok(b)
+    }
+
+    /// Time `steps` shear steps on `threads` threads (0: every core),
+    /// continuing from where the packing is.
+    pub fn time(&mut self, steps: u64, threads: usize) -> Result<BenchReport, SimError> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .map_err(|e| SimError::Config(format!("cannot start {threads} threads: {e}")))?;
+        let threads = pool.current_num_threads();
+        let (p, state, stepper) = (&self.params, &mut self.state, &mut self.stepper);
+        pool.install(|| match p.shear.drive {
+            DriveKind::Boundary => time_steps(p, state, stepper, &BoundaryDrive, steps, threads),
+            DriveKind::Affine => time_steps(
+                p,
+                state,
+                stepper,
+                &AffineDrive::from_params(p),
+                steps,
+                threads,
+            ),
+        })
+    }
+}
+
+fn time_steps<D: Drive>(
+    p: &Params,
+    state: &mut State,
+    stepper: &mut Stepper,
+    drive: &D,
+    steps: u64,
+    threads: usize,
+) -> Result<BenchReport, SimError> {
+    let model = p.contact_model();
+    let builds = stepper.list.builds();
+    stepper.timers = Timers::default();
+    let t = Instant::now();
+    let mut max_overlap = 0.0f64;
+    for _ in 0..steps {
+        max_overlap = max_overlap.max(stepper.step(state, &model, drive, false).max_overlap);
+    }
+    let seconds = t.elapsed().as_secs_f64();
+    if !max_overlap.is_finite() || max_overlap > p.numerics.max_overlap * p.derived().r_min {
+        return Err(SimError::Unstable {
+            step: state.step,
+            strain: state.strain(),
+            reason: format!("benchmark left the valid range (largest overlap {max_overlap:.3})"),
+        });
+    }
+    let n = state.particles.len();
+    let sec = |d: Duration| d.as_secs_f64();
+    Ok(BenchReport {
+        n,
+        phi: p.system.phi,
+        rate: p.shear.rate,
+        steps,
+        threads,
+        seconds,
+        particle_steps_per_second: n as f64 * steps as f64 / seconds,
+        ns_per_particle_step: 1e9 * seconds / (n as f64 * steps as f64),
+        neighbor_rebuilds: stepper.list.builds() - builds,
+        neighbors_per_particle: stepper.list.len() as f64 / n as f64,
+        bytes_per_particle: bytes_per_particle(state, stepper),
+        stage_seconds: [
+            sec(stepper.timers.integrate),
+            sec(stepper.timers.broad_phase),
+            sec(stepper.timers.narrow_phase),
+        ],
+    })
+}
