@@ -188,6 +188,30 @@ impl NeighborList {
     }
 }
 
+/// Every pair `(i, j)`, `i < j`, closer than `cutoff` in the Lees-Edwards
+/// minimum image, found with the same cell grid as the Verlet list (for the
+/// analysis crates: bond order, radial distribution). `cutoff` must be below
+/// half the smallest box side.
+pub fn pairs_within(b: &LeesEdwardsBox, pos: &[DVec3], cutoff: f64) -> Vec<(u32, u32)> {
+    let grid = Grid::new(b, cutoff, pos);
+    let n = pos.len();
+    let chunks: Vec<Vec<(u32, u32)>> = (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| {
+            let mut out = Vec::new();
+            for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                grid.for_each_candidate(b, pos[i], cutoff, |j| {
+                    if j > i && b.minimum_image(pos[i] - pos[j]).d.length_squared() < cutoff * cutoff {
+                        out.push((i as u32, j as u32));
+                    }
+                });
+            }
+            out
+        })
+        .collect();
+    chunks.concat()
+}
+
 impl Grid {
     fn new(b: &LeesEdwardsBox, cutoff: f64, pos: &[DVec3]) -> Self {
         let sides = [b.lx, b.ly, b.lz];
@@ -383,6 +407,25 @@ mod tests {
                     );
                 }
             }
+        }
+    }
+
+    #[test]
+    fn pairs_within_a_cutoff_match_the_brute_force() {
+        for offset in [0.0, 4.1] {
+            let s = random_state(300, [14.0, 13.0, 15.5], offset, 3);
+            let got: Vec<(u32, u32)> = pairs_within(&s.sim_box, &s.particles.pos, 2.8);
+            let mut expect = Vec::new();
+            for i in 0..300 {
+                for j in i + 1..300 {
+                    if s.sim_box.minimum_image(s.particles.pos[i] - s.particles.pos[j]).d.length() < 2.8 {
+                        expect.push((i as u32, j as u32));
+                    }
+                }
+            }
+            let mut got = got;
+            got.sort_unstable();
+            assert_eq!(got, expect);
         }
     }
 

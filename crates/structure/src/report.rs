@@ -1,0 +1,210 @@
+//! The structure verdict of a run: layering, bond order, banding and other
+//! inhomogeneity over the steady-state window, and the order parameters as a
+//! function of strain.
+//!
+//! Thresholds (docs/structure.md):
+//! - **layered**: the mean Fourier amplitude at the dominant layer count over
+//!   the window exceeds [`LAYER_THRESHOLD`] (0.2). Random packings of 4096
+//!   spheres give 0.02 to 0.04; perfect layers 1.
+//! - **onset strain**: the earliest snapshot strain from which every later
+//!   snapshot exceeds the threshold at that count.
+//! - **shear band**: localisation below [`crate::flow::BAND_THRESHOLD`].
+
+use std::path::Path;
+
+use cg_fields::profile::{average, snapshot_profile};
+use cg_fields::{Fluctuation, Kernel, KernelKind, ProfileSpec};
+use cg_sim::read::{RunPaths, Snapshot, read_snapshots};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::bond_order::{hexatic, mean_steinhardt};
+use crate::error::StructureError;
+use crate::flow::{BAND_THRESHOLD, banding, clustering, secondary_flow};
+use crate::layers::{Layering, amplitude, assign, crossings_per_strain, layering};
+
+/// Fourier amplitude above which a run counts as layered.
+pub const LAYER_THRESHOLD: f64 = 0.2;
+
+/// Most snapshots of the window used for the costlier bond-order averages.
+const BOND_SNAPSHOTS: usize = 8;
+
+/// Analysis options.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Options {
+    /// Start of the steady-state window (strain); default: the second half
+    /// of the run.
+    pub from_strain: Option<f64>,
+    /// Neighbour cutoff for bond order, length units; default `1.4 d_p`.
+    pub r_cut: Option<f64>,
+}
+
+/// Order parameters of one snapshot.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SnapshotOrder {
+    /// Strain.
+    pub strain: f64,
+    /// Layer count of this snapshot's largest amplitude.
+    pub layer_count: usize,
+    /// That amplitude.
+    pub layer_order: f64,
+    /// The amplitude at the window's dominant layer count.
+    pub order_at_dominant: f64,
+}
+
+/// The verdict.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StructureReport {
+    /// Whether the steady state is layered.
+    pub layered: bool,
+    /// Dominant layer count in the window.
+    pub layer_count: usize,
+    /// Mean amplitude at that count over the window.
+    pub layer_order: f64,
+    /// Layer spacing `L_y / n`, length units.
+    pub layer_spacing: f64,
+    /// Layer spacing over the mean diameter.
+    pub layer_spacing_diameters: f64,
+    /// Layer changes per particle per unit strain in the window (null when
+    /// not layered or when no consecutive snapshots share a count).
+    pub crossings_per_strain: Option<f64>,
+    /// Mean per-particle Steinhardt q4 over (up to 8 snapshots of) the window.
+    pub q4: f64,
+    /// Mean per-particle Steinhardt q6.
+    pub q6: f64,
+    /// Mean in-layer hexatic order `|psi6|` (meaningful when layered).
+    pub psi6: f64,
+    /// Whether the time-averaged velocity profile is banded.
+    pub shear_band: bool,
+    /// Fraction of the height carrying half the velocity rise.
+    pub localisation: f64,
+    /// Largest local shear rate over the imposed.
+    pub max_rate_ratio: f64,
+    /// Secondary flow amplitude along z, relative to the image speed.
+    pub secondary_flow: f64,
+    /// Clustering index in the window (1: an ideal gas).
+    pub clustering: f64,
+    /// Clustering index of the first snapshot (the prepared packing).
+    pub clustering_initial: f64,
+    /// Strain at which layering set in for good (null if never).
+    pub onset_strain: Option<f64>,
+    /// The window: first and last strain, and snapshots in it.
+    pub window: (f64, f64, usize),
+    /// Thresholds used: layer order, band localisation.
+    pub thresholds: (f64, f64),
+    /// Order parameters of every snapshot.
+    pub evolution: Vec<SnapshotOrder>,
+}
+
+/// Analyse the run at `path` (its folder or `DIR/run.parquet`).
+pub fn analyse(path: &Path, opts: &Options) -> Result<StructureReport, StructureError> {
+    let paths = RunPaths::resolve(path)?;
+    let (snaps, table) = read_snapshots(&paths.particles)?;
+    let d = table.params().map_or(2.0, |p| p.system.mean_diameter);
+    analyse_snapshots(&snaps, d, opts)
+}
+
+/// Analyse snapshots directly (mean diameter `d` in length units).
+pub fn analyse_snapshots(snaps: &[Snapshot], d: f64, opts: &Options) -> Result<StructureReport, StructureError> {
+    let last = snaps.last().ok_or_else(|| StructureError::Invalid("no snapshot to analyse".into()))?;
+    let from = opts.from_strain.unwrap_or(0.5 * last.strain);
+    let window: Vec<&Snapshot> = snaps.iter().filter(|s| s.strain >= from - 1e-9).collect();
+    if window.is_empty() {
+        return Err(StructureError::Invalid(format!("no snapshot at strain >= {from}: the run ends at strain {:.4}", last.strain)));
+    }
+    let r_cut = opts.r_cut.unwrap_or(1.4 * d);
+
+    // layering of every snapshot, and the count that dominates the window
+    let all: Vec<Layering> = snaps.par_iter().map(|s| layering(s, d)).collect();
+    let win_layers: Vec<Layering> = all[snaps.len() - window.len()..].to_vec();
+    let dominant = mode(win_layers.iter().map(|l| l.count));
+    let at = |s: &Snapshot, n: usize| {
+        let y: Vec<f64> = s.pos.iter().map(|p| p.y).collect();
+        let (re, im) = amplitude(&y, s.sim_box.ly, n);
+        (re * re + im * im).sqrt()
+    };
+    let evolution: Vec<SnapshotOrder> = snaps
+        .iter()
+        .zip(&all)
+        .map(|(s, l)| SnapshotOrder {
+            strain: s.strain,
+            layer_count: l.count,
+            layer_order: l.order,
+            order_at_dominant: at(s, dominant),
+        })
+        .collect();
+    let n_win = window.len();
+    let layer_order = evolution[snaps.len() - n_win..].iter().map(|e| e.order_at_dominant).sum::<f64>() / n_win as f64;
+    let layered = layer_order > LAYER_THRESHOLD;
+    let onset_strain = if layered {
+        let mut onset = None;
+        for e in evolution.iter().rev() {
+            if e.order_at_dominant > LAYER_THRESHOLD {
+                onset = Some(e.strain);
+            } else {
+                break;
+            }
+        }
+        onset
+    } else {
+        None
+    };
+    let ly = last.sim_box.ly;
+    let crossings = if layered { crossings_per_strain(&window, &win_layers) } else { None };
+
+    // bond order on a few snapshots spread over the window
+    let stride = n_win.div_ceil(BOND_SNAPSHOTS).max(1);
+    let sample: Vec<&Snapshot> = window.iter().step_by(stride).copied().collect();
+    let bond: Vec<(f64, f64, f64)> = sample
+        .par_iter()
+        .map(|s| {
+            let (q4, q6) = mean_steinhardt(s, r_cut);
+            let l = layering(s, d);
+            let psi6 = hexatic(s, &assign(s, &Layering { count: dominant, spacing: ly / dominant as f64, ..l }), r_cut);
+            (q4, q6, psi6)
+        })
+        .collect();
+    let m = bond.len() as f64;
+    let mean = |f: fn(&(f64, f64, f64)) -> f64| bond.iter().map(f).sum::<f64>() / m;
+
+    // the velocity profile of the window: Lucy kernel of width d/2 (cutoff
+    // one diameter), bins of half a diameter
+    let spec = ProfileSpec {
+        kernel: Kernel::new(KernelKind::Lucy, 0.5 * d),
+        points: ((ly / (0.5 * d)).round() as usize).max(4),
+        fluctuation: Fluctuation::Local,
+    };
+    let per: Vec<_> = window.par_iter().map(|s| snapshot_profile(&spec, s, None, 1.0)).collect::<Result<_, _>>()?;
+    let profile = average(&per)?;
+    let band = banding(&profile.shear_rate, last.sim_box.shear_rate);
+
+    Ok(StructureReport {
+        layered,
+        layer_count: dominant,
+        layer_order,
+        layer_spacing: ly / dominant as f64,
+        layer_spacing_diameters: ly / dominant as f64 / d,
+        crossings_per_strain: crossings,
+        q4: mean(|b| b.0),
+        q6: mean(|b| b.1),
+        psi6: mean(|b| b.2),
+        shear_band: band.banded,
+        localisation: band.localisation,
+        max_rate_ratio: band.max_rate_ratio,
+        secondary_flow: secondary_flow(&window, 8),
+        clustering: window.iter().map(|s| clustering(s, 3.0 * d)).sum::<f64>() / n_win as f64,
+        clustering_initial: clustering(&snaps[0], 3.0 * d),
+        onset_strain,
+        window: (window[0].strain, last.strain, n_win),
+        thresholds: (LAYER_THRESHOLD, BAND_THRESHOLD),
+        evolution,
+    })
+}
+
+fn mode(values: impl Iterator<Item = usize>) -> usize {
+    let mut counts = std::collections::BTreeMap::new();
+    for v in values {
+        *counts.entry(v).or_insert(0usize) += 1;
+    }
+    counts.into_iter().max_by_key(|&(v, c)| (c, std::cmp::Reverse(v))).map_or(1, |(v, _)| v)
+}
