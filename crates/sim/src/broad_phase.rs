@@ -1,12 +1,22 @@
 //! Broad phase: a cell list feeding a Verlet list, correct across the sheared
 //! y boundary, rebuilt only when particles could have closed the skin.
 //!
-//! The list is a full one (each pair appears under both partners), stored in
-//! compressed-row form. Pairs are kept when `|r_i - r_j| < r_i + r_j + skin`
-//! in the minimum image. A list is valid while no unlisted pair can have come
-//! into contact. Writing `u_i` for a particle's displacement *relative to the
-//! imposed affine motion* since the build, the separation of any pair changes
-//! by `u_i - u_j + (affine strain since build) * b_y`, and along the way `b_y`
+//! The list is a half one (each pair once, under its lower slot `i`, with
+//! partner `j > i`), stored in compressed-row form, plus a reverse index: for
+//! every particle, the entries that name it as the partner. So the force loop
+//! can evaluate each pair once and each particle can still gather its own
+//! forces without a write conflict. Pairs are kept when `|r_i - r_j| < r_i +
+//! r_j + skin` in the minimum image. Each entry also records *which* image of the
+//! partner was meant (y image, x and z periodic copies) in its top five bits,
+//! so the force loop subtracts a shift from a 27-entry table instead of
+//! re-deriving the minimum image for every pair every step. For that to hold,
+//! positions are not folded back into the box between builds: they move
+//! continuously, and the build folds them (see `Stepper::rebuild`).
+//!
+//! A list is valid while no unlisted pair can have come into contact.
+//! Writing `u_i` for a particle's displacement *relative to the imposed
+//! affine motion* since the build, the separation of any pair changes by
+//! `u_i - u_j + (affine strain since build) * b_y`, and along the way `b_y`
 //! of a pair about to touch never exceeded `2 r_max + 2 skin`. So the list is
 //! safe while
 //!
@@ -30,12 +40,47 @@ use crate::state::State;
 /// with it the force summation order) does not depend on the thread count.
 const CHUNK: usize = 256;
 
+/// Bits of a list entry that hold the partner's slot; the five above hold
+/// the image code.
+const INDEX_BITS: u32 = 27;
+
+/// Most particles a list can index.
+pub const MAX_PARTICLES: usize = 1 << INDEX_BITS;
+
+/// The image code of a y image `sy` and periodic copies `kx`, `kz`, each in
+/// {-1, 0, 1}: `(sy + 1) * 9 + (kx + 1) * 3 + (kz + 1)`, so 13 is "no shift".
+#[inline(always)]
+fn image_code(sy: i64, kx: i64, kz: i64) -> u32 {
+    ((sy + 1) * 9 + (kx + 1) * 3 + (kz + 1)) as u32
+}
+
+/// Split a list entry into the partner's slot and its image code.
+#[inline(always)]
+pub fn decode(entry: u32) -> (usize, usize) {
+    ((entry & (MAX_PARTICLES as u32 - 1)) as usize, (entry >> INDEX_BITS) as usize)
+}
+
+/// The 27 image shifts of a list at one instant: the partner's image is at
+/// `r_j + shift`, and moves `sy` times the image velocity faster.
+#[derive(Debug, Clone, Copy)]
+pub struct Images {
+    /// Position shift per image code, length units.
+    pub shift: [DVec3; 27],
+    /// The y image `sy` per image code.
+    pub sy: [f64; 27],
+}
+
 /// A Verlet neighbour list with its rebuild bookkeeping.
 #[derive(Debug, Clone)]
 pub struct NeighborList {
     skin: f64,
+    /// `entries[starts[i]..starts[i+1]]` are the partners `j > i` of `i`.
     starts: Vec<u32>,
-    neighbors: Vec<u32>,
+    entries: Vec<u32>,
+    /// `rev[rev_starts[j]..rev_starts[j+1]]` are the indices into `entries`
+    /// that name `j` as the partner.
+    rev_starts: Vec<u32>,
+    rev: Vec<u32>,
     /// Non-affine displacement of each particle since the last build.
     pub(crate) disp: Vec<DVec3>,
     /// Affine strain (shear plus compression) applied since the last build.
@@ -46,6 +91,10 @@ pub struct NeighborList {
     builds: u64,
     /// Whether builds re-sort the particles into cell order.
     sort: bool,
+    /// The box offset and time when the list was built: during the list's
+    /// life the offset grows continuously from there.
+    built_offset: f64,
+    built_time: f64,
 }
 
 /// The cell grid of one build.
@@ -56,6 +105,8 @@ struct Grid {
     cell_start: Vec<u32>,
     /// Particle slots ordered by cell.
     members: Vec<u32>,
+    /// Whether `members` is the identity (particles sorted into cell order).
+    sorted: bool,
 }
 
 impl NeighborList {
@@ -65,12 +116,16 @@ impl NeighborList {
         Self {
             skin,
             starts: vec![0],
-            neighbors: Vec::new(),
+            entries: Vec::new(),
+            rev_starts: vec![0],
+            rev: Vec::new(),
             disp: Vec::new(),
             affine_strain: 0.0,
             r_max: 0.0,
             builds: 0,
             sort: true,
+            built_offset: 0.0,
+            built_time: 0.0,
         }
     }
 
@@ -95,25 +150,77 @@ impl NeighborList {
         self.builds = builds;
     }
 
-    /// The listed neighbours of slot `i`.
+    /// Index range into [`Self::all_entries`] of the partners `j > i` of
+    /// slot `i`.
     #[inline(always)]
-    pub fn neighbors(&self, i: usize) -> &[u32] {
-        &self.neighbors[self.starts[i] as usize..self.starts[i + 1] as usize]
+    pub fn range(&self, i: usize) -> std::ops::Range<usize> {
+        self.starts[i] as usize..self.starts[i + 1] as usize
     }
 
-    /// Total list entries (twice the listed pairs).
+    /// Every entry, grouped by the lower slot (decode with [`decode`]).
+    pub fn all_entries(&self) -> &[u32] {
+        &self.entries
+    }
+
+    /// The entries of slot `i`: its partners `j > i` with their images.
+    #[inline(always)]
+    pub fn entries(&self, i: usize) -> &[u32] {
+        &self.entries[self.range(i)]
+    }
+
+    /// Indices into [`Self::all_entries`] of the entries naming `j` as the
+    /// partner.
+    #[inline(always)]
+    pub fn reverse(&self, j: usize) -> &[u32] {
+        &self.rev[self.rev_starts[j] as usize..self.rev_starts[j + 1] as usize]
+    }
+
+    /// The lower slot of entry index `entry` (the particle whose partners it
+    /// lists).
+    fn owner(&self, entry: usize) -> usize {
+        self.starts.partition_point(|&s| s as usize <= entry) - 1
+    }
+
+    /// Every listed neighbour of slot `i` (both directions).
+    pub fn neighbors(&self, i: usize) -> impl Iterator<Item = usize> + '_ {
+        self.entries(i)
+            .iter()
+            .map(|&e| decode(e).0)
+            .chain(self.reverse(i).iter().map(|&p| self.owner(p as usize)))
+    }
+
+    /// Listed pairs.
     pub fn len(&self) -> usize {
-        self.neighbors.len()
+        self.entries.len()
     }
 
     /// Whether the list holds no pair.
     pub fn is_empty(&self) -> bool {
-        self.neighbors.is_empty()
+        self.entries.is_empty()
     }
 
     /// Bytes held by the list and its bookkeeping.
     pub fn bytes(&self) -> usize {
-        self.starts.capacity() * 4 + self.neighbors.capacity() * 4 + self.disp.capacity() * 24
+        (self.starts.capacity() + self.entries.capacity() + self.rev_starts.capacity() + self.rev.capacity()) * 4 + self.disp.capacity() * 24
+    }
+
+    /// The image shifts at `time` in box `b` (whose sides may have changed
+    /// since the build, as under compression).
+    pub fn images(&self, b: &LeesEdwardsBox, time: f64) -> Images {
+        let offset = self.built_offset + b.shear_rate * b.ly * (time - self.built_time);
+        let mut shift = [DVec3::ZERO; 27];
+        let mut sy = [0.0; 27];
+        for y in -1..=1i64 {
+            for x in -1..=1i64 {
+                for z in -1..=1i64 {
+                    let c = image_code(y, x, z) as usize;
+                    let (fy, fx, fz) = (y as f64, x as f64, z as f64);
+                    shift[c] = DVec3::new(fy * offset + fx * b.lx, fy * b.ly, fz * b.lz);
+                    sy[c] = fy;
+                }
+            }
+        }
+        Images { shift, sy }
     }
 
     /// Whether a pair could have come into contact unlisted, given the
@@ -128,8 +235,9 @@ impl NeighborList {
         self.affine_strain += strain.abs();
     }
 
-    /// Rebuild the list for the current positions, re-sorting the particles
-    /// into cell order first (unless sorting is off).
+    /// Rebuild the list for the current positions, which must lie in the
+    /// box, re-sorting the particles into cell order first (unless sorting
+    /// is off). `time` is the state's time (the offset's clock).
     pub fn build(&mut self, state: &mut State) {
         let n = state.particles.len();
         self.r_max = state.particles.radius.iter().copied().fold(0.0, f64::max);
@@ -138,30 +246,27 @@ impl NeighborList {
         if self.sort && n > 0 {
             state.particles.permute(&grid.members);
             // after the permutation the members of each cell are contiguous
-            grid.members
-                .iter_mut()
-                .enumerate()
-                .for_each(|(k, m)| *m = k as u32);
+            grid.members.iter_mut().enumerate().for_each(|(k, m)| *m = k as u32);
+            grid.sorted = true;
         }
         let p = &state.particles;
         let b = &state.sim_box;
         let skin = self.skin;
         let r_max = self.r_max;
+        // each pair once: the partners j > i of every i, with the image of j
         let chunks: Vec<(Vec<u32>, Vec<u32>)> = (0..n.div_ceil(CHUNK))
             .into_par_iter()
             .map(|c| {
                 let range = c * CHUNK..((c + 1) * CHUNK).min(n);
                 let mut counts = Vec::with_capacity(range.len());
-                let mut list = Vec::with_capacity(range.len() * 16);
+                let mut list = Vec::with_capacity(range.len() * 8);
                 for i in range {
                     let before = list.len();
-                    grid.for_each_candidate(b, p.pos[i], p.radius[i] + r_max + skin, |j| {
-                        if j != i {
-                            let d = b.minimum_image(p.pos[i] - p.pos[j]).d;
-                            let reach = p.radius[i] + p.radius[j] + skin;
-                            if d.length_squared() < reach * reach {
-                                list.push(j as u32);
-                            }
+                    grid.for_each_candidate(b, &p.pos, p.pos[i], p.radius[i] + r_max + skin, Some(i), |j, shift, code| {
+                        let d = p.pos[i] - p.pos[j] - shift;
+                        let reach = p.radius[i] + p.radius[j] + skin;
+                        if d.length_squared() < reach * reach {
+                            list.push(j as u32 | (code << INDEX_BITS));
                         }
                     });
                     counts.push((list.len() - before) as u32);
@@ -172,26 +277,45 @@ impl NeighborList {
         self.starts.clear();
         self.starts.reserve(n + 1);
         self.starts.push(0);
-        self.neighbors.clear();
+        self.entries.clear();
         let mut total = 0u32;
         for (counts, list) in &chunks {
             for &c in counts {
                 total += c;
                 self.starts.push(total);
             }
-            self.neighbors.extend_from_slice(list);
+            self.entries.extend_from_slice(list);
+        }
+        // the reverse index, by counting sort on the partner
+        self.rev_starts.clear();
+        self.rev_starts.resize(n + 1, 0);
+        for &e in &self.entries {
+            self.rev_starts[decode(e).0 + 1] += 1;
+        }
+        for k in 0..n {
+            self.rev_starts[k + 1] += self.rev_starts[k];
+        }
+        let mut fill = self.rev_starts.clone();
+        self.rev.clear();
+        self.rev.resize(self.entries.len(), 0);
+        for (p, &e) in self.entries.iter().enumerate() {
+            let j = decode(e).0;
+            self.rev[fill[j] as usize] = p as u32;
+            fill[j] += 1;
         }
         self.disp.clear();
         self.disp.resize(n, DVec3::ZERO);
         self.affine_strain = 0.0;
+        self.built_offset = state.sim_box.offset;
+        self.built_time = state.time();
         self.builds += 1;
     }
 }
 
 /// Every pair `(i, j)`, `i < j`, closer than `cutoff` in the Lees-Edwards
 /// minimum image, found with the same cell grid as the Verlet list (for the
-/// analysis crates: bond order, radial distribution). `cutoff` must be below
-/// half the smallest box side.
+/// analysis crates: bond order, radial distribution). Positions must lie in
+/// the box and `cutoff` below half the smallest box side.
 pub fn pairs_within(b: &LeesEdwardsBox, pos: &[DVec3], cutoff: f64) -> Vec<(u32, u32)> {
     let grid = Grid::new(b, cutoff, pos);
     let n = pos.len();
@@ -200,8 +324,8 @@ pub fn pairs_within(b: &LeesEdwardsBox, pos: &[DVec3], cutoff: f64) -> Vec<(u32,
         .map(|c| {
             let mut out = Vec::new();
             for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
-                grid.for_each_candidate(b, pos[i], cutoff, |j| {
-                    if j > i && b.minimum_image(pos[i] - pos[j]).d.length_squared() < cutoff * cutoff {
+                grid.for_each_candidate(b, pos, pos[i], cutoff, Some(i), |j, shift, _| {
+                    if (pos[i] - pos[j] - shift).length_squared() < cutoff * cutoff {
                         out.push((i as u32, j as u32));
                     }
                 });
@@ -222,11 +346,7 @@ impl Grid {
         if n.iter().any(|&k| k < 3) {
             n = [1, 1, 1];
         }
-        let width = [
-            sides[0] / n[0] as f64,
-            sides[1] / n[1] as f64,
-            sides[2] / n[2] as f64,
-        ];
+        let width = [sides[0] / n[0] as f64, sides[1] / n[1] as f64, sides[2] / n[2] as f64];
         let ncells = n[0] * n[1] * n[2];
         let cell_of: Vec<u32> = pos
             .iter()
@@ -254,53 +374,88 @@ impl Grid {
             width,
             cell_start,
             members,
+            sorted: false,
         }
     }
 
-    /// Call `f` with every slot in the cells that can hold a partner within
-    /// `reach` of a point at `p`, each slot once. Along y the cells past the
-    /// top and bottom are the sheared images: there the x range searched is
-    /// shifted by the image's offset.
-    fn for_each_candidate(
-        &self,
-        b: &LeesEdwardsBox,
-        p: DVec3,
-        reach: f64,
-        mut f: impl FnMut(usize),
-    ) {
+    /// Call `f(j, shift, code)` for every slot `j` (above `after`, if
+    /// given) in the cells that can hold a partner within `reach` of a point
+    /// at `p`, each slot once, with
+    /// the shift that carries `j` to the image meant and its image code.
+    /// Along y the cells past the top and bottom are the sheared images:
+    /// there the x range searched is shifted by the image's offset.
+    fn for_each_candidate(&self, b: &LeesEdwardsBox, pos: &[DVec3], p: DVec3, reach: f64, after: Option<usize>, mut f: impl FnMut(usize, DVec3, u32)) {
         let [nx, ny, nz] = self.n;
         if nx == 1 {
+            // a box too small for cells: every slot, at the image the
+            // minimum-image rule picks
             for &j in &self.members {
-                f(j as usize);
+                let j = j as usize;
+                if after.is_some_and(|a| j <= a) {
+                    continue;
+                }
+                let raw = p - pos[j];
+                let im = b.minimum_image(raw);
+                let shift = raw - im.d;
+                let sy = i64::from(im.shift);
+                let kx = ((shift.x - sy as f64 * b.offset) / b.lx).round() as i64;
+                let kz = (shift.z / b.lz).round() as i64;
+                f(j, shift, image_code(sy, kx, kz));
             }
             return;
         }
-        let range =
-            |v: f64, w: f64| ((v - reach) / w).floor() as i64..=((v + reach) / w).floor() as i64;
-        let wrap = |k: i64, n: usize| k.rem_euclid(n as i64) as usize;
-        for cz in range(p.z, self.width[2]) {
-            let cz = wrap(cz, nz);
+        // floor by truncation: f64::floor is a libm call on baseline x86-64
+        let floor = |x: f64| {
+            let t = x as i64;
+            t - i64::from(x < t as f64)
+        };
+        let range = |v: f64, w: f64| floor((v - reach) / w)..=floor((v + reach) / w);
+        // a raw cell index is at most one box away: fold it by comparison
+        // (an integer division here cost more than the whole distance test)
+        let fold = |raw: i64, n: usize| -> (usize, i64) {
+            if raw < 0 {
+                ((raw + n as i64) as usize, -1)
+            } else if raw >= n as i64 {
+                ((raw - n as i64) as usize, 1)
+            } else {
+                (raw as usize, 0)
+            }
+        };
+        for cz_raw in range(p.z, self.width[2]) {
+            let (cz, kz) = fold(cz_raw, nz);
             for cy_raw in range(p.y, self.width[1]) {
                 // the row above the top is the image one box up, whose
                 // particles sit at x + offset: search x - offset there
-                let shift = if cy_raw >= ny as i64 {
-                    1.0
-                } else if cy_raw < 0 {
-                    -1.0
-                } else {
-                    0.0
-                };
-                let cy = wrap(cy_raw, ny);
-                let xs = p.x - shift * b.offset;
-                for cx in range(xs, self.width[0]) {
-                    let cx = wrap(cx, nx);
-                    let cell = cx + nx * (cy + ny * cz);
-                    let (a, e) = (
-                        self.cell_start[cell] as usize,
-                        self.cell_start[cell + 1] as usize,
-                    );
-                    for &j in &self.members[a..e] {
-                        f(j as usize);
+                let (cy, sy) = fold(cy_raw, ny);
+                let xs = p.x - sy as f64 * b.offset;
+                let row = nx * (cy + ny * cz);
+                let xr = range(xs, self.width[0]);
+                // consecutive cells of a row are consecutive in `members`:
+                // visit each run of the x range that shares one periodic
+                // copy as one slice (fewer, longer loops: the short per-cell
+                // loops cost more in mispredicted exits than in arithmetic)
+                for kx in -1..=1i64 {
+                    let lo = (*xr.start()).max(kx * nx as i64);
+                    let hi = (*xr.end()).min((kx + 1) * nx as i64 - 1);
+                    if lo > hi {
+                        continue;
+                    }
+                    let (c0, c1) = (fold(lo, nx).0, fold(hi, nx).0);
+                    let shift = DVec3::new(sy as f64 * b.offset + kx as f64 * b.lx, sy as f64 * b.ly, kz as f64 * b.lz);
+                    let code = image_code(sy, kx, kz);
+                    let run = &self.members[self.cell_start[row + c0] as usize..self.cell_start[row + c1 + 1] as usize];
+                    // sorted slots rise along a run: skip those at or below
+                    // `after` at once; unsorted ones are filtered one by one
+                    let start = match after {
+                        Some(i) if self.sorted => run.partition_point(|&m| m as usize <= i),
+                        _ => 0,
+                    };
+                    for &j in &run[start..] {
+                        let j = j as usize;
+                        if !self.sorted && after.is_some_and(|i| j <= i) {
+                            continue;
+                        }
+                        f(j, shift, code);
                     }
                 }
             }
@@ -380,8 +535,8 @@ mod tests {
     fn listed_pairs(s: &State, list: &NeighborList) -> Vec<(u32, u32)> {
         let mut pairs = Vec::new();
         for i in 0..s.particles.len() {
-            for &j in list.neighbors(i) {
-                pairs.push((s.particles.id[i], s.particles.id[j as usize]));
+            for j in list.neighbors(i) {
+                pairs.push((s.particles.id[i], s.particles.id[j]));
             }
         }
         pairs.sort_unstable();

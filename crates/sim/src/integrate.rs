@@ -26,6 +26,34 @@ use crate::state::State;
 /// Particles per parallel work item in the O(N) loops.
 const CHUNK: usize = 512;
 
+/// Fold every position back into the box: a particle that left through the
+/// top re-enters at the bottom shifted by `-offset` in x, with its stored x
+/// velocity changed as the drive says; the momentum handed out is counted in
+/// `state.crossing_momentum`.
+pub fn fold_into_box<D: Drive>(state: &mut State, drive: &D) {
+    let b = state.sim_box;
+    let p = &mut state.particles;
+    let kicked: f64 = (p.pos.par_chunks_mut(CHUNK), p.vel.par_chunks_mut(CHUNK), p.mass.par_chunks(CHUNK))
+        .into_par_iter()
+        .map(|(pos, vel, mass)| {
+            let mut kicked = 0.0;
+            for k in 0..pos.len() {
+                let (folded, crossed) = b.wrap(pos[k]);
+                pos[k] = folded;
+                if crossed != 0 {
+                    let kick = drive.crossing_kick(&b, crossed);
+                    vel[k].x += kick;
+                    kicked += mass[k] * kick;
+                }
+            }
+            kicked
+        })
+        .collect::<Vec<_>>()
+        .into_iter()
+        .sum();
+    state.crossing_momentum += kicked;
+}
+
 /// Wall time spent in each stage of the pipeline.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Timers {
@@ -56,6 +84,8 @@ pub struct Stepper {
     contact_vel: Vec<DVec3>,
     /// Predicted fluctuating velocities (for the drag).
     fluct: Vec<DVec3>,
+    /// One force slot per listed pair.
+    pair_force: Vec<DVec3>,
     /// Stage timers, accumulated over all steps.
     pub timers: Timers,
     /// What the last force evaluation saw.
@@ -63,49 +93,45 @@ pub struct Stepper {
 }
 
 impl Stepper {
-    /// A stepper for `state` with Verlet skin `skin`; builds the list (and
-    /// re-sorts the particles). The accelerations in `state` are used as
-    /// they are: a fresh state needs [`Self::start_forces`] first, a state
-    /// read from a checkpoint already holds the right ones.
+    /// A stepper for `state` (positions inside the box) with Verlet skin
+    /// `skin`; builds the list (and re-sorts the particles). The
+    /// accelerations in `state` are used as they are: a fresh state needs
+    /// [`Self::start_forces`] first, a state read from a checkpoint already
+    /// holds the right ones.
     pub fn new(state: &mut State, skin: f64) -> Self {
         let mut s = Self {
             list: NeighborList::new(skin),
             contact_vel: Vec::new(),
             fluct: Vec::new(),
+            pair_force: Vec::new(),
             timers: Timers::default(),
             last: ForceSummary::default(),
         };
-        s.rebuild(state);
+        let t = Instant::now();
+        s.list.build(state);
+        s.timers.broad_phase += t.elapsed();
         s
     }
 
     /// Evaluate the accelerations of a state at rest in time (no predictor:
     /// the stored velocities are those of this instant), observing.
-    pub fn start_forces<C: ContactModel, D: Drive>(
-        &mut self,
-        state: &mut State,
-        model: &C,
-        drive: &D,
-    ) -> ForceSummary {
+    pub fn start_forces<C: ContactModel, D: Drive>(&mut self, state: &mut State, model: &C, drive: &D) -> ForceSummary {
         self.forces(state, model, drive, true, 0.0)
     }
 
-    /// Rebuild the neighbour list now (and re-sort the particles).
-    pub fn rebuild(&mut self, state: &mut State) {
+    /// Fold the positions back into the box (with the drive's velocity
+    /// change for each Lees-Edwards crossing), re-sort the particles and
+    /// rebuild the neighbour list.
+    pub fn rebuild<D: Drive>(&mut self, state: &mut State, drive: &D) {
         let t = Instant::now();
+        fold_into_box(state, drive);
         self.list.build(state);
         self.timers.broad_phase += t.elapsed();
     }
 
     /// Advance `state` by one time step. With `observe`, the returned summary
     /// also holds the contact virial, elastic energy and contact count.
-    pub fn step<C: ContactModel, D: Drive>(
-        &mut self,
-        state: &mut State,
-        model: &C,
-        drive: &D,
-        observe: bool,
-    ) -> ForceSummary {
+    pub fn step<C: ContactModel, D: Drive>(&mut self, state: &mut State, model: &C, drive: &D, observe: bool) -> ForceSummary {
         let t0 = Instant::now();
         let dt = state.dt;
         state.step += 1;
@@ -114,55 +140,40 @@ impl Stepper {
         let b = state.sim_box;
         let p = &mut state.particles;
         let disp = &mut self.list.disp;
-        // half kick, drift, fold back into the box, and the non-affine
-        // displacement for the rebuild criterion
-        let (max_disp2, kicked) = (
-            p.pos.par_chunks_mut(CHUNK),
-            p.vel.par_chunks_mut(CHUNK),
-            p.acc.par_chunks(CHUNK),
-            disp.par_chunks_mut(CHUNK),
-            p.mass.par_chunks(CHUNK),
-        )
+        // half kick and drift (positions stay continuous until the next
+        // build folds them), and the non-affine displacement for the
+        // rebuild criterion
+        let max_disp2 = (p.pos.par_chunks_mut(CHUNK), p.vel.par_chunks_mut(CHUNK), p.acc.par_chunks(CHUNK), disp.par_chunks_mut(CHUNK))
             .into_par_iter()
-            .map(|(pos, vel, acc, disp, mass)| {
+            .map(|(pos, vel, acc, disp)| {
                 let mut max2 = 0.0f64;
-                let mut kicked = 0.0;
                 for k in 0..pos.len() {
-                    let v = vel[k] + 0.5 * dt * acc[k];
+                    vel[k] += 0.5 * dt * acc[k];
                     let y = pos[k].y;
-                    let step = dt * (v + DVec3::new(drive.advection(&b, y), 0.0, 0.0));
+                    let step = dt * (vel[k] + DVec3::new(drive.advection(&b, y), 0.0, 0.0));
                     // the step minus what the imposed profile alone would do
                     disp[k] += step - DVec3::new(dt * b.stream_velocity(y), 0.0, 0.0);
                     max2 = max2.max(disp[k].length_squared());
-                    let (folded, crossed) = b.wrap(pos[k] + step);
-                    pos[k] = folded;
-                    let kick = drive.crossing_kick(&b, crossed);
-                    vel[k] = DVec3::new(v.x + kick, v.y, v.z);
-                    kicked += mass[k] * kick;
+                    pos[k] += step;
                 }
-                (max2, kicked)
+                max2
             })
-            .collect::<Vec<_>>()
-            .into_iter()
-            .fold((0.0f64, 0.0), |(m, s), (m2, k)| (m.max(m2), s + k));
-        state.crossing_momentum += kicked;
+            .reduce(|| 0.0, f64::max);
         self.list.add_affine_strain(b.shear_rate * dt);
         self.timers.integrate += t0.elapsed();
 
         if self.list.needs_rebuild(max_disp2.sqrt()) {
-            self.rebuild(state);
+            self.rebuild(state, drive);
         }
         let summary = self.forces(state, model, drive, observe, 0.5 * dt);
 
         let t1 = Instant::now();
         let p = &mut state.particles;
-        (p.vel.par_chunks_mut(CHUNK), p.acc.par_chunks(CHUNK))
-            .into_par_iter()
-            .for_each(|(vel, acc)| {
-                for (v, a) in vel.iter_mut().zip(acc) {
-                    *v += 0.5 * dt * *a;
-                }
-            });
+        (p.vel.par_chunks_mut(CHUNK), p.acc.par_chunks(CHUNK)).into_par_iter().for_each(|(vel, acc)| {
+            for (v, a) in vel.iter_mut().zip(acc) {
+                *v += 0.5 * dt * *a;
+            }
+        });
         self.timers.integrate += t1.elapsed();
         summary
     }
@@ -170,27 +181,15 @@ impl Stepper {
     /// Evaluate the accelerations at the current positions, with the dashpot
     /// seeing the stored velocities advanced by `ahead * a` (the predictor;
     /// 0 at rest or on the first evaluation).
-    fn forces<C: ContactModel, D: Drive>(
-        &mut self,
-        state: &mut State,
-        model: &C,
-        drive: &D,
-        observe: bool,
-        ahead: f64,
-    ) -> ForceSummary {
+    fn forces<C: ContactModel, D: Drive>(&mut self, state: &mut State, model: &C, drive: &D, observe: bool, ahead: f64) -> ForceSummary {
         let t = Instant::now();
         let b = state.sim_box;
+        let images = self.list.images(&b, state.time());
         let p = &mut state.particles;
         let n = p.len();
         self.contact_vel.resize(n, DVec3::ZERO);
         self.fluct.resize(n, DVec3::ZERO);
-        (
-            self.contact_vel.par_chunks_mut(CHUNK),
-            self.fluct.par_chunks_mut(CHUNK),
-            p.vel.par_chunks(CHUNK),
-            p.acc.par_chunks(CHUNK),
-            p.pos.par_chunks(CHUNK),
-        )
+        (self.contact_vel.par_chunks_mut(CHUNK), self.fluct.par_chunks_mut(CHUNK), p.vel.par_chunks(CHUNK), p.acc.par_chunks(CHUNK), p.pos.par_chunks(CHUNK))
             .into_par_iter()
             .for_each(|(cv, fl, vel, acc, pos)| {
                 for k in 0..cv.len() {
@@ -200,22 +199,14 @@ impl Stepper {
                 }
             });
         let input = PairInputs {
-            sim_box: &state.sim_box,
+            images: &images,
             radius: &p.radius,
             pos: &p.pos,
             vel: &self.contact_vel,
             image_velocity: drive.dashpot_image_velocity(&b),
             inv_mass: &p.inv_mass,
         };
-        let summary = narrow_phase::accelerations(
-            model,
-            &input,
-            &self.list,
-            drive.drag(),
-            &self.fluct,
-            &mut p.acc,
-            observe,
-        );
+        let summary = narrow_phase::accelerations(model, &input, &self.list, drive.drag(), &self.fluct, &mut self.pair_force, &mut p.acc, observe);
         self.last = summary;
         self.timers.narrow_phase += t.elapsed();
         summary
@@ -223,14 +214,10 @@ impl Stepper {
 
     /// Every touching pair of the last force evaluation, once, with the force
     /// it exerted in that evaluation.
-    pub fn contacts<C: ContactModel, D: Drive>(
-        &self,
-        state: &State,
-        model: &C,
-        drive: &D,
-    ) -> Vec<(usize, usize, narrow_phase::PairContact)> {
+    pub fn contacts<C: ContactModel, D: Drive>(&self, state: &State, model: &C, drive: &D) -> Vec<(usize, usize, narrow_phase::PairContact)> {
+        let images = self.list.images(&state.sim_box, state.time());
         let input = PairInputs {
-            sim_box: &state.sim_box,
+            images: &images,
             radius: &state.particles.radius,
             pos: &state.particles.pos,
             vel: &self.contact_vel,
@@ -242,7 +229,7 @@ impl Stepper {
 
     /// Bytes of scratch held (list, dashpot velocities).
     pub fn bytes(&self) -> usize {
-        self.list.bytes() + (self.contact_vel.capacity() + self.fluct.capacity()) * 24
+        self.list.bytes() + (self.contact_vel.capacity() + self.fluct.capacity() + self.pair_force.capacity()) * 24
     }
 }
 
@@ -282,6 +269,8 @@ mod tests {
         let vx_before = state.particles.vel[0].x;
         let mut stepper = Stepper::new(&mut state, 0.2);
         stepper.step(&mut state, &model, &BoundaryDrive, false);
+        // positions stay continuous until the next build folds them
+        stepper.rebuild(&mut state, &BoundaryDrive);
         let b = state.sim_box;
         let p = state.particles.pos[0];
         // crossed: y = 11.95 + 0.1 - 12, x = 3 + vx dt - offset (folded)
@@ -309,6 +298,7 @@ mod tests {
         state.particles.vel[0] = DVec3::new(0.3, 10.0, 0.0);
         let mut stepper = Stepper::new(&mut state, 0.2);
         stepper.step(&mut state, &model, &drive, false);
+        stepper.rebuild(&mut state, &drive);
         let b = state.sim_box;
         let p = state.particles.pos[0];
         assert!((p.y - 0.05).abs() < 1e-12);

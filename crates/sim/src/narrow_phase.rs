@@ -1,18 +1,25 @@
 //! Narrow phase: contact detection on the listed pairs and the pair forces,
 //! with the contact part of the stress on request.
 //!
-//! Each particle sums the forces from its own list entries (a full list), so
-//! every particle's force is written by one thread only and summed in list
-//! order: no locks, no atomics, and a trajectory that does not depend on the
-//! thread count. The price is evaluating each pair twice; the pair force is
-//! exactly antisymmetric (see `LeesEdwardsBox::minimum_image`), so momentum
-//! is still conserved to round-off.
+//! Each listed pair's force is evaluated once, into a per-pair slot; then
+//! every particle gathers its own: plus the forces of the pairs it lists,
+//! minus those of the pairs that list it (the list's reverse index). Each
+//! slot and each particle is written by one thread only, summed in a fixed
+//! order: no locks, no atomics, a trajectory that does not depend on the
+//! thread count, and momentum conserved exactly pair by pair.
+//!
+//! The pair loop over a chunk of particles runs in two passes. The first
+//! computes every listed separation, zeroes the pair's slot and keeps the
+//! touching pairs by a branch-free compaction (`k += touching as usize`); the
+//! second evaluates forces on those alone, in one long loop. Whether a listed
+//! pair touches is a coin flip the branch predictor cannot learn (about 40 %
+//! touch at the default skin), and the mispredictions cost more than the
+//! arithmetic (docs/benchmarks.md has the measured steps).
 
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::boundary::LeesEdwardsBox;
-use crate::broad_phase::NeighborList;
+use crate::broad_phase::{Images, NeighborList, decode};
 use crate::contact::ContactModel;
 
 /// Particles per parallel work item; fixed so that the partial sums of the
@@ -48,11 +55,11 @@ pub struct ForceSummary {
 
 /// The inputs of a force evaluation, borrowed from the state and scratch.
 pub struct PairInputs<'a> {
-    /// The box (its offset sets the images).
-    pub sim_box: &'a LeesEdwardsBox,
+    /// The image shifts of the list at this instant.
+    pub images: &'a Images,
     /// Radii.
     pub radius: &'a [f64],
-    /// Positions.
+    /// Positions (continuous since the list was built).
     pub pos: &'a [DVec3],
     /// Velocities the dashpot uses (see `Drive::contact_velocity`).
     pub vel: &'a [DVec3],
@@ -63,73 +70,125 @@ pub struct PairInputs<'a> {
 }
 
 impl PairInputs<'_> {
-    /// The contact between slots `i` and `j`, if they touch.
+    /// The branch vector from the image of the entry's partner to `i`, and
+    /// the partner's slot.
     #[inline(always)]
-    pub fn contact<C: ContactModel>(&self, model: &C, i: usize, j: usize) -> Option<PairContact> {
-        let im = self.sim_box.minimum_image(self.pos[i] - self.pos[j]);
-        let r2 = im.d.length_squared();
-        let reach = self.radius[i] + self.radius[j];
-        if r2 >= reach * reach {
-            return None;
-        }
-        let r = r2.sqrt();
-        let normal = im.d / r;
-        let dv = self.vel[i]
-            - self.vel[j]
-            - DVec3::new(f64::from(im.shift) * self.image_velocity, 0.0, 0.0);
-        let overlap = reach - r;
+    fn branch(&self, i: usize, entry: u32) -> (DVec3, usize, usize) {
+        let (j, code) = decode(entry);
+        (self.pos[i] - self.pos[j] - self.images.shift[code], j, code)
+    }
+
+    /// The force of a pair known to touch.
+    #[inline(always)]
+    fn touching<C: ContactModel>(&self, model: &C, i: usize, entry: u32) -> PairContact {
+        let (d, j, code) = self.branch(i, entry);
+        let r = d.length();
+        // one division, not glam's three
+        let normal = d * (1.0 / r);
+        let dv = self.vel[i] - self.vel[j] - DVec3::new(self.images.sy[code] * self.image_velocity, 0.0, 0.0);
+        let overlap = self.radius[i] + self.radius[j] - r;
         let fn_ = model.normal_force(overlap, dv.dot(normal));
-        Some(PairContact {
+        PairContact {
             force: fn_ * normal,
-            branch: im.d,
+            branch: d,
             overlap,
             normal_force: fn_,
-        })
+        }
+    }
+
+    /// The contact of slot `i` with a list entry, if they touch.
+    #[inline(always)]
+    pub fn contact<C: ContactModel>(&self, model: &C, i: usize, entry: u32) -> Option<PairContact> {
+        let (d, j, _) = self.branch(i, entry);
+        let reach = self.radius[i] + self.radius[j];
+        (d.length_squared() < reach * reach).then(|| self.touching(model, i, entry))
     }
 }
 
 /// Compute the acceleration of every particle from its contacts, and add the
-/// drag `-drag * fluct[i]` (pass `drag = 0` for none).
+/// drag `-drag * fluct[i]` (pass `drag = 0` for none). `pair_force` is
+/// scratch, one slot per listed pair.
+#[allow(clippy::too_many_arguments)]
 pub fn accelerations<C: ContactModel>(
     model: &C,
     input: &PairInputs<'_>,
     list: &NeighborList,
     drag: f64,
     fluct: &[DVec3],
+    pair_force: &mut Vec<DVec3>,
     acc: &mut [DVec3],
     observe: bool,
 ) -> ForceSummary {
-    let partial: Vec<ForceSummary> = acc
-        .par_chunks_mut(CHUNK)
-        .enumerate()
-        .map(|(c, chunk)| {
+    let n = input.pos.len();
+    pair_force.resize(list.len(), DVec3::ZERO);
+    // the pair slots of each chunk of particles are one contiguous run
+    let mut slots: Vec<(usize, &mut [DVec3])> = Vec::with_capacity(n.div_ceil(CHUNK));
+    let mut rest: &mut [DVec3] = pair_force;
+    for c in 0..n.div_ceil(CHUNK) {
+        let first = c * CHUNK;
+        let len = list.range(((c + 1) * CHUNK).min(n) - 1).end - list.range(first).start;
+        let (head, tail) = rest.split_at_mut(len);
+        slots.push((first, head));
+        rest = tail;
+    }
+    let partial: Vec<ForceSummary> = slots
+        .into_par_iter()
+        .map(|(first, forces)| {
             let mut s = ForceSummary::default();
-            for (k, a) in chunk.iter_mut().enumerate() {
-                let i = c * CHUNK + k;
-                let mut f = DVec3::ZERO;
-                for &j in list.neighbors(i) {
-                    if let Some(pc) = input.contact(model, i, j as usize) {
-                        f += pc.force;
-                        s.max_overlap = s.max_overlap.max(pc.overlap);
-                        if observe {
-                            // each pair is met twice, once from each side
-                            let (fv, b) = (0.5 * pc.force, pc.branch);
-                            s.virial[0] += fv.x * b.x;
-                            s.virial[1] += fv.y * b.y;
-                            s.virial[2] += fv.z * b.z;
-                            s.virial[3] += fv.x * b.y;
-                            s.virial[4] += fv.x * b.z;
-                            s.virial[5] += fv.y * b.z;
-                            s.elastic_energy += 0.5 * model.elastic_energy(pc.overlap);
-                            s.contacts += 1;
-                        }
-                    }
+            let last = (first + CHUNK).min(n);
+            let base = list.range(first).start;
+            // pass 1: zero every slot, keep the touching pairs
+            let mut touching: Vec<(u32, u32)> = Vec::with_capacity(forces.len());
+            touching.resize(forces.len(), (0, 0));
+            let mut m = 0;
+            for i in first..last {
+                let (pi, ri) = (input.pos[i], input.radius[i]);
+                for p in list.range(i) {
+                    let e = list.all_entries()[p];
+                    let (j, code) = decode(e);
+                    let d = pi - input.pos[j] - input.images.shift[code];
+                    let reach = ri + input.radius[j];
+                    forces[p - base] = DVec3::ZERO;
+                    touching[m] = (i as u32, p as u32);
+                    m += usize::from(d.length_squared() < reach * reach);
                 }
-                *a = f * input.inv_mass[i] - drag * fluct[i];
+            }
+            // pass 2: the touching pairs' forces, one long loop
+            for &(i, p) in &touching[..m] {
+                let (i, p) = (i as usize, p as usize);
+                let pc = input.touching(model, i, list.all_entries()[p]);
+                forces[p - base] = pc.force;
+                s.max_overlap = s.max_overlap.max(pc.overlap);
+                if observe {
+                    let (f, b) = (pc.force, pc.branch);
+                    s.virial[0] += f.x * b.x;
+                    s.virial[1] += f.y * b.y;
+                    s.virial[2] += f.z * b.z;
+                    s.virial[3] += f.x * b.y;
+                    s.virial[4] += f.x * b.z;
+                    s.virial[5] += f.y * b.z;
+                    s.elastic_energy += model.elastic_energy(pc.overlap);
+                    s.contacts += 1;
+                }
             }
             s
         })
         .collect();
+    // gather: each particle's own pairs push it, the reverse ones pull
+    let pair_force: &[DVec3] = pair_force;
+    acc.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
+        for (k, a) in chunk.iter_mut().enumerate() {
+            let i = c * CHUNK + k;
+            let mut f = DVec3::ZERO;
+            for p in list.range(i) {
+                f += pair_force[p];
+            }
+            for &p in list.reverse(i) {
+                f -= pair_force[p as usize];
+            }
+            *a = f * input.inv_mass[i] - drag * fluct[i];
+        }
+    });
     let mut total = ForceSummary::default();
     for s in partial {
         total.max_overlap = total.max_overlap.max(s.max_overlap);
@@ -139,30 +198,15 @@ pub fn accelerations<C: ContactModel>(
         }
         total.elastic_energy += s.elastic_energy;
     }
-    // every contact was counted from both sides
-    total.contacts /= 2;
     total
 }
 
 /// Every touching pair once (`i < j` by slot), for a contact snapshot.
-pub fn contacts<C: ContactModel>(
-    model: &C,
-    input: &PairInputs<'_>,
-    list: &NeighborList,
-) -> Vec<(usize, usize, PairContact)> {
+pub fn contacts<C: ContactModel>(model: &C, input: &PairInputs<'_>, list: &NeighborList) -> Vec<(usize, usize, PairContact)> {
     let n = input.pos.len();
     (0..n)
         .into_par_iter()
         .with_min_len(CHUNK)
-        .flat_map_iter(|i| {
-            list.neighbors(i)
-                .iter()
-                .filter(move |&&j| (j as usize) > i)
-                .filter_map(move |&j| {
-                    input
-                        .contact(model, i, j as usize)
-                        .map(|pc| (i, j as usize, pc))
-                })
-        })
+        .flat_map_iter(|i| list.entries(i).iter().filter_map(move |&e| input.contact(model, i, e).map(|pc| (i, decode(e).0, pc))))
         .collect()
 }

@@ -195,6 +195,7 @@ pub fn prepare(
         }
     }
     state.dt = d.dt;
+    stepper.rebuild(&mut state, &free);
     // report the relaxed packing, then start the clock at rest
     stepper.step(&mut state, &model, &drive, true);
     let contacts = stepper.last.contacts;

@@ -472,18 +472,21 @@ impl<D: Drive> Runner<D> {
     fn snapshot(&mut self) -> Result<(), SimError> {
         let t = Instant::now();
         let part = self.next_part;
-        self.particles
-            .write(part, &schema::particle_batch(&self.state, &self.drive))?;
-        if self.params.output.contacts {
+        // contacts in the slot order of the last force evaluation, then the
+        // rebuild (which folds positions into the box and re-sorts), then
+        // the particles as folded
+        let contacts = self.params.output.contacts.then(|| {
             let c = self.stepper.contacts(&self.state, &self.model, &self.drive);
-            self.contacts
-                .write(part, &schema::contact_batch(&self.state, &c))?;
+            schema::contact_batch(&self.state, &c)
+        });
+        self.stepper.rebuild(&mut self.state, &self.drive);
+        self.particles.write(part, &schema::particle_batch(&self.state, &self.drive))?;
+        if let Some(batch) = contacts {
+            self.contacts.write(part, &batch)?;
         }
-        self.series
-            .write(part, &schema::series_batch(&self.pending))?;
+        self.series.write(part, &schema::series_batch(&self.pending))?;
         self.pending.clear();
         self.next_part += 1;
-        self.stepper.rebuild(&mut self.state);
         let header = Header {
             params: self.params.clone(),
             protocol: self.protocol.clone(),
