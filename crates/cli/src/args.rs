@@ -32,6 +32,11 @@ pub enum Command {
     /// Time the simulator: prepare a packing, then time shear steps without
     /// output.
     Bench(BenchArgs),
+    /// Coarse-grain a run into profiles along y (density, velocity, stress,
+    /// temperature), written to Parquet.
+    Profile(ProfileArgs),
+    /// Detect layering, bond order and shear bands in a run.
+    Layers(LayersArgs),
 }
 
 /// The drive flag's values.
@@ -257,4 +262,53 @@ pub struct BenchArgs {
     /// Further parameters (skin, steps per contact, drive, ...).
     #[command(flatten)]
     pub params: ParamFlags,
+}
+
+/// `cg profile`.
+#[derive(Debug, Args)]
+pub struct ProfileArgs {
+    /// The run: its folder or DIR/run.parquet.
+    pub run: PathBuf,
+    /// Kernel: lucy, gauss or heaviside.
+    #[arg(long, default_value = "lucy")]
+    pub kernel: String,
+    /// Kernel width w, length units (Gaussian: standard deviation; Lucy:
+    /// half the cutoff; Heaviside: the half-width). Default: half a diameter.
+    #[arg(long)]
+    pub width: Option<f64>,
+    /// Number of bins along y.
+    #[arg(long, default_value_t = 200)]
+    pub points: usize,
+    /// First strain of the averaging window (default: all snapshots).
+    #[arg(long)]
+    pub from_strain: Option<f64>,
+    /// Last strain of the averaging window.
+    #[arg(long)]
+    pub to_strain: Option<f64>,
+    /// Also write one window per snapshot (for transients).
+    #[arg(long)]
+    pub per_snapshot: bool,
+    /// Measure velocity fluctuations about the imposed profile instead of
+    /// the local fit.
+    #[arg(long)]
+    pub imposed: bool,
+    /// Output Parquet file.
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
+    /// Particle density for runs without metadata.
+    #[arg(long)]
+    pub density: Option<f64>,
+}
+
+/// `cg layers`.
+#[derive(Debug, Args)]
+pub struct LayersArgs {
+    /// The run: its folder or DIR/run.parquet.
+    pub run: PathBuf,
+    /// Start of the steady-state window (default: the second half of the run).
+    #[arg(long)]
+    pub from_strain: Option<f64>,
+    /// Print JSON (with the order parameters of every snapshot).
+    #[arg(long)]
+    pub json: bool,
 }

@@ -6,6 +6,12 @@ pub enum CliError {
     /// From the simulator.
     #[error(transparent)]
     Sim(#[from] cg_sim::SimError),
+    /// From the coarse-graining.
+    #[error(transparent)]
+    Fields(#[from] cg_fields::FieldsError),
+    /// From the structure analysis.
+    #[error(transparent)]
+    Structure(#[from] cg_structure::StructureError),
     /// A file the CLI itself reads or writes.
     #[error("{path}: {source}")]
     Io {

@@ -30,5 +30,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Run(a) => cmd::run::run(a),
         Command::Contact(a) => cmd::contact::run(a),
         Command::Bench(a) => cmd::bench::run(a),
+        Command::Profile(a) => cmd::profile::run(a),
+        Command::Layers(a) => cmd::layers::run(a),
     }
 }

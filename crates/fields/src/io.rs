@@ -65,11 +65,11 @@ pub fn load_run(path: &Path) -> Result<RunData, FieldsError> {
 }
 
 /// The snapshots with strain in `[from, to]` (either bound optional).
-pub fn window<'a>(
-    snaps: &'a [Snapshot],
+pub fn window(
+    snaps: &[Snapshot],
     from: Option<f64>,
     to: Option<f64>,
-) -> Result<Vec<&'a Snapshot>, FieldsError> {
+) -> Result<Vec<&Snapshot>, FieldsError> {
     let lo = from.unwrap_or(f64::NEG_INFINITY);
     let hi = to.unwrap_or(f64::INFINITY);
     let chosen: Vec<&Snapshot> = snaps

@@ -20,7 +20,9 @@
 //! of a pair about to touch never exceeded `2 r_max + 2 skin`. So the list is
 //! safe while
 //!
-//! `2 max|u| + strain_since_build * (2 r_max + 2 skin) < skin`.
+//! `|u|_1 + |u|_2 + strain_since_build * (2 r_max + 2 skin) < skin`,
+//!
+//! with `|u|_1`, `|u|_2` the two largest displacements.
 //!
 //! Measuring displacement against the streaming profile, not the lab frame,
 //! is what keeps rebuilds rare at high shear rate: a lab-frame criterion
@@ -57,7 +59,10 @@ fn image_code(sy: i64, kx: i64, kz: i64) -> u32 {
 /// Split a list entry into the partner's slot and its image code.
 #[inline(always)]
 pub fn decode(entry: u32) -> (usize, usize) {
-    ((entry & (MAX_PARTICLES as u32 - 1)) as usize, (entry >> INDEX_BITS) as usize)
+    (
+        (entry & (MAX_PARTICLES as u32 - 1)) as usize,
+        (entry >> INDEX_BITS) as usize,
+    )
 }
 
 /// The 27 image shifts of a list at one instant: the partner's image is at
@@ -201,7 +206,12 @@ impl NeighborList {
 
     /// Bytes held by the list and its bookkeeping.
     pub fn bytes(&self) -> usize {
-        (self.starts.capacity() + self.entries.capacity() + self.rev_starts.capacity() + self.rev.capacity()) * 4 + self.disp.capacity() * 24
+        (self.starts.capacity()
+            + self.entries.capacity()
+            + self.rev_starts.capacity()
+            + self.rev.capacity())
+            * 4
+            + self.disp.capacity() * 24
     }
 
     /// The image shifts at `time` in box `b` (whose sides may have changed
@@ -223,10 +233,11 @@ impl NeighborList {
         Images { shift, sy }
     }
 
-    /// Whether a pair could have come into contact unlisted, given the
-    /// largest non-affine displacement since the build.
-    pub fn needs_rebuild(&self, max_disp: f64) -> bool {
-        2.0 * max_disp + self.affine_strain * (2.0 * self.r_max + 2.0 * self.skin) >= self.skin
+    /// Whether a pair could have come into contact unlisted, given the sum
+    /// of the two largest non-affine displacements since the build (no pair
+    /// can have closed its gap by more).
+    pub fn needs_rebuild(&self, two_largest: f64) -> bool {
+        two_largest + self.affine_strain * (2.0 * self.r_max + 2.0 * self.skin) >= self.skin
     }
 
     /// Record an affine deformation of strain `strain` (shear `shear_rate *
@@ -237,16 +248,22 @@ impl NeighborList {
 
     /// Rebuild the list for the current positions, which must lie in the
     /// box, re-sorting the particles into cell order first (unless sorting
-    /// is off). `time` is the state's time (the offset's clock).
-    pub fn build(&mut self, state: &mut State) {
+    /// is off). Returns the order applied (slot `k` now holds what slot
+    /// `order[k]` held), for the caller's own per-particle arrays.
+    pub fn build(&mut self, state: &mut State) -> Option<Vec<u32>> {
         let n = state.particles.len();
         self.r_max = state.particles.radius.iter().copied().fold(0.0, f64::max);
         let cutoff = 2.0 * self.r_max + self.skin;
         let mut grid = Grid::new(&state.sim_box, cutoff, &state.particles.pos);
+        let mut order = None;
         if self.sort && n > 0 {
             state.particles.permute(&grid.members);
+            order = Some(grid.members.clone());
             // after the permutation the members of each cell are contiguous
-            grid.members.iter_mut().enumerate().for_each(|(k, m)| *m = k as u32);
+            grid.members
+                .iter_mut()
+                .enumerate()
+                .for_each(|(k, m)| *m = k as u32);
             grid.sorted = true;
         }
         let p = &state.particles;
@@ -262,13 +279,20 @@ impl NeighborList {
                 let mut list = Vec::with_capacity(range.len() * 8);
                 for i in range {
                     let before = list.len();
-                    grid.for_each_candidate(b, &p.pos, p.pos[i], p.radius[i] + r_max + skin, Some(i), |j, shift, code| {
-                        let d = p.pos[i] - p.pos[j] - shift;
-                        let reach = p.radius[i] + p.radius[j] + skin;
-                        if d.length_squared() < reach * reach {
-                            list.push(j as u32 | (code << INDEX_BITS));
-                        }
-                    });
+                    grid.for_each_candidate(
+                        b,
+                        &p.pos,
+                        p.pos[i],
+                        p.radius[i] + r_max + skin,
+                        Some(i),
+                        |j, shift, code| {
+                            let d = p.pos[i] - p.pos[j] - shift;
+                            let reach = p.radius[i] + p.radius[j] + skin;
+                            if d.length_squared() < reach * reach {
+                                list.push(j as u32 | (code << INDEX_BITS));
+                            }
+                        },
+                    );
                     counts.push((list.len() - before) as u32);
                 }
                 (counts, list)
@@ -309,6 +333,7 @@ impl NeighborList {
         self.built_offset = state.sim_box.offset;
         self.built_time = state.time();
         self.builds += 1;
+        order
     }
 }
 
@@ -346,7 +371,11 @@ impl Grid {
         if n.iter().any(|&k| k < 3) {
             n = [1, 1, 1];
         }
-        let width = [sides[0] / n[0] as f64, sides[1] / n[1] as f64, sides[2] / n[2] as f64];
+        let width = [
+            sides[0] / n[0] as f64,
+            sides[1] / n[1] as f64,
+            sides[2] / n[2] as f64,
+        ];
         let ncells = n[0] * n[1] * n[2];
         let cell_of: Vec<u32> = pos
             .iter()
@@ -384,7 +413,15 @@ impl Grid {
     /// the shift that carries `j` to the image meant and its image code.
     /// Along y the cells past the top and bottom are the sheared images:
     /// there the x range searched is shifted by the image's offset.
-    fn for_each_candidate(&self, b: &LeesEdwardsBox, pos: &[DVec3], p: DVec3, reach: f64, after: Option<usize>, mut f: impl FnMut(usize, DVec3, u32)) {
+    fn for_each_candidate(
+        &self,
+        b: &LeesEdwardsBox,
+        pos: &[DVec3],
+        p: DVec3,
+        reach: f64,
+        after: Option<usize>,
+        mut f: impl FnMut(usize, DVec3, u32),
+    ) {
         let [nx, ny, nz] = self.n;
         if nx == 1 {
             // a box too small for cells: every slot, at the image the
@@ -441,9 +478,14 @@ impl Grid {
                         continue;
                     }
                     let (c0, c1) = (fold(lo, nx).0, fold(hi, nx).0);
-                    let shift = DVec3::new(sy as f64 * b.offset + kx as f64 * b.lx, sy as f64 * b.ly, kz as f64 * b.lz);
+                    let shift = DVec3::new(
+                        sy as f64 * b.offset + kx as f64 * b.lx,
+                        sy as f64 * b.ly,
+                        kz as f64 * b.lz,
+                    );
                     let code = image_code(sy, kx, kz);
-                    let run = &self.members[self.cell_start[row + c0] as usize..self.cell_start[row + c1 + 1] as usize];
+                    let run = &self.members[self.cell_start[row + c0] as usize
+                        ..self.cell_start[row + c1 + 1] as usize];
                     // sorted slots rise along a run: skip those at or below
                     // `after` at once; unsorted ones are filtered one by one
                     let start = match after {
@@ -573,7 +615,12 @@ mod tests {
             let mut expect = Vec::new();
             for i in 0..300 {
                 for j in i + 1..300 {
-                    if s.sim_box.minimum_image(s.particles.pos[i] - s.particles.pos[j]).d.length() < 2.8 {
+                    if s.sim_box
+                        .minimum_image(s.particles.pos[i] - s.particles.pos[j])
+                        .d
+                        .length()
+                        < 2.8
+                    {
                         expect.push((i as u32, j as u32));
                     }
                 }
@@ -610,8 +657,8 @@ mod tests {
         let mut list = NeighborList::new(0.4);
         list.build(&mut s);
         assert!(!list.needs_rebuild(0.0));
-        assert!(!list.needs_rebuild(0.19));
-        assert!(list.needs_rebuild(0.2));
+        assert!(!list.needs_rebuild(0.39));
+        assert!(list.needs_rebuild(0.4));
         // affine strain counts with the lever arm 2 r_max + 2 skin
         let r_max = s.particles.radius.iter().copied().fold(0.0, f64::max);
         list.add_affine_strain(0.4 / (2.0 * r_max + 0.8) * 0.999);

@@ -26,6 +26,15 @@ use crate::state::State;
 /// Particles per parallel work item in the O(N) loops.
 const CHUNK: usize = 512;
 
+/// The two largest of four values given as two (largest, second) pairs.
+fn top2(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
+    if a.0 >= b.0 {
+        (a.0, a.1.max(b.0))
+    } else {
+        (b.0, b.1.max(a.0))
+    }
+}
+
 /// Fold every position back into the box: a particle that left through the
 /// top re-enters at the bottom shifted by `-offset` in x, with its stored x
 /// velocity changed as the drive says; the momentum handed out is counted in
@@ -33,7 +42,11 @@ const CHUNK: usize = 512;
 pub fn fold_into_box<D: Drive>(state: &mut State, drive: &D) {
     let b = state.sim_box;
     let p = &mut state.particles;
-    let kicked: f64 = (p.pos.par_chunks_mut(CHUNK), p.vel.par_chunks_mut(CHUNK), p.mass.par_chunks(CHUNK))
+    let kicked: f64 = (
+        p.pos.par_chunks_mut(CHUNK),
+        p.vel.par_chunks_mut(CHUNK),
+        p.mass.par_chunks(CHUNK),
+    )
         .into_par_iter()
         .map(|(pos, vel, mass)| {
             let mut kicked = 0.0;
@@ -108,14 +121,19 @@ impl Stepper {
             last: ForceSummary::default(),
         };
         let t = Instant::now();
-        s.list.build(state);
+        let _ = s.list.build(state);
         s.timers.broad_phase += t.elapsed();
         s
     }
 
     /// Evaluate the accelerations of a state at rest in time (no predictor:
     /// the stored velocities are those of this instant), observing.
-    pub fn start_forces<C: ContactModel, D: Drive>(&mut self, state: &mut State, model: &C, drive: &D) -> ForceSummary {
+    pub fn start_forces<C: ContactModel, D: Drive>(
+        &mut self,
+        state: &mut State,
+        model: &C,
+        drive: &D,
+    ) -> ForceSummary {
         self.forces(state, model, drive, true, 0.0)
     }
 
@@ -125,13 +143,20 @@ impl Stepper {
     pub fn rebuild<D: Drive>(&mut self, state: &mut State, drive: &D) {
         let t = Instant::now();
         fold_into_box(state, drive);
-        self.list.build(state);
+        // the per-particle scratch is recomputed before its next use
+        let _ = self.list.build(state);
         self.timers.broad_phase += t.elapsed();
     }
 
     /// Advance `state` by one time step. With `observe`, the returned summary
     /// also holds the contact virial, elastic energy and contact count.
-    pub fn step<C: ContactModel, D: Drive>(&mut self, state: &mut State, model: &C, drive: &D, observe: bool) -> ForceSummary {
+    pub fn step<C: ContactModel, D: Drive>(
+        &mut self,
+        state: &mut State,
+        model: &C,
+        drive: &D,
+        observe: bool,
+    ) -> ForceSummary {
         let t0 = Instant::now();
         let dt = state.dt;
         state.step += 1;
@@ -143,37 +168,44 @@ impl Stepper {
         // half kick and drift (positions stay continuous until the next
         // build folds them), and the non-affine displacement for the
         // rebuild criterion
-        let max_disp2 = (p.pos.par_chunks_mut(CHUNK), p.vel.par_chunks_mut(CHUNK), p.acc.par_chunks(CHUNK), disp.par_chunks_mut(CHUNK))
+        let (first2, second2) = (
+            p.pos.par_chunks_mut(CHUNK),
+            p.vel.par_chunks_mut(CHUNK),
+            p.acc.par_chunks(CHUNK),
+            disp.par_chunks_mut(CHUNK),
+        )
             .into_par_iter()
             .map(|(pos, vel, acc, disp)| {
-                let mut max2 = 0.0f64;
+                let mut top = (0.0f64, 0.0f64);
                 for k in 0..pos.len() {
                     vel[k] += 0.5 * dt * acc[k];
                     let y = pos[k].y;
                     let step = dt * (vel[k] + DVec3::new(drive.advection(&b, y), 0.0, 0.0));
                     // the step minus what the imposed profile alone would do
                     disp[k] += step - DVec3::new(dt * b.stream_velocity(y), 0.0, 0.0);
-                    max2 = max2.max(disp[k].length_squared());
+                    top = top2(top, (disp[k].length_squared(), 0.0));
                     pos[k] += step;
                 }
-                max2
+                top
             })
-            .reduce(|| 0.0, f64::max);
+            .reduce(|| (0.0, 0.0), top2);
         self.list.add_affine_strain(b.shear_rate * dt);
         self.timers.integrate += t0.elapsed();
 
-        if self.list.needs_rebuild(max_disp2.sqrt()) {
+        if self.list.needs_rebuild(first2.sqrt() + second2.sqrt()) {
             self.rebuild(state, drive);
         }
         let summary = self.forces(state, model, drive, observe, 0.5 * dt);
 
         let t1 = Instant::now();
         let p = &mut state.particles;
-        (p.vel.par_chunks_mut(CHUNK), p.acc.par_chunks(CHUNK)).into_par_iter().for_each(|(vel, acc)| {
-            for (v, a) in vel.iter_mut().zip(acc) {
-                *v += 0.5 * dt * *a;
-            }
-        });
+        (p.vel.par_chunks_mut(CHUNK), p.acc.par_chunks(CHUNK))
+            .into_par_iter()
+            .for_each(|(vel, acc)| {
+                for (v, a) in vel.iter_mut().zip(acc) {
+                    *v += 0.5 * dt * *a;
+                }
+            });
         self.timers.integrate += t1.elapsed();
         summary
     }
@@ -181,7 +213,14 @@ impl Stepper {
     /// Evaluate the accelerations at the current positions, with the dashpot
     /// seeing the stored velocities advanced by `ahead * a` (the predictor;
     /// 0 at rest or on the first evaluation).
-    fn forces<C: ContactModel, D: Drive>(&mut self, state: &mut State, model: &C, drive: &D, observe: bool, ahead: f64) -> ForceSummary {
+    fn forces<C: ContactModel, D: Drive>(
+        &mut self,
+        state: &mut State,
+        model: &C,
+        drive: &D,
+        observe: bool,
+        ahead: f64,
+    ) -> ForceSummary {
         let t = Instant::now();
         let b = state.sim_box;
         let images = self.list.images(&b, state.time());
@@ -189,7 +228,13 @@ impl Stepper {
         let n = p.len();
         self.contact_vel.resize(n, DVec3::ZERO);
         self.fluct.resize(n, DVec3::ZERO);
-        (self.contact_vel.par_chunks_mut(CHUNK), self.fluct.par_chunks_mut(CHUNK), p.vel.par_chunks(CHUNK), p.acc.par_chunks(CHUNK), p.pos.par_chunks(CHUNK))
+        (
+            self.contact_vel.par_chunks_mut(CHUNK),
+            self.fluct.par_chunks_mut(CHUNK),
+            p.vel.par_chunks(CHUNK),
+            p.acc.par_chunks(CHUNK),
+            p.pos.par_chunks(CHUNK),
+        )
             .into_par_iter()
             .for_each(|(cv, fl, vel, acc, pos)| {
                 for k in 0..cv.len() {
@@ -206,7 +251,16 @@ impl Stepper {
             image_velocity: drive.dashpot_image_velocity(&b),
             inv_mass: &p.inv_mass,
         };
-        let summary = narrow_phase::accelerations(model, &input, &self.list, drive.drag(), &self.fluct, &mut self.pair_force, &mut p.acc, observe);
+        let summary = narrow_phase::accelerations(
+            model,
+            &input,
+            &self.list,
+            drive.drag(),
+            &self.fluct,
+            &mut self.pair_force,
+            &mut p.acc,
+            observe,
+        );
         self.last = summary;
         self.timers.narrow_phase += t.elapsed();
         summary
@@ -214,7 +268,12 @@ impl Stepper {
 
     /// Every touching pair of the last force evaluation, once, with the force
     /// it exerted in that evaluation.
-    pub fn contacts<C: ContactModel, D: Drive>(&self, state: &State, model: &C, drive: &D) -> Vec<(usize, usize, narrow_phase::PairContact)> {
+    pub fn contacts<C: ContactModel, D: Drive>(
+        &self,
+        state: &State,
+        model: &C,
+        drive: &D,
+    ) -> Vec<(usize, usize, narrow_phase::PairContact)> {
         let images = self.list.images(&state.sim_box, state.time());
         let input = PairInputs {
             images: &images,
@@ -229,7 +288,9 @@ impl Stepper {
 
     /// Bytes of scratch held (list, dashpot velocities).
     pub fn bytes(&self) -> usize {
-        self.list.bytes() + (self.contact_vel.capacity() + self.fluct.capacity() + self.pair_force.capacity()) * 24
+        self.list.bytes()
+            + (self.contact_vel.capacity() + self.fluct.capacity() + self.pair_force.capacity())
+                * 24
     }
 }
 

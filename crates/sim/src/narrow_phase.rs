@@ -85,7 +85,9 @@ impl PairInputs<'_> {
         let r = d.length();
         // one division, not glam's three
         let normal = d * (1.0 / r);
-        let dv = self.vel[i] - self.vel[j] - DVec3::new(self.images.sy[code] * self.image_velocity, 0.0, 0.0);
+        let dv = self.vel[i]
+            - self.vel[j]
+            - DVec3::new(self.images.sy[code] * self.image_velocity, 0.0, 0.0);
         let overlap = self.radius[i] + self.radius[j] - r;
         let fn_ = model.normal_force(overlap, dv.dot(normal));
         PairContact {
@@ -176,19 +178,21 @@ pub fn accelerations<C: ContactModel>(
         .collect();
     // gather: each particle's own pairs push it, the reverse ones pull
     let pair_force: &[DVec3] = pair_force;
-    acc.par_chunks_mut(CHUNK).enumerate().for_each(|(c, chunk)| {
-        for (k, a) in chunk.iter_mut().enumerate() {
-            let i = c * CHUNK + k;
-            let mut f = DVec3::ZERO;
-            for p in list.range(i) {
-                f += pair_force[p];
+    acc.par_chunks_mut(CHUNK)
+        .enumerate()
+        .for_each(|(c, chunk)| {
+            for (k, a) in chunk.iter_mut().enumerate() {
+                let i = c * CHUNK + k;
+                let mut f = DVec3::ZERO;
+                for p in list.range(i) {
+                    f += pair_force[p];
+                }
+                for &p in list.reverse(i) {
+                    f -= pair_force[p as usize];
+                }
+                *a = f * input.inv_mass[i] - drag * fluct[i];
             }
-            for &p in list.reverse(i) {
-                f -= pair_force[p as usize];
-            }
-            *a = f * input.inv_mass[i] - drag * fluct[i];
-        }
-    });
+        });
     let mut total = ForceSummary::default();
     for s in partial {
         total.max_overlap = total.max_overlap.max(s.max_overlap);
@@ -202,11 +206,19 @@ pub fn accelerations<C: ContactModel>(
 }
 
 /// Every touching pair once (`i < j` by slot), for a contact snapshot.
-pub fn contacts<C: ContactModel>(model: &C, input: &PairInputs<'_>, list: &NeighborList) -> Vec<(usize, usize, PairContact)> {
+pub fn contacts<C: ContactModel>(
+    model: &C,
+    input: &PairInputs<'_>,
+    list: &NeighborList,
+) -> Vec<(usize, usize, PairContact)> {
     let n = input.pos.len();
     (0..n)
         .into_par_iter()
         .with_min_len(CHUNK)
-        .flat_map_iter(|i| list.entries(i).iter().filter_map(move |&e| input.contact(model, i, e).map(|pc| (i, decode(e).0, pc))))
+        .flat_map_iter(|i| {
+            list.entries(i)
+                .iter()
+                .filter_map(move |&e| input.contact(model, i, e).map(|pc| (i, decode(e).0, pc)))
+        })
         .collect()
 }

@@ -135,7 +135,8 @@ pub struct NumericsParams {
     pub steps_per_contact: f64,
     /// Verlet skin, length units: pairs closer than `r_i + r_j + skin` are
     /// listed, and the list is rebuilt when particles could have closed that
-    /// gap. Default 0.3 (measured fastest at phi = 0.62, rate 0.1).
+    /// gap. Default 0.5 (a quarter diameter; measured fastest at phi = 0.62,
+    /// rate 0.1, docs/benchmarks.md).
     pub skin: f64,
     /// Stop the run when an overlap exceeds this fraction of the smallest
     /// radius. Default 1: beyond it a small sphere's centre can sit inside
@@ -217,7 +218,7 @@ impl Default for NumericsParams {
     fn default() -> Self {
         Self {
             steps_per_contact: 50.0,
-            skin: 0.3,
+            skin: 0.5,
             max_overlap: 1.0,
         }
     }

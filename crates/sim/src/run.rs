@@ -480,11 +480,13 @@ impl<D: Drive> Runner<D> {
             schema::contact_batch(&self.state, &c)
         });
         self.stepper.rebuild(&mut self.state, &self.drive);
-        self.particles.write(part, &schema::particle_batch(&self.state, &self.drive))?;
+        self.particles
+            .write(part, &schema::particle_batch(&self.state, &self.drive))?;
         if let Some(batch) = contacts {
             self.contacts.write(part, &batch)?;
         }
-        self.series.write(part, &schema::series_batch(&self.pending))?;
+        self.series
+            .write(part, &schema::series_batch(&self.pending))?;
         self.pending.clear();
         self.next_part += 1;
         let header = Header {

@@ -35,7 +35,9 @@ pub fn bonds(snap: &Snapshot, r_cut: f64) -> Vec<Vec<DVec3>> {
     let b = &snap.sim_box;
     let mut out = vec![Vec::new(); snap.pos.len()];
     for (i, j) in pairs_within(b, &snap.pos, r_cut) {
-        let d = b.minimum_image(snap.pos[j as usize] - snap.pos[i as usize]).d;
+        let d = b
+            .minimum_image(snap.pos[j as usize] - snap.pos[i as usize])
+            .d;
         out[i as usize].push(d);
         out[j as usize].push(-d);
     }
@@ -70,9 +72,17 @@ pub fn steinhardt(bonds: &[Vec<DVec3>]) -> Vec<(f64, f64)> {
 pub fn mean_steinhardt(snap: &Snapshot, r_cut: f64) -> (f64, f64) {
     let b = bonds(snap, r_cut);
     let q = steinhardt(&b);
-    let with: Vec<&(f64, f64)> = q.iter().zip(&b).filter(|(_, b)| !b.is_empty()).map(|(q, _)| q).collect();
+    let with: Vec<&(f64, f64)> = q
+        .iter()
+        .zip(&b)
+        .filter(|(_, b)| !b.is_empty())
+        .map(|(q, _)| q)
+        .collect();
     let m = with.len().max(1) as f64;
-    (with.iter().map(|q| q.0).sum::<f64>() / m, with.iter().map(|q| q.1).sum::<f64>() / m)
+    (
+        with.iter().map(|q| q.0).sum::<f64>() / m,
+        with.iter().map(|q| q.1).sum::<f64>() / m,
+    )
 }
 
 /// The hexatic order within layers: for each particle, `psi6_i = (1/n_i)
@@ -99,8 +109,16 @@ pub fn hexatic(snap: &Snapshot, layer_of: &[usize], r_cut: f64) -> f64 {
             sum[k].2 += 1;
         }
     }
-    let with: Vec<f64> = sum.iter().filter(|s| s.2 > 0).map(|(c, s, k)| (c * c + s * s).sqrt() / *k as f64).collect();
-    if with.is_empty() { 0.0 } else { with.iter().sum::<f64>() / with.len() as f64 }
+    let with: Vec<f64> = sum
+        .iter()
+        .filter(|s| s.2 > 0)
+        .map(|(c, s, k)| (c * c + s * s).sqrt() / *k as f64)
+        .collect();
+    if with.is_empty() {
+        0.0
+    } else {
+        with.iter().sum::<f64>() / with.len() as f64
+    }
 }
 
 /// The radial distribution function on `bins` shells up to `r_max`:
@@ -111,7 +129,10 @@ pub fn rdf(snap: &Snapshot, r_max: f64, bins: usize) -> (Vec<f64>, Vec<f64>) {
     let dr = r_max / bins as f64;
     let mut h = vec![0.0; bins];
     for (i, j) in pairs_within(b, &snap.pos, r_max) {
-        let r = b.minimum_image(snap.pos[i as usize] - snap.pos[j as usize]).d.length();
+        let r = b
+            .minimum_image(snap.pos[i as usize] - snap.pos[j as usize])
+            .d
+            .length();
         let k = ((r / dr) as usize).min(bins - 1);
         h[k] += 1.0;
     }
@@ -138,7 +159,12 @@ mod tests {
         let a = 2.0f64.sqrt() * 2.0;
         let mut pos = Vec::new();
         let basis: Vec<DVec3> = if fcc {
-            vec![DVec3::ZERO, DVec3::new(0.5, 0.5, 0.0), DVec3::new(0.5, 0.0, 0.5), DVec3::new(0.0, 0.5, 0.5)]
+            vec![
+                DVec3::ZERO,
+                DVec3::new(0.5, 0.5, 0.0),
+                DVec3::new(0.5, 0.0, 0.5),
+                DVec3::new(0.0, 0.5, 0.5),
+            ]
         } else {
             vec![DVec3::ZERO]
         };
@@ -146,7 +172,10 @@ mod tests {
             for j in 0..6 {
                 for k in 0..6 {
                     for o in &basis {
-                        pos.push((DVec3::new(i as f64, j as f64, k as f64) + *o + DVec3::splat(0.25)) * a);
+                        pos.push(
+                            (DVec3::new(i as f64, j as f64, k as f64) + *o + DVec3::splat(0.25))
+                                * a,
+                        );
                     }
                 }
             }
@@ -170,11 +199,17 @@ mod tests {
         let fcc = lattice_snapshot(true);
         let (q4, q6) = mean_steinhardt(&fcc, 2.2);
         // Steinhardt et al. 1983: fcc q4 = 0.19094, q6 = 0.57452
-        assert!((q4 - 0.190_94).abs() < 1e-4 && (q6 - 0.574_52).abs() < 1e-4, "fcc {q4} {q6}");
+        assert!(
+            (q4 - 0.190_94).abs() < 1e-4 && (q6 - 0.574_52).abs() < 1e-4,
+            "fcc {q4} {q6}"
+        );
         let sc = lattice_snapshot(false);
         let (q4, q6) = mean_steinhardt(&sc, 3.0);
         // simple cubic: q4 = 0.76376, q6 = 0.35355
-        assert!((q4 - 0.763_76).abs() < 1e-4 && (q6 - 0.353_55).abs() < 1e-4, "sc {q4} {q6}");
+        assert!(
+            (q4 - 0.763_76).abs() < 1e-4 && (q6 - 0.353_55).abs() < 1e-4,
+            "sc {q4} {q6}"
+        );
     }
 
     #[test]
@@ -195,7 +230,13 @@ mod tests {
             step: 0,
             time: 0.0,
             strain: 0.0,
-            sim_box: LeesEdwardsBox { lx, ly: 20.0, lz, offset: 0.0, shear_rate: 0.0 },
+            sim_box: LeesEdwardsBox {
+                lx,
+                ly: 20.0,
+                lz,
+                offset: 0.0,
+                shear_rate: 0.0,
+            },
             id: (0..n as u32).collect(),
             radius: vec![1.0; n],
             vel: vec![DVec3::ZERO; n],

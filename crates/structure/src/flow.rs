@@ -59,7 +59,9 @@ pub fn banding(local_rates: &[f64], shear_rate: f64) -> Banding {
 /// for a homogeneous shear flow; LAMMPS runs of this system develop an
 /// `O(0.1)` z-modulation at shear rate 1 after about 15 strain units.
 pub fn secondary_flow(snaps: &[&Snapshot], bins: usize) -> f64 {
-    let Some(first) = snaps.first() else { return 0.0 };
+    let Some(first) = snaps.first() else {
+        return 0.0;
+    };
     let b = first.sim_box;
     let mut sum = vec![0.0; bins];
     let mut count = vec![0.0; bins];
@@ -71,7 +73,11 @@ pub fn secondary_flow(snaps: &[&Snapshot], bins: usize) -> f64 {
         }
     }
     let scale = 0.5 * b.shear_rate * b.ly;
-    let mean: Vec<f64> = sum.iter().zip(&count).map(|(s, c)| if *c > 0.0 { s / c } else { 0.0 }).collect();
+    let mean: Vec<f64> = sum
+        .iter()
+        .zip(&count)
+        .map(|(s, c)| if *c > 0.0 { s / c } else { 0.0 })
+        .collect();
     let avg = mean.iter().sum::<f64>() / bins as f64;
     mean.iter().map(|m| (m - avg).abs()).fold(0.0, f64::max) / scale.max(f64::MIN_POSITIVE)
 }
@@ -83,7 +89,11 @@ pub fn secondary_flow(snaps: &[&Snapshot], bins: usize) -> f64 {
 /// 1 mean clusters and voids.
 pub fn clustering(snap: &Snapshot, cell: f64) -> f64 {
     let b = snap.sim_box;
-    let n = [(b.lx / cell).round().max(1.0) as usize, (b.ly / cell).round().max(1.0) as usize, (b.lz / cell).round().max(1.0) as usize];
+    let n = [
+        (b.lx / cell).round().max(1.0) as usize,
+        (b.ly / cell).round().max(1.0) as usize,
+        (b.lz / cell).round().max(1.0) as usize,
+    ];
     let mut counts = vec![0.0; n[0] * n[1] * n[2]];
     for p in &snap.pos {
         let c = |v: f64, l: f64, k: usize| ((v / l * k as f64) as usize).min(k - 1);
@@ -118,7 +128,10 @@ mod tests {
         }
         let b = banding(&rates, 0.1);
         // half the rise fits in 2.78 of the 5 band bins: f = 0.0556
-        assert!((b.localisation - 0.5 / 0.9 * 5.0 / 50.0).abs() < 1e-12, "{b:?}");
+        assert!(
+            (b.localisation - 0.5 / 0.9 * 5.0 / 50.0).abs() < 1e-12,
+            "{b:?}"
+        );
         assert!(b.banded);
     }
 }

@@ -61,7 +61,10 @@ pub fn layering(snap: &Snapshot, mean_diameter: f64) -> Layering {
     // n layers also light up the harmonics 2n, 3n, ... (equally, for
     // perfect layers): take the smallest n within 5 % of the largest
     let top = amps.iter().map(|a| a.1).fold(0.0, f64::max);
-    let &(n, order, re, im) = amps.iter().find(|a| a.1 >= 0.95 * top).expect("at least one layer count");
+    let &(n, order, re, im) = amps
+        .iter()
+        .find(|a| a.1 >= 0.95 * top)
+        .expect("at least one layer count");
     let spacing = ly / n as f64;
     // exp(i k y) peaks where k y = arg: the first centre
     let phase = (im.atan2(re) / TAU * spacing).rem_euclid(spacing);
@@ -167,7 +170,13 @@ mod tests {
             let spacing = side / n_layers as f64;
             let phase = 0.37 * spacing;
             let pos = (0..3000)
-                .map(|k| DVec3::new(rng.range(0.0, side), phase + (k % n_layers) as f64 * spacing, rng.range(0.0, side)))
+                .map(|k| {
+                    DVec3::new(
+                        rng.range(0.0, side),
+                        phase + (k % n_layers) as f64 * spacing,
+                        rng.range(0.0, side),
+                    )
+                })
                 .collect();
             let l = layering(&snapshot(pos, side), 2.0);
             assert_eq!(l.count, n_layers);
@@ -182,7 +191,15 @@ mod tests {
         for seed in 0..5 {
             let mut rng = Rng::new(seed);
             let n = 4096;
-            let pos = (0..n).map(|_| DVec3::new(rng.range(0.0, side), rng.range(0.0, side), rng.range(0.0, side))).collect();
+            let pos = (0..n)
+                .map(|_| {
+                    DVec3::new(
+                        rng.range(0.0, side),
+                        rng.range(0.0, side),
+                        rng.range(0.0, side),
+                    )
+                })
+                .collect();
             let l = layering(&snapshot(pos, side), 2.0);
             // the largest of ~30 Rayleigh variables of scale 1/sqrt(2N): a
             // few times 1/sqrt(N), far below any layered state
@@ -195,7 +212,15 @@ mod tests {
         let side = 20.0;
         let n_layers = 10;
         let spacing = side / n_layers as f64;
-        let pos: Vec<DVec3> = (0..1000).map(|k| DVec3::new((k / 10) as f64 * 0.2, (k % n_layers) as f64 * spacing + 0.5, 3.0)).collect();
+        let pos: Vec<DVec3> = (0..1000)
+            .map(|k| {
+                DVec3::new(
+                    (k / 10) as f64 * 0.2,
+                    (k % n_layers) as f64 * spacing + 0.5,
+                    3.0,
+                )
+            })
+            .collect();
         let a = snapshot(pos.clone(), side);
         let mut b = snapshot(pos, side);
         b.strain = 0.5;

@@ -105,12 +105,21 @@ pub fn analyse(path: &Path, opts: &Options) -> Result<StructureReport, Structure
 }
 
 /// Analyse snapshots directly (mean diameter `d` in length units).
-pub fn analyse_snapshots(snaps: &[Snapshot], d: f64, opts: &Options) -> Result<StructureReport, StructureError> {
-    let last = snaps.last().ok_or_else(|| StructureError::Invalid("no snapshot to analyse".into()))?;
+pub fn analyse_snapshots(
+    snaps: &[Snapshot],
+    d: f64,
+    opts: &Options,
+) -> Result<StructureReport, StructureError> {
+    let last = snaps
+        .last()
+        .ok_or_else(|| StructureError::Invalid("no snapshot to analyse".into()))?;
     let from = opts.from_strain.unwrap_or(0.5 * last.strain);
     let window: Vec<&Snapshot> = snaps.iter().filter(|s| s.strain >= from - 1e-9).collect();
     if window.is_empty() {
-        return Err(StructureError::Invalid(format!("no snapshot at strain >= {from}: the run ends at strain {:.4}", last.strain)));
+        return Err(StructureError::Invalid(format!(
+            "no snapshot at strain >= {from}: the run ends at strain {:.4}",
+            last.strain
+        )));
     }
     let r_cut = opts.r_cut.unwrap_or(1.4 * d);
 
@@ -134,7 +143,11 @@ pub fn analyse_snapshots(snaps: &[Snapshot], d: f64, opts: &Options) -> Result<S
         })
         .collect();
     let n_win = window.len();
-    let layer_order = evolution[snaps.len() - n_win..].iter().map(|e| e.order_at_dominant).sum::<f64>() / n_win as f64;
+    let layer_order = evolution[snaps.len() - n_win..]
+        .iter()
+        .map(|e| e.order_at_dominant)
+        .sum::<f64>()
+        / n_win as f64;
     let layered = layer_order > LAYER_THRESHOLD;
     let onset_strain = if layered {
         let mut onset = None;
@@ -150,7 +163,11 @@ pub fn analyse_snapshots(snaps: &[Snapshot], d: f64, opts: &Options) -> Result<S
         None
     };
     let ly = last.sim_box.ly;
-    let crossings = if layered { crossings_per_strain(&window, &win_layers) } else { None };
+    let crossings = if layered {
+        crossings_per_strain(&window, &win_layers)
+    } else {
+        None
+    };
 
     // bond order on a few snapshots spread over the window
     let stride = n_win.div_ceil(BOND_SNAPSHOTS).max(1);
@@ -160,7 +177,18 @@ pub fn analyse_snapshots(snaps: &[Snapshot], d: f64, opts: &Options) -> Result<S
         .map(|s| {
             let (q4, q6) = mean_steinhardt(s, r_cut);
             let l = layering(s, d);
-            let psi6 = hexatic(s, &assign(s, &Layering { count: dominant, spacing: ly / dominant as f64, ..l }), r_cut);
+            let psi6 = hexatic(
+                s,
+                &assign(
+                    s,
+                    &Layering {
+                        count: dominant,
+                        spacing: ly / dominant as f64,
+                        ..l
+                    },
+                ),
+                r_cut,
+            );
             (q4, q6, psi6)
         })
         .collect();
@@ -174,7 +202,10 @@ pub fn analyse_snapshots(snaps: &[Snapshot], d: f64, opts: &Options) -> Result<S
         points: ((ly / (0.5 * d)).round() as usize).max(4),
         fluctuation: Fluctuation::Local,
     };
-    let per: Vec<_> = window.par_iter().map(|s| snapshot_profile(&spec, s, None, 1.0)).collect::<Result<_, _>>()?;
+    let per: Vec<_> = window
+        .par_iter()
+        .map(|s| snapshot_profile(&spec, s, None, 1.0))
+        .collect::<Result<_, _>>()?;
     let profile = average(&per)?;
     let band = banding(&profile.shear_rate, last.sim_box.shear_rate);
 
@@ -206,5 +237,8 @@ fn mode(values: impl Iterator<Item = usize>) -> usize {
     for v in values {
         *counts.entry(v).or_insert(0usize) += 1;
     }
-    counts.into_iter().max_by_key(|&(v, c)| (c, std::cmp::Reverse(v))).map_or(1, |(v, _)| v)
+    counts
+        .into_iter()
+        .max_by_key(|&(v, c)| (c, std::cmp::Reverse(v)))
+        .map_or(1, |(v, _)| v)
 }

@@ -2,4 +2,6 @@
 
 pub mod bench;
 pub mod contact;
+pub mod layers;
+pub mod profile;
 pub mod run;
