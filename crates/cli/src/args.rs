@@ -37,6 +37,17 @@ pub enum Command {
     Profile(ProfileArgs),
     /// Detect layering, bond order and shear bands in a run.
     Layers(LayersArgs),
+    /// Steady-state averages of a run with error bars, dimensionless numbers
+    /// and structure verdicts.
+    Analyse(AnalyseArgs),
+    /// Run a sweep over volume fractions and shear rates (locally or on
+    /// Slurm), report where it stands, or summarise it.
+    Sweep(SweepArgs),
+    /// Draw figures: flow curves of a sweep, a snapshot, profiles.
+    #[command(subcommand)]
+    Plot(PlotCommand),
+    /// The demo: a small sweep that ends in the paper's figures.
+    Demo(DemoArgs),
 }
 
 /// The drive flag's values.
@@ -311,4 +322,109 @@ pub struct LayersArgs {
     /// Print JSON (with the order parameters of every snapshot).
     #[arg(long)]
     pub json: bool,
+}
+
+/// `cg analyse`.
+#[derive(Debug, Args)]
+pub struct AnalyseArgs {
+    /// The run: its folder or DIR/run.parquet.
+    pub run: PathBuf,
+    /// Discard the strain before this instead of detecting the transient.
+    #[arg(long)]
+    pub from_strain: Option<f64>,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Skip the structure analysis (faster; no layering or band verdicts).
+    #[arg(long)]
+    pub no_structure: bool,
+}
+
+/// `cg sweep`.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// A sweep file (with --out) to start or continue, or a sweep folder.
+    pub path: PathBuf,
+    /// Folder of the sweep's runs (for a new sweep).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Runs at a time.
+    #[arg(long, default_value_t = 1)]
+    pub jobs: usize,
+    /// Threads per run (default: the cores divided among the jobs).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Report done / running / failed / not started for every run.
+    #[arg(long)]
+    pub status: bool,
+    /// Run (or resume) point K only: what each job does.
+    #[arg(long, value_name = "K")]
+    pub task: Option<usize>,
+    /// Analyse every run with data into summary.parquet and draw the figures.
+    #[arg(long)]
+    pub summarise: bool,
+    /// Submit the unfinished points as a Slurm job array, and a dependent
+    /// job that summarises the sweep.
+    #[arg(long)]
+    pub slurm: bool,
+    /// Slurm partition.
+    #[arg(long)]
+    pub partition: Option<String>,
+    /// Slurm wall-time limit per task, HH:MM:SS.
+    #[arg(long)]
+    pub time: Option<String>,
+    /// Slurm CPUs per task (also the threads each run uses).
+    #[arg(long)]
+    pub cpus_per_task: Option<usize>,
+    /// Requeue tasks that reach the wall-time limit (they resume from their
+    /// checkpoint).
+    #[arg(long)]
+    pub requeue: bool,
+    /// Write the Slurm scripts but do not submit them.
+    #[arg(long)]
+    pub dry_run: bool,
+}
+
+/// `cg plot` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum PlotCommand {
+    /// The paper's Figures 2, 4 and 5 from a sweep's summary.parquet.
+    FlowCurves {
+        /// The sweep folder (or its summary.parquet).
+        sweep: PathBuf,
+        /// Folder for the figures (PNG and SVG).
+        #[arg(long, value_name = "FIGDIR")]
+        out: PathBuf,
+    },
+    /// Particle positions projected on x-y, coloured by height: the first
+    /// snapshot and the one nearest --strain (default the last).
+    Snapshot {
+        /// The run: its folder or DIR/run.parquet.
+        run: PathBuf,
+        /// Strain of the second panel.
+        #[arg(long)]
+        strain: Option<f64>,
+        /// Output path without extension (PNG and SVG are written).
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+    },
+    /// Profiles from a `cg profile` file.
+    Profiles {
+        /// The profile Parquet file.
+        profile: PathBuf,
+        /// Output path without extension (PNG and SVG are written).
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+    },
+}
+
+/// `cg demo`.
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Folder for the demo's runs and figures.
+    #[arg(long, value_name = "DIR", default_value = "demo")]
+    pub out: PathBuf,
+    /// Runs at a time (default: the number of cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
 }

@@ -2,10 +2,15 @@
 //! turn them into a validated configuration, call the library crates, report.
 //! One module per subcommand under `cmd/`.
 
+mod analysis;
 mod args;
 mod cmd;
 mod error;
+mod plot;
 mod progress;
+mod slurm;
+mod stats;
+mod sweep;
 
 use std::process::ExitCode;
 
@@ -32,5 +37,9 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Bench(a) => cmd::bench::run(a),
         Command::Profile(a) => cmd::profile::run(a),
         Command::Layers(a) => cmd::layers::run(a),
+        Command::Analyse(a) => cmd::analyse::run(a),
+        Command::Sweep(a) => cmd::sweep::run(a),
+        Command::Plot(a) => cmd::plot::run(a),
+        Command::Demo(a) => cmd::demo::run(a),
     }
 }

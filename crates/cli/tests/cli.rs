@@ -241,3 +241,166 @@ fn python_readers_open_the_run() {
         .unwrap());
     assert!(out.starts_with("ok:"), "{out}");
 }
+
+fn write_sweep(dir: &Path) -> PathBuf {
+    let cfg = dir.join("tiny.toml");
+    std::fs::write(
+        &cfg,
+        "[system]\nn = 300\n[prepare]\nrelax_time = 5.0\n[output]\nsnapshot_every = 0.25\n[sweep]\nphi = [0.6]\nrate = [0.1, 0.3]\nstrain = 1.5\n",
+    )
+    .unwrap();
+    cfg
+}
+
+/// A tiny sweep runs, its summary holds one row per run with the documented
+/// columns, the figures are valid PNG and SVG; a second invocation skips
+/// the finished runs without touching them.
+#[test]
+fn a_tiny_sweep_ends_in_a_summary_and_figures() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write_sweep(tmp.path());
+    let out = tmp.path().join("sweep");
+    ok(cg()
+        .args([
+            "sweep",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--jobs",
+            "2",
+        ])
+        .output()
+        .unwrap());
+    let summary = out.join("summary.parquet");
+    let t = cg_sim::read::read_table(&summary).unwrap();
+    assert_eq!(t.rows(), 2);
+    for col in [
+        "phi",
+        "shear_rate",
+        "strain_total",
+        "strain_discarded",
+        "p",
+        "p_err",
+        "tau",
+        "tau_err",
+        "eta",
+        "eta_err",
+        "mu",
+        "mu_err",
+        "I",
+        "p_star",
+        "T_star",
+        "T_star_err",
+        "coordination",
+    ] {
+        let v = t.f64s(col).unwrap_or_else(|e| panic!("{col}: {e}"));
+        assert!(v.iter().all(|x| x.is_finite()), "{col}: {v:?}");
+    }
+    for name in ["viscosity", "friction", "temperature"] {
+        let png = std::fs::read(out.join("figures").join(format!("{name}.png"))).unwrap();
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "{name}.png");
+        let svg = std::fs::read_to_string(out.join("figures").join(format!("{name}.svg"))).unwrap();
+        assert!(svg.contains("<svg") && svg.contains("</svg>"), "{name}.svg");
+    }
+    let status = ok(cg()
+        .args(["sweep", out.to_str().unwrap(), "--status"])
+        .output()
+        .unwrap());
+    assert!(status.contains("2 finished"), "{status}");
+    // rerunning finds nothing to do and leaves the runs alone
+    let part = out.join("phi0.600_rate1em1_seed1/run.parquet/part-000000.parquet");
+    let before = std::fs::metadata(&part).unwrap().modified().unwrap();
+    ok(cg()
+        .args(["sweep", out.to_str().unwrap()])
+        .output()
+        .unwrap());
+    assert_eq!(
+        before,
+        std::fs::metadata(&part).unwrap().modified().unwrap()
+    );
+    // the analysis of one run, as JSON with the documented keys
+    let json = ok(cg()
+        .args([
+            "analyse",
+            out.join("phi0.600_rate1em1_seed1").to_str().unwrap(),
+            "--json",
+        ])
+        .output()
+        .unwrap());
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    for key in [
+        "phi",
+        "shear_rate",
+        "n",
+        "strain_total",
+        "strain_discarded",
+        "steady",
+        "p",
+        "p_err",
+        "tau",
+        "tau_err",
+        "eta",
+        "eta_err",
+        "mu",
+        "mu_err",
+        "I",
+        "p_star",
+        "T_star",
+        "T_star_err",
+        "coordination",
+        "layered",
+        "layer_order",
+        "shear_band",
+    ] {
+        assert!(v.get(key).is_some(), "{key} missing");
+    }
+}
+
+/// Bad sweeps and bad run folders get clear messages.
+#[test]
+fn sweep_and_analyse_refuse_bad_input() {
+    let tmp = tempfile::tempdir().unwrap();
+    let bad = tmp.path().join("bad.toml");
+    std::fs::write(&bad, "[sweep]\nphi = []\nrate = [0.1]\n").unwrap();
+    let err = fails(
+        cg().args([
+            "sweep",
+            bad.to_str().unwrap(),
+            "--out",
+            tmp.path().join("s").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap(),
+    );
+    assert!(err.contains("empty list"), "{err}");
+    std::fs::write(&bad, "[sweep]\nphi = [0.6]\nrate = [0.1]\nsteed = [1]\n").unwrap();
+    let err = fails(
+        cg().args([
+            "sweep",
+            bad.to_str().unwrap(),
+            "--out",
+            tmp.path().join("s").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap(),
+    );
+    assert!(err.contains("steed"), "{err}");
+    let err = fails(
+        cg().args(["analyse", tmp.path().to_str().unwrap()])
+            .output()
+            .unwrap(),
+    );
+    assert!(
+        err.contains("no such") || err.contains("no series"),
+        "{err}"
+    );
+    let err = fails(
+        cg().args(["sweep", tmp.path().to_str().unwrap(), "--status"])
+            .output()
+            .unwrap(),
+    );
+    assert!(
+        err.contains("not a sweep folder") || err.contains("neither"),
+        "{err}"
+    );
+}

@@ -1,7 +1,11 @@
 //! One module per subcommand.
 
+pub mod analyse;
 pub mod bench;
 pub mod contact;
+pub mod demo;
 pub mod layers;
+pub mod plot;
 pub mod profile;
 pub mod run;
+pub mod sweep;

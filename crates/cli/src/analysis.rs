@@ -1,0 +1,399 @@
+//! One run's analysis: the steady state, its averages with error bars, the
+//! dimensionless numbers and the structure verdicts. This is `cg analyse`,
+//! and one row of a sweep's `summary.parquet`.
+//!
+//! Steady state (docs/analysis.md): unless `--from-strain` is given, the
+//! transient is cut where MSER puts it for both pressure and temperature
+//! (the later of the two), never past half the series. The rest is called
+//! steady when at least one strain unit is left and the means of its two
+//! halves agree within three combined standard errors, for p and T_g.
+
+use std::path::Path;
+
+use cg_sim::Params;
+use cg_sim::read::RunPaths;
+use cg_sim::run::{Phase, Status};
+use polars::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::error::CliError;
+use crate::stats;
+
+/// The analysis of one run. Units: stress in the scaled units, eta in
+/// stress x time, temperatures as velocity squared.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[allow(non_snake_case)]
+pub struct Summary {
+    /// Run folder name.
+    pub name: String,
+    /// Volume fraction.
+    pub phi: f64,
+    /// Imposed shear rate.
+    pub shear_rate: f64,
+    /// Particles.
+    pub n: i64,
+    /// Seed.
+    pub seed: i64,
+    /// Drive (boundary or affine).
+    pub drive: String,
+    /// Background damping of the affine drive.
+    pub background_damping: f64,
+    /// Run status (finished, shearing, failed, ...).
+    pub status: String,
+    /// Strain reached.
+    pub strain_total: f64,
+    /// Strain discarded as transient.
+    pub strain_discarded: f64,
+    /// Whether the retained window passed the stationarity test.
+    pub steady: bool,
+    /// Why not, when not steady.
+    pub steady_note: String,
+    /// Pressure.
+    pub p: f64,
+    /// Its standard error.
+    pub p_err: f64,
+    /// Shear stress `-sigma_xy`.
+    pub tau: f64,
+    /// Its standard error.
+    pub tau_err: f64,
+    /// Viscosity `tau / shear_rate`.
+    pub eta: f64,
+    /// Its standard error.
+    pub eta_err: f64,
+    /// Bulk friction `tau / p`.
+    pub mu: f64,
+    /// Its standard error.
+    pub mu_err: f64,
+    /// Inertial number `shear_rate d / sqrt(p / rho)`.
+    pub I: f64,
+    /// Its standard error (from p's).
+    pub I_err: f64,
+    /// Softness `p d / k_n`.
+    pub p_star: f64,
+    /// Granular temperature about the imposed profile.
+    pub temperature: f64,
+    /// Dimensionless temperature `T rho d / k_n`.
+    pub T_star: f64,
+    /// Its standard error.
+    pub T_star_err: f64,
+    /// Contacts per particle.
+    pub coordination: f64,
+    /// Block size (series rows) used for p's error.
+    pub block: i64,
+    /// Blocks in the window.
+    pub blocks: i64,
+    /// Whether there were enough blocks (8) for the error bars to be
+    /// trusted.
+    pub errors_reliable: bool,
+    /// Layered steady state (null when no snapshots to tell).
+    pub layered: Option<bool>,
+    /// Layer count.
+    pub layer_count: Option<i64>,
+    /// Layer order parameter.
+    pub layer_order: Option<f64>,
+    /// Strain at which layering set in.
+    pub onset_strain: Option<f64>,
+    /// Shear band in the velocity profile.
+    pub shear_band: Option<bool>,
+    /// Fraction of the height carrying half the velocity rise.
+    pub localisation: Option<f64>,
+    /// Run folder.
+    pub dir: String,
+}
+
+/// Read chosen float columns of the series with polars, rows in order.
+fn series_columns(path: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>, CliError> {
+    let parts = cg_sim::output::parts(path)?;
+    let paths: Vec<PlRefPath> = parts
+        .iter()
+        .map(|p| PlRefPath::new(p.to_string_lossy().into_owned()))
+        .collect();
+    let polars_err = |e: PolarsError| CliError::Usage(format!("{}: {e}", path.display()));
+    let df = LazyFrame::scan_parquet_files(paths.into_iter().collect(), ScanArgsParquet::default())
+        .map_err(polars_err)?
+        .select(names.iter().map(|n| col(*n)).collect::<Vec<_>>())
+        .collect()
+        .map_err(polars_err)?;
+    names
+        .iter()
+        .map(|n| {
+            let c = df
+                .column(n)
+                .map_err(polars_err)?
+                .f64()
+                .map_err(polars_err)?;
+            Ok(c.iter().map(|v| v.unwrap_or(f64::NAN)).collect())
+        })
+        .collect()
+}
+
+/// The run's parameters: `run.toml` if present, else the files' metadata.
+pub fn run_params(paths: &RunPaths) -> Result<Params, CliError> {
+    let toml = paths.dir.join("run.toml");
+    if toml.exists() {
+        let text = std::fs::read_to_string(&toml).map_err(|e| CliError::io(&toml, e))?;
+        return Ok(Params::from_toml(&text)?);
+    }
+    let t = cg_sim::read::read_table(&paths.series)?;
+    t.params().ok_or_else(|| {
+        CliError::Usage(format!(
+            "{}: no run.toml and no cg.config metadata: not a cg run",
+            paths.dir.display()
+        ))
+    })
+}
+
+/// Analyse the run at `path` (its folder or one of its tables).
+pub fn analyse(
+    path: &Path,
+    from_strain: Option<f64>,
+    with_structure: bool,
+) -> Result<Summary, CliError> {
+    let paths = RunPaths::resolve(path)?;
+    for (table, p) in [("series", &paths.series)] {
+        if !p.exists() {
+            return Err(CliError::Usage(format!(
+                "{}: the run has no {table} table ({}); was it started?",
+                paths.dir.display(),
+                p.display()
+            )));
+        }
+    }
+    let params = run_params(&paths)?;
+    let status = Status::read(&paths.dir).ok();
+    let cols = series_columns(
+        &paths.series,
+        &["strain", "p", "tau", "temperature", "coordination"],
+    )?;
+    let (strain, p, tau, temp, coord) = (&cols[0], &cols[1], &cols[2], &cols[3], &cols[4]);
+    let n = strain.len();
+    if n < 8 {
+        return Err(CliError::Usage(format!(
+            "{}: only {n} series rows; run longer before analysing",
+            paths.dir.display()
+        )));
+    }
+    let strain_total = *strain.last().expect("rows");
+    let cut = match from_strain {
+        Some(s) => {
+            let k = strain.partition_point(|&x| x < s);
+            if k + 8 > n {
+                return Err(CliError::Usage(format!(
+                    "--from-strain {s} leaves fewer than 8 series rows: the run reaches strain {strain_total:.3}"
+                )));
+            }
+            k
+        }
+        None => stats::mser(p).max(stats::mser(temp)),
+    };
+    let (p_w, tau_w, t_w) = (&p[cut..], &tau[cut..], &temp[cut..]);
+    let mut notes = Vec::new();
+    if strain_total - strain[cut] < 1.0 {
+        notes.push(format!(
+            "only {:.2} strain units after the transient",
+            strain_total - strain[cut]
+        ));
+    }
+    for (name, x) in [("p", p_w), ("T_g", t_w)] {
+        let h = x.len() / 2;
+        let (a, b) = (stats::estimate(&x[..h]), stats::estimate(&x[h..]));
+        let spread = (a.err.powi(2) + b.err.powi(2)).sqrt();
+        if !(spread.is_finite() && (a.mean - b.mean).abs() <= 3.0 * spread) {
+            notes.push(format!(
+                "{name} drifts: {:.4e} in the first half of the window, {:.4e} in the second",
+                a.mean, b.mean
+            ));
+        }
+    }
+    let finished = status.as_ref().is_some_and(|s| s.phase == Phase::Finished);
+    if !finished {
+        notes.push(format!(
+            "run not finished ({})",
+            status
+                .as_ref()
+                .map_or("no status".to_string(), |s| format!("{:?}", s.phase)
+                    .to_lowercase())
+        ));
+    }
+    let pe = stats::estimate(p_w);
+    let te = stats::estimate(tau_w);
+    let tge = stats::estimate(t_w);
+    let mu = stats::ratio(tau_w, p_w);
+    let rate = params.shear.rate;
+    let d = params.system.mean_diameter;
+    let rho = params.system.density;
+    let k = params.contact.stiffness;
+    let inertial = rate * d / (pe.mean / rho).sqrt();
+    let mut s = Summary {
+        name: paths
+            .dir
+            .file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
+        phi: params.system.phi,
+        shear_rate: rate,
+        n: params.system.n as i64,
+        seed: params.system.seed as i64,
+        drive: format!("{:?}", params.shear.drive).to_lowercase(),
+        background_damping: params.shear.background_damping,
+        status: status.map_or_else(
+            || "unknown".to_string(),
+            |s| format!("{:?}", s.phase).to_lowercase(),
+        ),
+        strain_total,
+        strain_discarded: strain[cut],
+        steady: notes.is_empty(),
+        steady_note: notes.join("; "),
+        p: pe.mean,
+        p_err: pe.err,
+        tau: te.mean,
+        tau_err: te.err,
+        eta: te.mean / rate,
+        eta_err: te.err / rate,
+        mu: mu.mean,
+        mu_err: mu.err,
+        I: inertial,
+        I_err: 0.5 * inertial * pe.err / pe.mean,
+        p_star: pe.mean * d / k,
+        temperature: tge.mean,
+        T_star: tge.mean * rho * d / k,
+        T_star_err: tge.err * rho * d / k,
+        coordination: stats::mean(&coord[cut..]),
+        block: pe.block as i64,
+        blocks: pe.blocks as i64,
+        errors_reliable: pe.reliable() && te.reliable() && tge.reliable(),
+        layered: None,
+        layer_count: None,
+        layer_order: None,
+        onset_strain: None,
+        shear_band: None,
+        localisation: None,
+        dir: paths.dir.display().to_string(),
+    };
+    if with_structure && paths.particles.exists() {
+        // the structure needs snapshots in the window; a run with too few
+        // simply has no verdict
+        if let Ok(r) = cg_structure::analyse(
+            &paths.particles,
+            &cg_structure::Options {
+                from_strain: Some(s.strain_discarded),
+                r_cut: None,
+            },
+        ) {
+            s.layered = Some(r.layered);
+            s.layer_count = Some(r.layer_count as i64);
+            s.layer_order = Some(r.layer_order);
+            s.onset_strain = r.onset_strain;
+            s.shear_band = Some(r.shear_band);
+            s.localisation = Some(r.localisation);
+        }
+    }
+    Ok(s)
+}
+
+/// Summaries as a polars table, one row per run, columns in the order of
+/// [`Summary`]'s fields.
+pub fn summary_frame(rows: &[Summary]) -> Result<DataFrame, CliError> {
+    fn f(name: &str, rows: &[Summary], get: fn(&Summary) -> f64) -> Column {
+        Column::new(name.into(), rows.iter().map(get).collect::<Vec<f64>>())
+    }
+    fn i(name: &str, rows: &[Summary], get: fn(&Summary) -> i64) -> Column {
+        Column::new(name.into(), rows.iter().map(get).collect::<Vec<i64>>())
+    }
+    fn t(name: &str, rows: &[Summary], get: fn(&Summary) -> String) -> Column {
+        Column::new(name.into(), rows.iter().map(get).collect::<Vec<String>>())
+    }
+    fn of(name: &str, rows: &[Summary], get: fn(&Summary) -> Option<f64>) -> Column {
+        Column::new(
+            name.into(),
+            rows.iter().map(get).collect::<Vec<Option<f64>>>(),
+        )
+    }
+    fn ob(name: &str, rows: &[Summary], get: fn(&Summary) -> Option<bool>) -> Column {
+        Column::new(
+            name.into(),
+            rows.iter().map(get).collect::<Vec<Option<bool>>>(),
+        )
+    }
+    let columns = vec![
+        t("name", rows, |r| r.name.clone()),
+        f("phi", rows, |r| r.phi),
+        f("shear_rate", rows, |r| r.shear_rate),
+        i("n", rows, |r| r.n),
+        i("seed", rows, |r| r.seed),
+        t("drive", rows, |r| r.drive.clone()),
+        f("background_damping", rows, |r| r.background_damping),
+        t("status", rows, |r| r.status.clone()),
+        f("strain_total", rows, |r| r.strain_total),
+        f("strain_discarded", rows, |r| r.strain_discarded),
+        Column::new(
+            "steady".into(),
+            rows.iter().map(|r| r.steady).collect::<Vec<bool>>(),
+        ),
+        t("steady_note", rows, |r| r.steady_note.clone()),
+        f("p", rows, |r| r.p),
+        f("p_err", rows, |r| r.p_err),
+        f("tau", rows, |r| r.tau),
+        f("tau_err", rows, |r| r.tau_err),
+        f("eta", rows, |r| r.eta),
+        f("eta_err", rows, |r| r.eta_err),
+        f("mu", rows, |r| r.mu),
+        f("mu_err", rows, |r| r.mu_err),
+        f("I", rows, |r| r.I),
+        f("I_err", rows, |r| r.I_err),
+        f("p_star", rows, |r| r.p_star),
+        f("temperature", rows, |r| r.temperature),
+        f("T_star", rows, |r| r.T_star),
+        f("T_star_err", rows, |r| r.T_star_err),
+        f("coordination", rows, |r| r.coordination),
+        i("block", rows, |r| r.block),
+        i("blocks", rows, |r| r.blocks),
+        Column::new(
+            "errors_reliable".into(),
+            rows.iter()
+                .map(|r| r.errors_reliable)
+                .collect::<Vec<bool>>(),
+        ),
+        ob("layered", rows, |r| r.layered),
+        Column::new(
+            "layer_count".into(),
+            rows.iter()
+                .map(|r| r.layer_count)
+                .collect::<Vec<Option<i64>>>(),
+        ),
+        of("layer_order", rows, |r| r.layer_order),
+        of("onset_strain", rows, |r| r.onset_strain),
+        ob("shear_band", rows, |r| r.shear_band),
+        of("localisation", rows, |r| r.localisation),
+        t("dir", rows, |r| r.dir.clone()),
+    ];
+    DataFrame::new(rows.len(), columns).map_err(|e| CliError::Usage(format!("summary table: {e}")))
+}
+
+/// Write summaries to `path` as Parquet (atomically: a temporary file
+/// renamed into place).
+pub fn write_summary(path: &Path, rows: &[Summary]) -> Result<(), CliError> {
+    let mut df = summary_frame(rows)?;
+    let tmp = path.with_file_name(format!(
+        ".{}.tmp",
+        path.file_name()
+            .and_then(|n| n.to_str())
+            .unwrap_or("summary.parquet")
+    ));
+    let file = std::fs::File::create(&tmp).map_err(|e| CliError::io(&tmp, e))?;
+    ParquetWriter::new(file)
+        .with_compression(ParquetCompression::Zstd(None))
+        .finish(&mut df)
+        .map_err(|e| CliError::Usage(format!("{}: {e}", path.display())))?;
+    std::fs::rename(&tmp, path).map_err(|e| CliError::io(path, e))
+}
+
+/// Read a sweep's summary back (for plotting).
+pub fn read_summary(path: &Path) -> Result<DataFrame, CliError> {
+    let file = std::fs::File::open(path).map_err(|e| CliError::io(path, e))?;
+    ParquetReader::new(file).finish().map_err(|e| {
+        CliError::Usage(format!(
+            "{}: not a readable summary table ({e})",
+            path.display()
+        ))
+    })
+}

@@ -1,0 +1,63 @@
+//! `cg analyse`: one run's steady state, as JSON or a table.
+
+use crate::analysis::analyse;
+use crate::args::AnalyseArgs;
+use crate::error::CliError;
+
+/// Analyse and print.
+pub fn run(a: AnalyseArgs) -> Result<(), CliError> {
+    let s = analyse(&a.run, a.from_strain, !a.no_structure)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&s).expect("serialises"));
+        return Ok(());
+    }
+    let pm = |v: f64, e: f64| format!("{v:.5e} +- {e:.1e}");
+    println!(
+        "{} (phi {}, shear rate {}, N {}, {} drive, status {})",
+        s.dir, s.phi, s.shear_rate, s.n, s.drive, s.status
+    );
+    println!(
+        "  window        strain {:.3} to {:.3}: {}",
+        s.strain_discarded,
+        s.strain_total,
+        if s.steady {
+            "steady".to_string()
+        } else {
+            format!("NOT steady ({})", s.steady_note)
+        }
+    );
+    println!("  p             {}", pm(s.p, s.p_err));
+    println!("  tau           {}", pm(s.tau, s.tau_err));
+    println!("  eta           {}", pm(s.eta, s.eta_err));
+    println!("  mu = tau/p    {}", pm(s.mu, s.mu_err));
+    println!("  I             {}", pm(s.I, s.I_err));
+    println!("  p*            {:.5e}", s.p_star);
+    println!(
+        "  T_g           {:.5e}   T* {}",
+        s.temperature,
+        pm(s.T_star, s.T_star_err)
+    );
+    println!("  coordination  {:.3}", s.coordination);
+    println!(
+        "  errors from {} blocks of {} series rows{}",
+        s.blocks,
+        s.block,
+        if s.errors_reliable {
+            ""
+        } else {
+            " (fewer than 8 blocks: rough; run longer)"
+        }
+    );
+    match (s.layered, s.shear_band) {
+        (Some(l), Some(b)) => println!(
+            "  structure     layered {l} ({} layers, order {:.3}{}), shear band {b} (localisation {:.2})",
+            s.layer_count.unwrap_or(0),
+            s.layer_order.unwrap_or(0.0),
+            s.onset_strain
+                .map_or(String::new(), |o| format!(", onset at strain {o:.2}")),
+            s.localisation.unwrap_or(0.0)
+        ),
+        _ => println!("  structure     no verdict (too few snapshots in the window)"),
+    }
+    Ok(())
+}

@@ -1,0 +1,79 @@
+//! `cg demo`: the README's main job. A small built-in sweep (data/demo.toml)
+//! run on every core, analysed, and drawn as the paper's flow curves and a
+//! layering snapshot.
+
+use std::time::Instant;
+
+use crate::args::{DemoArgs, SweepArgs};
+use crate::cmd::sweep;
+use crate::error::CliError;
+
+/// The built-in demo sweep.
+const DEMO: &str = include_str!("../../../../data/demo.toml");
+
+/// Run the demo sweep and draw its figures.
+pub fn run(a: DemoArgs) -> Result<(), CliError> {
+    let t = Instant::now();
+    std::fs::create_dir_all(&a.out).map_err(|e| CliError::io(&a.out, e))?;
+    let config = a.out.join("demo.toml");
+    if !config.exists() {
+        std::fs::write(&config, DEMO).map_err(|e| CliError::io(&config, e))?;
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let runs = a.out.join("runs");
+    eprintln!(
+        "cg demo: sweep {} into {} ({} at a time)",
+        config.display(),
+        runs.display(),
+        a.jobs.unwrap_or(cores)
+    );
+    sweep::run(SweepArgs {
+        path: if runs.join(crate::sweep::MANIFEST).exists() {
+            runs.clone()
+        } else {
+            config.clone()
+        },
+        out: if runs.join(crate::sweep::MANIFEST).exists() {
+            None
+        } else {
+            Some(runs.clone())
+        },
+        jobs: a.jobs.unwrap_or(cores),
+        threads: Some(1),
+        status: false,
+        task: None,
+        summarise: false,
+        slurm: false,
+        partition: None,
+        time: None,
+        cpus_per_task: None,
+        requeue: false,
+        dry_run: false,
+    })?;
+    // the paper's Figure 3: the loosest packing at the slowest rate
+    let manifest = crate::sweep::open(&runs)?;
+    let phi_min = manifest
+        .points
+        .iter()
+        .map(|p| p.params.system.phi)
+        .fold(f64::INFINITY, f64::min);
+    let rate_min = manifest
+        .points
+        .iter()
+        .map(|p| p.params.shear.rate)
+        .fold(f64::INFINITY, f64::min);
+    if let Some(dir) = sweep::point_dir(&runs, &manifest, |p| {
+        p.params.system.phi == phi_min && p.params.shear.rate == rate_min
+    }) {
+        let files = crate::plot::snapshot(&dir, None, &runs.join("figures").join("snapshot"))?;
+        for f in files {
+            println!("  {}", f.display());
+        }
+    }
+    println!(
+        "demo done in {:.0} s; figures in {}",
+        t.elapsed().as_secs_f64(),
+        runs.join("figures").display()
+    );
+    Ok(())
+}

@@ -1,0 +1,702 @@
+//! Publication figures with plotters: the paper's flow curves (Figures 2, 4,
+//! 5) from a sweep summary, a snapshot coloured by height (Figure 3), and
+//! coarse-grained profiles. Every figure is written as PNG and SVG with the
+//! bundled DejaVu Sans, so no system font is needed.
+
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use polars::prelude::*;
+
+use crate::error::CliError;
+
+/// The dense rheology of Luding and co-workers (Singh et al., NJP 2015;
+/// Roy et al., NJP 2017; Shi et al., Granular Matter 2020), fitted to weakly
+/// frictional split-bottom data: `mu(I, p*) = [mu0 + (mu_inf - mu0) /
+/// (1 + I0 / I)] [1 - (p*/p*0)^(1/2)]`.
+pub mod dense_rheology {
+    /// Friction at vanishing inertial number.
+    pub const MU_0: f64 = 0.15;
+    /// Friction at large inertial number.
+    pub const MU_INF: f64 = 0.42;
+    /// Crossover inertial number.
+    pub const I_0: f64 = 0.06;
+    /// Softness scale of the softening term.
+    pub const P_STAR_0: f64 = 0.9;
+
+    /// The bulk friction the fit predicts.
+    pub fn mu(i: f64, p_star: f64) -> f64 {
+        (MU_0 + (MU_INF - MU_0) / (1.0 + I_0 / i)) * (1.0 - (p_star / P_STAR_0).sqrt())
+    }
+}
+
+static FONT: Once = Once::new();
+
+fn register_font() {
+    FONT.call_once(|| {
+        // the bundled font is valid OpenType; failure here is a build bug
+        let ok = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            dejavu::sans::regular(),
+        )
+        .is_ok()
+            && plotters::style::register_font("sans-serif", FontStyle::Bold, dejavu::sans::bold())
+                .is_ok();
+        assert!(ok, "the bundled DejaVu Sans must load");
+    });
+}
+
+/// Colours for up to eight series (Okabe-Ito, readable in colour-blind
+/// vision and in grey).
+const PALETTE: [RGBColor; 8] = [
+    RGBColor(0, 114, 178),
+    RGBColor(213, 94, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(204, 121, 167),
+    RGBColor(230, 159, 0),
+    RGBColor(86, 180, 233),
+    RGBColor(0, 0, 0),
+    RGBColor(240, 228, 66),
+];
+
+/// One point of a flow curve.
+#[derive(Debug, Clone, Copy)]
+struct Pt {
+    x: f64,
+    y: f64,
+    err: f64,
+    open: bool,
+}
+
+/// A labelled series of points (one volume fraction).
+struct Series {
+    label: String,
+    points: Vec<Pt>,
+    /// A dashed model curve drawn in the series' colour.
+    model: Vec<(f64, f64)>,
+}
+
+/// What to draw.
+struct Chart<'a> {
+    title: &'a str,
+    x_label: &'a str,
+    y_label: &'a str,
+    log_y: bool,
+    series: Vec<Series>,
+    note: &'a str,
+}
+
+fn plot_err(e: impl std::fmt::Display) -> CliError {
+    CliError::Usage(format!("plotting failed: {e}"))
+}
+
+fn range_of(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
+    let v: Vec<f64> = values
+        .filter(|v| v.is_finite() && (!log || *v > 0.0))
+        .collect();
+    let (lo, hi) = v
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+            (a.min(x), b.max(x))
+        });
+    if !lo.is_finite() {
+        return if log { (0.1, 10.0) } else { (0.0, 1.0) };
+    }
+    if log {
+        let (l, h) = (lo.log10(), hi.log10());
+        let pad = ((h - l) * 0.08).max(0.15);
+        (10f64.powf(l - pad), 10f64.powf(h + pad))
+    } else {
+        let pad = ((hi - lo) * 0.08).max(1e-3 * hi.abs().max(1e-12));
+        (lo - pad, hi + pad)
+    }
+}
+
+fn draw_chart<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    c: &Chart<'_>,
+) -> Result<(), CliError>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(plot_err)?;
+    let (w, _) = root.dim_in_pixel();
+    let root = root.titled(c.title, ("sans-serif", 26)).map_err(plot_err)?;
+    let (plot_area, legend_area) = root.split_horizontally(w as i32 - 190);
+    let xs = c.series.iter().flat_map(|s| {
+        s.points
+            .iter()
+            .map(|p| p.x)
+            .chain(s.model.iter().map(|m| m.0))
+    });
+    let ys = c.series.iter().flat_map(|s| {
+        s.points
+            .iter()
+            .flat_map(|p| [p.y - p.err, p.y + p.err, p.y])
+            .chain(s.model.iter().map(|m| m.1))
+    });
+    let (x0, x1) = range_of(xs, true);
+    let (y0, y1) = range_of(ys, c.log_y);
+    let mut builder = ChartBuilder::on(&plot_area);
+    builder
+        .margin(18)
+        .margin_top(8)
+        .x_label_area_size(60)
+        .y_label_area_size(90);
+    const R: i32 = 6;
+    macro_rules! body {
+        ($chart:ident) => {{
+            $chart
+                .configure_mesh()
+                .x_desc(c.x_label)
+                .y_desc(c.y_label)
+                .label_style(("sans-serif", 17))
+                .axis_desc_style(("sans-serif", 20))
+                .light_line_style(RGBColor(235, 235, 235))
+                .x_labels(8)
+                .y_labels(8)
+                .x_label_formatter(&|v| format_tick(*v))
+                .y_label_formatter(&|v| format_tick(*v))
+                .draw()
+                .map_err(plot_err)?;
+            for (k, s) in c.series.iter().enumerate() {
+                let col = PALETTE[k % PALETTE.len()];
+                let mut pts = s.points.clone();
+                pts.sort_by(|a, b| a.x.total_cmp(&b.x));
+                $chart
+                    .draw_series(LineSeries::new(
+                        pts.iter().map(|p| (p.x, p.y)),
+                        col.stroke_width(2),
+                    ))
+                    .map_err(plot_err)?;
+                if !s.model.is_empty() {
+                    $chart
+                        .draw_series(DashedLineSeries::new(
+                            s.model.iter().copied(),
+                            8,
+                            6,
+                            col.stroke_width(2),
+                        ))
+                        .map_err(plot_err)?;
+                }
+                for p in &pts {
+                    // error bars only where they reach beyond the marker
+                    let (_, yp) = $chart.backend_coord(&(p.x, p.y));
+                    let (_, yt) = $chart.backend_coord(&(p.x, p.y + p.err));
+                    if p.err.is_finite() && (yp - yt).abs() > R {
+                        $chart
+                            .draw_series(std::iter::once(ErrorBar::new_vertical(
+                                p.x,
+                                p.y - p.err,
+                                p.y,
+                                p.y + p.err,
+                                col.stroke_width(2),
+                                10,
+                            )))
+                            .map_err(plot_err)?;
+                    }
+                }
+                $chart
+                    .draw_series(pts.iter().map(|p| {
+                        if p.open {
+                            Circle::new((p.x, p.y), R, ShapeStyle::from(&WHITE).filled())
+                        } else {
+                            Circle::new((p.x, p.y), R, col.filled())
+                        }
+                    }))
+                    .map_err(plot_err)?;
+                $chart
+                    .draw_series(
+                        pts.iter()
+                            .filter(|p| p.open)
+                            .map(|p| Circle::new((p.x, p.y), R, col.stroke_width(2))),
+                    )
+                    .map_err(plot_err)?;
+            }
+        }};
+    }
+    if c.log_y {
+        let mut chart = builder
+            .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+            .map_err(plot_err)?;
+        body!(chart);
+    } else {
+        let mut chart = builder
+            .build_cartesian_2d((x0..x1).log_scale(), y0..y1)
+            .map_err(plot_err)?;
+        body!(chart);
+    }
+    // the legend beside the plot, where it hides no data
+    let text = |s: &str, at: (i32, i32), size: u32| {
+        Text::new(s.to_string(), at, ("sans-serif", size).into_font())
+    };
+    let mut y = 40;
+    for (k, s) in c.series.iter().enumerate() {
+        let col = PALETTE[k % PALETTE.len()];
+        legend_area
+            .draw(&Circle::new((14, y), R, col.filled()))
+            .map_err(plot_err)?;
+        legend_area
+            .draw(&text(&s.label, (30, y - 10), 18))
+            .map_err(plot_err)?;
+        y += 30;
+    }
+    y += 10;
+    legend_area
+        .draw(&Circle::new((14, y), R, BLACK.stroke_width(2)))
+        .map_err(plot_err)?;
+    legend_area
+        .draw(&text("layered or", (30, y - 10), 16))
+        .map_err(plot_err)?;
+    legend_area
+        .draw(&text("banded", (30, y + 8), 16))
+        .map_err(plot_err)?;
+    if !c.note.is_empty() {
+        y += 44;
+        for line in c.note.split('\n') {
+            legend_area
+                .draw(&text(line, (6, y), 15))
+                .map_err(plot_err)?;
+            y += 20;
+        }
+    }
+    root.present().map_err(plot_err)?;
+    Ok(())
+}
+
+fn format_tick(v: f64) -> String {
+    if v == 0.0 {
+        return "0".into();
+    }
+    let a = v.abs();
+    if (1e-2..1e4).contains(&a) {
+        let s = format!("{v:.3}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        let e = a.log10().floor() as i32;
+        let m = v / 10f64.powi(e);
+        if (m.abs() - 1.0).abs() < 1e-9 {
+            format!("1e{e}")
+        } else {
+            format!("{m:.1}e{e}")
+        }
+    }
+}
+
+/// Write a chart as `stem.png` and `stem.svg`.
+fn write_both(stem: &Path, c: &Chart<'_>) -> Result<Vec<PathBuf>, CliError> {
+    register_font();
+    let png = stem.with_extension("png");
+    let svg = stem.with_extension("svg");
+    draw_chart(BitMapBackend::new(&png, (1000, 750)).into_drawing_area(), c)?;
+    draw_chart(SVGBackend::new(&svg, (1000, 750)).into_drawing_area(), c)?;
+    Ok(vec![png, svg])
+}
+
+fn f64_col(df: &DataFrame, name: &str) -> Result<Vec<f64>, CliError> {
+    let c = df.column(name).map_err(|_| {
+        CliError::Usage(format!(
+            "the summary lacks column '{name}' (is it a cg sweep summary?)"
+        ))
+    })?;
+    let c = c.cast(&DataType::Float64).map_err(plot_err)?;
+    Ok(c.f64()
+        .map_err(plot_err)?
+        .iter()
+        .map(|v| v.unwrap_or(f64::NAN))
+        .collect())
+}
+
+fn bool_col(df: &DataFrame, name: &str) -> Result<Vec<bool>, CliError> {
+    let c = df
+        .column(name)
+        .map_err(|_| CliError::Usage(format!("the summary lacks column '{name}'")))?;
+    Ok(c.bool()
+        .map_err(plot_err)?
+        .iter()
+        .map(|v| v.unwrap_or(false))
+        .collect())
+}
+
+/// The dense-rheology curve across one volume fraction's runs: 60 points
+/// evenly spaced in log I, with p* interpolated (log-log) between the runs.
+fn model_curve(rows: &[usize], x: &[f64], p_star: &[f64]) -> Vec<(f64, f64)> {
+    let mut pts: Vec<(f64, f64)> = rows
+        .iter()
+        .map(|&k| (x[k].ln(), p_star[k].max(1e-300).ln()))
+        .filter(|p| p.0.is_finite())
+        .collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    if pts.is_empty() {
+        return Vec::new();
+    }
+    let (lo, hi) = (pts[0].0, pts[pts.len() - 1].0);
+    (0..60)
+        .map(|k| {
+            let li = if hi > lo {
+                lo + (hi - lo) * k as f64 / 59.0
+            } else {
+                lo
+            };
+            let j = pts
+                .partition_point(|p| p.0 < li)
+                .clamp(1, pts.len().max(2) - 1);
+            let lps = if pts.len() < 2 {
+                pts[0].1
+            } else {
+                let (a, b) = (pts[j - 1], pts[j.min(pts.len() - 1)]);
+                if b.0 > a.0 {
+                    a.1 + (b.1 - a.1) * (li - a.0) / (b.0 - a.0)
+                } else {
+                    a.1
+                }
+            };
+            (li.exp(), dense_rheology::mu(li.exp(), lps.exp()))
+        })
+        .filter(|m| m.1 > 0.0)
+        .collect()
+}
+
+/// Figures 2, 4 and 5 of the paper from a sweep's `summary.parquet`, into
+/// `out` (created). Layered or banded runs are open circles.
+pub fn flow_curves(summary: &Path, out: &Path) -> Result<Vec<PathBuf>, CliError> {
+    let df = crate::analysis::read_summary(summary)?;
+    std::fs::create_dir_all(out).map_err(|e| CliError::io(out, e))?;
+    let phi = f64_col(&df, "phi")?;
+    let rate = f64_col(&df, "shear_rate")?;
+    let (eta, eta_err) = (f64_col(&df, "eta")?, f64_col(&df, "eta_err")?);
+    let (mu, mu_err) = (f64_col(&df, "mu")?, f64_col(&df, "mu_err")?);
+    let (inertial, t_star, t_err) = (
+        f64_col(&df, "I")?,
+        f64_col(&df, "T_star")?,
+        f64_col(&df, "T_star_err")?,
+    );
+    let p_star = f64_col(&df, "p_star")?;
+    let layered = bool_col(&df, "layered")?;
+    let banded = bool_col(&df, "shear_band")?;
+    // only finished runs are points of a flow curve
+    let status = df
+        .column("status")
+        .map_err(|_| CliError::Usage("the summary lacks column 'status'".into()))?;
+    let finished: Vec<bool> = status
+        .str()
+        .map_err(plot_err)?
+        .iter()
+        .map(|s| s == Some("finished"))
+        .collect();
+    let mut phis: Vec<f64> = phi.clone();
+    phis.sort_by(f64::total_cmp);
+    phis.dedup();
+    let series = |y: &[f64], e: &[f64], x: &[f64], model: bool| -> Vec<Series> {
+        phis.iter()
+            .map(|&f| {
+                let rows: Vec<usize> = (0..phi.len())
+                    .filter(|&k| {
+                        finished[k] && phi[k] == f && y[k].is_finite() && y[k] > 0.0 && x[k] > 0.0
+                    })
+                    .collect();
+                Series {
+                    label: format!("φ = {f:.2}"),
+                    points: rows
+                        .iter()
+                        .map(|&k| Pt {
+                            x: x[k],
+                            y: y[k],
+                            err: e[k],
+                            open: layered[k] || banded[k],
+                        })
+                        .collect(),
+                    model: if model {
+                        model_curve(&rows, x, &p_star)
+                    } else {
+                        Vec::new()
+                    },
+                }
+            })
+            .collect()
+    };
+    let note = "";
+    let mut files = write_both(
+        &out.join("viscosity"),
+        &Chart {
+            title: "Apparent viscosity against shear rate",
+            x_label: "shear rate dγ/dt  (1/t_u)",
+            y_label: "viscosity η = τ / (dγ/dt)  (m_u / (x_u t_u))",
+            log_y: true,
+            series: series(&eta, &eta_err, &rate, false),
+            note,
+        },
+    )?;
+    files.extend(write_both(
+        &out.join("friction"),
+        &Chart {
+            title: "Bulk friction against inertial number",
+            x_label: "inertial number I = (dγ/dt) d / √(p/ρ)",
+            y_label: "bulk friction μ = τ / p",
+            log_y: false,
+            series: series(&mu, &mu_err, &inertial, true),
+            note: "dashed: μ(I, p*),\nShi et al. 2020,\nat the runs' p*",
+        },
+    )?);
+    files.extend(write_both(
+        &out.join("temperature"),
+        &Chart {
+            title: "Granular temperature against inertial number",
+            x_label: "inertial number I",
+            y_label: "T* = T ρ d / k",
+            log_y: true,
+            series: series(&t_star, &t_err, &inertial, false),
+            note,
+        },
+    )?);
+    Ok(files)
+}
+
+/// A snapshot figure: x-y projections of two snapshots (the first, the
+/// transient; and the one nearest `strain`, default the last) coloured by
+/// height y, the way the paper's Figure 3 shows layering.
+pub fn snapshot(run: &Path, strain: Option<f64>, out: &Path) -> Result<Vec<PathBuf>, CliError> {
+    register_font();
+    let paths = cg_sim::read::RunPaths::resolve(run)?;
+    let (snaps, table) = cg_sim::read::read_snapshots(&paths.particles)?;
+    let first = &snaps[0];
+    let last = match strain {
+        Some(s) => snaps
+            .iter()
+            .min_by(|a, b| (a.strain - s).abs().total_cmp(&(b.strain - s).abs()))
+            .expect("non-empty"),
+        None => snaps.last().expect("non-empty"),
+    };
+    let title = table.params().map_or_else(String::new, |p| {
+        format!("φ = {}, dγ/dt = {:e}", p.system.phi, p.shear.rate)
+    });
+    let png = out.with_extension("png");
+    let svg = out.with_extension("svg");
+    if let Some(parent) = png.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).map_err(|e| CliError::io(parent, e))?;
+    }
+    draw_snapshots(
+        BitMapBackend::new(&png, (1400, 760)).into_drawing_area(),
+        &[first, last],
+        &title,
+    )?;
+    draw_snapshots(
+        SVGBackend::new(&svg, (1400, 760)).into_drawing_area(),
+        &[first, last],
+        &title,
+    )?;
+    Ok(vec![png, svg])
+}
+
+/// Colour of height `t` in [0, 1] (a blue-green-yellow ramp).
+fn ramp(t: f64) -> RGBColor {
+    let t = t.clamp(0.0, 1.0);
+    let stops = [
+        (68.0, 1.0, 84.0),
+        (59.0, 82.0, 139.0),
+        (33.0, 145.0, 140.0),
+        (94.0, 201.0, 98.0),
+        (253.0, 231.0, 37.0),
+    ];
+    let x = t * (stops.len() - 1) as f64;
+    let k = (x.floor() as usize).min(stops.len() - 2);
+    let f = x - k as f64;
+    let (a, b) = (stops[k], stops[k + 1]);
+    RGBColor(
+        (a.0 + f * (b.0 - a.0)) as u8,
+        (a.1 + f * (b.1 - a.1)) as u8,
+        (a.2 + f * (b.2 - a.2)) as u8,
+    )
+}
+
+fn draw_snapshots<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    snaps: &[&cg_sim::read::Snapshot],
+    title: &str,
+) -> Result<(), CliError>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(plot_err)?;
+    let root = root.titled(title, ("sans-serif", 26)).map_err(plot_err)?;
+    let panels = root.split_evenly((1, snaps.len()));
+    for (area, s) in panels.iter().zip(snaps) {
+        let b = s.sim_box;
+        let mut chart = ChartBuilder::on(area)
+            .caption(
+                format!("strain {:.2} (slab one diameter thick in z)", s.strain),
+                ("sans-serif", 20),
+            )
+            .margin(30)
+            .margin_top(12)
+            .x_label_area_size(44)
+            .y_label_area_size(56)
+            .build_cartesian_2d(0.0..b.lx, 0.0..b.ly)
+            .map_err(plot_err)?;
+        chart
+            .configure_mesh()
+            .x_desc("x (flow)")
+            .y_desc("y (gradient)")
+            .x_labels(5)
+            .y_labels(6)
+            .x_label_formatter(&|v| format!("{v:.0}"))
+            .y_label_formatter(&|v| format!("{v:.0}"))
+            .label_style(("sans-serif", 16))
+            .axis_desc_style(("sans-serif", 18))
+            .disable_mesh()
+            .draw()
+            .map_err(plot_err)?;
+        let px_per_unit = {
+            let (a, _) = chart.backend_coord(&(0.0, 0.0));
+            let (c, _) = chart.backend_coord(&(1.0, 0.0));
+            (c - a).abs() as f64
+        };
+        // a slab one diameter thick through the middle of the box in z,
+        // back to front, so that layers show as rows rather than being
+        // averaged away by the whole depth
+        let mean_r = s.radius.iter().sum::<f64>() / s.radius.len().max(1) as f64;
+        let mid = 0.5 * b.lz;
+        let mut order: Vec<usize> = (0..s.pos.len())
+            .filter(|&i| (s.pos[i].z - mid).abs() < mean_r)
+            .collect();
+        order.sort_by(|&i, &j| s.pos[i].z.total_cmp(&s.pos[j].z));
+        chart
+            .draw_series(order.iter().map(|&i| {
+                let p = s.pos[i];
+                let r = ((s.radius[i] * px_per_unit) as i32).max(1);
+                Circle::new((p.x, p.y), r, ramp(p.y / b.ly).filled())
+            }))
+            .map_err(plot_err)?;
+    }
+    root.present().map_err(plot_err)?;
+    Ok(())
+}
+
+/// Profiles of a `cg profile` file (its first window): volume fraction,
+/// velocity, stresses and temperature against height.
+pub fn profiles(file: &Path, out: &Path) -> Result<Vec<PathBuf>, CliError> {
+    register_font();
+    let f = std::fs::File::open(file).map_err(|e| CliError::io(file, e))?;
+    let df = ParquetReader::new(f)
+        .finish()
+        .map_err(|e| CliError::Usage(format!("{}: {e}", file.display())))?;
+    let window = f64_col(&df, "window")?;
+    let keep: Vec<usize> = (0..window.len()).filter(|&k| window[k] == 0.0).collect();
+    let get = |n: &str| -> Result<Vec<f64>, CliError> {
+        Ok(keep
+            .iter()
+            .map(|&k| f64_col(&df, n).map(|c| c[k]))
+            .collect::<Result<_, _>>()?)
+    };
+    let y = get("y")?;
+    let panels: Vec<(&str, Vec<(&str, Vec<f64>)>)> = vec![
+        ("volume fraction", vec![("φ", get("volume_fraction")?)]),
+        ("velocity v_x (x_u/t_u)", vec![("v_x", get("vx")?)]),
+        (
+            "stress (m_u/(x_u t_u²))",
+            vec![("p", get("p")?), ("τ", get("tau")?)],
+        ),
+        (
+            "granular temperature ((x_u/t_u)²)",
+            vec![("T", get("temperature")?)],
+        ),
+    ];
+    let png = out.with_extension("png");
+    let svg = out.with_extension("svg");
+    draw_profiles(
+        BitMapBackend::new(&png, (1400, 900)).into_drawing_area(),
+        &y,
+        &panels,
+    )?;
+    draw_profiles(
+        SVGBackend::new(&svg, (1400, 900)).into_drawing_area(),
+        &y,
+        &panels,
+    )?;
+    Ok(vec![png, svg])
+}
+
+type Panel<'a> = (&'a str, Vec<(&'a str, Vec<f64>)>);
+
+fn draw_profiles<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    y: &[f64],
+    panels: &[Panel<'_>],
+) -> Result<(), CliError>
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE).map_err(plot_err)?;
+    let areas = root.split_evenly((2, 2));
+    for (area, (label, curves)) in areas.iter().zip(panels) {
+        let (x0, x1) = range_of(curves.iter().flat_map(|c| c.1.iter().copied()), false);
+        let (y0, y1) = (
+            0.0,
+            y.last().copied().unwrap_or(1.0) + y.first().copied().unwrap_or(0.0),
+        );
+        let mut chart = ChartBuilder::on(area)
+            .margin(16)
+            .x_label_area_size(48)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(plot_err)?;
+        chart
+            .configure_mesh()
+            .x_desc(*label)
+            .y_desc("height y (x_u)")
+            .label_style(("sans-serif", 15))
+            .axis_desc_style(("sans-serif", 18))
+            .x_label_formatter(&|v| format_tick(*v))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(plot_err)?;
+        for (k, (name, v)) in curves.iter().enumerate() {
+            let col = PALETTE[k];
+            chart
+                .draw_series(LineSeries::new(
+                    v.iter().zip(y).map(|(a, b)| (*a, *b)),
+                    col.stroke_width(2),
+                ))
+                .map_err(plot_err)?
+                .label(*name)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .border_style(BLACK)
+            .background_style(WHITE.mix(0.9))
+            .label_font(("sans-serif", 15))
+            .draw()
+            .map_err(plot_err)?;
+    }
+    root.present().map_err(plot_err)?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dense_rheology_limits() {
+        // mu -> mu0 (1 - sqrt(p*/p*0)) as I -> 0 and mu_inf (...) as I -> inf
+        let soft = 1.0 - (0.01f64 / 0.9).sqrt();
+        assert!((dense_rheology::mu(1e-9, 0.01) - 0.15 * soft).abs() < 1e-6);
+        assert!((dense_rheology::mu(1e9, 0.01) - 0.42 * soft).abs() < 1e-6);
+        // half-way at I = I0
+        assert!((dense_rheology::mu(0.06, 0.0) - 0.285).abs() < 1e-12);
+    }
+
+    #[test]
+    fn ticks_read_well() {
+        assert_eq!(format_tick(0.5), "0.5");
+        assert_eq!(format_tick(1e-5), "1e-5");
+        assert_eq!(format_tick(2.5e6), "2.5e6");
+        assert_eq!(format_tick(100.0), "100");
+    }
+}
