@@ -319,6 +319,10 @@ pub struct LayersArgs {
     /// Start of the steady-state window (default: the second half of the run).
     #[arg(long)]
     pub from_strain: Option<f64>,
+    /// Instead of the run's verdict, the order parameters of the one
+    /// snapshot nearest this strain (q4, q6, the Fourier amplitudes, g(r)).
+    #[arg(long)]
+    pub at_strain: Option<f64>,
     /// Print JSON (with the order parameters of every snapshot).
     #[arg(long)]
     pub json: bool,

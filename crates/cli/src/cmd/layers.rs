@@ -5,8 +5,71 @@ use cg_structure::{Options, analyse};
 use crate::args::LayersArgs;
 use crate::error::CliError;
 
+/// The order parameters of one snapshot, as `cg layers --at-strain` prints
+/// them (and tests/python/check_structure.py compares with freud).
+#[derive(serde::Serialize)]
+struct SnapshotMetrics {
+    strain: f64,
+    le_offset: f64,
+    r_cut: f64,
+    q4: f64,
+    q6: f64,
+    layer_count: usize,
+    layer_order: f64,
+    /// `A_n` for n = 1, 2, ...
+    amplitudes: Vec<f64>,
+    rdf_r_max: f64,
+    rdf_r: Vec<f64>,
+    rdf_g: Vec<f64>,
+}
+
+fn snapshot_metrics(a: &LayersArgs, strain: f64) -> Result<(), CliError> {
+    use cg_structure::{bond_order, layers};
+    let paths = cg_sim::read::RunPaths::resolve(&a.run)?;
+    let (snaps, table) = cg_sim::read::read_snapshots(&paths.particles)?;
+    let d = table.params().map_or(2.0, |p| p.system.mean_diameter);
+    let s = snaps.iter().min_by(|x, y| (x.strain - strain).abs().total_cmp(&(y.strain - strain).abs())).expect("non-empty");
+    let r_cut = 1.4 * d;
+    let (q4, q6) = bond_order::mean_steinhardt(s, r_cut);
+    let l = layers::layering(s, d);
+    let y: Vec<f64> = s.pos.iter().map(|p| p.y).collect();
+    let amplitudes = (1..=layers::max_layers(s.sim_box.ly, d))
+        .map(|n| {
+            let (re, im) = layers::amplitude(&y, s.sim_box.ly, n);
+            (re * re + im * im).sqrt()
+        })
+        .collect();
+    let rdf_r_max = 2.5 * d;
+    let (rdf_r, rdf_g) = bond_order::rdf(s, rdf_r_max, 50);
+    let m = SnapshotMetrics {
+        strain: s.strain,
+        le_offset: s.sim_box.offset,
+        r_cut,
+        q4,
+        q6,
+        layer_count: l.count,
+        layer_order: l.order,
+        amplitudes,
+        rdf_r_max,
+        rdf_r,
+        rdf_g,
+    };
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&m).expect("serialises"));
+    } else {
+        println!(
+            "snapshot at strain {:.3}: q4 {:.4}, q6 {:.4} (r_cut {r_cut}), {} layers with order {:.4}",
+            m.strain, m.q4, m.q6, m.layer_count, m.layer_order
+        );
+    }
+    Ok(())
+}
+
 /// Analyse and print (JSON or a short table).
 pub fn run(a: LayersArgs) -> Result<(), CliError> {
+    if let Some(strain) = a.at_strain {
+        return snapshot_metrics(&a, strain);
+    }
     let r = analyse(
         &a.run,
         &Options {
