@@ -48,6 +48,9 @@ pub enum Command {
     Plot(PlotCommand),
     /// The demo: a small sweep that ends in the paper's figures.
     Demo(DemoArgs),
+    /// Studies of the method itself.
+    #[command(subcommand)]
+    Study(StudyCommand),
 }
 
 /// The drive flag's values.
@@ -431,4 +434,52 @@ pub struct DemoArgs {
     /// Runs at a time (default: the number of cores).
     #[arg(long)]
     pub jobs: Option<usize>,
+}
+
+/// `cg study` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum StudyCommand {
+    /// Speed against accuracy: the same steady state at several time steps
+    /// and skins, and the largest time step that stays stable.
+    Timestep(TimestepArgs),
+}
+
+/// `cg study timestep`.
+#[derive(Debug, Args)]
+pub struct TimestepArgs {
+    /// Number of particles.
+    #[arg(long, default_value_t = 4096)]
+    pub n: usize,
+    /// Volume fraction.
+    #[arg(long, default_value_t = 0.62)]
+    pub phi: f64,
+    /// Shear rate.
+    #[arg(long, default_value_t = 0.1)]
+    pub rate: f64,
+    /// Strain of each run (the first --discard of it is not measured).
+    #[arg(long, default_value_t = 8.0)]
+    pub strain: f64,
+    /// Strain discarded as transient.
+    #[arg(long, default_value_t = 2.0)]
+    pub discard: f64,
+    /// Time steps per contact duration to compare (the largest is the
+    /// reference).
+    #[arg(long, value_delimiter = ',', default_value = "10,20,50,100")]
+    pub steps_per_contact: Vec<f64>,
+    /// Verlet skins to compare.
+    #[arg(long, value_delimiter = ',', default_value = "0.25,0.5")]
+    pub skins: Vec<f64>,
+    /// Steps per contact tried, in order, for the stability limit.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "8,5,4,3.2,2.8,2.4,2.0,1.8,1.6"
+    )]
+    pub stability: Vec<f64>,
+    /// Threads per run.
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+    /// Folder for the table and the chart.
+    #[arg(long, value_name = "DIR", default_value = "study-timestep")]
+    pub out: PathBuf,
 }

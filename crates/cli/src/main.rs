@@ -41,5 +41,6 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Sweep(a) => cmd::sweep::run(a),
         Command::Plot(a) => cmd::plot::run(a),
         Command::Demo(a) => cmd::demo::run(a),
+        Command::Study(args::StudyCommand::Timestep(a)) => cmd::study::timestep(a),
     }
 }

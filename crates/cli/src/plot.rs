@@ -455,6 +455,38 @@ pub fn flow_curves(summary: &Path, out: &Path) -> Result<Vec<PathBuf>, CliError>
     Ok(files)
 }
 
+/// The speed-accuracy chart of `cg study timestep`: for each setting, its
+/// cost (ns per particle-step) against the relative error of p, tau and T_g.
+pub fn cost_accuracy(points: &[(f64, [f64; 3])], stem: &Path) -> Result<Vec<PathBuf>, CliError> {
+    let names = ["pressure p", "shear stress τ", "temperature T_g"];
+    let series = (0..3)
+        .map(|q| Series {
+            label: names[q].to_string(),
+            points: points
+                .iter()
+                .map(|(c, e)| Pt {
+                    x: *c,
+                    y: e[q].max(1e-6),
+                    err: 0.0,
+                    open: false,
+                })
+                .collect(),
+            model: Vec::new(),
+        })
+        .collect();
+    write_both(
+        stem,
+        &Chart {
+            title: "Speed against accuracy",
+            x_label: "cost (ns per particle-step, one thread)",
+            y_label: "relative error against dt = t_c/100",
+            log_y: true,
+            series,
+            note: "one point per\ntime step and skin;\nsee the table",
+        },
+    )
+}
+
 /// A snapshot figure: x-y projections of two snapshots (the first, the
 /// transient; and the one nearest `strain`, default the last) coloured by
 /// height y, the way the paper's Figure 3 shows layering.
@@ -586,13 +618,11 @@ pub fn profiles(file: &Path, out: &Path) -> Result<Vec<PathBuf>, CliError> {
     let window = f64_col(&df, "window")?;
     let keep: Vec<usize> = (0..window.len()).filter(|&k| window[k] == 0.0).collect();
     let get = |n: &str| -> Result<Vec<f64>, CliError> {
-        Ok(keep
-            .iter()
-            .map(|&k| f64_col(&df, n).map(|c| c[k]))
-            .collect::<Result<_, _>>()?)
+        let c = f64_col(&df, n)?;
+        Ok(keep.iter().map(|&k| c[k]).collect())
     };
     let y = get("y")?;
-    let panels: Vec<(&str, Vec<(&str, Vec<f64>)>)> = vec![
+    let panels: Vec<Panel<'_>> = vec![
         ("volume fraction", vec![("φ", get("volume_fraction")?)]),
         ("velocity v_x (x_u/t_u)", vec![("v_x", get("vx")?)]),
         (

@@ -410,21 +410,47 @@ fn sweep_and_analyse_refuse_bad_input() {
 /// where python3 has freud; required where CG_REQUIRE_PYTHON is set (CI).
 #[test]
 fn order_parameters_agree_with_freud() {
-    let have = Command::new("python3").args(["-c", "import freud, polars"]).output().is_ok_and(|o| o.status.success());
+    let have = Command::new("python3")
+        .args(["-c", "import freud, polars"])
+        .output()
+        .is_ok_and(|o| o.status.success());
     if !have {
-        assert!(std::env::var_os("CG_REQUIRE_PYTHON").is_none(), "CG_REQUIRE_PYTHON is set but python3 lacks freud/polars");
-        eprintln!("skipped: python3 with freud-analysis and polars not found (pip install -r tests/python/requirements.txt)");
+        assert!(
+            std::env::var_os("CG_REQUIRE_PYTHON").is_none(),
+            "CG_REQUIRE_PYTHON is set but python3 lacks freud/polars"
+        );
+        eprintln!(
+            "skipped: python3 with freud-analysis and polars not found (pip install -r tests/python/requirements.txt)"
+        );
         return;
     }
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("r");
     ok(cg().arg("run").args(small_run(&dir)).output().unwrap());
-    let json = ok(cg().args(["layers", dir.to_str().unwrap(), "--at-strain", "0.5", "--json"]).output().unwrap());
+    let json = ok(cg()
+        .args([
+            "layers",
+            dir.to_str().unwrap(),
+            "--at-strain",
+            "0.5",
+            "--json",
+        ])
+        .output()
+        .unwrap());
     let v: serde_json::Value = serde_json::from_str(&json).unwrap();
-    assert!(v["le_offset"].as_f64().unwrap().abs() > 0.1, "pick a sheared snapshot");
+    assert!(
+        v["le_offset"].as_f64().unwrap().abs() > 0.1,
+        "pick a sheared snapshot"
+    );
     let metrics = tmp.path().join("metrics.json");
     std::fs::write(&metrics, json).unwrap();
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/python/check_structure.py");
-    let out = ok(Command::new("python3").arg(script).arg(&dir).arg(&metrics).output().unwrap());
+    let script =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/python/check_structure.py");
+    let out = ok(Command::new("python3")
+        .arg(script)
+        .arg(&dir)
+        .arg(&metrics)
+        .output()
+        .unwrap());
     assert!(out.starts_with("ok:"), "{out}");
 }

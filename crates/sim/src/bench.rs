@@ -9,6 +9,7 @@ use serde::Serialize;
 use crate::drive::{AffineDrive, BoundaryDrive, Drive};
 use crate::error::SimError;
 use crate::integrate::{Stepper, Timers};
+use crate::observe::SeriesRow;
 use crate::params::{DriveKind, Params};
 use crate::prepare;
 use crate::run::bytes_per_particle;
@@ -53,14 +54,7 @@ pub struct BenchReport {
 impl Bench {
     /// Prepare the packing of `params` and shear it for `warmup` steps.
     pub fn new(params: &Params, warmup: u64) -> Result<Self, SimError> {
-        let (mut state, _) = prepare::prepare(params, |_| {})?;
-        state.sim_box.shear_rate = params.shear.rate;
-        if params.shear.drive == DriveKind::Boundary {
-            let b = state.sim_box;
-            for k in 0..state.particles.len() {
-                state.particles.vel[k] = BoundaryDrive.on_profile(&b, state.particles.pos[k].y);
-            }
-        }
+        let mut state = prepared(params)?;
         let mut stepper = Stepper::new(&mut state, params.numerics.skin);
         let model = params.contact_model();
         match params.shear.drive {
@@ -144,5 +138,109 @@ fn time_steps<D: Drive>(
             sec(stepper.timers.broad_phase),
             sec(stepper.timers.narrow_phase),
         ],
+    })
+}
+
+/// The prepared packing of `params`, at rest in time (step 0) with its
+/// particles on the shear profile of the drive.
+pub fn prepared(params: &Params) -> Result<State, SimError> {
+    let (mut state, _) = prepare::prepare(params, |_| {})?;
+    state.sim_box.shear_rate = params.shear.rate;
+    if params.shear.drive == DriveKind::Boundary {
+        let b = state.sim_box;
+        for k in 0..state.particles.len() {
+            state.particles.vel[k] = BoundaryDrive.on_profile(&b, state.particles.pos[k].y);
+        }
+    }
+    Ok(state)
+}
+
+/// What a measured stretch of shear recorded.
+#[derive(Debug, Clone)]
+pub struct Sheared {
+    /// A series row every `every` strain.
+    pub rows: Vec<SeriesRow>,
+    /// Wall time of the stepping (observation included), seconds.
+    pub seconds: f64,
+    /// Steps taken.
+    pub steps: u64,
+    /// Neighbour-list builds.
+    pub builds: u64,
+}
+
+/// Shear a copy of `start` (a state at step 0, as [`prepared`] gives) with
+/// the time step and skin of `params` to `strain`, recording a series row
+/// every `every` strain, on `threads` threads. Stops with a message naming
+/// the time step if the dynamics leave the valid range.
+pub fn sheared_series(
+    params: &Params,
+    start: &State,
+    strain: f64,
+    every: f64,
+    threads: usize,
+) -> Result<Sheared, SimError> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| SimError::Config(format!("cannot start {threads} threads: {e}")))?;
+    pool.install(|| match params.shear.drive {
+        DriveKind::Boundary => shear_with(params, start, strain, every, &BoundaryDrive),
+        DriveKind::Affine => shear_with(
+            params,
+            start,
+            strain,
+            every,
+            &AffineDrive::from_params(params),
+        ),
+    })
+}
+
+fn shear_with<D: Drive>(
+    params: &Params,
+    start: &State,
+    strain: f64,
+    every: f64,
+    drive: &D,
+) -> Result<Sheared, SimError> {
+    let mut state = start.clone();
+    state.dt = params.derived().dt;
+    let model = params.contact_model();
+    let r_min = params.derived().r_min;
+    let strain_per_step = params.shear.rate * state.dt;
+    let total = (strain / strain_per_step).round() as u64;
+    let every = ((every / strain_per_step).round() as u64).max(1);
+    let mut stepper = Stepper::new(&mut state, params.numerics.skin);
+    stepper.start_forces(&mut state, &model, drive);
+    let builds = stepper.list.builds();
+    let mut rows = Vec::new();
+    let t = Instant::now();
+    for k in 1..=total {
+        let observe = k % every == 0;
+        let f = stepper.step(&mut state, &model, drive, observe);
+        let row = observe.then(|| SeriesRow::measure(&state, drive, &f));
+        let blown = row.as_ref().is_some_and(|r| !r.temperature.is_finite());
+        if f.max_overlap > params.numerics.max_overlap * r_min
+            || !f.max_overlap.is_finite()
+            || blown
+        {
+            return Err(SimError::Unstable {
+                step: state.step,
+                strain: state.strain(),
+                reason: format!(
+                    "largest overlap {:.3} ({:.0} % of the smallest radius) with dt = t_c / {}: the time step is too large to be \
+                     stable; raise numerics.steps_per_contact",
+                    f.max_overlap,
+                    100.0 * f.max_overlap / r_min,
+                    params.numerics.steps_per_contact
+                ),
+            });
+        }
+        rows.extend(row);
+    }
+    Ok(Sheared {
+        rows,
+        seconds: t.elapsed().as_secs_f64(),
+        steps: total,
+        builds: stepper.list.builds() - builds,
     })
 }

@@ -14,11 +14,11 @@ use crate::error::SimError;
 pub const PHI_MAX: f64 = 0.72;
 
 /// Fewest time steps per contact duration accepted. Velocity Verlet on one
-/// undamped contact is unstable at `omega dt > 2`, i.e. below `pi/2` steps per
-/// contact; a small particle caged by a dozen contacts feels a stiffness up to
-/// about four times a single contact's, which halves that limit again, so
-/// fewer than 3.2 steps per contact cannot be stable in a dense packing.
-pub const MIN_STEPS_PER_CONTACT: f64 = 3.2;
+/// contact is unstable at `omega dt > 2`, i.e. below `pi/2` steps per contact
+/// (`omega t_c = pi`): no packing can be stable there. Dense packings break
+/// somewhat earlier (measured: between 2.0 and 1.8 steps per contact at phi
+/// = 0.62, docs/benchmarks.md), which the run's guards catch and report.
+pub const MIN_STEPS_PER_CONTACT: f64 = std::f64::consts::FRAC_PI_2;
 
 /// Everything that defines a run. Serialised as the run's `run.toml` and as
 /// JSON in the files' metadata.
@@ -131,7 +131,7 @@ pub struct NumericsParams {
     /// Time steps per contact duration `t_c` of the smallest pair:
     /// `dt = t_c / steps_per_contact`. Default 50 (the paper's practice).
     /// Fewer steps run faster with larger errors (see docs/benchmarks.md for
-    /// the measured trade-off); below 3.2 no dense packing can be stable.
+    /// the measured trade-off); below pi/2 no contact can be stable.
     pub steps_per_contact: f64,
     /// Verlet skin, length units: pairs closer than `r_i + r_j + skin` are
     /// listed, and the list is rebuilt when particles could have closed that
@@ -368,7 +368,7 @@ impl Params {
                 "numerics.steps_per_contact",
                 n.steps_per_contact,
                 &format!(
-                    "must be at least {MIN_STEPS_PER_CONTACT}: a larger time step cannot be stable for this \
+                    "must be at least pi/2 = {MIN_STEPS_PER_CONTACT:.4}: a larger time step cannot be stable for this \
                      stiffness and the smallest particles' mass (50 is the usual choice)"
                 ),
             ));
@@ -532,7 +532,7 @@ mod tests {
             ("shear.rate", Box::new(|p| p.shear.rate = -1.0)),
             (
                 "numerics.steps_per_contact",
-                Box::new(|p| p.numerics.steps_per_contact = 2.0),
+                Box::new(|p| p.numerics.steps_per_contact = 1.5),
             ),
             (
                 "contact.restitution",

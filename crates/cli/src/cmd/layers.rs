@@ -28,7 +28,14 @@ fn snapshot_metrics(a: &LayersArgs, strain: f64) -> Result<(), CliError> {
     let paths = cg_sim::read::RunPaths::resolve(&a.run)?;
     let (snaps, table) = cg_sim::read::read_snapshots(&paths.particles)?;
     let d = table.params().map_or(2.0, |p| p.system.mean_diameter);
-    let s = snaps.iter().min_by(|x, y| (x.strain - strain).abs().total_cmp(&(y.strain - strain).abs())).expect("non-empty");
+    let s = snaps
+        .iter()
+        .min_by(|x, y| {
+            (x.strain - strain)
+                .abs()
+                .total_cmp(&(y.strain - strain).abs())
+        })
+        .expect("non-empty");
     let r_cut = 1.4 * d;
     let (q4, q6) = bond_order::mean_steinhardt(s, r_cut);
     let l = layers::layering(s, d);

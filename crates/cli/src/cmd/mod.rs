@@ -8,4 +8,5 @@ pub mod layers;
 pub mod plot;
 pub mod profile;
 pub mod run;
+pub mod study;
 pub mod sweep;

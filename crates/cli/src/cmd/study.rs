@@ -1,0 +1,210 @@
+//! `cg study timestep`: speed against accuracy of the time step and the
+//! Verlet skin on one steady state, and where the method breaks.
+
+use std::fmt::Write as _;
+
+use cg_sim::Params;
+use cg_sim::bench::{prepared, sheared_series};
+
+use crate::args::TimestepArgs;
+use crate::error::CliError;
+use crate::stats;
+
+/// One setting's outcome.
+#[derive(Debug, Clone, serde::Serialize)]
+struct Row {
+    steps_per_contact: f64,
+    dt: f64,
+    skin: f64,
+    seconds: f64,
+    ns_per_particle_step: f64,
+    seconds_per_strain: f64,
+    list_builds: u64,
+    p: f64,
+    p_err: f64,
+    tau: f64,
+    tau_err: f64,
+    temperature: f64,
+    temperature_err: f64,
+    p_rel_error: f64,
+    tau_rel_error: f64,
+    temperature_rel_error: f64,
+}
+
+/// Run the study, print and write the table, draw the chart.
+pub fn timestep(a: TimestepArgs) -> Result<(), CliError> {
+    if a.steps_per_contact.is_empty() || a.skins.is_empty() {
+        return Err(CliError::Usage(
+            "--steps-per-contact and --skins need at least one value each".into(),
+        ));
+    }
+    if !(a.discard >= 0.0 && a.discard < a.strain) {
+        return Err(CliError::Usage(format!(
+            "--discard {} must lie in [0, --strain {})",
+            a.discard, a.strain
+        )));
+    }
+    let mut base = Params::default();
+    base.system.n = a.n;
+    base.system.phi = a.phi;
+    base.shear.rate = a.rate;
+    base.validate()?;
+    std::fs::create_dir_all(&a.out).map_err(|e| CliError::io(&a.out, e))?;
+    eprintln!("preparing the packing (N = {}, phi = {})", a.n, a.phi);
+    let start = prepared(&base)?;
+    let with = |spc: f64, skin: f64| {
+        let mut p = base.clone();
+        p.numerics.steps_per_contact = spc;
+        p.numerics.skin = skin;
+        p
+    };
+    let mut rows = Vec::new();
+    for &skin in &a.skins {
+        for &spc in &a.steps_per_contact {
+            let p = with(spc, skin);
+            p.validate()?;
+            eprintln!("dt = t_c/{spc}, skin {skin}");
+            let s = sheared_series(&p, &start, a.strain, 0.01, a.threads)?;
+            let kept: Vec<_> = s.rows.iter().filter(|r| r.strain >= a.discard).collect();
+            let series = |f: &dyn Fn(&cg_sim::observe::SeriesRow) -> f64| {
+                kept.iter().map(|r| f(r)).collect::<Vec<f64>>()
+            };
+            let (pe, te, ge) = (
+                stats::estimate(&series(&|r| r.pressure())),
+                stats::estimate(&series(&|r| r.shear_stress())),
+                stats::estimate(&series(&|r| r.temperature)),
+            );
+            rows.push(Row {
+                steps_per_contact: spc,
+                dt: p.derived().dt,
+                skin,
+                seconds: s.seconds,
+                ns_per_particle_step: 1e9 * s.seconds / (s.steps as f64 * a.n as f64),
+                seconds_per_strain: s.seconds / a.strain,
+                list_builds: s.builds,
+                p: pe.mean,
+                p_err: pe.err,
+                tau: te.mean,
+                tau_err: te.err,
+                temperature: ge.mean,
+                temperature_err: ge.err,
+                p_rel_error: f64::NAN,
+                tau_rel_error: f64::NAN,
+                temperature_rel_error: f64::NAN,
+            });
+        }
+    }
+    // the reference: the finest step at the first skin
+    let finest = a.steps_per_contact.iter().copied().fold(f64::MIN, f64::max);
+    let reference = rows
+        .iter()
+        .find(|r| r.steps_per_contact == finest && r.skin == a.skins[0])
+        .cloned()
+        .expect("the finest step ran");
+    for r in &mut rows {
+        r.p_rel_error = (r.p / reference.p - 1.0).abs();
+        r.tau_rel_error = (r.tau / reference.tau - 1.0).abs();
+        r.temperature_rel_error = (r.temperature / reference.temperature - 1.0).abs();
+    }
+    // where it breaks
+    let mut stable = None;
+    let mut broke = None;
+    // below MIN_STEPS_PER_CONTACT `cg run` refuses the time step; the study
+    // runs it anyway to show where the method really breaks
+    let mut refusal = None;
+    for &spc in &a.stability {
+        let p = with(spc, a.skins[0]);
+        if let (Err(e), None) = (p.validate(), &refusal) {
+            refusal = Some((spc, e.to_string()));
+        }
+        eprintln!("stability: dt = t_c/{spc}");
+        match sheared_series(&p, &start, 1.0, 0.05, a.threads) {
+            Ok(_) => stable = Some(spc),
+            Err(e) => {
+                broke = Some((spc, e.to_string()));
+                break;
+            }
+        }
+    }
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "Speed against accuracy: N = {}, phi = {}, shear rate {}, {} strain per run ({} discarded), {} thread(s).",
+        a.n, a.phi, a.rate, a.strain, a.discard, a.threads
+    );
+    let _ = writeln!(
+        md,
+        "Errors are relative to dt = t_c/{finest} at skin {}; +- is the block standard error of each mean.\n",
+        a.skins[0]
+    );
+    let _ = writeln!(
+        md,
+        "| dt | skin | ns/particle-step | s per strain | list builds | p | rel. err. p | tau | rel. err. tau | T_g | rel. err. T_g |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
+    for r in &rows {
+        let _ = writeln!(
+            md,
+            "| t_c/{} | {} | {:.1} | {:.2} | {} | {:.2} +- {:.2} | {:.1e} | {:.2} +- {:.2} | {:.1e} | {:.4e} +- {:.1e} | {:.1e} |",
+            r.steps_per_contact,
+            r.skin,
+            r.ns_per_particle_step,
+            r.seconds_per_strain,
+            r.list_builds,
+            r.p,
+            r.p_err,
+            r.p_rel_error,
+            r.tau,
+            r.tau_err,
+            r.tau_rel_error,
+            r.temperature,
+            r.temperature_err,
+            r.temperature_rel_error
+        );
+    }
+    let _ = writeln!(md);
+    match (stable, &broke) {
+        (Some(s), Some((b, msg))) => {
+            let _ = writeln!(
+                md,
+                "Largest stable time step tried: t_c/{s}. At t_c/{b}: `{msg}`"
+            );
+        }
+        (Some(s), None) => {
+            let _ = writeln!(md, "Every tried time step down to t_c/{s} stayed stable.");
+        }
+        (None, Some((b, msg))) => {
+            let _ = writeln!(md, "Already t_c/{b} failed: `{msg}`");
+        }
+        (None, None) => {}
+    }
+    if let Some((spc, msg)) = refusal {
+        let _ = writeln!(md, "\n`cg run` refuses dt = t_c/{spc} and beyond: `{msg}`");
+    }
+    print!("{md}");
+    let table = a.out.join("timestep.md");
+    std::fs::write(&table, &md).map_err(|e| CliError::io(&table, e))?;
+    let json = a.out.join("timestep.json");
+    std::fs::write(
+        &json,
+        serde_json::to_string_pretty(&rows).expect("serialises"),
+    )
+    .map_err(|e| CliError::io(&json, e))?;
+    let files = crate::plot::cost_accuracy(
+        &rows
+            .iter()
+            .filter(|r| r.steps_per_contact != finest || r.skin != a.skins[0])
+            .map(|r| {
+                (
+                    r.ns_per_particle_step,
+                    [r.p_rel_error, r.tau_rel_error, r.temperature_rel_error],
+                )
+            })
+            .collect::<Vec<_>>(),
+        &a.out.join("timestep"),
+    )?;
+    for f in files.iter().chain([&table, &json]) {
+        println!("{}", f.display());
+    }
+    Ok(())
+}
