@@ -16,6 +16,24 @@ use parquet::arrow::ArrowWriter;
 use parquet::basic::{Compression, ZstdLevel};
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
+use parquet::schema::types::ColumnPath;
+
+/// Columns constant within a part (one value per snapshot, or nearly so),
+/// which dictionary encoding shrinks to almost nothing.
+const REPEATING: &[&str] = &[
+    "step",
+    "time",
+    "strain",
+    "box_x",
+    "box_y",
+    "box_z",
+    "le_offset",
+    "shear_rate",
+    "window",
+    "strain_from",
+    "strain_to",
+    "snapshots",
+];
 
 use crate::error::SimError;
 
@@ -96,13 +114,20 @@ pub fn write_file(dest: &Path, batch: &RecordBatch, metadata: &[KeyValue]) -> Re
         .and_then(|n| n.to_str())
         .unwrap_or("table.parquet");
     let tmp = dest.with_file_name(format!(".{name}.tmp"));
-    let props = WriterProperties::builder()
+    // Dictionary encoding pays only for columns that repeat (step, time,
+    // box, ...); on the unique floats of positions and forces the writer
+    // builds a dictionary only to abandon it. So: off, except for those.
+    let mut props = WriterProperties::builder()
         .set_compression(Compression::ZSTD(
             ZstdLevel::try_new(1).expect("level 1 is valid"),
         ))
         .set_max_row_group_row_count(None)
-        .set_key_value_metadata(Some(metadata.to_vec()))
-        .build();
+        .set_dictionary_enabled(false)
+        .set_key_value_metadata(Some(metadata.to_vec()));
+    for name in REPEATING {
+        props = props.set_column_dictionary_enabled(ColumnPath::from(*name), true);
+    }
+    let props = props.build();
     let file = File::create(&tmp).map_err(|e| SimError::io(&tmp, e))?;
     let mut writer = ArrowWriter::try_new(file, batch.schema(), Some(props))
         .map_err(|e| SimError::parquet(&tmp, e))?;
@@ -155,4 +180,60 @@ pub fn parts(path: &Path) -> Result<Vec<PathBuf>, SimError> {
         return Err(SimError::format(path, "folder holds no Parquet parts"));
     }
     Ok(all)
+}
+
+/// One unit of output work, run on the writer thread.
+pub type Task = Box<dyn FnOnce() -> Result<(), SimError> + Send>;
+
+/// A thread that writes while the simulation steps on: batches of tasks run
+/// in submission order (parts before the checkpoint that names them), at
+/// most one batch waiting, so a slow disk slows the run instead of piling up
+/// memory. The first error stops the thread and is returned by the next
+/// [`Self::submit`] or by [`Self::finish`].
+#[derive(Debug)]
+pub struct BackgroundWriter {
+    tx: Option<std::sync::mpsc::SyncSender<Vec<Task>>>,
+    handle: Option<std::thread::JoinHandle<Result<(), SimError>>>,
+}
+
+impl BackgroundWriter {
+    /// Start the writer thread.
+    pub fn spawn() -> Self {
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Vec<Task>>(1);
+        let handle = std::thread::Builder::new()
+            .name("cg-writer".into())
+            .spawn(move || {
+                for batch in rx {
+                    for task in batch {
+                        task()?;
+                    }
+                }
+                Ok(())
+            })
+            .expect("the writer thread starts");
+        Self {
+            tx: Some(tx),
+            handle: Some(handle),
+        }
+    }
+
+    /// Queue a batch of tasks.
+    pub fn submit(&mut self, batch: Vec<Task>) -> Result<(), SimError> {
+        let sent = self.tx.as_ref().is_some_and(|tx| tx.send(batch).is_ok());
+        if sent { Ok(()) } else { self.finish() }
+    }
+
+    /// Wait for everything queued to be written.
+    pub fn finish(&mut self) -> Result<(), SimError> {
+        self.tx = None;
+        match self.handle.take() {
+            Some(h) => h.join().unwrap_or_else(|_| {
+                Err(SimError::Output {
+                    path: ".".into(),
+                    message: "the writer thread panicked".into(),
+                })
+            }),
+            None => Ok(()),
+        }
+    }
 }

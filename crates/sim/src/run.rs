@@ -30,7 +30,7 @@ use crate::drive::{AffineDrive, BoundaryDrive, Drive};
 use crate::error::SimError;
 use crate::integrate::{Stepper, Timers};
 use crate::observe::SeriesRow;
-use crate::output::PartWriter;
+use crate::output::{BackgroundWriter, PartWriter, Task};
 use crate::params::{DriveKind, Params};
 use crate::prepare::{self, Protocol};
 use crate::schema;
@@ -386,6 +386,7 @@ struct Runner<D: Drive> {
     pending: Vec<SeriesRow>,
     cadence: Cadence,
     output: Duration,
+    writer: BackgroundWriter,
     overlap_limit: f64,
     temperature_limit: f64,
 }
@@ -439,6 +440,7 @@ impl<D: Drive> Runner<D> {
             builds_before: builds,
             pending: Vec::new(),
             output: Duration::ZERO,
+            writer: BackgroundWriter::spawn(),
             overlap_limit,
             temperature_limit,
         })
@@ -469,6 +471,9 @@ impl<D: Drive> Runner<D> {
     }
 
     /// Write the three parts, rebuild the list, checkpoint.
+    /// Hand the three parts, the checkpoint and the status to the writer
+    /// thread; rebuild the list first (the resumed run must rebuild, so the
+    /// uninterrupted one does too, at the same step).
     fn snapshot(&mut self) -> Result<(), SimError> {
         let t = Instant::now();
         let part = self.next_part;
@@ -480,13 +485,8 @@ impl<D: Drive> Runner<D> {
             schema::contact_batch(&self.state, &c)
         });
         self.stepper.rebuild(&mut self.state, &self.drive);
-        self.particles
-            .write(part, &schema::particle_batch(&self.state, &self.drive))?;
-        if let Some(batch) = contacts {
-            self.contacts.write(part, &batch)?;
-        }
-        self.series
-            .write(part, &schema::series_batch(&self.pending))?;
+        let particles = schema::particle_batch(&self.state, &self.drive);
+        let series = schema::series_batch(&self.pending);
         self.pending.clear();
         self.next_part += 1;
         let header = Header {
@@ -500,14 +500,30 @@ impl<D: Drive> Runner<D> {
             list_builds: self.stepper.list.builds(),
             n: self.state.particles.len(),
         };
-        checkpoint::write(&self.dir.join(files::CHECKPOINT), &header, &self.state)?;
-        self.status(Phase::Shearing, None).write(&self.dir)?;
+        let (pw, cw, sw) = (
+            self.particles.clone(),
+            self.contacts.clone(),
+            self.series.clone(),
+        );
+        let state = self.state.clone();
+        let (ckpt, dir) = (self.dir.join(files::CHECKPOINT), self.dir.clone());
+        let status = self.status(Phase::Shearing, None);
+        let mut tasks: Vec<Task> = vec![Box::new(move || pw.write(part, &particles))];
+        if let Some(batch) = contacts {
+            tasks.push(Box::new(move || cw.write(part, &batch)));
+        }
+        tasks.push(Box::new(move || sw.write(part, &series)));
+        tasks.push(Box::new(move || checkpoint::write(&ckpt, &header, &state)));
+        tasks.push(Box::new(move || status.write(&dir)));
+        self.writer.submit(tasks)?;
         self.output += t.elapsed();
         Ok(())
     }
 
     fn fail(&mut self, reason: String) -> SimError {
-        // keep the rows that show what went wrong; the parts before stay valid
+        // everything queued first, then the rows that show what went wrong;
+        // the parts before stay valid
+        let _ = self.writer.finish();
         if !self.pending.is_empty() {
             let _ = self
                 .series
@@ -594,12 +610,16 @@ impl<D: Drive> Runner<D> {
                         steps_per_second: (next - s0) as f64 / dt,
                     });
                     if control == Control::Stop {
+                        self.writer.finish()?;
                         return Ok(self.report(t0, first, timers_before, false));
                     }
                     last_report = (Instant::now(), next);
                 }
             }
         }
+        let t = Instant::now();
+        self.writer.finish()?;
+        self.output += t.elapsed();
         self.status(Phase::Finished, None).write(&self.dir)?;
         let _ = monitor(&Progress {
             phase: Phase::Finished,
