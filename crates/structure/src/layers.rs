@@ -77,6 +77,26 @@ pub fn layering(snap: &Snapshot, mean_diameter: f64) -> Layering {
     }
 }
 
+/// Slabs along y over which the local layer order is measured.
+pub const SLABS: usize = 4;
+
+/// The layer order within each of [`SLABS`] equal slabs of the height, at
+/// layer count `n`: the Fourier amplitude over the particles of the slab
+/// alone. A stack layered only in part of the height shows high values in
+/// some slabs and random-packing values (about `1/sqrt(N/SLABS)`) in others.
+pub fn slab_orders(snap: &Snapshot, n: usize) -> [f64; SLABS] {
+    let ly = snap.sim_box.ly;
+    let mut ys: [Vec<f64>; SLABS] = Default::default();
+    for p in &snap.pos {
+        let k = ((p.y / ly * SLABS as f64) as usize).min(SLABS - 1);
+        ys[k].push(p.y);
+    }
+    std::array::from_fn(|k| {
+        let (re, im) = amplitude(&ys[k], ly, n);
+        (re * re + im * im).sqrt()
+    })
+}
+
 /// The layer (0..n) each particle sits in, by nearest layer centre with
 /// periodic distance, in snapshot row order.
 pub fn assign(snap: &Snapshot, l: &Layering) -> Vec<usize> {

@@ -57,6 +57,12 @@ pub struct SnapshotOrder {
 pub struct StructureReport {
     /// Whether the steady state is layered.
     pub layered: bool,
+    /// Fraction of the height (in quarters) whose local layer order exceeds
+    /// the threshold: 1 for a fully layered stack, 0 for none, in between
+    /// for layers in part of the height.
+    pub layered_fraction: f64,
+    /// Layered in part of the height only (some but not all quarters).
+    pub partially_layered: bool,
     /// Dominant layer count in the window.
     pub layer_count: usize,
     /// Mean amplitude at that count over the window.
@@ -163,6 +169,18 @@ pub fn analyse_snapshots(
         None
     };
     let ly = last.sim_box.ly;
+    // where in the height the layers are, averaged over the window
+    let mut slabs = [0.0; crate::layers::SLABS];
+    for w in &window {
+        for (acc, v) in slabs
+            .iter_mut()
+            .zip(crate::layers::slab_orders(w, dominant))
+        {
+            *acc += v / n_win as f64;
+        }
+    }
+    let layered_fraction =
+        slabs.iter().filter(|&&v| v > LAYER_THRESHOLD).count() as f64 / slabs.len() as f64;
     let crossings = if layered {
         crossings_per_strain(&window, &win_layers)
     } else {
@@ -211,6 +229,8 @@ pub fn analyse_snapshots(
 
     Ok(StructureReport {
         layered,
+        layered_fraction,
+        partially_layered: layered_fraction > 0.0 && layered_fraction < 1.0,
         layer_count: dominant,
         layer_order,
         layer_spacing: ly / dominant as f64,
