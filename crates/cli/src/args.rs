@@ -442,6 +442,31 @@ pub enum StudyCommand {
     /// Speed against accuracy: the same steady state at several time steps
     /// and skins, and the largest time step that stays stable.
     Timestep(TimestepArgs),
+    /// The coarse-graining width plateau: mean and spread over y of p(y)
+    /// and tau(y) against the kernel width, for one run.
+    Width(WidthArgs),
+}
+
+/// `cg study width`.
+#[derive(Debug, Args)]
+pub struct WidthArgs {
+    /// The run: its folder or DIR/run.parquet.
+    pub run: PathBuf,
+    /// Kernel widths to compare, length units.
+    #[arg(long, value_delimiter = ',', default_value = "0.1,0.25,0.5,1,2,4")]
+    pub widths: Vec<f64>,
+    /// Kernel: lucy, gauss or heaviside.
+    #[arg(long, default_value = "lucy")]
+    pub kernel: String,
+    /// Bins along y.
+    #[arg(long, default_value_t = 200)]
+    pub points: usize,
+    /// First strain of the window (default: the second half of the run).
+    #[arg(long)]
+    pub from_strain: Option<f64>,
+    /// Folder for the table and the chart.
+    #[arg(long, value_name = "DIR", default_value = "study-width")]
+    pub out: PathBuf,
 }
 
 /// `cg study timestep`.

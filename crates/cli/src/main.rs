@@ -42,5 +42,6 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Plot(a) => cmd::plot::run(a),
         Command::Demo(a) => cmd::demo::run(a),
         Command::Study(args::StudyCommand::Timestep(a)) => cmd::study::timestep(a),
+        Command::Study(args::StudyCommand::Width(a)) => cmd::study::width(a),
     }
 }

@@ -273,8 +273,14 @@ fn format_tick(v: f64) -> String {
     }
     let a = v.abs();
     if (1e-2..1e4).contains(&a) {
-        let s = format!("{v:.3}");
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
+        // four significant digits, trailing zeros dropped
+        let decimals = (3 - a.log10().floor() as i32).max(0) as usize;
+        let s = format!("{v:.decimals$}");
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
     } else {
         let e = a.log10().floor() as i32;
         let m = v / 10f64.powi(e);
@@ -483,6 +489,53 @@ pub fn cost_accuracy(points: &[(f64, [f64; 3])], stem: &Path) -> Result<Vec<Path
             log_y: true,
             series,
             note: "one point per\ntime step and skin;\nsee the table",
+        },
+    )
+}
+
+/// The width plateau chart: y-means of p and tau (flat) and their spread
+/// over y (falling) against the kernel width.
+pub fn width_plateau(
+    rows: &[(f64, f64, f64, f64, f64, f64)],
+    stem: &Path,
+) -> Result<Vec<PathBuf>, CliError> {
+    let pt = |x: f64, y: f64| Pt {
+        x,
+        y,
+        err: 0.0,
+        open: false,
+    };
+    let series = vec![
+        Series {
+            label: "mean p".into(),
+            points: rows.iter().map(|r| pt(r.0, r.2)).collect(),
+            model: Vec::new(),
+        },
+        Series {
+            label: "mean τ".into(),
+            points: rows.iter().map(|r| pt(r.0, r.4)).collect(),
+            model: Vec::new(),
+        },
+        Series {
+            label: "spread p(y)".into(),
+            points: rows.iter().map(|r| pt(r.0, r.3)).collect(),
+            model: Vec::new(),
+        },
+        Series {
+            label: "spread τ(y)".into(),
+            points: rows.iter().map(|r| pt(r.0, r.5)).collect(),
+            model: Vec::new(),
+        },
+    ];
+    write_both(
+        stem,
+        &Chart {
+            title: "Coarse-graining width plateau",
+            x_label: "kernel width w (x_u)",
+            y_label: "stress (m_u / (x_u t_u²))",
+            log_y: true,
+            series,
+            note: "means over y: flat;\nspread over y:\nnoise, falls with w",
         },
     )
 }
@@ -728,5 +781,7 @@ mod tests {
         assert_eq!(format_tick(1e-5), "1e-5");
         assert_eq!(format_tick(2.5e6), "2.5e6");
         assert_eq!(format_tick(100.0), "100");
+        assert_eq!(format_tick(0.0345), "0.0345");
+        assert_eq!(format_tick(1100.0), "1100");
     }
 }

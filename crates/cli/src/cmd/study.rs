@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 use cg_sim::Params;
 use cg_sim::bench::{prepared, sheared_series};
 
-use crate::args::TimestepArgs;
+use crate::args::{TimestepArgs, WidthArgs};
 use crate::error::CliError;
 use crate::stats;
 
@@ -204,6 +204,77 @@ pub fn timestep(a: TimestepArgs) -> Result<(), CliError> {
         &a.out.join("timestep"),
     )?;
     for f in files.iter().chain([&table, &json]) {
+        println!("{}", f.display());
+    }
+    Ok(())
+}
+
+/// The width plateau of `cg study width`.
+pub fn width(a: WidthArgs) -> Result<(), CliError> {
+    use cg_fields::io::{Material, load_run, window};
+    use cg_fields::profile::{average, profiles};
+    use cg_fields::{Fluctuation, Kernel, KernelKind, ProfileSpec};
+    let kind: KernelKind = a.kernel.parse().map_err(CliError::Usage)?;
+    let data = load_run(&a.run)?;
+    let params = data.params.clone().ok_or_else(|| {
+        CliError::Usage(format!(
+            "{}: no run configuration in the files",
+            a.run.display()
+        ))
+    })?;
+    let m = Material::of(&params);
+    let last = data.snapshots.last().map_or(0.0, |s| s.strain);
+    let chosen: Vec<_> = window(
+        &data.snapshots,
+        Some(a.from_strain.unwrap_or(0.5 * last)),
+        None,
+    )?
+    .into_iter()
+    .cloned()
+    .collect();
+    std::fs::create_dir_all(&a.out).map_err(|e| CliError::io(&a.out, e))?;
+    let mut md = format!(
+        "Width plateau: {} ({} snapshots from strain {:.2}), {kind:?} kernel, {} bins. Mean over y and spread (standard deviation over the bins) of the time-averaged p(y) and tau(y).\n\n| width w | cutoff c | mean p | spread of p(y) | mean tau | spread of tau(y) |\n|---|---|---|---|---|---|\n",
+        a.run.display(),
+        chosen.len(),
+        chosen[0].strain,
+        a.points
+    );
+    let mut curve = Vec::new();
+    for &w in &a.widths {
+        let spec = ProfileSpec {
+            kernel: Kernel::new(kind, w),
+            points: a.points,
+            fluctuation: Fluctuation::Local,
+        };
+        let avg = average(&profiles(&spec, &chosen, &data.contacts, m.density)?)?;
+        let n = avg.y.len();
+        let ps: Vec<f64> = (0..n).map(|k| avg.pressure(k)).collect();
+        let ts: Vec<f64> = (0..n).map(|k| avg.shear_stress(k)).collect();
+        let spread = |v: &[f64]| {
+            let mean = stats::mean(v);
+            (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
+        };
+        let row = (
+            w,
+            spec.kernel.cutoff,
+            stats::mean(&ps),
+            spread(&ps),
+            stats::mean(&ts),
+            spread(&ts),
+        );
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.3} | {:.3} | {:.3} | {:.3} |",
+            row.0, row.1, row.2, row.3, row.4, row.5
+        );
+        curve.push(row);
+    }
+    print!("{md}");
+    let table = a.out.join("width.md");
+    std::fs::write(&table, &md).map_err(|e| CliError::io(&table, e))?;
+    let files = crate::plot::width_plateau(&curve, &a.out.join("width"))?;
+    for f in files.iter().chain([&table]) {
         println!("{}", f.display());
     }
     Ok(())
