@@ -12,7 +12,7 @@
 //! rate = [1e-3, 1e-2, 0.1]      # required, non-empty
 //! seed = [1, 2]                 # optional (default: system.seed)
 //! drive = ["boundary"]          # optional: boundary, affine
-//! background_damping = [0.0]    # optional (affine drive)
+//! background_damping = [0.0]    # optional (affine drive; the boundary drive runs at the first)
 //! strain = 10.0                 # optional (default: shear.strain)
 //! strain_by_rate = [[1.0, 15.0]]  # optional: from rate 1 on, 15 strain units
 //! ```
@@ -113,7 +113,10 @@ pub fn parse(text: &str, origin: &Path) -> Result<Vec<Point>, CliError> {
         for &rate in &spec.rate {
             for &seed in &seeds {
                 for &drive in &drives {
-                    for &damping in &dampings {
+                    // background damping acts only under the affine drive:
+                    // the boundary drive runs once, at the first value
+                    let damps = if drive == DriveKind::Boundary { &dampings[..1] } else { &dampings[..] };
+                    for &damping in damps {
                         let mut p = base.clone();
                         p.system.phi = phi;
                         p.shear.rate = rate;
@@ -225,6 +228,14 @@ mod tests {
         let slow = pts.iter().find(|p| p.params.shear.rate == 0.01).unwrap();
         assert_eq!(slow.params.shear.strain, 5.0);
         assert_eq!(slow.name, "phi0.550_rate1em2_seed1");
+    }
+
+    #[test]
+    fn damping_varies_only_under_the_affine_drive() {
+        let text = "[sweep]\nphi = [0.55]\nrate = [0.001]\ndrive = [\"boundary\", \"affine\"]\nbackground_damping = [0.0, 1e-4]\n";
+        let pts = parse(text, Path::new("s.toml")).unwrap();
+        let names: Vec<&str> = pts.iter().map(|p| p.name.as_str()).collect();
+        assert_eq!(names, ["phi0.550_rate1em3_seed1_boundary", "phi0.550_rate1em3_seed1_affine_damp0", "phi0.550_rate1em3_seed1_affine_damp0.0001"]);
     }
 
     #[test]
