@@ -115,7 +115,11 @@ pub fn parse(text: &str, origin: &Path) -> Result<Vec<Point>, CliError> {
                 for &drive in &drives {
                     // background damping acts only under the affine drive:
                     // the boundary drive runs once, at the first value
-                    let damps = if drive == DriveKind::Boundary { &dampings[..1] } else { &dampings[..] };
+                    let damps = if drive == DriveKind::Boundary {
+                        &dampings[..1]
+                    } else {
+                        &dampings[..]
+                    };
                     for &damping in damps {
                         let mut p = base.clone();
                         p.system.phi = phi;
@@ -235,7 +239,14 @@ mod tests {
         let text = "[sweep]\nphi = [0.55]\nrate = [0.001]\ndrive = [\"boundary\", \"affine\"]\nbackground_damping = [0.0, 1e-4]\n";
         let pts = parse(text, Path::new("s.toml")).unwrap();
         let names: Vec<&str> = pts.iter().map(|p| p.name.as_str()).collect();
-        assert_eq!(names, ["phi0.550_rate1em3_seed1_boundary", "phi0.550_rate1em3_seed1_affine_damp0", "phi0.550_rate1em3_seed1_affine_damp0.0001"]);
+        assert_eq!(
+            names,
+            [
+                "phi0.550_rate1em3_seed1_boundary",
+                "phi0.550_rate1em3_seed1_affine_damp0",
+                "phi0.550_rate1em3_seed1_affine_damp0.0001"
+            ]
+        );
     }
 
     #[test]

@@ -454,3 +454,83 @@ fn order_parameters_agree_with_freud() {
         .unwrap());
     assert!(out.starts_with("ok:"), "{out}");
 }
+
+/// The homogeneous-flow validation of docs/validation.md (about a minute in
+/// release, several in debug): N = 4096 at phi = 0.58 and 0.62, shear rate
+/// 0.1, 10 strain units. The time-averaged velocity profile is straight,
+/// p, tau and T_g are steady, and the viscosity rises with phi.
+/// `cargo test --release -p cg-cli --test cli -- --ignored homogeneous`
+#[test]
+#[ignore]
+fn homogeneous_flow_at_the_paper_parameters() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut eta = Vec::new();
+    for phi in ["0.58", "0.62"] {
+        let dir = tmp.path().join(phi);
+        ok(cg()
+            .args([
+                "run",
+                "--out",
+                dir.to_str().unwrap(),
+                "--phi",
+                phi,
+                "--rate",
+                "0.1",
+                "--strain",
+                "10",
+                "--snapshot-every",
+                "0.25",
+            ])
+            .output()
+            .unwrap());
+        let s: serde_json::Value = serde_json::from_str(&ok(cg()
+            .args(["analyse", dir.to_str().unwrap(), "--json"])
+            .output()
+            .unwrap()))
+        .unwrap();
+        assert_eq!(s["steady"], true, "{phi}: {}", s["steady_note"]);
+        assert_eq!(s["layered"], false);
+        assert_eq!(s["shear_band"], false);
+        eta.push(s["eta"].as_f64().unwrap());
+        let prof = dir.join("profile.parquet");
+        ok(cg()
+            .args([
+                "profile",
+                dir.to_str().unwrap(),
+                "--from-strain",
+                "2",
+                "--out",
+                prof.to_str().unwrap(),
+            ])
+            .output()
+            .unwrap());
+        let t = cg_sim::read::read_table(&prof).unwrap();
+        let (win, y, vx) = (
+            t.i64s("window").unwrap(),
+            t.f64s("y").unwrap(),
+            t.f64s("vx").unwrap(),
+        );
+        let pts: Vec<(f64, f64)> = (0..y.len())
+            .filter(|&k| win[k] == 0)
+            .map(|k| (y[k], vx[k]))
+            .collect();
+        // least-squares line through the profile
+        let n = pts.len() as f64;
+        let (sy, sv) = (
+            pts.iter().map(|p| p.0).sum::<f64>() / n,
+            pts.iter().map(|p| p.1).sum::<f64>() / n,
+        );
+        let slope = pts.iter().map(|p| (p.0 - sy) * (p.1 - sv)).sum::<f64>()
+            / pts.iter().map(|p| (p.0 - sy).powi(2)).sum::<f64>();
+        let worst = pts
+            .iter()
+            .map(|p| (p.1 - sv - slope * (p.0 - sy)).abs())
+            .fold(0.0, f64::max);
+        let ly = 2.0 * sy;
+        // the slope is the imposed rate to within the noise of 8 strain
+        // units (measured 0.6 %); residuals stay below 3 % of the image speed
+        assert!((slope / 0.1 - 1.0).abs() < 0.03, "{phi}: slope {slope}");
+        assert!(worst < 0.03 * 0.1 * ly / 2.0, "{phi}: residual {worst}");
+    }
+    assert!(eta[1] > eta[0], "viscosity should rise with phi: {eta:?}");
+}
