@@ -1,9 +1,10 @@
 //! Narrow phase: contact detection on the listed pairs and the pair forces,
 //! with the contact part of the stress on request.
 //!
-//! Each listed pair's force is evaluated once, into a per-pair slot; then
-//! every particle gathers its own: plus the forces of the pairs it lists,
-//! minus those of the pairs that list it (the list's reverse index). Each
+//! Each listed pair's force is evaluated once: added to the lower particle
+//! at once and left in a per-pair slot, from which every particle then
+//! gathers minus the forces of the pairs that list it as the partner (the
+//! list's reverse index). Each
 //! slot and each particle is written by one thread only, summed in a fixed
 //! order: no locks, no atomics, a trajectory that does not depend on the
 //! thread count, and momentum conserved exactly pair by pair.
@@ -124,18 +125,18 @@ pub fn accelerations<C: ContactModel>(
     let n = input.pos.len();
     pair_force.resize(list.len(), DVec3::ZERO);
     // the pair slots of each chunk of particles are one contiguous run
-    let mut slots: Vec<(usize, &mut [DVec3])> = Vec::with_capacity(n.div_ceil(CHUNK));
+    let mut slots: Vec<(usize, &mut [DVec3], &mut [DVec3])> = Vec::with_capacity(n.div_ceil(CHUNK));
     let mut rest: &mut [DVec3] = pair_force;
-    for c in 0..n.div_ceil(CHUNK) {
+    for (c, own) in acc.chunks_mut(CHUNK).enumerate() {
         let first = c * CHUNK;
         let len = list.range(((c + 1) * CHUNK).min(n) - 1).end - list.range(first).start;
         let (head, tail) = rest.split_at_mut(len);
-        slots.push((first, head));
+        slots.push((first, head, own));
         rest = tail;
     }
     let partial: Vec<ForceSummary> = slots
         .into_par_iter()
-        .map(|(first, forces)| {
+        .map(|(first, forces, own)| {
             let mut s = ForceSummary::default();
             let last = (first + CHUNK).min(n);
             let base = list.range(first).start;
@@ -155,11 +156,15 @@ pub fn accelerations<C: ContactModel>(
                     m += usize::from(d.length_squared() < reach * reach);
                 }
             }
-            // pass 2: the touching pairs' forces, one long loop
+            // pass 2: the touching pairs' forces, one long loop; the lower
+            // particle's share is summed here, the partner's is left in the
+            // pair's slot for the gather
+            own.iter_mut().for_each(|f| *f = DVec3::ZERO);
             for &(i, p) in &touching[..m] {
                 let (i, p) = (i as usize, p as usize);
                 let pc = input.touching(model, i, list.all_entries()[p]);
                 forces[p - base] = pc.force;
+                own[i - first] += pc.force;
                 s.max_overlap = s.max_overlap.max(pc.overlap);
                 if observe {
                     let (f, b) = (pc.force, pc.branch);
