@@ -123,17 +123,23 @@ pub fn estimate(x: &[f64]) -> Estimate {
     e
 }
 
+/// The standard error of the mean of independent values (NaN for fewer
+/// than two).
+fn standard_error(values: &[f64]) -> f64 {
+    let n = values.len();
+    if n < 2 {
+        return f64::NAN;
+    }
+    let m = mean(values);
+    (values.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1) as f64 / n as f64).sqrt()
+}
+
 /// As [`estimate`] with a given block size.
 pub fn estimate_with_block(x: &[f64], b: usize) -> Estimate {
     let blocks = block_means(x, b);
     let nb = blocks.len();
     let m = mean(x);
-    let err = if nb >= 2 {
-        let bm = mean(&blocks);
-        (blocks.iter().map(|v| (v - bm).powi(2)).sum::<f64>() / (nb - 1) as f64 / nb as f64).sqrt()
-    } else {
-        f64::NAN
-    };
+    let err = standard_error(&blocks);
     Estimate {
         mean: m,
         err,
@@ -166,12 +172,7 @@ pub fn ratio(num: &[f64], den: &[f64]) -> Estimate {
     let r: Vec<f64> = bn.iter().zip(&bd).map(|(a, c)| a / c).collect();
     let nb = r.len();
     let m = mean(num) / mean(den);
-    let err = if nb >= 2 {
-        let rm = mean(&r);
-        (r.iter().map(|v| (v - rm).powi(2)).sum::<f64>() / (nb - 1) as f64 / nb as f64).sqrt()
-    } else {
-        f64::NAN
-    };
+    let err = standard_error(&r);
     Estimate {
         mean: m,
         err,

@@ -16,7 +16,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::FieldsError;
 use crate::kernel::Kernel;
-use crate::profile::Sym;
+use crate::profile::{Sym, linear_fit, outer};
+use cg_sim::state::sphere_volume;
 
 /// Gauss-Legendre nodes and weights on [0, 1], for 4 nodes.
 const GL4: [(f64, f64); 4] = [
@@ -50,17 +51,6 @@ pub struct Grid {
     pub kinetic: Vec<Sym>,
     /// Contact stress.
     pub contact: Vec<Sym>,
-}
-
-fn outer(a: DVec3, b: DVec3) -> Sym {
-    [
-        a.x * b.x,
-        a.y * b.y,
-        a.z * b.z,
-        a.x * b.y,
-        a.x * b.z,
-        a.y * b.z,
-    ]
 }
 
 struct Layout {
@@ -131,7 +121,7 @@ pub fn snapshot_grid(
     let mass: Vec<f64> = snap
         .radius
         .iter()
-        .map(|r| density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+        .map(|&r| density * sphere_volume(r))
         .collect();
     let image =
         |p: DVec3, s: i32| p + DVec3::new(f64::from(s) * b.offset, f64::from(s) * b.ly, 0.0);
@@ -154,19 +144,7 @@ pub fn snapshot_grid(
         }
     }
     let fit: Vec<(DVec3, DVec3)> = (0..cells)
-        .map(|c| {
-            let det = m0[c] * s2[c] - s1[c] * s1[c];
-            if m0[c] <= 0.0 {
-                (DVec3::ZERO, DVec3::ZERO)
-            } else if det <= 1e-12 * m0[c] * s2[c].max(f64::MIN_POSITIVE) {
-                (t0[c] / m0[c], DVec3::ZERO)
-            } else {
-                (
-                    (s2[c] * t0[c] - s1[c] * t1[c]) / det,
-                    (m0[c] * t1[c] - s1[c] * t0[c]) / det,
-                )
-            }
-        })
+        .map(|c| linear_fit(m0[c], s1[c], s2[c], t0[c], t1[c]))
         .collect();
     let mut kinetic = vec![[0.0; 6]; cells];
     for i in 0..snap.pos.len() {

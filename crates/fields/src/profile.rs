@@ -25,6 +25,7 @@
 //! ([`Fluctuation::Imposed`]) and matches the simulator's series.
 
 use cg_sim::read::{ContactSnapshot, Snapshot};
+use cg_sim::state::sphere_volume;
 use glam::DVec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -149,7 +150,9 @@ impl Acc {
     }
 }
 
-fn outer(a: DVec3, b: DVec3) -> Sym {
+/// The symmetric part of `a (x) b` that stresses need, `[xx, yy, zz, xy,
+/// xz, yz]`.
+pub(crate) fn outer(a: DVec3, b: DVec3) -> Sym {
     [
         a.x * b.x,
         a.y * b.y,
@@ -163,6 +166,21 @@ fn outer(a: DVec3, b: DVec3) -> Sym {
 fn add_scaled(acc: &mut Sym, t: &Sym, w: f64) {
     for k in 0..6 {
         acc[k] += w * t[k];
+    }
+}
+
+/// The weighted least-squares line `V(y') = V0 + G (y' - y)` from the
+/// moments `s0 = sum w`, `s1 = sum w d`, `s2 = sum w d^2`, `t0 = sum w v`,
+/// `t1 = sum w d v` of the offsets `d` from `y`: returns `(V0, G)`, with no
+/// slope when the weights sit at one height (a single particle).
+pub(crate) fn linear_fit(s0: f64, s1: f64, s2: f64, t0: DVec3, t1: DVec3) -> (DVec3, DVec3) {
+    let det = s0 * s2 - s1 * s1;
+    if s0 <= 0.0 {
+        (DVec3::ZERO, DVec3::ZERO)
+    } else if det <= 1e-12 * s0 * s2.max(f64::MIN_POSITIVE) {
+        (t0 / s0, DVec3::ZERO)
+    } else {
+        ((s2 * t0 - s1 * t1) / det, (s0 * t1 - s1 * t0) / det)
     }
 }
 
@@ -208,7 +226,7 @@ pub fn snapshot_profile(
     let mass: Vec<f64> = snap
         .radius
         .iter()
-        .map(|r| density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+        .map(|&r| density * sphere_volume(r))
         .collect();
     let mut acc = Acc::new(n);
     // enough y images for the kernel to wrap the box (wide kernels reach
@@ -217,7 +235,7 @@ pub fn snapshot_profile(
     let images: Vec<i32> = (-reach..=reach).collect();
     // pass 1: mass, volume, momentum and the moments of the local fit
     for i in 0..snap.pos.len() {
-        let vol = 4.0 / 3.0 * std::f64::consts::PI * snap.radius[i].powi(3);
+        let vol = sphere_volume(snap.radius[i]);
         for &s in &images {
             let y = snap.pos[i].y + f64::from(s) * b.ly;
             let v = snap.vel[i] + DVec3::new(b.image_velocity(s), 0.0, 0.0);
@@ -244,17 +262,13 @@ pub fn snapshot_profile(
     // the local linear fit V(y') = V0 + G (y' - y_bin) of each bin
     let fit: Vec<(DVec3, DVec3)> = (0..n)
         .map(|bin| {
-            let (s0, s1, s2) = (acc.mass[bin], acc.s1[bin], acc.s2[bin]);
-            let (t0, t1) = (acc.momentum[bin], acc.t1[bin]);
-            let det = s0 * s2 - s1 * s1;
-            if s0 <= 0.0 {
-                (DVec3::ZERO, DVec3::ZERO)
-            } else if det <= 1e-12 * s0 * s2.max(f64::MIN_POSITIVE) {
-                // one particle, or all at one height: no slope to fit
-                (t0 / s0, DVec3::ZERO)
-            } else {
-                ((s2 * t0 - s1 * t1) / det, (s0 * t1 - s1 * t0) / det)
-            }
+            linear_fit(
+                acc.mass[bin],
+                acc.s1[bin],
+                acc.s2[bin],
+                acc.momentum[bin],
+                acc.t1[bin],
+            )
         })
         .collect();
     // pass 2: kinetic stress from the fluctuations

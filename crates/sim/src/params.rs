@@ -301,7 +301,7 @@ impl Params {
         let w = s.polydispersity;
         let r_min = s.mean_diameter / (1.0 + w);
         let r_max = s.mean_diameter * w / (1.0 + w);
-        let mass = |r: f64| s.density * 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
+        let mass = |r: f64| s.density * crate::state::sphere_volume(r);
         let min_mass = mass(r_min);
         let k = self.contact.stiffness;
         let damping =

@@ -11,7 +11,7 @@ use crate::error::SimError;
 use crate::integrate::Stepper;
 use crate::params::{AffineDashpot, Params};
 use crate::rng::Rng;
-use crate::state::{Particles, State};
+use crate::state::{Particles, State, sphere_volume};
 
 /// Insertion attempts per particle before giving up.
 const MAX_ATTEMPTS: usize = 200_000;
@@ -119,10 +119,7 @@ pub fn prepare(
     let d = params.derived();
     let mut rng = Rng::new(params.system.seed);
     let radius = radii(params, &mut rng);
-    let volume: f64 = radius
-        .iter()
-        .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r)
-        .sum();
+    let volume: f64 = radius.iter().map(|&r| sphere_volume(r)).sum();
     let side = (volume / params.system.phi).cbrt();
     let insert_phi = params.prepare.insert_phi.min(params.system.phi);
     let insert_side = (volume / insert_phi).cbrt();
@@ -295,11 +292,7 @@ fn insert(radius: &[f64], side: f64, rng: &mut Rng) -> Result<Vec<DVec3>, SimErr
         if !ok {
             return Err(SimError::Preparation(format!(
                 "random insertion placed only {count} of {n} spheres at phi = {:.3}: lower prepare.insert_phi",
-                radius
-                    .iter()
-                    .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
-                    .sum::<f64>()
-                    / side.powi(3)
+                radius.iter().map(|&r| sphere_volume(r)).sum::<f64>() / side.powi(3)
             )));
         }
     }

@@ -4,6 +4,12 @@ use glam::DVec3;
 
 use crate::boundary::LeesEdwardsBox;
 
+/// Volume of a sphere of radius `r`, length^3.
+#[inline]
+pub fn sphere_volume(r: f64) -> f64 {
+    4.0 / 3.0 * std::f64::consts::PI * r * r * r
+}
+
 /// The particles, one array per quantity, all in the same (spatially sorted)
 /// order. `id` maps a slot back to the particle's permanent identity.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -31,10 +37,7 @@ impl Particles {
     pub fn new(radius: Vec<f64>, density: f64, pos: Vec<DVec3>) -> Self {
         assert_eq!(radius.len(), pos.len());
         let n = radius.len();
-        let mass: Vec<f64> = radius
-            .iter()
-            .map(|r| density * 4.0 / 3.0 * std::f64::consts::PI * r * r * r)
-            .collect();
+        let mass: Vec<f64> = radius.iter().map(|&r| density * sphere_volume(r)).collect();
         Self {
             id: (0..n as u32).collect(),
             inv_mass: mass.iter().map(|m| 1.0 / m).collect(),
@@ -58,10 +61,7 @@ impl Particles {
 
     /// Total particle volume, length^3.
     pub fn volume(&self) -> f64 {
-        self.radius
-            .iter()
-            .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r)
-            .sum()
+        self.radius.iter().map(|&r| sphere_volume(r)).sum()
     }
 
     /// Reorder every array so that slot `k` holds what slot `order[k]` held.
