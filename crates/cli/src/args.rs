@@ -415,6 +415,14 @@ pub enum PlotCommand {
         #[arg(long, value_name = "FILE")]
         out: PathBuf,
     },
+    /// Layer order against strain for one or more runs.
+    Order {
+        /// The runs (folders).
+        runs: Vec<PathBuf>,
+        /// Output path without extension (PNG and SVG are written).
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+    },
     /// Profiles from a `cg profile` file.
     Profiles {
         /// The profile Parquet file.

@@ -84,6 +84,7 @@ struct Chart<'a> {
     title: &'a str,
     x_label: &'a str,
     y_label: &'a str,
+    log_x: bool,
     log_y: bool,
     series: Vec<Series>,
     note: &'a str,
@@ -138,7 +139,7 @@ where
             .flat_map(|p| [p.y - p.err, p.y + p.err, p.y])
             .chain(s.model.iter().map(|m| m.1))
     });
-    let (x0, x1) = range_of(xs, true);
+    let (x0, x1) = range_of(xs, c.log_x);
     let (y0, y1) = range_of(ys, c.log_y);
     let mut builder = ChartBuilder::on(&plot_area);
     builder
@@ -218,16 +219,31 @@ where
             }
         }};
     }
-    if c.log_y {
-        let mut chart = builder
-            .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
-            .map_err(plot_err)?;
-        body!(chart);
-    } else {
-        let mut chart = builder
-            .build_cartesian_2d((x0..x1).log_scale(), y0..y1)
-            .map_err(plot_err)?;
-        body!(chart);
+    match (c.log_x, c.log_y) {
+        (true, true) => {
+            let mut chart = builder
+                .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+                .map_err(plot_err)?;
+            body!(chart);
+        }
+        (true, false) => {
+            let mut chart = builder
+                .build_cartesian_2d((x0..x1).log_scale(), y0..y1)
+                .map_err(plot_err)?;
+            body!(chart);
+        }
+        (false, true) => {
+            let mut chart = builder
+                .build_cartesian_2d(x0..x1, (y0..y1).log_scale())
+                .map_err(plot_err)?;
+            body!(chart);
+        }
+        (false, false) => {
+            let mut chart = builder
+                .build_cartesian_2d(x0..x1, y0..y1)
+                .map_err(plot_err)?;
+            body!(chart);
+        }
     }
     // the legend beside the plot, where it hides no data
     let text = |s: &str, at: (i32, i32), size: u32| {
@@ -431,6 +447,7 @@ pub fn flow_curves(summary: &Path, out: &Path) -> Result<Vec<PathBuf>, CliError>
             title: "Apparent viscosity against shear rate",
             x_label: "shear rate dγ/dt  (1/t_u)",
             y_label: "viscosity η = τ / (dγ/dt)  (m_u / (x_u t_u))",
+            log_x: true,
             log_y: true,
             series: series(&eta, &eta_err, &rate, false),
             note,
@@ -442,6 +459,7 @@ pub fn flow_curves(summary: &Path, out: &Path) -> Result<Vec<PathBuf>, CliError>
             title: "Bulk friction against inertial number",
             x_label: "inertial number I = (dγ/dt) d / √(p/ρ)",
             y_label: "bulk friction μ = τ / p",
+            log_x: true,
             log_y: false,
             series: series(&mu, &mu_err, &inertial, true),
             note: "dashed: μ(I, p*),\nShi et al. 2020,\nat the runs' p*",
@@ -453,6 +471,7 @@ pub fn flow_curves(summary: &Path, out: &Path) -> Result<Vec<PathBuf>, CliError>
             title: "Granular temperature against inertial number",
             x_label: "inertial number I",
             y_label: "T* = T ρ d / k",
+            log_x: true,
             log_y: true,
             series: series(&t_star, &t_err, &inertial, false),
             note,
@@ -486,6 +505,7 @@ pub fn cost_accuracy(points: &[(f64, [f64; 3])], stem: &Path) -> Result<Vec<Path
             title: "Speed against accuracy",
             x_label: "cost (ns per particle-step, one thread)",
             y_label: "relative error against dt = t_c/100",
+            log_x: true,
             log_y: true,
             series,
             note: "one point per\ntime step and skin;\nsee the table",
@@ -533,9 +553,46 @@ pub fn width_plateau(
             title: "Coarse-graining width plateau",
             x_label: "kernel width w (x_u)",
             y_label: "stress (m_u / (x_u t_u²))",
+            log_x: true,
             log_y: true,
             series,
             note: "means over y: flat;\nspread over y:\nnoise, falls with w",
+        },
+    )
+}
+
+/// Order parameters against strain for several runs (the transient into
+/// layers): the layer order at each run's dominant count, and q6.
+pub fn order_evolution(
+    runs: &[(String, Vec<(f64, f64)>)],
+    stem: &Path,
+) -> Result<Vec<PathBuf>, CliError> {
+    let series = runs
+        .iter()
+        .map(|(label, pts)| Series {
+            label: label.clone(),
+            points: pts
+                .iter()
+                .map(|&(x, y)| Pt {
+                    x,
+                    y,
+                    err: 0.0,
+                    open: false,
+                })
+                .collect(),
+            model: Vec::new(),
+        })
+        .collect();
+    write_both(
+        stem,
+        &Chart {
+            title: "Layer order against strain",
+            x_label: "strain",
+            y_label: "layer order |<exp(2πi n y / L)>|",
+            log_x: false,
+            log_y: true,
+            series,
+            note: "random packing:\n≈ 1/√N;\nlayered: > 0.2",
         },
     )
 }

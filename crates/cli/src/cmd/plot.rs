@@ -23,6 +23,30 @@ pub fn run(c: PlotCommand) -> Result<(), CliError> {
         }
         PlotCommand::Snapshot { run, strain, out } => plot::snapshot(&run, strain, &out)?,
         PlotCommand::Profiles { profile, out } => plot::profiles(&profile, &out)?,
+        PlotCommand::Order { runs, out } => {
+            let mut curves = Vec::new();
+            for r in &runs {
+                let rep = cg_structure::analyse(
+                    r,
+                    &cg_structure::Options {
+                        from_strain: None,
+                        r_cut: None,
+                    },
+                )?;
+                let label = r.file_name().map_or_else(
+                    || r.display().to_string(),
+                    |n| n.to_string_lossy().into_owned(),
+                );
+                curves.push((
+                    label,
+                    rep.evolution
+                        .iter()
+                        .map(|e| (e.strain, e.order_at_dominant.max(1e-4)))
+                        .collect(),
+                ));
+            }
+            plot::order_evolution(&curves, &out)?
+        }
     };
     for f in files {
         println!("{}", f.display());
