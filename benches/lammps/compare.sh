@@ -47,4 +47,7 @@ python3 -c "
 l1, l2, c1, c2 = ${t[lmp1]}, ${t[lmp2]}, ${t[cg1]}, ${t[cg2]}
 print(f'cg/LAMMPS speed ratio: 1 thread {l1 / c1:.2f}, 2 threads {l2 / c2:.2f}; cg 2-thread scaling {c1 / c2:.2f}, LAMMPS {l1 / l2:.2f}')
 "
+lammps 1 > /dev/null
+echo "LAMMPS (1 rank): $(grep -oP 'Neighbor list builds = \K[0-9]+' "$work/screen.txt") neighbour list builds, $(grep -oP 'Ave neighs/atom = \K[0-9.]+' "$work/screen.txt") neighbours/atom (half list); last thermo line (Step Temp E_pair TotEng Press): $(grep -B1 'Loop time' "$work/screen.txt" | head -1)"
+"$cg" bench --n 4096 --phi 0.62 --rate 0.1 --steps "$steps" --threads 1 | sed 's/^/cg: /'
 echo "($steps steps each, median of $repeat, LAMMPS skin $skin, $(nproc) cores, $(date -u +%F))"
