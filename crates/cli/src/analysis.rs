@@ -103,7 +103,7 @@ pub struct Summary {
 
 /// Read chosen float columns of the series with polars, rows in order.
 fn series_columns(path: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>, CliError> {
-    let parts = cg_sim::output::parts(path)?;
+    let parts = cg_sim::output::check_parts(path)?;
     let paths: Vec<PlRefPath> = parts
         .iter()
         .map(|p| PlRefPath::new(p.to_string_lossy().into_owned()))
@@ -132,7 +132,8 @@ pub fn run_params(paths: &RunPaths) -> Result<Params, CliError> {
     let toml = paths.dir.join("run.toml");
     if toml.exists() {
         let text = std::fs::read_to_string(&toml).map_err(|e| CliError::io(&toml, e))?;
-        return Ok(Params::from_toml(&text)?);
+        return Params::from_toml(&text)
+            .map_err(|e| CliError::Usage(format!("{}: {e}", toml.display())));
     }
     let t = cg_sim::read::read_table(&paths.series)?;
     t.params().ok_or_else(|| {

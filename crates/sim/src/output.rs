@@ -149,6 +149,28 @@ pub fn key_values(pairs: Vec<(String, String)>) -> Vec<KeyValue> {
         .collect()
 }
 
+/// Check that every part of a table is a whole Parquet file (the magic
+/// bytes at both ends), naming the first that is not: a cheap test before
+/// handing the files to another reader.
+pub fn check_parts(path: &Path) -> Result<Vec<PathBuf>, SimError> {
+    use std::io::{Read, Seek, SeekFrom};
+    let all = parts(path)?;
+    for p in &all {
+        let mut f = File::open(p).map_err(|e| SimError::io(p, e))?;
+        let (mut head, mut tail) = ([0u8; 4], [0u8; 4]);
+        let whole = f.read_exact(&mut head).is_ok()
+            && f.seek(SeekFrom::End(-4)).is_ok()
+            && f.read_exact(&mut tail).is_ok();
+        if !(whole && &head == b"PAR1" && &tail == b"PAR1") {
+            return Err(SimError::format(
+                p,
+                "not a whole Parquet file: truncated, or written by another program",
+            ));
+        }
+    }
+    Ok(all)
+}
+
 /// The part files of a table, in index order. `path` may be a folder of
 /// parts or a single Parquet file (a run written elsewhere).
 pub fn parts(path: &Path) -> Result<Vec<PathBuf>, SimError> {
