@@ -62,13 +62,24 @@ const PALETTE: [RGBColor; 8] = [
     RGBColor(240, 228, 66),
 ];
 
+/// How a point is drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Mark {
+    /// A homogeneous steady state: a filled circle.
+    Filled,
+    /// Layered or banded: an open circle, as in the paper.
+    Open,
+    /// No steady state reached: a cross, without error bar.
+    Cross,
+}
+
 /// One point of a flow curve.
 #[derive(Debug, Clone, Copy)]
 struct Pt {
     x: f64,
     y: f64,
     err: f64,
-    open: bool,
+    mark: Mark,
 }
 
 /// A labelled series of points (one volume fraction).
@@ -201,8 +212,8 @@ where
                     }
                 }
                 $chart
-                    .draw_series(pts.iter().map(|p| {
-                        if p.open {
+                    .draw_series(pts.iter().filter(|p| p.mark != Mark::Cross).map(|p| {
+                        if p.mark == Mark::Open {
                             Circle::new((p.x, p.y), R, ShapeStyle::from(&WHITE).filled())
                         } else {
                             Circle::new((p.x, p.y), R, col.filled())
@@ -212,8 +223,15 @@ where
                 $chart
                     .draw_series(
                         pts.iter()
-                            .filter(|p| p.open)
+                            .filter(|p| p.mark == Mark::Open)
                             .map(|p| Circle::new((p.x, p.y), R, col.stroke_width(2))),
+                    )
+                    .map_err(plot_err)?;
+                $chart
+                    .draw_series(
+                        pts.iter()
+                            .filter(|p| p.mark == Mark::Cross)
+                            .map(|p| Cross::new((p.x, p.y), R, col.stroke_width(2))),
                     )
                     .map_err(plot_err)?;
             }
@@ -260,16 +278,37 @@ where
             .map_err(plot_err)?;
         y += 30;
     }
-    y += 10;
-    legend_area
-        .draw(&Circle::new((14, y), R, BLACK.stroke_width(2)))
-        .map_err(plot_err)?;
-    legend_area
-        .draw(&text("layered or", (30, y - 10), 16))
-        .map_err(plot_err)?;
-    legend_area
-        .draw(&text("banded", (30, y + 8), 16))
-        .map_err(plot_err)?;
+    let any = |m: Mark| {
+        c.series
+            .iter()
+            .any(|s| s.points.iter().any(|p| p.mark == m))
+    };
+    if any(Mark::Open) {
+        y += 10;
+        legend_area
+            .draw(&Circle::new((14, y), R, BLACK.stroke_width(2)))
+            .map_err(plot_err)?;
+        legend_area
+            .draw(&text("layered or", (30, y - 10), 16))
+            .map_err(plot_err)?;
+        legend_area
+            .draw(&text("banded", (30, y + 8), 16))
+            .map_err(plot_err)?;
+        y += 20;
+    }
+    if any(Mark::Cross) {
+        y += 14;
+        legend_area
+            .draw(&Cross::new((14, y), R, BLACK.stroke_width(2)))
+            .map_err(plot_err)?;
+        legend_area
+            .draw(&text("no steady", (30, y - 10), 16))
+            .map_err(plot_err)?;
+        legend_area
+            .draw(&text("state", (30, y + 8), 16))
+            .map_err(plot_err)?;
+        y += 20;
+    }
     if !c.note.is_empty() {
         y += 44;
         for line in c.note.split('\n') {
@@ -399,6 +438,7 @@ pub fn flow_curves(summary: &Path, out: &Path) -> Result<Vec<PathBuf>, CliError>
     let p_star = f64_col(&df, "p_star")?;
     let layered = bool_col(&df, "layered")?;
     let banded = bool_col(&df, "shear_band")?;
+    let steady = bool_col(&df, "steady")?;
     // only finished runs are points of a flow curve
     let status = df
         .column("status")
@@ -427,8 +467,15 @@ pub fn flow_curves(summary: &Path, out: &Path) -> Result<Vec<PathBuf>, CliError>
                         .map(|&k| Pt {
                             x: x[k],
                             y: y[k],
-                            err: e[k],
-                            open: layered[k] || banded[k],
+                            // the error of a mean that drifts means nothing
+                            err: if steady[k] { e[k] } else { f64::NAN },
+                            mark: if !steady[k] {
+                                Mark::Cross
+                            } else if layered[k] || banded[k] {
+                                Mark::Open
+                            } else {
+                                Mark::Filled
+                            },
                         })
                         .collect(),
                     model: if model {
@@ -493,7 +540,7 @@ pub fn cost_accuracy(points: &[(f64, [f64; 3])], stem: &Path) -> Result<Vec<Path
                     x: *c,
                     y: e[q].max(1e-6),
                     err: 0.0,
-                    open: false,
+                    mark: Mark::Filled,
                 })
                 .collect(),
             model: Vec::new(),
@@ -523,7 +570,7 @@ pub fn width_plateau(
         x,
         y,
         err: 0.0,
-        open: false,
+        mark: Mark::Filled,
     };
     let series = vec![
         Series {
@@ -577,7 +624,7 @@ pub fn order_evolution(
                     x,
                     y,
                     err: 0.0,
-                    open: false,
+                    mark: Mark::Filled,
                 })
                 .collect(),
             model: Vec::new(),
