@@ -423,6 +423,14 @@ pub enum PlotCommand {
         #[arg(long, value_name = "FILE")]
         out: PathBuf,
     },
+    /// The speed-accuracy chart from a `cg study timestep` table.
+    Timestep {
+        /// The study's timestep.json.
+        table: PathBuf,
+        /// Output path without extension (PNG and SVG are written).
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+    },
     /// Profiles from a `cg profile` file.
     Profiles {
         /// The profile Parquet file.

@@ -529,35 +529,54 @@ pub fn flow_curves(summary: &Path, out: &Path) -> Result<Vec<PathBuf>, CliError>
 
 /// The speed-accuracy chart of `cg study timestep`: for each setting, its
 /// cost (ns per particle-step) against the relative error of p, tau and T_g.
-pub fn cost_accuracy(points: &[(f64, [f64; 3])], stem: &Path) -> Result<Vec<PathBuf>, CliError> {
-    let names = ["pressure p", "shear stress τ", "temperature T_g"];
-    let series = (0..3)
-        .map(|q| Series {
-            label: names[q].to_string(),
-            points: points
-                .iter()
-                .map(|(c, e)| Pt {
-                    x: *c,
-                    y: e[q].max(1e-6),
-                    err: 0.0,
-                    mark: Mark::Filled,
-                })
-                .collect(),
-            model: Vec::new(),
-        })
-        .collect();
+pub fn cost_accuracy(rows: &[CostPoint], stem: &Path) -> Result<Vec<PathBuf>, CliError> {
+    let names = ["p", "τ", "T_g"];
+    let mut skins: Vec<f64> = rows.iter().map(|r| r.skin).collect();
+    skins.sort_by(f64::total_cmp);
+    skins.dedup();
+    let mut series = Vec::new();
+    for (q, name) in names.iter().enumerate() {
+        for &skin in &skins {
+            series.push(Series {
+                label: format!("{name}, skin {skin}"),
+                points: rows
+                    .iter()
+                    .filter(|r| r.skin == skin && r.errors[q].is_finite())
+                    .map(|r| Pt {
+                        x: r.seconds_per_strain,
+                        y: r.errors[q].max(1e-5),
+                        err: 0.0,
+                        mark: Mark::Filled,
+                    })
+                    .collect(),
+                model: Vec::new(),
+            });
+        }
+    }
     write_both(
         stem,
         &Chart {
             title: "Speed against accuracy",
-            x_label: "cost (ns per particle-step, one thread)",
-            y_label: "relative error against dt = t_c/100",
+            x_label: "cost: seconds per unit strain (one thread)",
+            y_label: "relative error against the finest time step",
             log_x: true,
             log_y: true,
             series,
-            note: "one point per\ntime step and skin;\nsee the table",
+            note: "left to right:\ndt = t_c/10 ... t_c/100;\nnoise floor about\n3e-3 (2 s.e.)",
         },
     )
+}
+
+/// One setting of the time-step study, for [`cost_accuracy`].
+#[derive(Debug, Clone, Copy, serde::Deserialize)]
+pub struct CostPoint {
+    /// Verlet skin.
+    pub skin: f64,
+    /// Wall seconds per unit strain.
+    pub seconds_per_strain: f64,
+    /// Relative errors of p, tau and T_g against the reference (the
+    /// reference itself: NaN, left out).
+    pub errors: [f64; 3],
 }
 
 /// The width plateau chart: y-means of p and tau (flat) and their spread

@@ -11,7 +11,7 @@ use crate::error::CliError;
 use crate::stats;
 
 /// One setting's outcome.
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 struct Row {
     steps_per_contact: f64,
     dt: f64,
@@ -29,6 +29,38 @@ struct Row {
     p_rel_error: f64,
     tau_rel_error: f64,
     temperature_rel_error: f64,
+}
+
+/// The chart's points: every setting but the reference.
+fn cost_points(rows: &[Row], finest: f64, skin: f64) -> Vec<crate::plot::CostPoint> {
+    rows.iter()
+        .filter(|r| r.steps_per_contact != finest || r.skin != skin)
+        .map(|r| crate::plot::CostPoint {
+            skin: r.skin,
+            seconds_per_strain: r.seconds_per_strain,
+            errors: [r.p_rel_error, r.tau_rel_error, r.temperature_rel_error],
+        })
+        .collect()
+}
+
+/// Redraw the chart of an earlier study from its `timestep.json`.
+pub fn replot(
+    json: &std::path::Path,
+    stem: &std::path::Path,
+) -> Result<Vec<std::path::PathBuf>, CliError> {
+    let text = std::fs::read_to_string(json).map_err(|e| CliError::io(json, e))?;
+    let rows: Vec<Row> = serde_json::from_str(&text).map_err(|e| {
+        CliError::Usage(format!(
+            "{}: not a cg study timestep table: {e}",
+            json.display()
+        ))
+    })?;
+    let finest = rows
+        .iter()
+        .map(|r| r.steps_per_contact)
+        .fold(f64::MIN, f64::max);
+    let skin = rows.first().map_or(0.0, |r| r.skin);
+    crate::plot::cost_accuracy(&cost_points(&rows, finest, skin), stem)
 }
 
 /// Run the study, print and write the table, draw the chart.
@@ -191,16 +223,7 @@ pub fn timestep(a: TimestepArgs) -> Result<(), CliError> {
     )
     .map_err(|e| CliError::io(&json, e))?;
     let files = crate::plot::cost_accuracy(
-        &rows
-            .iter()
-            .filter(|r| r.steps_per_contact != finest || r.skin != a.skins[0])
-            .map(|r| {
-                (
-                    r.ns_per_particle_step,
-                    [r.p_rel_error, r.tau_rel_error, r.temperature_rel_error],
-                )
-            })
-            .collect::<Vec<_>>(),
+        &cost_points(&rows, finest, a.skins[0]),
         &a.out.join("timestep"),
     )?;
     for f in files.iter().chain([&table, &json]) {
