@@ -33,19 +33,20 @@ def ns(phi, rate):
     return best["ns_per_particle_step"]
 
 
-print("| phi \\ shear rate | " + " | ".join(f"{r:g}" for r in rates) + " |")
+print("| shear rate | " + " | ".join(f"{r:g}" for r in rates) + " |")
 print("|---|" + "---|" * len(rates))
+print("| strain | " + " | ".join(f"{strain(r):g}" for r in rates) + " |")
+print("| time steps | " + " | ".join(f"{strain(r) / (r * dt):.1e}" for r in rates) + " |")
 total = 0.0
 longest = 0.0
 for phi in phis:
     cells = []
     for rate in rates:
-        steps = strain(rate) / (rate * dt)
-        hours = steps * n * ns(phi, rate) * 1e-9 / 3600
+        hours = strain(rate) / (rate * dt) * n * ns(phi, rate) * 1e-9 / 3600
         total += hours
         longest = max(longest, hours)
-        cells.append(f"{steps:.1e} steps, {hours:.3g} h")
-    print(f"| {phi} | " + " | ".join(cells) + " |")
+        cells.append(f"{hours:.3g}")
+    print(f"| core-hours, phi {phi} | " + " | ".join(cells) + " |")
 print()
 print(f"Whole sweep: {total:.0f} core-hours at one thread per run. On a cluster with one core per point "
       f"(91 cores) the wall time is that of the slowest point, {longest:.0f} h; more threads per point "
