@@ -347,11 +347,19 @@ fn format_tick(v: f64) -> String {
     }
 }
 
+/// `stem` with extension `ext`: a given `.png` or `.svg` is replaced, any
+/// other dot (as in `snapshot_phi0.55`) is kept as part of the name.
+fn with_ext(stem: &Path, ext: &str) -> PathBuf {
+    match stem.extension().and_then(|e| e.to_str()) {
+        Some("png" | "svg") => stem.with_extension(ext),
+        _ => PathBuf::from(format!("{}.{ext}", stem.display())),
+    }
+}
+
 /// Write a chart as `stem.png` and `stem.svg`.
 fn write_both(stem: &Path, c: &Chart<'_>) -> Result<Vec<PathBuf>, CliError> {
     register_font();
-    let png = stem.with_extension("png");
-    let svg = stem.with_extension("svg");
+    let (png, svg) = (with_ext(stem, "png"), with_ext(stem, "svg"));
     draw_chart(BitMapBackend::new(&png, (1000, 750)).into_drawing_area(), c)?;
     draw_chart(SVGBackend::new(&svg, (1000, 750)).into_drawing_area(), c)?;
     Ok(vec![png, svg])
@@ -681,8 +689,7 @@ pub fn snapshot(run: &Path, strain: Option<f64>, out: &Path) -> Result<Vec<PathB
     let title = table.params().map_or_else(String::new, |p| {
         format!("φ = {}, dγ/dt = {:e}", p.system.phi, p.shear.rate)
     });
-    let png = out.with_extension("png");
-    let svg = out.with_extension("svg");
+    let (png, svg) = (with_ext(out, "png"), with_ext(out, "svg"));
     if let Some(parent) = png.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).map_err(|e| CliError::io(parent, e))?;
     }
@@ -810,8 +817,7 @@ pub fn profiles(file: &Path, out: &Path) -> Result<Vec<PathBuf>, CliError> {
             vec![("T", get("temperature")?)],
         ),
     ];
-    let png = out.with_extension("png");
-    let svg = out.with_extension("svg");
+    let (png, svg) = (with_ext(out, "png"), with_ext(out, "svg"));
     draw_profiles(
         BitMapBackend::new(&png, (1400, 900)).into_drawing_area(),
         &y,
@@ -896,6 +902,19 @@ mod tests {
         assert!((dense_rheology::mu(1e9, 0.01) - 0.42 * soft).abs() < 1e-6);
         // half-way at I = I0
         assert!((dense_rheology::mu(0.06, 0.0) - 0.285).abs() < 1e-12);
+    }
+
+    #[test]
+    fn output_names_keep_their_dots() {
+        assert_eq!(
+            with_ext(Path::new("a/snap_phi0.55"), "png"),
+            PathBuf::from("a/snap_phi0.55.png")
+        );
+        assert_eq!(
+            with_ext(Path::new("a/fig.svg"), "png"),
+            PathBuf::from("a/fig.png")
+        );
+        assert_eq!(with_ext(Path::new("fig"), "svg"), PathBuf::from("fig.svg"));
     }
 
     #[test]
