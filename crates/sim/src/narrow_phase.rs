@@ -17,6 +17,8 @@
 //! touch at the default skin), and the mispredictions cost more than the
 //! arithmetic (docs/benchmarks.md has the measured steps).
 
+use std::cell::RefCell;
+
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -108,6 +110,13 @@ impl PairInputs<'_> {
     }
 }
 
+thread_local! {
+    /// The touching pairs of the chunk a worker is on, as (particle, slot):
+    /// one buffer per thread, grown once and then reused, so the hot loop
+    /// allocates nothing.
+    static TOUCHING: RefCell<Vec<(u32, u32)>> = const { RefCell::new(Vec::new()) };
+}
+
 /// Compute the acceleration of every particle from its contacts, and add the
 /// drag `-drag * fluct[i]` (pass `drag = 0` for none). `pair_force` is
 /// scratch, one slot per listed pair.
@@ -137,48 +146,49 @@ pub fn accelerations<C: ContactModel>(
     let partial: Vec<ForceSummary> = slots
         .into_par_iter()
         .map(|(first, forces, own)| {
-            let mut s = ForceSummary::default();
-            let last = (first + CHUNK).min(n);
-            let base = list.range(first).start;
-            // pass 1: zero every slot, keep the touching pairs
-            let mut touching: Vec<(u32, u32)> = Vec::with_capacity(forces.len());
-            touching.resize(forces.len(), (0, 0));
-            let mut m = 0;
-            for i in first..last {
-                let (pi, ri) = (input.pos[i], input.radius[i]);
-                for p in list.range(i) {
-                    let e = list.all_entries()[p];
-                    let (j, code) = decode(e);
-                    let d = pi - input.pos[j] - input.images.shift[code];
-                    let reach = ri + input.radius[j];
-                    forces[p - base] = DVec3::ZERO;
-                    touching[m] = (i as u32, p as u32);
-                    m += usize::from(d.length_squared() < reach * reach);
+            TOUCHING.with_borrow_mut(|touching| {
+                let mut s = ForceSummary::default();
+                let last = (first + CHUNK).min(n);
+                let base = list.range(first).start;
+                // pass 1: zero every slot, keep the touching pairs
+                touching.resize(forces.len(), (0, 0));
+                let mut m = 0;
+                for i in first..last {
+                    let (pi, ri) = (input.pos[i], input.radius[i]);
+                    for p in list.range(i) {
+                        let e = list.all_entries()[p];
+                        let (j, code) = decode(e);
+                        let d = pi - input.pos[j] - input.images.shift[code];
+                        let reach = ri + input.radius[j];
+                        forces[p - base] = DVec3::ZERO;
+                        touching[m] = (i as u32, p as u32);
+                        m += usize::from(d.length_squared() < reach * reach);
+                    }
                 }
-            }
-            // pass 2: the touching pairs' forces, one long loop; the lower
-            // particle's share is summed here, the partner's is left in the
-            // pair's slot for the gather
-            own.iter_mut().for_each(|f| *f = DVec3::ZERO);
-            for &(i, p) in &touching[..m] {
-                let (i, p) = (i as usize, p as usize);
-                let pc = input.touching(model, i, list.all_entries()[p]);
-                forces[p - base] = pc.force;
-                own[i - first] += pc.force;
-                s.max_overlap = s.max_overlap.max(pc.overlap);
-                if observe {
-                    let (f, b) = (pc.force, pc.branch);
-                    s.virial[0] += f.x * b.x;
-                    s.virial[1] += f.y * b.y;
-                    s.virial[2] += f.z * b.z;
-                    s.virial[3] += f.x * b.y;
-                    s.virial[4] += f.x * b.z;
-                    s.virial[5] += f.y * b.z;
-                    s.elastic_energy += model.elastic_energy(pc.overlap);
-                    s.contacts += 1;
+                // pass 2: the touching pairs' forces, one long loop; the lower
+                // particle's share is summed here, the partner's is left in the
+                // pair's slot for the gather
+                own.iter_mut().for_each(|f| *f = DVec3::ZERO);
+                for &(i, p) in &touching[..m] {
+                    let (i, p) = (i as usize, p as usize);
+                    let pc = input.touching(model, i, list.all_entries()[p]);
+                    forces[p - base] = pc.force;
+                    own[i - first] += pc.force;
+                    s.max_overlap = s.max_overlap.max(pc.overlap);
+                    if observe {
+                        let (f, b) = (pc.force, pc.branch);
+                        s.virial[0] += f.x * b.x;
+                        s.virial[1] += f.y * b.y;
+                        s.virial[2] += f.z * b.z;
+                        s.virial[3] += f.x * b.y;
+                        s.virial[4] += f.x * b.z;
+                        s.virial[5] += f.y * b.z;
+                        s.elastic_energy += model.elastic_energy(pc.overlap);
+                        s.contacts += 1;
+                    }
                 }
-            }
-            s
+                s
+            })
         })
         .collect();
     // gather: each particle's own pairs push it, the reverse ones pull
