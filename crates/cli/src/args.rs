@@ -395,10 +395,13 @@ pub struct SweepArgs {
 /// `cg plot` subcommands.
 #[derive(Debug, Subcommand)]
 pub enum PlotCommand {
-    /// The paper's Figures 2, 4 and 5 from a sweep's summary.parquet.
+    /// The paper's Figures 2, 4 and 5 from a sweep's summary.parquet; with
+    /// several sweeps, their runs are drawn together (points of the same
+    /// volume fraction join one curve).
     FlowCurves {
-        /// The sweep folder (or its summary.parquet).
-        sweep: PathBuf,
+        /// The sweep folders (or their summary.parquet files).
+        #[arg(required = true, num_args = 1..)]
+        sweeps: Vec<PathBuf>,
         /// Folder for the figures (PNG and SVG).
         #[arg(long, value_name = "FIGDIR")]
         out: PathBuf,

@@ -429,10 +429,24 @@ fn model_curve(rows: &[usize], x: &[f64], p_star: &[f64]) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// Figures 2, 4 and 5 of the paper from a sweep's `summary.parquet`, into
-/// `out` (created). Layered or banded runs are open circles.
-pub fn flow_curves(summary: &Path, out: &Path) -> Result<Vec<PathBuf>, CliError> {
-    let df = crate::analysis::read_summary(summary)?;
+/// Figures 2, 4 and 5 of the paper from one or more sweeps'
+/// `summary.parquet` (their rows drawn together), into `out` (created).
+/// Layered or banded runs are open circles.
+pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, CliError> {
+    let (first, rest) = summaries
+        .split_first()
+        .ok_or_else(|| CliError::Usage("no summary to plot".into()))?;
+    let mut df = crate::analysis::read_summary(first)?;
+    for path in rest {
+        let more = crate::analysis::read_summary(path)?;
+        df.vstack_mut(&more).map_err(|e| {
+            CliError::Usage(format!(
+                "{} does not match the columns of {} ({e}): summarise both with this version of cg",
+                path.display(),
+                first.display()
+            ))
+        })?;
+    }
     std::fs::create_dir_all(out).map_err(|e| CliError::io(out, e))?;
     let phi = f64_col(&df, "phi")?;
     let rate = f64_col(&df, "shear_rate")?;

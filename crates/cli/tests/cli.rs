@@ -354,6 +354,24 @@ fn a_tiny_sweep_ends_in_a_summary_and_figures() {
     ] {
         assert!(v.get(key).is_some(), "{key} missing");
     }
+    // two sweeps drawn together; a table that is not a summary is refused
+    let both = tmp.path().join("both");
+    ok(cg()
+        .args(["plot", "flow-curves", out.to_str().unwrap()])
+        .arg(&summary)
+        .args(["--out", both.to_str().unwrap()])
+        .output()
+        .unwrap());
+    assert!(both.join("viscosity.svg").exists());
+    let series = out.join("phi0.600_rate1em1_seed1/series.parquet/part-000000.parquet");
+    let msg = fails(
+        cg().args(["plot", "flow-curves", out.to_str().unwrap()])
+            .arg(&series)
+            .args(["--out", both.to_str().unwrap()])
+            .output()
+            .unwrap(),
+    );
+    assert!(msg.contains("does not match the columns"), "{msg}");
 }
 
 /// Bad sweeps and bad run folders get clear messages.

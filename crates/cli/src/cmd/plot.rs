@@ -7,19 +7,23 @@ use crate::plot;
 /// Draw the requested figure and say where it went.
 pub fn run(c: PlotCommand) -> Result<(), CliError> {
     let files = match c {
-        PlotCommand::FlowCurves { sweep, out } => {
-            let summary = if sweep.is_dir() {
-                sweep.join("summary.parquet")
-            } else {
-                sweep
-            };
-            if !summary.exists() {
-                return Err(CliError::Usage(format!(
-                    "{} does not exist: summarise the sweep first (`cg sweep DIR --summarise`)",
-                    summary.display()
-                )));
+        PlotCommand::FlowCurves { sweeps, out } => {
+            let mut summaries = Vec::with_capacity(sweeps.len());
+            for sweep in sweeps {
+                let summary = if sweep.is_dir() {
+                    sweep.join("summary.parquet")
+                } else {
+                    sweep
+                };
+                if !summary.exists() {
+                    return Err(CliError::Usage(format!(
+                        "{} does not exist: summarise the sweep first (`cg sweep DIR --summarise`)",
+                        summary.display()
+                    )));
+                }
+                summaries.push(summary);
             }
-            plot::flow_curves(&summary, &out)?
+            plot::flow_curves(&summaries, &out)?
         }
         PlotCommand::Snapshot { run, strain, out } => plot::snapshot(&run, strain, &out)?,
         PlotCommand::Profiles { profile, out } => plot::profiles(&profile, &out)?,

@@ -312,7 +312,7 @@ pub fn summarise(dir: &Path, m: &Manifest) -> Result<(), CliError> {
     let path = dir.join("summary.parquet");
     analysis::write_summary(&path, &summaries)?;
     let figures = dir.join("figures");
-    let written = crate::plot::flow_curves(&path, &figures)?;
+    let written = crate::plot::flow_curves(std::slice::from_ref(&path), &figures)?;
     println!("{}: {} runs summarised", path.display(), summaries.len());
     for f in written {
         println!("  {}", f.display());
