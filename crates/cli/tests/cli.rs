@@ -374,6 +374,81 @@ fn a_tiny_sweep_ends_in_a_summary_and_figures() {
     assert!(msg.contains("does not match the columns"), "{msg}");
 }
 
+fn finished(run: &Path) -> bool {
+    std::fs::read_to_string(run.join("status.json"))
+        .ok()
+        .and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok())
+        .is_some_and(|v| v["phase"] == "finished")
+}
+
+/// A sweep killed with its whole process group (as a closed terminal or a
+/// lost session does) after its first run finished and during its second,
+/// then started again: the finished run is not touched, the interrupted one
+/// resumes, the summary holds both.
+#[test]
+fn an_interrupted_sweep_loses_no_finished_run() {
+    use std::os::unix::process::CommandExt;
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = tmp.path().join("two.toml");
+    // the second point (shear rate 5e-3, 30 000 steps) is caught between
+    // two of its checkpoints
+    std::fs::write(
+        &cfg,
+        "[system]\nn = 300\n[prepare]\nrelax_time = 5.0\n[output]\nsnapshot_every = 0.25\n[sweep]\nphi = [0.6]\nrate = [0.1, 5e-3]\nstrain = 1.5\n",
+    )
+    .unwrap();
+    let out = tmp.path().join("sweep");
+    let mut child = cg()
+        .args([
+            "sweep",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args(["--jobs", "1"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .process_group(0)
+        .spawn()
+        .unwrap();
+    let first = out.join("phi0.600_rate1em1_seed1");
+    let second = out.join("phi0.600_rate5em3_seed1");
+    let sheared = |run: &Path| {
+        std::fs::read_to_string(run.join("status.json"))
+            .ok()
+            .and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok())
+            .is_some_and(|v| v["strain"].as_f64().is_some_and(|s| s > 0.0))
+    };
+    let start = Instant::now();
+    while !sheared(&second)
+        && child.try_wait().unwrap().is_none()
+        && start.elapsed() < Duration::from_secs(120)
+    {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let group = format!("-{}", child.id());
+    let _ = Command::new("kill").args(["-KILL", "--", &group]).status();
+    child.wait().unwrap();
+    assert!(finished(&first), "the first run did not finish in time");
+    assert!(
+        !finished(&second),
+        "the second run finished before the kill"
+    );
+    let kept = parts(&first, "run.parquet");
+    let part = first.join("run.parquet/part-000000.parquet");
+    let stamp = std::fs::metadata(&part).unwrap().modified().unwrap();
+
+    ok(cg()
+        .args(["sweep", out.to_str().unwrap()])
+        .output()
+        .unwrap());
+    assert_eq!(parts(&first, "run.parquet"), kept);
+    assert_eq!(stamp, std::fs::metadata(&part).unwrap().modified().unwrap());
+    assert!(finished(&second));
+    let t = cg_sim::read::read_table(&out.join("summary.parquet")).unwrap();
+    assert_eq!(t.rows(), 2);
+}
+
 /// Bad sweeps and bad run folders get clear messages.
 #[test]
 fn sweep_and_analyse_refuse_bad_input() {

@@ -77,8 +77,18 @@ pub enum State {
     Failed,
 }
 
+/// Whether process `pid` is alive: present and neither a zombie nor dead
+/// (a run killed with its parent stays a zombie until init reaps it, and
+/// must count as interrupted then already).
 fn process_alive(pid: u32) -> bool {
-    Path::new(&format!("/proc/{pid}")).exists()
+    std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|stat| {
+        // the state letter follows the command name, which is in parentheses
+        // and may itself hold spaces or parentheses
+        let state = stat
+            .rfind(')')
+            .and_then(|end| stat[end + 1..].split_whitespace().next());
+        !matches!(state, Some("Z" | "X" | "x") | None)
+    })
 }
 
 /// The state of a point, from its folder.
@@ -201,15 +211,17 @@ fn run_local(
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let threads = threads.unwrap_or((cores / jobs).max(1));
     let exe = std::env::current_exe().map_err(|e| CliError::io("cg", e))?;
+    let states: Vec<State> = m.points.iter().map(|p| state(dir, p).0).collect();
     let todo: Vec<usize> = (0..m.points.len())
-        .filter(|&k| {
-            matches!(
-                state(dir, &m.points[k]).0,
-                State::NotStarted | State::Interrupted
-            )
-        })
+        .filter(|&k| matches!(states[k], State::NotStarted | State::Interrupted))
         .collect();
     let skipped = m.points.len() - todo.len();
+    let count = |which: State| states.iter().filter(|&&s| s == which).count();
+    let (finished, elsewhere, failed_before) = (
+        count(State::Finished),
+        count(State::Running),
+        count(State::Failed),
+    );
     let total_strain: f64 = m.points.iter().map(|p| p.params.shear.strain).sum();
     let bar = ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::stderr());
     bar.set_style(
@@ -263,14 +275,15 @@ fn run_local(
             .sum();
         bar.set_position((1000.0 * done / total_strain.max(1e-12)) as u64);
         bar.set_message(format!(
-            "{} running, {} failed, {skipped} were done",
+            "{} running, {} failed, {finished} were done",
             running.len(),
             failed.len()
         ));
     }
     bar.finish_and_clear();
     eprintln!(
-        "sweep: {} runs in {:.0} s ({skipped} already finished)",
+        "sweep: {} runs in {:.0} s ({finished} already finished, {elsewhere} being run by \
+         another process, {failed_before} failed before and left alone)",
         m.points.len() - skipped,
         start.elapsed().as_secs_f64()
     );
