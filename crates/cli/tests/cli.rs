@@ -374,11 +374,16 @@ fn a_tiny_sweep_ends_in_a_summary_and_figures() {
     assert!(msg.contains("does not match the columns"), "{msg}");
 }
 
-fn finished(run: &Path) -> bool {
+/// A run's status.json, or null while it has none.
+fn status(run: &Path) -> serde_json::Value {
     std::fs::read_to_string(run.join("status.json"))
         .ok()
-        .and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok())
-        .is_some_and(|v| v["phase"] == "finished")
+        .and_then(|s| serde_json::from_str(&s).ok())
+        .unwrap_or_default()
+}
+
+fn finished(run: &Path) -> bool {
+    status(run)["phase"] == "finished"
 }
 
 /// A sweep killed with its whole process group (as a closed terminal or a
@@ -413,12 +418,7 @@ fn an_interrupted_sweep_loses_no_finished_run() {
         .unwrap();
     let first = out.join("phi0.600_rate1em1_seed1");
     let second = out.join("phi0.600_rate5em3_seed1");
-    let sheared = |run: &Path| {
-        std::fs::read_to_string(run.join("status.json"))
-            .ok()
-            .and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok())
-            .is_some_and(|v| v["strain"].as_f64().is_some_and(|s| s > 0.0))
-    };
+    let sheared = |run: &Path| status(run)["strain"].as_f64().is_some_and(|s| s > 0.0);
     let start = Instant::now();
     while !sheared(&second)
         && child.try_wait().unwrap().is_none()
