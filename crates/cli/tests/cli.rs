@@ -426,8 +426,10 @@ fn an_interrupted_sweep_loses_no_finished_run() {
     {
         std::thread::sleep(Duration::from_millis(5));
     }
-    let group = format!("-{}", child.id());
-    let _ = Command::new("kill").args(["-KILL", "--", &group]).status();
+    // bash's builtin, since Debian's essential set has bash but not procps
+    let _ = Command::new("bash")
+        .args(["-c", &format!("kill -KILL -- -{}", child.id())])
+        .status();
     child.wait().unwrap();
     assert!(finished(&first), "the first run did not finish in time");
     assert!(
