@@ -78,10 +78,14 @@ pub struct Summary {
     pub T_star_err: f64,
     /// Contacts per particle.
     pub coordination: f64,
-    /// Block size (series rows) used for p's error.
+    /// Block size (series rows) of the quantity among p, tau and T_g with
+    /// the fewest blocks (the slowest to decorrelate).
     pub block: i64,
-    /// Blocks in the window.
+    /// Its blocks in the window.
     pub blocks: i64,
+    /// Which quantity that is: "p", "tau" or "T_g".
+    #[serde(default)]
+    pub blocks_of: String,
     /// Whether there were enough blocks (8) for the error bars to be
     /// trusted.
     pub errors_reliable: bool,
@@ -225,6 +229,10 @@ pub fn analyse(
     let rho = params.system.density;
     let k = params.contact.stiffness;
     let inertial = rate * d / (pe.mean / rho).sqrt();
+    let (slowest_name, slowest) = [("p", &pe), ("tau", &te), ("T_g", &tge)]
+        .into_iter()
+        .min_by_key(|(_, e)| e.blocks)
+        .expect("three estimates");
     let mut s = Summary {
         name: paths
             .dir
@@ -259,9 +267,10 @@ pub fn analyse(
         T_star: tge.mean * rho * d / k,
         T_star_err: tge.err * rho * d / k,
         coordination: stats::mean(&coord[cut..]),
-        block: pe.block as i64,
-        blocks: pe.blocks as i64,
-        errors_reliable: pe.reliable() && te.reliable() && tge.reliable(),
+        block: slowest.block as i64,
+        blocks: slowest.blocks as i64,
+        blocks_of: slowest_name.to_string(),
+        errors_reliable: slowest.reliable(),
         layered: None,
         layer_count: None,
         layer_order: None,

@@ -39,13 +39,14 @@ pub fn run(a: AnalyseArgs) -> Result<(), CliError> {
     );
     println!("  coordination  {:.3}", s.coordination);
     println!(
-        "  errors from {} blocks of {} series rows{}",
+        "  errors from {} blocks of {} series rows ({}, the slowest to decorrelate{})",
         s.blocks,
         s.block,
+        s.blocks_of,
         if s.errors_reliable {
             ""
         } else {
-            " (fewer than 8 blocks: rough; run longer)"
+            "; fewer than 8 blocks: rough, run longer"
         }
     );
     match (s.layered, s.shear_band) {
