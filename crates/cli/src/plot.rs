@@ -99,6 +99,8 @@ struct Chart<'a> {
     log_y: bool,
     series: Vec<Series>,
     note: &'a str,
+    /// Horizontal reference levels, drawn dashed grey (and kept in range).
+    levels: &'a [f64],
 }
 
 fn plot_err(e: impl std::fmt::Display) -> CliError {
@@ -144,12 +146,16 @@ where
             .map(|p| p.x)
             .chain(s.model.iter().map(|m| m.0))
     });
-    let ys = c.series.iter().flat_map(|s| {
-        s.points
-            .iter()
-            .flat_map(|p| [p.y - p.err, p.y + p.err, p.y])
-            .chain(s.model.iter().map(|m| m.1))
-    });
+    let ys = c
+        .series
+        .iter()
+        .flat_map(|s| {
+            s.points
+                .iter()
+                .flat_map(|p| [p.y - p.err, p.y + p.err, p.y])
+                .chain(s.model.iter().map(|m| m.1))
+        })
+        .chain(c.levels.iter().copied());
     let (x0, x1) = range_of(xs, c.log_x);
     let (y0, y1) = range_of(ys, c.log_y);
     let mut builder = ChartBuilder::on(&plot_area);
@@ -174,6 +180,16 @@ where
                 .y_label_formatter(&|v| format_tick(*v))
                 .draw()
                 .map_err(plot_err)?;
+            for &level in c.levels {
+                $chart
+                    .draw_series(DashedLineSeries::new(
+                        [(x0, level), (x1, level)],
+                        6,
+                        6,
+                        RGBColor(120, 120, 120).stroke_width(2),
+                    ))
+                    .map_err(plot_err)?;
+            }
             for (k, s) in c.series.iter().enumerate() {
                 let col = PALETTE[k % PALETTE.len()];
                 let mut pts = s.points.clone();
@@ -520,6 +536,7 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
             log_y: true,
             series: series(&eta, &eta_err, &rate, false),
             note,
+            levels: &[],
         },
     )?;
     files.extend(write_both(
@@ -532,6 +549,7 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
             log_y: false,
             series: series(&mu, &mu_err, &inertial, true),
             note: "dashed: μ(I, p*),\nShi et al. 2020,\nat the runs' p*",
+            levels: &[],
         },
     )?);
     files.extend(write_both(
@@ -544,6 +562,7 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
             log_y: true,
             series: series(&t_star, &t_err, &inertial, false),
             note,
+            levels: &[],
         },
     )?);
     Ok(files)
@@ -585,6 +604,7 @@ pub fn cost_accuracy(rows: &[CostPoint], stem: &Path) -> Result<Vec<PathBuf>, Cl
             log_y: true,
             series,
             note: "left to right:\ndt = t_c/10 ... t_c/100;\nnoise floor about\n3e-3 (2 s.e.)",
+            levels: &[],
         },
     )
 }
@@ -645,6 +665,7 @@ pub fn width_plateau(
             log_y: true,
             series,
             note: "means over y: flat;\nspread over y:\nnoise, falls with w",
+            levels: &[],
         },
     )
 }
@@ -653,6 +674,7 @@ pub fn width_plateau(
 /// layers): the layer order at each run's dominant count, and q6.
 pub fn order_evolution(
     runs: &[(String, Vec<(f64, f64)>)],
+    n: usize,
     stem: &Path,
 ) -> Result<Vec<PathBuf>, CliError> {
     let series = runs
@@ -671,6 +693,7 @@ pub fn order_evolution(
             model: Vec::new(),
         })
         .collect();
+    let random = 1.0 / (n.max(1) as f64).sqrt();
     write_both(
         stem,
         &Chart {
@@ -680,7 +703,8 @@ pub fn order_evolution(
             log_x: false,
             log_y: true,
             series,
-            note: "random packing:\n≈ 1/√N;\nlayered: > 0.2",
+            note: "dashed: 1/√N\n(random packing)\nand 0.2 (layered)",
+            levels: &[random, cg_structure::report::LAYER_THRESHOLD],
         },
     )
 }

@@ -3,6 +3,7 @@
 use crate::args::PlotCommand;
 use crate::error::CliError;
 use crate::plot;
+use cg_sim::params::DriveKind;
 
 /// Draw the requested figure and say where it went.
 pub fn run(c: PlotCommand) -> Result<(), CliError> {
@@ -30,6 +31,7 @@ pub fn run(c: PlotCommand) -> Result<(), CliError> {
         PlotCommand::Timestep { table, out } => crate::cmd::study::replot(&table, &out)?,
         PlotCommand::Order { runs, out } => {
             let mut curves = Vec::new();
+            let mut n = 0;
             for r in &runs {
                 let rep = cg_structure::analyse(
                     r,
@@ -38,10 +40,21 @@ pub fn run(c: PlotCommand) -> Result<(), CliError> {
                         r_cut: None,
                     },
                 )?;
-                let label = r.file_name().map_or_else(
+                let paths = cg_sim::read::RunPaths::resolve(r)?;
+                let params = cg_sim::read::read_table(&paths.series)?.params();
+                let label = params.as_ref().map_or_else(
                     || r.display().to_string(),
-                    |n| n.to_string_lossy().into_owned(),
+                    // short enough for the legend column
+                    |p| match p.shear.drive {
+                        DriveKind::Boundary => {
+                            format!("φ {}, dγ/dt {:e}", p.system.phi, p.shear.rate)
+                        }
+                        DriveKind::Affine => {
+                            format!("φ {}, {:e}, affine", p.system.phi, p.shear.rate)
+                        }
+                    },
                 );
+                n = n.max(params.map_or(0, |p| p.system.n));
                 curves.push((
                     label,
                     rep.evolution
@@ -50,7 +63,7 @@ pub fn run(c: PlotCommand) -> Result<(), CliError> {
                         .collect(),
                 ));
             }
-            plot::order_evolution(&curves, &out)?
+            plot::order_evolution(&curves, n, &out)?
         }
     };
     for f in files {
