@@ -372,6 +372,16 @@ fn a_tiny_sweep_ends_in_a_summary_and_figures() {
             .unwrap(),
     );
     assert!(msg.contains("does not match the columns"), "{msg}");
+    // the order parameter against strain of both runs
+    let order = tmp.path().join("order");
+    ok(cg()
+        .args(["plot", "order", "--out", order.to_str().unwrap()])
+        .arg(out.join("phi0.600_rate1em1_seed1"))
+        .arg(out.join("phi0.600_rate3em1_seed1"))
+        .output()
+        .unwrap());
+    let png = std::fs::read(order.with_extension("png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
 }
 
 /// A run's status.json, or null while it has none.
