@@ -441,6 +441,22 @@ fn an_interrupted_sweep_loses_no_finished_run() {
         .args(["-c", &format!("kill -KILL -- -{}", child.id())])
         .status();
     child.wait().unwrap();
+    // SIGKILL lands at once but the run's process may take a moment to die
+    // (it is not our child, so nothing here reaps it): wait until the
+    // kernel has it gone or a zombie, as a user restarting would find it
+    let task = std::fs::read_to_string(second.join("running.pid")).unwrap_or_default();
+    let pid = task.split_whitespace().next().unwrap_or("0").to_string();
+    let dying = Instant::now();
+    while std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|st| {
+        !st.rsplit(')')
+            .next()
+            .unwrap_or("")
+            .trim_start()
+            .starts_with('Z')
+    }) && dying.elapsed() < Duration::from_secs(10)
+    {
+        std::thread::sleep(Duration::from_millis(5));
+    }
     assert!(finished(&first), "the first run did not finish in time");
     assert!(
         !finished(&second),
