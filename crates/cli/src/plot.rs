@@ -778,6 +778,9 @@ where
     let panels = root.split_evenly((1, snaps.len()));
     for (area, s) in panels.iter().zip(snaps) {
         let b = s.sim_box;
+        // room for the particles whose centres lie at the box edge, so no
+        // circle reaches into the tick labels
+        let pad = s.radius.iter().copied().fold(0.0, f64::max);
         let mut chart = ChartBuilder::on(area)
             .caption(
                 format!("strain {:.2} (slab one diameter thick in z)", s.strain),
@@ -787,20 +790,7 @@ where
             .margin_top(12)
             .x_label_area_size(44)
             .y_label_area_size(56)
-            .build_cartesian_2d(0.0..b.lx, 0.0..b.ly)
-            .map_err(plot_err)?;
-        chart
-            .configure_mesh()
-            .x_desc("x (flow)")
-            .y_desc("y (gradient)")
-            .x_labels(5)
-            .y_labels(6)
-            .x_label_formatter(&|v| format!("{v:.0}"))
-            .y_label_formatter(&|v| format!("{v:.0}"))
-            .label_style(("sans-serif", 16))
-            .axis_desc_style(("sans-serif", 18))
-            .disable_mesh()
-            .draw()
+            .build_cartesian_2d(-pad..b.lx + pad, -pad..b.ly + pad)
             .map_err(plot_err)?;
         let px_per_unit = {
             let (a, _) = chart.backend_coord(&(0.0, 0.0));
@@ -822,6 +812,19 @@ where
                 let r = ((s.radius[i] * px_per_unit) as i32).max(1);
                 Circle::new((p.x, p.y), r, ramp(p.y / b.ly).filled())
             }))
+            .map_err(plot_err)?;
+        chart
+            .configure_mesh()
+            .x_desc("x (flow)")
+            .y_desc("y (gradient)")
+            .x_labels(5)
+            .y_labels(6)
+            .x_label_formatter(&|v| format!("{v:.0}"))
+            .y_label_formatter(&|v| format!("{v:.0}"))
+            .label_style(("sans-serif", 16))
+            .axis_desc_style(("sans-serif", 18))
+            .disable_mesh()
+            .draw()
             .map_err(plot_err)?;
     }
     root.present().map_err(plot_err)?;
