@@ -101,6 +101,8 @@ pub struct Summary {
     pub shear_band: Option<bool>,
     /// Fraction of the height carrying half the velocity rise.
     pub localisation: Option<f64>,
+    /// The localisation noise alone reaches (`cg_structure::flow`).
+    pub band_noise_floor: Option<f64>,
     /// Run folder.
     pub dir: String,
 }
@@ -277,6 +279,7 @@ pub fn analyse(
         onset_strain: None,
         shear_band: None,
         localisation: None,
+        band_noise_floor: None,
         dir: paths.dir.display().to_string(),
     };
     if with_structure && paths.particles.exists() {
@@ -295,6 +298,7 @@ pub fn analyse(
             s.onset_strain = r.onset_strain;
             s.shear_band = Some(r.shear_band);
             s.localisation = Some(r.localisation);
+            s.band_noise_floor = r.band_noise_floor;
         }
     }
     Ok(s)
@@ -374,6 +378,7 @@ pub fn summary_frame(rows: &[Summary]) -> Result<DataFrame, CliError> {
         of("onset_strain", rows, |r| r.onset_strain),
         ob("shear_band", rows, |r| r.shear_band),
         of("localisation", rows, |r| r.localisation),
+        of("band_noise_floor", rows, |r| r.band_noise_floor),
         t("dir", rows, |r| r.dir.clone()),
     ];
     DataFrame::new(rows.len(), columns).map_err(|e| CliError::Usage(format!("summary table: {e}")))

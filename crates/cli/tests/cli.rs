@@ -351,6 +351,7 @@ fn a_tiny_sweep_ends_in_a_summary_and_figures() {
         "layered",
         "layer_order",
         "shear_band",
+        "band_noise_floor",
     ] {
         assert!(v.get(key).is_some(), "{key} missing");
     }

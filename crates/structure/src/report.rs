@@ -8,7 +8,8 @@
 //!   spheres give 0.02 to 0.04; perfect layers 1.
 //! - **onset strain**: the earliest snapshot strain from which every later
 //!   snapshot exceeds the threshold at that count.
-//! - **shear band**: localisation below [`crate::flow::BAND_THRESHOLD`].
+//! - **shear band**: localisation below [`crate::flow::BAND_THRESHOLD`] and
+//!   below the noise floor of the window (`crate::flow`).
 
 use std::path::Path;
 
@@ -84,6 +85,9 @@ pub struct StructureReport {
     pub shear_band: bool,
     /// Fraction of the height carrying half the velocity rise.
     pub localisation: f64,
+    /// The localisation noise alone reaches in 1 % of resampled uniform
+    /// flows (null with one snapshot); a band must lie below it.
+    pub band_noise_floor: Option<f64>,
     /// Largest local shear rate over the imposed.
     pub max_rate_ratio: f64,
     /// Secondary flow amplitude along z, relative to the image speed.
@@ -225,7 +229,23 @@ pub fn analyse_snapshots(
         .map(|s| snapshot_profile(&spec, s, None, 1.0))
         .collect::<Result<_, _>>()?;
     let profile = average(&per)?;
-    let band = banding(&profile.shear_rate, last.sim_box.shear_rate);
+    // each snapshot's share of the density-weighted mean, for the noise floor
+    let samples: Vec<Vec<f64>> = per
+        .iter()
+        .map(|p| {
+            (0..p.shear_rate.len())
+                .map(|k| {
+                    let rho = profile.density[k];
+                    if rho > 0.0 {
+                        p.density[k] * p.shear_rate[k] / rho
+                    } else {
+                        0.0
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    let band = banding(&profile.shear_rate, &samples, last.sim_box.shear_rate);
 
     Ok(StructureReport {
         layered,
@@ -241,6 +261,7 @@ pub fn analyse_snapshots(
         psi6: mean(|b| b.2),
         shear_band: band.banded,
         localisation: band.localisation,
+        band_noise_floor: band.noise_floor,
         max_rate_ratio: band.max_rate_ratio,
         secondary_flow: secondary_flow(&window, 8),
         clustering: window.iter().map(|s| clustering(s, 3.0 * d)).sum::<f64>() / n_win as f64,

@@ -51,12 +51,14 @@ pub fn run(a: AnalyseArgs) -> Result<(), CliError> {
     );
     match (s.layered, s.shear_band) {
         (Some(l), Some(b)) => println!(
-            "  structure     layered {l} ({} layers, order {:.3}{}), shear band {b} (localisation {:.2})",
+            "  structure     layered {l} ({} layers, order {:.3}{}), shear band {b} (localisation {:.2}{})",
             s.layer_count.unwrap_or(0),
             s.layer_order.unwrap_or(0.0),
             s.onset_strain
                 .map_or(String::new(), |o| format!(", onset at strain {o:.2}")),
-            s.localisation.unwrap_or(0.0)
+            s.localisation.unwrap_or(0.0),
+            s.band_noise_floor
+                .map_or(String::new(), |f| format!(", noise floor {f:.2}"))
         ),
         _ => println!("  structure     no verdict (too few snapshots in the window)"),
     }

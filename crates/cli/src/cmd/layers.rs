@@ -111,10 +111,14 @@ pub fn run(a: LayersArgs) -> Result<(), CliError> {
         r.q4, r.q6, r.psi6
     );
     println!(
-        "shear band    {}  (half the velocity rise carried by {:.0} % of the height; threshold {:.0} %; fastest bin {:.2} x the mean rate)",
+        "shear band    {}  (half the velocity rise carried by {:.0} % of the height; threshold {:.0} %{}; fastest bin {:.2} x the mean rate)",
         r.shear_band,
         100.0 * r.localisation,
         100.0 * r.thresholds.1,
+        r.band_noise_floor.map_or(String::new(), |f| format!(
+            ", noise alone reaches {:.0} %",
+            100.0 * f
+        )),
         r.max_rate_ratio
     );
     println!(
