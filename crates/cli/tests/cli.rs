@@ -478,6 +478,80 @@ fn an_interrupted_sweep_loses_no_finished_run() {
     assert_eq!(t.rows(), 2);
 }
 
+/// A run another host is on (a Slurm task on a compute node) counts as
+/// running while its marker is fresh, and no second process takes it; once
+/// the marker is stale the run is interrupted, and a requeued Slurm task
+/// takes its own job's marker over at once.
+#[test]
+fn a_run_on_another_host_is_left_alone_until_its_heartbeat_stops() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = tmp.path().join("one.toml");
+    std::fs::write(
+        &cfg,
+        "[system]\nn = 300\n[sweep]\nphi = [0.6]\nrate = [0.1]\nstrain = 0.5\n",
+    )
+    .unwrap();
+    let out = tmp.path().join("sweep");
+    let out_s = out.to_str().unwrap();
+    // the Slurm scripts without Slurm: the sweep folder and its manifest
+    ok(cg()
+        .args([
+            "sweep",
+            cfg.to_str().unwrap(),
+            "--out",
+            out_s,
+            "--slurm",
+            "--dry-run",
+        ])
+        .output()
+        .unwrap());
+    let run = out.join("phi0.600_rate1em1_seed1");
+    std::fs::create_dir_all(&run).unwrap();
+    let marker = run.join("running.pid");
+    std::fs::write(&marker, "4242 node17.cluster.invalid 9001").unwrap();
+    let status = |job: Option<&str>| {
+        let mut c = cg();
+        c.args(["sweep", out_s, "--status"]);
+        match job {
+            Some(j) => c.env("SLURM_JOB_ID", j),
+            None => c.env_remove("SLURM_JOB_ID"),
+        };
+        ok(c.output().unwrap())
+    };
+    let fresh = status(None);
+    assert!(
+        fresh.contains("running") && fresh.contains("on node17.cluster.invalid"),
+        "{fresh}"
+    );
+    let err = fails(
+        cg().args(["sweep", out_s, "--task", "0"])
+            .env_remove("SLURM_JOB_ID")
+            .output()
+            .unwrap(),
+    );
+    assert!(err.contains("being run by another process"), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(&marker).unwrap(),
+        "4242 node17.cluster.invalid 9001",
+        "the other host's marker was touched"
+    );
+    // the same job, requeued onto this host: its old marker is its own
+    assert!(status(Some("9001")).contains("interrupted"));
+    assert!(status(Some("9002")).contains("1 running"));
+    // an hour without a heartbeat: the node is gone
+    std::fs::File::options()
+        .write(true)
+        .open(&marker)
+        .unwrap()
+        .set_modified(std::time::SystemTime::now() - Duration::from_secs(3600))
+        .unwrap();
+    let stale = status(None);
+    assert!(
+        stale.contains("interrupted") && stale.contains("0 running"),
+        "{stale}"
+    );
+}
+
 /// Bad sweeps and bad run folders get clear messages.
 #[test]
 fn sweep_and_analyse_refuse_bad_input() {

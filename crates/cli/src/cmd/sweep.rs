@@ -20,8 +20,17 @@ use crate::args::SweepArgs;
 use crate::error::CliError;
 use crate::sweep::{self, Manifest, Point};
 
-/// Marker a running task leaves in its run folder: `pid host`.
+/// Marker a running task leaves in its run folder: `pid host [slurm-job]`,
+/// rewritten every [`HEARTBEAT`] while the run goes on.
 const RUNNING: &str = "running.pid";
+
+/// How often a task refreshes its marker.
+const HEARTBEAT: Duration = Duration::from_secs(60);
+
+/// Age beyond which a marker left by another host no longer counts: its
+/// task would have refreshed it, so the node died or the task was killed.
+/// Ten heartbeats, so that a busy file system does not end a live run.
+const STALE: Duration = Duration::from_secs(600);
 
 /// Dispatch on the flags.
 pub fn run(a: SweepArgs) -> Result<(), CliError> {
@@ -91,20 +100,73 @@ fn process_alive(pid: u32) -> bool {
     })
 }
 
+/// What a task's marker says: who runs the point, and how long ago it last
+/// said so.
+struct Marker {
+    pid: u32,
+    host: String,
+    job: Option<String>,
+    age: Duration,
+}
+
+impl Marker {
+    fn read(rd: &Path) -> Option<Self> {
+        let path = rd.join(RUNNING);
+        let text = std::fs::read_to_string(&path).ok()?;
+        let mut it = text.split_whitespace();
+        let pid = it.next()?.parse().ok()?;
+        let host = it.next().unwrap_or("").to_string();
+        let job = it.next().map(str::to_string);
+        let age = std::fs::metadata(&path)
+            .and_then(|m| m.modified())
+            .ok()
+            .and_then(|t| t.elapsed().ok())
+            .unwrap_or(Duration::ZERO);
+        Some(Self {
+            pid,
+            host,
+            job,
+            age,
+        })
+    }
+
+    /// The marker this process leaves.
+    fn text() -> String {
+        let job = slurm_job().map_or(String::new(), |j| format!(" {j}"));
+        format!("{} {}{job}", std::process::id(), hostname())
+    }
+
+    /// Whether the task that left it is still at work. On this host the
+    /// process is asked; from another host the heartbeat must be fresh,
+    /// unless the marker is this Slurm job's own, left by the incarnation
+    /// that was requeued (Slurm keeps the job id).
+    fn alive(&self) -> bool {
+        if self.host == hostname() {
+            process_alive(self.pid)
+        } else if self.job.is_some() && self.job == slurm_job() {
+            false
+        } else {
+            self.age < STALE
+        }
+    }
+
+    fn foreign(&self) -> bool {
+        self.host != hostname()
+    }
+}
+
+/// The Slurm job this process runs in, if any.
+fn slurm_job() -> Option<String> {
+    std::env::var("SLURM_JOB_ID").ok().filter(|j| !j.is_empty())
+}
+
 /// The state of a point, from its folder.
 pub fn state(dir: &Path, p: &Point) -> (State, Option<Status>) {
     let rd = sweep::run_dir(dir, p);
     let status = Status::read(&rd).ok();
-    let running = std::fs::read_to_string(rd.join(RUNNING))
-        .ok()
-        .and_then(|s| {
-            let mut it = s.split_whitespace();
-            let pid: u32 = it.next()?.parse().ok()?;
-            let host = it.next().unwrap_or("");
-            Some(host == hostname() && process_alive(pid))
-        });
+    let running = Marker::read(&rd).is_some_and(|m| m.alive());
     let st = match (&status, running) {
-        (_, Some(true)) => State::Running,
+        (_, true) => State::Running,
         (None, _) if !rd.exists() => State::NotStarted,
         (None, _) => State::Interrupted,
         (Some(s), _) => match s.phase {
@@ -142,6 +204,15 @@ fn print_status(dir: &Path, m: &Manifest) -> Result<(), CliError> {
             State::Failed => "failed",
         };
         println!("{:<40} {:<12} {:>10.3} {:>10.3}", p.name, label, s, of);
+        if st == State::Running
+            && let Some(m) = Marker::read(&sweep::run_dir(dir, p)).filter(Marker::foreign)
+        {
+            println!(
+                "    on {} (last heard from {:.0} s ago)",
+                m.host,
+                m.age.as_secs_f64()
+            );
+        }
         if st == State::Failed
             && let Some(msg) = status.and_then(|s| s.message)
         {
@@ -184,9 +255,16 @@ pub fn run_task(dir: &Path, m: &Manifest, k: usize, threads: usize) -> Result<()
     }
     std::fs::create_dir_all(&rd).map_err(|e| CliError::io(&rd, e))?;
     let marker = rd.join(RUNNING);
-    std::fs::write(&marker, format!("{} {}", std::process::id(), hostname()))
-        .map_err(|e| CliError::io(&marker, e))?;
-    let mut quiet = |_: &run::Progress| Control::Continue;
+    std::fs::write(&marker, Marker::text()).map_err(|e| CliError::io(&marker, e))?;
+    let mut beat = Instant::now();
+    let mut quiet = |_: &run::Progress| {
+        if beat.elapsed() >= HEARTBEAT {
+            // a failed refresh only risks the run being called stale later
+            let _ = std::fs::write(&marker, Marker::text());
+            beat = Instant::now();
+        }
+        Control::Continue
+    };
     let result = if rd.join(run::files::CHECKPOINT).exists() {
         run::resume(&rd, threads, &mut quiet)
     } else {
