@@ -23,8 +23,18 @@ use crate::drive::Drive;
 use crate::narrow_phase::{self, ForceSummary, PairInputs};
 use crate::state::State;
 
-/// Particles per parallel work item in the O(N) loops.
+/// Particles per parallel work item when folding into the box.
 const CHUNK: usize = 512;
+
+/// Particles per parallel work item in the element-wise loops of every
+/// step: one contiguous piece per thread. Each loop is a few microseconds
+/// of work at N = 4096, and finer items only add dispatch and move more
+/// cache lines between cores (2.5 % of a two-thread step, docs/
+/// benchmarks.md). The force loops keep their finer chunks: there the work
+/// per particle varies and stealing balances it.
+fn piece(n: usize) -> usize {
+    n.div_ceil(rayon::current_num_threads()).max(64)
+}
 
 /// The two largest of four values given as two (largest, second) pairs.
 fn top2(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
@@ -168,11 +178,12 @@ impl Stepper {
         // half kick and drift (positions stay continuous until the next
         // build folds them), and the non-affine displacement for the
         // rebuild criterion
+        let c = piece(p.len());
         let (first2, second2) = (
-            p.pos.par_chunks_mut(CHUNK),
-            p.vel.par_chunks_mut(CHUNK),
-            p.acc.par_chunks(CHUNK),
-            disp.par_chunks_mut(CHUNK),
+            p.pos.par_chunks_mut(c),
+            p.vel.par_chunks_mut(c),
+            p.acc.par_chunks(c),
+            disp.par_chunks_mut(c),
         )
             .into_par_iter()
             .map(|(pos, vel, acc, disp)| {
@@ -199,7 +210,8 @@ impl Stepper {
 
         let t1 = Instant::now();
         let p = &mut state.particles;
-        (p.vel.par_chunks_mut(CHUNK), p.acc.par_chunks(CHUNK))
+        let c = piece(p.len());
+        (p.vel.par_chunks_mut(c), p.acc.par_chunks(c))
             .into_par_iter()
             .for_each(|(vel, acc)| {
                 for (v, a) in vel.iter_mut().zip(acc) {
@@ -228,12 +240,13 @@ impl Stepper {
         let n = p.len();
         self.contact_vel.resize(n, DVec3::ZERO);
         self.fluct.resize(n, DVec3::ZERO);
+        let c = piece(n);
         (
-            self.contact_vel.par_chunks_mut(CHUNK),
-            self.fluct.par_chunks_mut(CHUNK),
-            p.vel.par_chunks(CHUNK),
-            p.acc.par_chunks(CHUNK),
-            p.pos.par_chunks(CHUNK),
+            self.contact_vel.par_chunks_mut(c),
+            self.fluct.par_chunks_mut(c),
+            p.vel.par_chunks(c),
+            p.acc.par_chunks(c),
+            p.pos.par_chunks(c),
         )
             .into_par_iter()
             .for_each(|(cv, fl, vel, acc, pos)| {

@@ -1,0 +1,77 @@
+//! `cargo bench -p cg-sim --bench dispatch`: what handing a step's
+//! element-wise loop to two threads costs, apart from the loop itself. One
+//! drift-like loop over 4096 particles (12 doubles each, the size of the
+//! integrator's) run serially, as two rayon pieces, and by two persistent
+//! threads meeting at a spinning barrier: the gap between the last two is
+//! rayon's dispatch, the floor a custom thread team could reach
+//! (docs/benchmarks.md, "Where two threads lose").
+
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use rayon::prelude::*;
+
+const N: usize = 4096;
+
+/// Loops per measured iteration: enough (about 0.1 s) that starting the two
+/// threads, and the scheduler moving one of them to the other core, do not
+/// count (with 1000 loops they added 20 % and varied from run to run).
+const LOOPS: usize = 20_000;
+
+fn drift(particles: &mut [[f64; 12]]) {
+    for p in particles {
+        for k in 0..6 {
+            p[k] += 0.5 * p[k + 6];
+        }
+    }
+}
+
+fn dispatch(c: &mut Criterion) {
+    let mut v = vec![[1e-3; 12]; N];
+    let mut group = c.benchmark_group(format!("{LOOPS} drift loops over {N} particles"));
+    group.sample_size(10);
+    group.bench_function("serial", |b| {
+        b.iter(|| {
+            for _ in 0..LOOPS {
+                drift(&mut v);
+            }
+        })
+    });
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .expect("a pool of two");
+    group.bench_function("rayon, two pieces", |b| {
+        pool.install(|| {
+            b.iter(|| {
+                for _ in 0..LOOPS {
+                    v.par_chunks_mut(N / 2).for_each(drift);
+                }
+            })
+        })
+    });
+    group.bench_function("two threads, spinning barrier", |b| {
+        b.iter(|| {
+            let (lower, upper) = v.split_at_mut(N / 2);
+            let arrived = AtomicUsize::new(0);
+            std::thread::scope(|s| {
+                for half in [lower, upper] {
+                    let arrived = &arrived;
+                    s.spawn(move || {
+                        for k in 1..=LOOPS {
+                            drift(half);
+                            arrived.fetch_add(1, Ordering::AcqRel);
+                            while arrived.load(Ordering::Acquire) < 2 * k {
+                                std::hint::spin_loop();
+                            }
+                        }
+                    });
+                }
+            });
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, dispatch);
+criterion_main!(benches);
