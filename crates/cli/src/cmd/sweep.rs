@@ -21,7 +21,7 @@ use crate::error::CliError;
 use crate::sweep::{self, Manifest, Point};
 
 /// Marker a running task leaves in its run folder: `pid host [slurm-job]`,
-/// rewritten every [`HEARTBEAT`] while the run goes on.
+/// its time stamp refreshed every [`HEARTBEAT`] while the run goes on.
 const RUNNING: &str = "running.pid";
 
 /// How often a task refreshes its marker.
@@ -258,11 +258,7 @@ pub fn run_task(dir: &Path, m: &Manifest, k: usize, threads: usize) -> Result<()
     std::fs::write(&marker, Marker::text()).map_err(|e| CliError::io(&marker, e))?;
     let mut beat = Instant::now();
     let mut quiet = |_: &run::Progress| {
-        if beat.elapsed() >= HEARTBEAT {
-            // a failed refresh only risks the run being called stale later
-            let _ = std::fs::write(&marker, Marker::text());
-            beat = Instant::now();
-        }
+        heartbeat(&marker, &mut beat, HEARTBEAT);
         Control::Continue
     };
     let result = if rd.join(run::files::CHECKPOINT).exists() {
@@ -278,6 +274,19 @@ pub fn run_task(dir: &Path, m: &Manifest, k: usize, threads: usize) -> Result<()
     let _ = std::fs::remove_file(&marker);
     result?;
     Ok(())
+}
+
+/// Refresh the marker's time stamp if `every` has passed since `beat`. Only
+/// the time stamp changes, so a reader never sees the marker half written;
+/// a failed refresh only risks the run being called stale later.
+fn heartbeat(marker: &Path, beat: &mut Instant, every: Duration) {
+    if beat.elapsed() >= every {
+        let _ = std::fs::File::options()
+            .write(true)
+            .open(marker)
+            .and_then(|f| f.set_modified(std::time::SystemTime::now()));
+        *beat = Instant::now();
+    }
 }
 
 fn run_local(
@@ -417,4 +426,47 @@ pub fn point_dir(dir: &Path, m: &Manifest, pred: impl Fn(&Point) -> bool) -> Opt
         .iter()
         .find(|p| pred(p))
         .map(|p| sweep::run_dir(dir, p))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_heartbeat_refreshes_the_marker_and_keeps_its_text() {
+        let tmp = tempfile::tempdir().unwrap();
+        let marker = tmp.path().join(RUNNING);
+        std::fs::write(&marker, "4242 here 77").unwrap();
+        let old = std::time::SystemTime::now() - Duration::from_secs(3600);
+        let age = || {
+            std::fs::metadata(&marker)
+                .unwrap()
+                .modified()
+                .unwrap()
+                .elapsed()
+                .unwrap_or_default()
+        };
+        let set_old = || {
+            std::fs::File::options()
+                .write(true)
+                .open(&marker)
+                .unwrap()
+                .set_modified(old)
+                .unwrap()
+        };
+        set_old();
+        // not yet due: untouched
+        let mut beat = Instant::now();
+        heartbeat(&marker, &mut beat, Duration::from_secs(60));
+        assert!(age() > Duration::from_secs(3000));
+        // due: the time stamp is now, the text as it was
+        heartbeat(&marker, &mut beat, Duration::ZERO);
+        assert!(age() < Duration::from_secs(60));
+        assert_eq!(std::fs::read_to_string(&marker).unwrap(), "4242 here 77");
+        // and the marker then reads as fresh
+        set_old();
+        assert!(Marker::read(tmp.path()).unwrap().age > STALE);
+        heartbeat(&marker, &mut beat, Duration::ZERO);
+        assert!(Marker::read(tmp.path()).unwrap().age < STALE);
+    }
 }
