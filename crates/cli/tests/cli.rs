@@ -84,6 +84,59 @@ fn contact_reports_the_paper_constants() {
     assert!(human.contains("t_c") && human.contains("measured"));
 }
 
+/// Every configuration shipped in data/ is valid as it stands: the run file
+/// says what the built-in defaults say, and each sweep file makes its
+/// manifest (the Slurm scripts without submitting, so nothing runs).
+#[test]
+fn the_shipped_configurations_are_valid() {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data");
+    let contact = |extra: &[&str]| -> serde_json::Value {
+        serde_json::from_str(&ok(cg()
+            .args(["contact", "--json"])
+            .args(extra)
+            .output()
+            .unwrap()))
+        .unwrap()
+    };
+    let paper = data.join("paper.toml");
+    assert_eq!(
+        contact(&["--config", paper.to_str().unwrap()]),
+        contact(&[]),
+        "data/paper.toml and the built-in defaults disagree"
+    );
+    let tmp = tempfile::tempdir().unwrap();
+    let mut sweeps = 0;
+    for entry in std::fs::read_dir(&data).unwrap() {
+        let file = entry.unwrap().path();
+        let text = std::fs::read_to_string(&file).unwrap_or_default();
+        if file.extension().is_none_or(|e| e != "toml") || !text.contains("[sweep]") {
+            continue;
+        }
+        let out = tmp.path().join(file.file_stem().unwrap());
+        ok(cg()
+            .arg("sweep")
+            .arg(&file)
+            .arg("--out")
+            .arg(&out)
+            .args(["--slurm", "--dry-run"])
+            .output()
+            .unwrap());
+        let status = ok(cg()
+            .arg("sweep")
+            .arg(&out)
+            .arg("--status")
+            .output()
+            .unwrap());
+        assert!(
+            status.contains("not started"),
+            "{}: {status}",
+            file.display()
+        );
+        sweeps += 1;
+    }
+    assert!(sweeps >= 5, "only {sweeps} sweep files found in data/");
+}
+
 #[test]
 fn bad_input_gets_one_readable_line() {
     let tmp = tempfile::tempdir().unwrap();
