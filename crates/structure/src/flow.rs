@@ -98,7 +98,7 @@ fn noise_floor(mean: &[f64], samples: &[Vec<f64>], shear_rate: f64) -> Option<f6
     let mut rng = Rng::new(0x5eed_ba4d);
     let mut signs = vec![1.0; m];
     let mut draw = vec![0.0; mean.len()];
-    let mut floors: Vec<f64> = (0..patterns)
+    let mut resampled: Vec<f64> = (0..patterns)
         .map(|k| {
             for (s, sign) in signs.iter_mut().enumerate() {
                 let negative = if exhaustive {
@@ -117,8 +117,8 @@ fn noise_floor(mean: &[f64], samples: &[Vec<f64>], shear_rate: f64) -> Option<f6
             localisation(&draw, shear_rate)
         })
         .collect();
-    floors.sort_by(f64::total_cmp);
-    Some(floors[(FLOOR_QUANTILE * patterns as f64) as usize])
+    resampled.sort_by(f64::total_cmp);
+    Some(resampled[(FLOOR_QUANTILE * patterns as f64) as usize])
 }
 
 /// Banding of a profile of local shear rates (equal bins) under an imposed
@@ -218,7 +218,7 @@ mod tests {
         );
         assert!(b.banded);
     }
-    /// `m` snapshot profiles of `bins` bins: `shape` plus independent
+    /// `m` snapshot profiles: `shape` plus independent
     /// Gaussian noise of standard deviation `sigma` per bin and snapshot.
     fn noisy(shape: &[f64], m: usize, sigma: f64, seed: u64) -> (Vec<f64>, Vec<Vec<f64>>) {
         let mut rng = Rng::new(seed);
