@@ -240,6 +240,10 @@ impl Stepper {
         let n = p.len();
         self.contact_vel.resize(n, DVec3::ZERO);
         self.fluct.resize(n, DVec3::ZERO);
+        // undamped (the boundary drive, or no background damping), the
+        // fluctuations are not needed: not computing them keeps 24 bytes a
+        // particle out of the caches each step
+        let drag = drive.drag();
         let c = piece(n);
         (
             self.contact_vel.par_chunks_mut(c),
@@ -253,7 +257,9 @@ impl Stepper {
                 for k in 0..cv.len() {
                     let v = vel[k] + ahead * acc[k];
                     cv[k] = drive.contact_velocity(&b, pos[k].y, v);
-                    fl[k] = drive.fluctuation(&b, pos[k].y, v);
+                    if drag != 0.0 {
+                        fl[k] = drive.fluctuation(&b, pos[k].y, v);
+                    }
                 }
             });
         let input = PairInputs {
@@ -268,7 +274,7 @@ impl Stepper {
             model,
             &input,
             &self.list,
-            drive.drag(),
+            drag,
             &self.fluct,
             &mut self.pair_force,
             &mut p.acc,

@@ -118,7 +118,8 @@ thread_local! {
 }
 
 /// Compute the acceleration of every particle from its contacts, and add the
-/// drag `-drag * fluct[i]` (pass `drag = 0` for none). `pair_force` is
+/// drag `-drag * fluct[i]` (pass `drag = 0` for none: `fluct` is then not
+/// read). `pair_force` is
 /// scratch, one slot per listed pair.
 #[allow(clippy::too_many_arguments)]
 pub fn accelerations<C: ContactModel>(
@@ -191,21 +192,22 @@ pub fn accelerations<C: ContactModel>(
             })
         })
         .collect();
-    // gather: each particle's own pairs push it, the reverse ones pull
+    // gather: to the own pairs' sum of pass 2 (already in `acc`, in slot
+    // order), the pairs that list the particle as the partner pull back
     let pair_force: &[DVec3] = pair_force;
     acc.par_chunks_mut(CHUNK)
         .enumerate()
         .for_each(|(c, chunk)| {
             for (k, a) in chunk.iter_mut().enumerate() {
                 let i = c * CHUNK + k;
-                let mut f = DVec3::ZERO;
-                for p in list.range(i) {
-                    f += pair_force[p];
-                }
+                let mut f = *a;
                 for &p in list.reverse(i) {
                     f -= pair_force[p as usize];
                 }
-                *a = f * input.inv_mass[i] - drag * fluct[i];
+                *a = f * input.inv_mass[i];
+                if drag != 0.0 {
+                    *a -= drag * fluct[i];
+                }
             }
         });
     let mut total = ForceSummary::default();
