@@ -14,6 +14,7 @@ use crate::params::{DriveKind, Params};
 use crate::prepare;
 use crate::run::bytes_per_particle;
 use crate::state::State;
+use crate::threads::on_threads;
 
 /// A sheared packing ready to be timed.
 pub struct Bench {
@@ -75,22 +76,22 @@ impl Bench {
     /// Time `steps` shear steps on `threads` threads (0: every core),
     /// continuing from where the packing is.
     pub fn time(&mut self, steps: u64, threads: usize) -> Result<BenchReport, SimError> {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .map_err(|e| SimError::Config(format!("cannot start {threads} threads: {e}")))?;
-        let threads = pool.current_num_threads();
         let (p, state, stepper) = (&self.params, &mut self.state, &mut self.stepper);
-        pool.install(|| match p.shear.drive {
-            DriveKind::Boundary => time_steps(p, state, stepper, &BoundaryDrive, steps, threads),
-            DriveKind::Affine => time_steps(
-                p,
-                state,
-                stepper,
-                &AffineDrive::from_params(p),
-                steps,
-                threads,
-            ),
+        on_threads(threads, || {
+            let threads = rayon::current_num_threads();
+            match p.shear.drive {
+                DriveKind::Boundary => {
+                    time_steps(p, state, stepper, &BoundaryDrive, steps, threads)
+                }
+                DriveKind::Affine => time_steps(
+                    p,
+                    state,
+                    stepper,
+                    &AffineDrive::from_params(p),
+                    steps,
+                    threads,
+                ),
+            }
         })
     }
 }
@@ -179,11 +180,7 @@ pub fn sheared_series(
     every: f64,
     threads: usize,
 ) -> Result<Sheared, SimError> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| SimError::Config(format!("cannot start {threads} threads: {e}")))?;
-    pool.install(|| match params.shear.drive {
+    on_threads(threads, || match params.shear.drive {
         DriveKind::Boundary => shear_with(params, start, strain, every, &BoundaryDrive),
         DriveKind::Affine => shear_with(
             params,

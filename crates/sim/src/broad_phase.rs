@@ -162,6 +162,13 @@ impl NeighborList {
         self.starts[i] as usize..self.starts[i + 1] as usize
     }
 
+    /// Index into [`Self::all_entries`] of the first entry of slot `i`, or
+    /// the entry count for `i` = the particle count.
+    #[inline(always)]
+    pub fn first_slot(&self, i: usize) -> usize {
+        self.starts[i] as usize
+    }
+
     /// Every entry, grouped by the lower slot (decode with [`decode`]).
     pub fn all_entries(&self) -> &[u32] {
         &self.entries

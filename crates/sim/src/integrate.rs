@@ -20,7 +20,7 @@ use rayon::prelude::*;
 use crate::broad_phase::NeighborList;
 use crate::contact::ContactModel;
 use crate::drive::Drive;
-use crate::narrow_phase::{self, ForceSummary, PairInputs};
+use crate::narrow_phase::{self, ForceSummary, PairInputs, Scratch};
 use crate::state::State;
 
 /// Particles per parallel work item when folding into the box.
@@ -107,8 +107,8 @@ pub struct Stepper {
     contact_vel: Vec<DVec3>,
     /// Predicted fluctuating velocities (for the drag).
     fluct: Vec<DVec3>,
-    /// One force slot per listed pair.
-    pair_force: Vec<DVec3>,
+    /// The narrow phase's pair slots and partial sums.
+    scratch: Scratch,
     /// Stage timers, accumulated over all steps.
     pub timers: Timers,
     /// What the last force evaluation saw.
@@ -126,7 +126,7 @@ impl Stepper {
             list: NeighborList::new(skin),
             contact_vel: Vec::new(),
             fluct: Vec::new(),
-            pair_force: Vec::new(),
+            scratch: Scratch::default(),
             timers: Timers::default(),
             last: ForceSummary::default(),
         };
@@ -276,7 +276,7 @@ impl Stepper {
             &self.list,
             drag,
             &self.fluct,
-            &mut self.pair_force,
+            &mut self.scratch,
             &mut p.acc,
             observe,
         );
@@ -308,8 +308,8 @@ impl Stepper {
     /// Bytes of scratch held (list, dashpot velocities).
     pub fn bytes(&self) -> usize {
         self.list.bytes()
-            + (self.contact_vel.capacity() + self.fluct.capacity() + self.pair_force.capacity())
-                * 24
+            + self.scratch.bytes()
+            + (self.contact_vel.capacity() + self.fluct.capacity()) * size_of::<DVec3>()
     }
 }
 

@@ -3,7 +3,7 @@
 //!
 //! The pipeline, one module per stage: [`prepare`] makes the packing,
 //! [`integrate`] advances it (drift, [`broad_phase`], [`narrow_phase`],
-//! kick) under a [`drive`], [`observe`] measures the global time series,
+//! kick) under a [`drive`] on a pool of [`threads`], [`observe`] measures the global time series,
 //! [`output`] writes Parquet and [`run`] strings it together with
 //! checkpoints and guards. [`units`] states the unit system; [`boundary`]
 //! owns the Lees-Edwards image rule that every crate of the workspace uses.
@@ -27,6 +27,7 @@ pub mod rng;
 pub mod run;
 pub mod schema;
 pub mod state;
+pub mod threads;
 pub mod units;
 
 pub use boundary::LeesEdwardsBox;

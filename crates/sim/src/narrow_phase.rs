@@ -4,12 +4,12 @@
 //! Each listed pair's force is evaluated once: added to the lower particle
 //! at once and left in a per-pair slot, from which every particle then
 //! gathers minus the forces of the pairs that list it as the partner (the
-//! list's reverse index). Each
-//! slot and each particle is written by one thread only, summed in a fixed
-//! order: no locks, no atomics, a trajectory that does not depend on the
-//! thread count, and momentum conserved exactly pair by pair.
+//! list's reverse index). Each slot and each particle is written by one
+//! thread only (the one on the lower particle's granule), summed in a fixed
+//! order: no locks, no atomics, a trajectory that does not
+//! depend on the thread count, and momentum conserved exactly pair by pair.
 //!
-//! The pair loop over a chunk of particles runs in two passes. The first
+//! The pair loop over a granule of particles runs in two passes. The first
 //! computes every listed separation, zeroes the pair's slot and keeps the
 //! touching pairs by a branch-free compaction (`k += touching as usize`); the
 //! second evaluates forces on those alone, in one long loop. Whether a listed
@@ -18,16 +18,14 @@
 //! arithmetic (docs/benchmarks.md has the measured steps).
 
 use std::cell::RefCell;
+use std::ops::Range;
 
 use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::broad_phase::{Images, NeighborList, decode};
 use crate::contact::ContactModel;
-
-/// Particles per parallel work item; fixed so that the partial sums of the
-/// observables are combined in the same order whatever the thread count.
-const CHUNK: usize = 256;
+use crate::threads::GRANULE;
 
 /// One touching pair as the narrow phase sees it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -111,16 +109,32 @@ impl PairInputs<'_> {
 }
 
 thread_local! {
-    /// The touching pairs of the chunk a worker is on, as (particle, slot):
+    /// The touching pairs of the granule a worker is on, as (particle, slot):
     /// one buffer per thread, grown once and then reused, so the hot loop
     /// allocates nothing.
     static TOUCHING: RefCell<Vec<(u32, u32)>> = const { RefCell::new(Vec::new()) };
 }
 
+/// The narrow phase's scratch: one force slot per listed pair and one
+/// partial summary per granule, kept between steps so that no step
+/// allocates.
+#[derive(Debug, Clone, Default)]
+pub struct Scratch {
+    pair_force: Vec<DVec3>,
+    partial: Vec<ForceSummary>,
+}
+
+impl Scratch {
+    /// Bytes held.
+    pub fn bytes(&self) -> usize {
+        self.pair_force.capacity() * size_of::<DVec3>()
+            + self.partial.capacity() * size_of::<ForceSummary>()
+    }
+}
+
 /// Compute the acceleration of every particle from its contacts, and add the
 /// drag `-drag * fluct[i]` (pass `drag = 0` for none: `fluct` is then not
-/// read). `pair_force` is
-/// scratch, one slot per listed pair.
+/// read).
 #[allow(clippy::too_many_arguments)]
 pub fn accelerations<C: ContactModel>(
     model: &C,
@@ -128,78 +142,55 @@ pub fn accelerations<C: ContactModel>(
     list: &NeighborList,
     drag: f64,
     fluct: &[DVec3],
-    pair_force: &mut Vec<DVec3>,
+    scratch: &mut Scratch,
     acc: &mut [DVec3],
     observe: bool,
 ) -> ForceSummary {
     let n = input.pos.len();
-    pair_force.resize(list.len(), DVec3::ZERO);
-    // the pair slots of each chunk of particles are one contiguous run
-    let mut slots: Vec<(usize, &mut [DVec3], &mut [DVec3])> = Vec::with_capacity(n.div_ceil(CHUNK));
-    let mut rest: &mut [DVec3] = pair_force;
-    for (c, own) in acc.chunks_mut(CHUNK).enumerate() {
-        let first = c * CHUNK;
-        let len = list.range(((c + 1) * CHUNK).min(n) - 1).end - list.range(first).start;
-        let (head, tail) = rest.split_at_mut(len);
-        slots.push((first, head, own));
-        rest = tail;
+    scratch.pair_force.resize(list.len(), DVec3::ZERO);
+    scratch
+        .partial
+        .resize(n.div_ceil(GRANULE), ForceSummary::default());
+    // the pair slots of each granule of particles are one contiguous run
+    let mut pieces = Vec::with_capacity(scratch.partial.len());
+    let mut slots: &mut [DVec3] = &mut scratch.pair_force;
+    for ((g, own), s) in acc
+        .chunks_mut(GRANULE)
+        .enumerate()
+        .zip(&mut scratch.partial)
+    {
+        let first = g * GRANULE;
+        let granule = first..first + own.len();
+        let (head, tail) =
+            slots.split_at_mut(list.first_slot(granule.end) - list.first_slot(first));
+        pieces.push((granule, own, head, s));
+        slots = tail;
     }
-    let partial: Vec<ForceSummary> = slots
+    pieces
         .into_par_iter()
-        .map(|(first, forces, own)| {
+        .for_each(|(granule, own, forces, s)| {
             TOUCHING.with_borrow_mut(|touching| {
-                let mut s = ForceSummary::default();
-                let last = (first + CHUNK).min(n);
-                let base = list.range(first).start;
-                // pass 1: zero every slot, keep the touching pairs
-                touching.resize(forces.len(), (0, 0));
-                let mut m = 0;
-                for i in first..last {
-                    let (pi, ri) = (input.pos[i], input.radius[i]);
-                    for p in list.range(i) {
-                        let e = list.all_entries()[p];
-                        let (j, code) = decode(e);
-                        let d = pi - input.pos[j] - input.images.shift[code];
-                        let reach = ri + input.radius[j];
-                        forces[p - base] = DVec3::ZERO;
-                        touching[m] = (i as u32, p as u32);
-                        m += usize::from(d.length_squared() < reach * reach);
-                    }
-                }
-                // pass 2: the touching pairs' forces, one long loop; the lower
-                // particle's share is summed here, the partner's is left in the
-                // pair's slot for the gather
-                own.iter_mut().for_each(|f| *f = DVec3::ZERO);
-                for &(i, p) in &touching[..m] {
-                    let (i, p) = (i as usize, p as usize);
-                    let pc = input.touching(model, i, list.all_entries()[p]);
-                    forces[p - base] = pc.force;
-                    own[i - first] += pc.force;
-                    s.max_overlap = s.max_overlap.max(pc.overlap);
-                    if observe {
-                        let (f, b) = (pc.force, pc.branch);
-                        s.virial[0] += f.x * b.x;
-                        s.virial[1] += f.y * b.y;
-                        s.virial[2] += f.z * b.z;
-                        s.virial[3] += f.x * b.y;
-                        s.virial[4] += f.x * b.z;
-                        s.virial[5] += f.y * b.z;
-                        s.elastic_energy += model.elastic_energy(pc.overlap);
-                        s.contacts += 1;
-                    }
-                }
-                s
+                let (first, base) = (granule.start, list.first_slot(granule.start));
+                *s = pair_forces(
+                    model,
+                    input,
+                    list,
+                    granule,
+                    (first, own),
+                    (base, forces),
+                    touching,
+                    observe,
+                );
             })
-        })
-        .collect();
+        });
     // gather: to the own pairs' sum of pass 2 (already in `acc`, in slot
     // order), the pairs that list the particle as the partner pull back
-    let pair_force: &[DVec3] = pair_force;
-    acc.par_chunks_mut(CHUNK)
+    let pair_force: &[DVec3] = &scratch.pair_force;
+    acc.par_chunks_mut(GRANULE)
         .enumerate()
-        .for_each(|(c, chunk)| {
-            for (k, a) in chunk.iter_mut().enumerate() {
-                let i = c * CHUNK + k;
+        .for_each(|(g, own)| {
+            for (k, a) in own.iter_mut().enumerate() {
+                let i = g * GRANULE + k;
                 let mut f = *a;
                 for &p in list.reverse(i) {
                     f -= pair_force[p as usize];
@@ -211,7 +202,7 @@ pub fn accelerations<C: ContactModel>(
             }
         });
     let mut total = ForceSummary::default();
-    for s in partial {
+    for s in &scratch.partial {
         total.max_overlap = total.max_overlap.max(s.max_overlap);
         total.contacts += s.contacts;
         for k in 0..6 {
@@ -220,6 +211,65 @@ pub fn accelerations<C: ContactModel>(
         total.elastic_energy += s.elastic_energy;
     }
     total
+}
+
+/// The pair forces of one granule of particles, in two passes. `own` and
+/// `forces` are the worker's particles and pair slots, starting at particle
+/// `own_first` and slot `base`: each particle's own pairs are summed into
+/// `own`, and each pair's force is left in its slot for the partner's
+/// gather.
+#[allow(clippy::too_many_arguments)]
+fn pair_forces<C: ContactModel>(
+    model: &C,
+    input: &PairInputs<'_>,
+    list: &NeighborList,
+    granule: Range<usize>,
+    (own_first, own): (usize, &mut [DVec3]),
+    (base, forces): (usize, &mut [DVec3]),
+    touching: &mut Vec<(u32, u32)>,
+    observe: bool,
+) -> ForceSummary {
+    let mut s = ForceSummary::default();
+    // pass 1: zero every slot, keep the touching pairs
+    let slots = list.first_slot(granule.start)..list.first_slot(granule.end);
+    touching.resize(slots.len(), (0, 0));
+    let mut m = 0;
+    for i in granule.clone() {
+        let (pi, ri) = (input.pos[i], input.radius[i]);
+        for p in list.range(i) {
+            let (j, code) = decode(list.all_entries()[p]);
+            let d = pi - input.pos[j] - input.images.shift[code];
+            let reach = ri + input.radius[j];
+            forces[p - base] = DVec3::ZERO;
+            touching[m] = (i as u32, p as u32);
+            m += usize::from(d.length_squared() < reach * reach);
+        }
+    }
+    // pass 2: the touching pairs' forces, one long loop; the lower
+    // particle's share is summed here, the partner's is left in the pair's
+    // slot for the gather
+    own[granule.start - own_first..granule.end - own_first]
+        .iter_mut()
+        .for_each(|f| *f = DVec3::ZERO);
+    for &(i, p) in &touching[..m] {
+        let (i, p) = (i as usize, p as usize);
+        let pc = input.touching(model, i, list.all_entries()[p]);
+        forces[p - base] = pc.force;
+        own[i - own_first] += pc.force;
+        s.max_overlap = s.max_overlap.max(pc.overlap);
+        if observe {
+            let (f, b) = (pc.force, pc.branch);
+            s.virial[0] += f.x * b.x;
+            s.virial[1] += f.y * b.y;
+            s.virial[2] += f.z * b.z;
+            s.virial[3] += f.x * b.y;
+            s.virial[4] += f.x * b.z;
+            s.virial[5] += f.y * b.z;
+            s.elastic_energy += model.elastic_energy(pc.overlap);
+            s.contacts += 1;
+        }
+    }
+    s
 }
 
 /// Every touching pair once (`i < j` by slot), for a contact snapshot.
@@ -231,7 +281,7 @@ pub fn contacts<C: ContactModel>(
     let n = input.pos.len();
     (0..n)
         .into_par_iter()
-        .with_min_len(CHUNK)
+        .with_min_len(GRANULE)
         .flat_map_iter(|i| {
             list.entries(i)
                 .iter()

@@ -35,6 +35,7 @@ use crate::params::{DriveKind, Params};
 use crate::prepare::{self, Protocol};
 use crate::schema;
 use crate::state::State;
+use crate::threads::on_threads;
 use crate::units;
 
 /// File names inside a run folder.
@@ -239,7 +240,7 @@ pub fn start(
     }
     fs::create_dir_all(dir).map_err(|e| SimError::io(dir, e))?;
     write_atomic(&dir.join(files::CONFIG), params.to_toml().as_bytes())?;
-    with_threads(threads, || {
+    on_threads(threads, || {
         let t = Instant::now();
         Status {
             phase: Phase::Preparing,
@@ -323,7 +324,7 @@ pub fn resume(
     }
     let (header, state) = checkpoint::read(&path)?;
     header.params.validate()?;
-    with_threads(threads, || match header.params.shear.drive {
+    on_threads(threads, || match header.params.shear.drive {
         DriveKind::Boundary => resumed(header, dir, BoundaryDrive, state, monitor),
         DriveKind::Affine => resumed(
             header.clone(),
@@ -357,17 +358,6 @@ fn resumed<D: Drive>(
         w.truncate(header.next_part)?;
     }
     runner.shear(monitor)
-}
-
-fn with_threads<T: Send>(
-    threads: usize,
-    f: impl FnOnce() -> Result<T, SimError> + Send,
-) -> Result<T, SimError> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| SimError::Config(format!("cannot start {threads} threads: {e}")))?;
-    pool.install(f)
 }
 
 struct Runner<D: Drive> {
