@@ -4,9 +4,11 @@
 //! integrator's) run serially, as two rayon pieces, and by two persistent
 //! threads meeting at a spinning barrier: the gap between the last two is
 //! rayon's dispatch, the floor a custom thread team could reach
-//! (docs/benchmarks.md, "Where two threads lose").
+//! (docs/benchmarks.md, "Where two threads lose"). And the latency under
+//! all of it: one cache line handed to the other core and back.
 
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::time::Instant;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rayon::prelude::*;
@@ -73,5 +75,41 @@ fn dispatch(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, dispatch);
+/// Round trips per measured iteration of the ping-pong.
+const ROUND_TRIPS: u64 = 10_000;
+
+fn ping_pong(c: &mut Criterion) {
+    let mut group = c.benchmark_group(format!("{ROUND_TRIPS} round trips of one cache line"));
+    group.sample_size(10);
+    group.bench_function("two spinning threads", |b| {
+        b.iter_custom(|iters| {
+            let flag = AtomicU64::new(0);
+            let rounds = iters * ROUND_TRIPS;
+            let wait = |value: u64| {
+                while flag.load(Ordering::Acquire) != value {
+                    std::hint::spin_loop();
+                }
+            };
+            std::thread::scope(|s| {
+                s.spawn(|| {
+                    for k in 0..rounds {
+                        wait(2 * k + 1);
+                        flag.store(2 * k + 2, Ordering::Release);
+                    }
+                });
+                // the other thread's start falls in the first round trip:
+                // one in ten thousand
+                let t = Instant::now();
+                for k in 0..rounds {
+                    flag.store(2 * k + 1, Ordering::Release);
+                    wait(2 * k + 2);
+                }
+                t.elapsed()
+            })
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, dispatch, ping_pong);
 criterion_main!(benches);
