@@ -170,17 +170,7 @@ pub fn accelerations<C: ContactModel>(
         .into_par_iter()
         .for_each(|(granule, own, forces, s)| {
             TOUCHING.with_borrow_mut(|touching| {
-                let (first, base) = (granule.start, list.first_slot(granule.start));
-                *s = pair_forces(
-                    model,
-                    input,
-                    list,
-                    granule,
-                    (first, own),
-                    (base, forces),
-                    touching,
-                    observe,
-                );
+                *s = pair_forces(model, input, list, granule, own, forces, touching, observe);
             })
         });
     // gather: to the own pairs' sum of pass 2 (already in `acc`, in slot
@@ -214,27 +204,26 @@ pub fn accelerations<C: ContactModel>(
 }
 
 /// The pair forces of one granule of particles, in two passes. `own` and
-/// `forces` are the worker's particles and pair slots, starting at particle
-/// `own_first` and slot `base`: each particle's own pairs are summed into
-/// `own`, and each pair's force is left in its slot for the partner's
-/// gather.
+/// `forces` are the granule's particles and its pair slots: each particle's
+/// own pairs are summed into `own`, and each pair's force is left in its
+/// slot for the partner's gather.
 #[allow(clippy::too_many_arguments)]
 fn pair_forces<C: ContactModel>(
     model: &C,
     input: &PairInputs<'_>,
     list: &NeighborList,
     granule: Range<usize>,
-    (own_first, own): (usize, &mut [DVec3]),
-    (base, forces): (usize, &mut [DVec3]),
+    own: &mut [DVec3],
+    forces: &mut [DVec3],
     touching: &mut Vec<(u32, u32)>,
     observe: bool,
 ) -> ForceSummary {
+    let (first, base) = (granule.start, list.first_slot(granule.start));
     let mut s = ForceSummary::default();
     // pass 1: zero every slot, keep the touching pairs
-    let slots = list.first_slot(granule.start)..list.first_slot(granule.end);
-    touching.resize(slots.len(), (0, 0));
+    touching.resize(forces.len(), (0, 0));
     let mut m = 0;
-    for i in granule.clone() {
+    for i in granule {
         let (pi, ri) = (input.pos[i], input.radius[i]);
         for p in list.range(i) {
             let (j, code) = decode(list.all_entries()[p]);
@@ -248,14 +237,12 @@ fn pair_forces<C: ContactModel>(
     // pass 2: the touching pairs' forces, one long loop; the lower
     // particle's share is summed here, the partner's is left in the pair's
     // slot for the gather
-    own[granule.start - own_first..granule.end - own_first]
-        .iter_mut()
-        .for_each(|f| *f = DVec3::ZERO);
+    own.iter_mut().for_each(|f| *f = DVec3::ZERO);
     for &(i, p) in &touching[..m] {
         let (i, p) = (i as usize, p as usize);
         let pc = input.touching(model, i, list.all_entries()[p]);
         forces[p - base] = pc.force;
-        own[i - own_first] += pc.force;
+        own[i - first] += pc.force;
         s.max_overlap = s.max_overlap.max(pc.overlap);
         if observe {
             let (f, b) = (pc.force, pc.branch);
