@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Once;
 
 use plotters::coord::Shift;
+use plotters::coord::ranged1d::ValueFormatter;
 use plotters::prelude::*;
 use polars::prelude::*;
 
@@ -256,19 +257,19 @@ where
     match (c.log_x, c.log_y) {
         (true, true) => {
             let mut chart = builder
-                .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+                .build_cartesian_2d(log_axis(x0, x1), log_axis(y0, y1))
                 .map_err(plot_err)?;
             body!(chart);
         }
         (true, false) => {
             let mut chart = builder
-                .build_cartesian_2d((x0..x1).log_scale(), y0..y1)
+                .build_cartesian_2d(log_axis(x0, x1), y0..y1)
                 .map_err(plot_err)?;
             body!(chart);
         }
         (false, true) => {
             let mut chart = builder
-                .build_cartesian_2d(x0..x1, (y0..y1).log_scale())
+                .build_cartesian_2d(x0..x1, log_axis(y0, y1))
                 .map_err(plot_err)?;
             body!(chart);
         }
@@ -338,6 +339,41 @@ where
     Ok(())
 }
 
+/// A logarithmic axis over `lo..hi` labelled at [`log_ticks`].
+fn log_axis(lo: f64, hi: f64) -> impl Ranged<ValueType = f64> + ValueFormatter<f64> {
+    (lo..hi).log_scale().with_key_points(log_ticks(lo, hi))
+}
+
+/// Where a logarithmic axis over `lo..hi` carries labels: the decades, and
+/// where those are fewer than three, the 2 and 5 of each decade as well,
+/// then 1.5, 3 and 7 (an axis spanning less than a decade would otherwise
+/// carry one label or none).
+fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let at = |mantissas: &[f64]| -> Vec<f64> {
+        let mut out = Vec::new();
+        let mut e = lo.log10().floor() as i32;
+        while 10f64.powi(e) <= hi {
+            for &m in mantissas {
+                let v = m * 10f64.powi(e);
+                if (lo..=hi).contains(&v) {
+                    out.push(v);
+                }
+            }
+            e += 1;
+        }
+        out
+    };
+    [
+        &[1.0][..],
+        &[1.0, 2.0, 5.0],
+        &[1.0, 1.5, 2.0, 3.0, 5.0, 7.0],
+    ]
+    .iter()
+    .map(|m| at(m))
+    .find(|t| t.len() >= 3)
+    .unwrap_or_else(|| at(&[1.0, 1.5, 2.0, 3.0, 5.0, 7.0]))
+}
+
 fn format_tick(v: f64) -> String {
     if v == 0.0 {
         return "0".into();
@@ -355,8 +391,8 @@ fn format_tick(v: f64) -> String {
     } else {
         let e = a.log10().floor() as i32;
         let m = v / 10f64.powi(e);
-        if (m.abs() - 1.0).abs() < 1e-9 {
-            format!("1e{e}")
+        if (m - m.round()).abs() < 1e-9 {
+            format!("{}e{e}", m.round())
         } else {
             format!("{m:.1}e{e}")
         }
@@ -959,9 +995,25 @@ mod tests {
     }
 
     #[test]
+    fn log_axes_are_labelled_inside_a_decade() {
+        // many decades: the decades alone
+        assert_eq!(log_ticks(2e-5, 3.0), vec![1e-4, 1e-3, 1e-2, 1e-1, 1.0]);
+        // under a decade (the speed-accuracy chart's cost axis): 2 and 5
+        assert_eq!(log_ticks(0.15, 1.1), vec![0.2, 0.5, 1.0]);
+        // a narrow range falls back to the finer mantissas
+        let t = log_ticks(1.2, 2.5);
+        assert_eq!(t, vec![1.5, 2.0]);
+        for (lo, hi) in [(3e-7, 4e4), (0.9, 1.3), (5.0, 4000.0)] {
+            assert!(log_ticks(lo, hi).iter().all(|v| (lo..=hi).contains(v)));
+        }
+    }
+
+    #[test]
     fn ticks_read_well() {
         assert_eq!(format_tick(0.5), "0.5");
         assert_eq!(format_tick(1e-5), "1e-5");
+        assert_eq!(format_tick(-1e-5), "-1e-5");
+        assert_eq!(format_tick(5e-3), "5e-3");
         assert_eq!(format_tick(2.5e6), "2.5e6");
         assert_eq!(format_tick(100.0), "100");
         assert_eq!(format_tick(0.0345), "0.0345");
