@@ -214,7 +214,9 @@ pub struct RunArgs {
     /// Continue the run in this folder from its last checkpoint.
     #[arg(long, value_name = "DIR")]
     pub resume: Option<PathBuf>,
-    /// Worker threads (0: every core).
+    /// Worker threads (0: every core). While the run steps they wait for
+    /// work awake, not asleep, so each keeps its core busy: give a run only
+    /// the cores it may have to itself.
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
     /// Print the time spent in each stage of the step.
