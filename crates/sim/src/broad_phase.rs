@@ -291,11 +291,10 @@ impl NeighborList {
             // whole rows of cells at a time, in slot order
             let [_, ny, nz] = grid.n;
             let rows = ny * nz;
-            let per_item = ROWS.min(rows);
-            (0..rows.div_ceil(per_item))
+            (0..rows.div_ceil(ROWS))
                 .into_par_iter()
                 .map(|c| {
-                    let rows = c * per_item..((c + 1) * per_item).min(rows);
+                    let rows = c * ROWS..((c + 1) * ROWS).min(rows);
                     let mut out = (Vec::new(), Vec::new());
                     grid.pairs_by_cell(
                         b,
