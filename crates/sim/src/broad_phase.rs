@@ -37,6 +37,8 @@
 //! build than the search particle by particle, which remains for unsorted
 //! slots and boxes under four cells a side).
 
+use std::cell::RefCell;
+
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -84,6 +86,41 @@ pub struct Images {
     pub sy: [f64; 27],
 }
 
+/// One parallel work item's share of a build: the partner count of each of
+/// its particles and their entries, in slot order. Kept in the list between
+/// builds, so that once grown a build allocates nothing in its parallel
+/// part: two threads growing vectors at once wait on each other in the
+/// allocator (on two threads, 13 futex calls a step at N = 4096, nearly all
+/// from here, and a broad phase that ran at 16 or 20 ns a particle-step
+/// from one run to the next; docs/benchmarks.md).
+#[derive(Debug, Clone, Default)]
+struct Piece {
+    counts: Vec<u32>,
+    list: Vec<u32>,
+}
+
+impl Piece {
+    fn bytes(&self) -> usize {
+        (self.counts.capacity() + self.list.capacity()) * size_of::<u32>()
+    }
+}
+
+/// A cell's candidate partners as a sorted build gathers them: the runs of
+/// slots of its 27 neighbour cells, then those particles at their images
+/// (position, radius plus skin, list entry), in slot order.
+#[derive(Default)]
+struct Candidates {
+    runs: Vec<(std::ops::Range<usize>, DVec3, u32)>,
+    image: Vec<DVec3>,
+    rad: Vec<f64>,
+    entry: Vec<u32>,
+}
+
+thread_local! {
+    /// One candidate buffer per thread, grown once and then reused.
+    static CANDIDATES: RefCell<Candidates> = RefCell::new(Candidates::default());
+}
+
 /// A Verlet neighbour list with its rebuild bookkeeping.
 #[derive(Debug, Clone)]
 pub struct NeighborList {
@@ -109,6 +146,8 @@ pub struct NeighborList {
     /// life the offset grows continuously from there.
     built_offset: f64,
     built_time: f64,
+    /// The work items' output of the last build, reused by the next.
+    pieces: Vec<Piece>,
 }
 
 /// The cell grid of one build.
@@ -140,6 +179,7 @@ impl NeighborList {
             sort: true,
             built_offset: 0.0,
             built_time: 0.0,
+            pieces: Vec::new(),
         }
     }
 
@@ -228,6 +268,7 @@ impl NeighborList {
             + self.rev.capacity())
             * 4
             + self.disp.capacity() * 24
+            + self.pieces.iter().map(Piece::bytes).sum::<usize>()
     }
 
     /// The image shifts at `time` in box `b` (whose sides may have changed
@@ -287,67 +328,68 @@ impl NeighborList {
         let skin = self.skin;
         let r_max = self.r_max;
         // each pair once: the partners j > i of every i, with the image of j
-        let chunks: Vec<(Vec<u32>, Vec<u32>)> = if grid.by_cell() {
-            // whole rows of cells at a time, in slot order
-            let [_, ny, nz] = grid.n;
-            let rows = ny * nz;
-            (0..rows.div_ceil(ROWS))
-                .into_par_iter()
-                .map(|c| {
-                    let rows = c * ROWS..((c + 1) * ROWS).min(rows);
-                    let mut out = (Vec::new(), Vec::new());
-                    grid.pairs_by_cell(
-                        b,
-                        &p.pos,
-                        &p.radius,
-                        skin,
-                        2.0 * r_max + skin,
-                        rows,
-                        &mut out,
-                    );
-                    out
-                })
-                .collect()
+        let by_cell = grid.by_cell();
+        let [_, ny, nz] = grid.n;
+        let rows = ny * nz;
+        let items = if by_cell {
+            rows.div_ceil(ROWS)
         } else {
-            (0..n.div_ceil(CHUNK))
-                .into_par_iter()
-                .map(|c| {
-                    let range = c * CHUNK..((c + 1) * CHUNK).min(n);
-                    let mut counts = Vec::with_capacity(range.len());
-                    let mut list = Vec::with_capacity(range.len() * 8);
-                    for i in range {
-                        let before = list.len();
-                        grid.for_each_candidate(
+            n.div_ceil(CHUNK)
+        };
+        self.pieces.resize_with(items, Piece::default);
+        self.pieces
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(c, piece)| {
+                piece.counts.clear();
+                piece.list.clear();
+                if by_cell {
+                    // whole rows of cells at a time, in slot order
+                    let rows = c * ROWS..((c + 1) * ROWS).min(rows);
+                    CANDIDATES.with_borrow_mut(|buffer| {
+                        grid.pairs_by_cell(
                             b,
                             &p.pos,
-                            p.pos[i],
-                            p.radius[i] + r_max + skin,
-                            Some(i),
-                            |j, shift, code| {
-                                let d = p.pos[i] - p.pos[j] - shift;
-                                let reach = p.radius[i] + p.radius[j] + skin;
-                                if d.length_squared() < reach * reach {
-                                    list.push(j as u32 | (code << INDEX_BITS));
-                                }
-                            },
-                        );
-                        counts.push((list.len() - before) as u32);
-                    }
-                    (counts, list)
-                })
-                .collect()
-        };
+                            &p.radius,
+                            skin,
+                            2.0 * r_max + skin,
+                            rows,
+                            buffer,
+                            piece,
+                        )
+                    });
+                    return;
+                }
+                for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                    let before = piece.list.len();
+                    grid.for_each_candidate(
+                        b,
+                        &p.pos,
+                        p.pos[i],
+                        p.radius[i] + r_max + skin,
+                        Some(i),
+                        |j, shift, code| {
+                            let d = p.pos[i] - p.pos[j] - shift;
+                            let reach = p.radius[i] + p.radius[j] + skin;
+                            if d.length_squared() < reach * reach {
+                                piece.list.push(j as u32 | (code << INDEX_BITS));
+                            }
+                        },
+                    );
+                    piece.counts.push((piece.list.len() - before) as u32);
+                }
+            });
         self.starts.clear();
         self.starts.reserve(n + 1);
         self.starts.push(0);
         self.entries.clear();
         let mut total = 0u32;
-        for (counts, list) in &chunks {
-            for &c in counts {
+        for piece in &self.pieces {
+            for &c in &piece.counts {
                 total += c;
                 self.starts.push(total);
             }
-            self.entries.extend_from_slice(list);
+            self.entries.extend_from_slice(&piece.list);
         }
         // the reverse index, by counting sort on the partner
         self.rev_starts.clear();
@@ -575,13 +617,18 @@ impl Grid {
         skin: f64,
         reach: f64,
         rows: std::ops::Range<usize>,
-        out: &mut (Vec<u32>, Vec<u32>),
+        buffer: &mut Candidates,
+        out: &mut Piece,
     ) {
         let [nx, ny, _] = self.n;
         let [wx, wy, wz] = self.width;
-        let mut runs: Vec<(std::ops::Range<usize>, DVec3, u32)> = Vec::with_capacity(27);
-        let (mut image, mut rad, mut entry) = (Vec::new(), Vec::new(), Vec::new());
-        let (counts, list) = out;
+        let Candidates {
+            runs,
+            image,
+            rad,
+            entry,
+        } = buffer;
+        let Piece { counts, list } = out;
         for row in rows {
             let (cy, cz) = (row % ny, row / ny);
             for cx in 0..nx {
@@ -602,7 +649,7 @@ impl Grid {
                 image.clear();
                 rad.clear();
                 entry.clear();
-                for (run, shift, code) in &runs {
+                for (run, shift, code) in runs.iter() {
                     for j in run.clone() {
                         image.push(pos[j] + *shift);
                         rad.push(radius[j] + skin);
