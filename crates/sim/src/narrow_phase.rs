@@ -151,28 +151,18 @@ pub fn accelerations<C: ContactModel>(
     scratch
         .partial
         .resize(n.div_ceil(GRANULE), ForceSummary::default());
-    // the pair slots of each granule of particles are one contiguous run
-    let mut pieces = Vec::with_capacity(scratch.partial.len());
-    let mut slots: &mut [DVec3] = &mut scratch.pair_force;
-    for ((g, own), s) in acc
-        .chunks_mut(GRANULE)
-        .enumerate()
-        .zip(&mut scratch.partial)
-    {
-        let first = g * GRANULE;
-        let granule = first..first + own.len();
-        let (head, tail) =
-            slots.split_at_mut(list.first_slot(granule.end) - list.first_slot(first));
-        pieces.push((granule, own, head, s));
-        slots = tail;
-    }
-    pieces
-        .into_par_iter()
-        .for_each(|(granule, own, forces, s)| {
-            TOUCHING.with_borrow_mut(|touching| {
-                *s = pair_forces(model, input, list, granule, own, forces, touching, observe);
-            })
-        });
+    let work = Granules {
+        first: 0,
+        own: acc,
+        slots: &mut scratch.pair_force,
+        partial: &mut scratch.partial,
+    };
+    work.split(list, &|first, own, forces, s| {
+        TOUCHING.with_borrow_mut(|touching| {
+            let granule = first..first + own.len();
+            *s = pair_forces(model, input, list, granule, own, forces, touching, observe);
+        })
+    });
     // gather: to the own pairs' sum of pass 2 (already in `acc`, in slot
     // order), the pairs that list the particle as the partner pull back
     let pair_force: &[DVec3] = &scratch.pair_force;
@@ -201,6 +191,69 @@ pub fn accelerations<C: ContactModel>(
         total.elastic_energy += s.elastic_energy;
     }
     total
+}
+
+/// A run of whole granules of the pair loop: their particles' accelerations,
+/// their pair slots (one contiguous run, since a particle's slots follow
+/// its predecessor's) and their partial summaries.
+struct Granules<'a> {
+    /// Slot of the run's first particle.
+    first: usize,
+    own: &'a mut [DVec3],
+    slots: &'a mut [DVec3],
+    partial: &'a mut [ForceSummary],
+}
+
+/// Granules per leaf of the pair loop's split. Rayon's own split of a
+/// parallel iterator stops, where nothing is stolen, at pieces of about a
+/// (2 x threads)-th of the loop, and on two threads the last such piece (16
+/// granules, 70 microseconds at N = 4096) left the other thread waiting; leaves of two granules took the
+/// two-thread step from 77.8-79.8 to 76.0-79.0 ns per particle-step, one
+/// thread unchanged (docs/benchmarks.md).
+const LEAF: usize = 2;
+
+impl Granules<'_> {
+    /// Run `f` on each granule, halving the run on rayon's join down to
+    /// [`LEAF`] granules: the split needs no list of work items, so a step
+    /// allocates nothing here.
+    fn split<F>(self, list: &NeighborList, f: &F)
+    where
+        F: Fn(usize, &mut [DVec3], &mut [DVec3], &mut ForceSummary) + Sync,
+    {
+        let count = self.partial.len();
+        if count <= LEAF {
+            let (mut own, mut slots, mut first) = (self.own, self.slots, self.first);
+            for s in self.partial {
+                let len = own.len().min(GRANULE);
+                let (o, rest) = own.split_at_mut(len);
+                let (sl, srest) =
+                    slots.split_at_mut(list.first_slot(first + len) - list.first_slot(first));
+                f(first, o, sl, s);
+                (own, slots, first) = (rest, srest, first + len);
+            }
+            return;
+        }
+        let half = count / 2;
+        let mid = self.first + half * GRANULE;
+        let (own_a, own_b) = self.own.split_at_mut(half * GRANULE);
+        let (slots_a, slots_b) = self
+            .slots
+            .split_at_mut(list.first_slot(mid) - list.first_slot(self.first));
+        let (part_a, part_b) = self.partial.split_at_mut(half);
+        let a = Granules {
+            first: self.first,
+            own: own_a,
+            slots: slots_a,
+            partial: part_a,
+        };
+        let b = Granules {
+            first: mid,
+            own: own_b,
+            slots: slots_b,
+            partial: part_b,
+        };
+        rayon::join(|| a.split(list, f), || b.split(list, f));
+    }
 }
 
 /// The pair forces of one granule of particles, in two passes. `own` and
@@ -275,4 +328,141 @@ pub fn contacts<C: ContactModel>(
                 .filter_map(move |&e| input.contact(model, i, e).map(|pc| (i, decode(e).0, pc)))
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::boundary::LeesEdwardsBox;
+    use crate::contact::LinearSpringDashpot;
+    use crate::rng::Rng;
+    use crate::state::{Particles, State};
+    use crate::threads::on_threads;
+
+    /// `n` overlapping particles at random in a sheared box about 40 %
+    /// full, with random dashpot velocities.
+    fn scene(n: usize, seed: u64) -> (State, NeighborList, Vec<DVec3>) {
+        let mut rng = Rng::new(seed);
+        // at least 4 cells of 2.7 a side, so that the cell-by-cell search runs
+        let side = (n as f64 * 4.19 / 0.4).cbrt().max(11.0);
+        let radius = (0..n).map(|_| rng.range(0.8, 1.2)).collect();
+        let pos = (0..n)
+            .map(|_| {
+                DVec3::new(
+                    rng.range(0.0, side),
+                    rng.range(0.0, side),
+                    rng.range(0.0, side),
+                )
+            })
+            .collect();
+        let mut b = LeesEdwardsBox::cubic(side);
+        b.shear_rate = 0.1;
+        b.offset = 0.3 * side;
+        let mut state = State {
+            particles: Particles::new(radius, 1.0, pos),
+            sim_box: b,
+            step: 0,
+            dt: 0.01,
+            crossing_momentum: 0.0,
+        };
+        let mut list = NeighborList::new(0.3);
+        let _ = list.build(&mut state);
+        let vel = (0..n)
+            .map(|_| {
+                DVec3::new(
+                    rng.range(-1.0, 1.0),
+                    rng.range(-1.0, 1.0),
+                    rng.range(-1.0, 1.0),
+                )
+            })
+            .collect();
+        (state, list, vel)
+    }
+
+    #[test]
+    fn accelerations_match_a_serial_pair_sum_on_any_thread_count() {
+        let model = LinearSpringDashpot {
+            stiffness: 100.0,
+            damping: 3.0,
+        };
+        // 1 to 5 granules, with full and partial last granules
+        for (n, seed) in [
+            (1, 1),
+            (2, 2),
+            (3, 3),
+            (63, 4),
+            (64, 5),
+            (65, 6),
+            (255, 7),
+            (256, 8),
+            (257, 9),
+        ] {
+            let (state, list, vel) = scene(n, seed);
+            let p = &state.particles;
+            let images = list.images(&state.sim_box, state.time());
+            let input = PairInputs {
+                images: &images,
+                radius: &p.radius,
+                pos: &p.pos,
+                vel: &vel,
+                image_velocity: 0.7,
+                inv_mass: &p.inv_mass,
+            };
+            let drag = 0.05;
+            let fluct: Vec<DVec3> = vel.iter().map(|v| 0.5 * *v).collect();
+            let run = |threads| {
+                on_threads(threads, || {
+                    let mut acc = vec![DVec3::ZERO; n];
+                    let summary = accelerations(
+                        &model,
+                        &input,
+                        &list,
+                        drag,
+                        &fluct,
+                        &mut Scratch::default(),
+                        &mut acc,
+                        true,
+                    );
+                    Ok((acc, summary))
+                })
+                .expect("a small pool")
+            };
+            let (one, summary) = run(1);
+            // the same sums in the same order, whoever computes them
+            for threads in [2, 3] {
+                assert_eq!(
+                    run(threads),
+                    (one.clone(), summary),
+                    "n {n}, {threads} threads"
+                );
+            }
+            // an independent serial sum over the listed pairs, both sides at once
+            let mut force = vec![DVec3::ZERO; n];
+            let mut contacts = 0;
+            for i in 0..n {
+                for &e in list.entries(i) {
+                    if let Some(c) = input.contact(&model, i, e) {
+                        force[i] += c.force;
+                        force[decode(e).0] -= c.force;
+                        contacts += 1;
+                    }
+                }
+            }
+            assert_eq!(summary.contacts, contacts, "n {n}");
+            assert!(
+                n < 63 || contacts > n as u64 / 4,
+                "n {n}: only {contacts} contacts"
+            );
+            for i in 0..n {
+                let expect = force[i] * p.inv_mass[i] - drag * fluct[i];
+                // a handful of terms of size up to k * overlap ~ 200, summed
+                // in another order: rounding of a few 1e-14
+                let err = (one[i] - expect).length();
+                assert!(
+                    err <= 1e-12 * (1.0 + expect.length()),
+                    "n {n}, particle {i}: {err}"
+                );
+            }
+        }
+    }
 }
