@@ -145,7 +145,9 @@ fn time_steps<D: Drive>(
 /// The prepared packing of `params`, at rest in time (step 0) with its
 /// particles on the shear profile of the drive.
 pub fn prepared(params: &Params) -> Result<State, SimError> {
-    let (mut state, _) = prepare::prepare(params, |_| {})?;
+    // on a pool of its own, workers kept busy: from outside a pool each
+    // parallel region of the compression waits for a sleeping worker
+    let (mut state, _) = on_threads(0, || prepare::prepare(params, |_| {}))?;
     state.sim_box.shear_rate = params.shear.rate;
     if params.shear.drive == DriveKind::Boundary {
         let b = state.sim_box;
