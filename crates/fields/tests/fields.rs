@@ -28,13 +28,7 @@ fn sheared_box(side: [f64; 3], offset: f64, rate: f64) -> LeesEdwardsBox {
 fn random_snapshot(n: usize, b: LeesEdwardsBox, noise: f64, seed: u64) -> Snapshot {
     let mut rng = Rng::new(seed);
     let pos: Vec<DVec3> = (0..n)
-        .map(|_| {
-            DVec3::new(
-                rng.range(0.0, b.lx),
-                rng.range(0.0, b.ly),
-                rng.range(0.0, b.lz),
-            )
-        })
+        .map(|_| rng.point(DVec3::ZERO, DVec3::new(b.lx, b.ly, b.lz)))
         .collect();
     let vel = pos
         .iter()

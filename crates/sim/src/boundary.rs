@@ -189,11 +189,7 @@ mod tests {
     use crate::rng::Rng;
 
     fn random_point(rng: &mut Rng, b: &LeesEdwardsBox) -> DVec3 {
-        DVec3::new(
-            rng.range(0.0, b.lx),
-            rng.range(0.0, b.ly),
-            rng.range(0.0, b.lz),
-        )
+        rng.point(DVec3::ZERO, DVec3::new(b.lx, b.ly, b.lz))
     }
 
     fn sheared(offset: f64) -> LeesEdwardsBox {

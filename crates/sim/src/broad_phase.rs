@@ -709,13 +709,7 @@ mod tests {
         let mut rng = Rng::new(seed);
         let radius: Vec<f64> = (0..n).map(|_| rng.range(0.8, 1.2)).collect();
         let pos = (0..n)
-            .map(|_| {
-                DVec3::new(
-                    rng.range(0.0, side[0]),
-                    rng.range(0.0, side[1]),
-                    rng.range(0.0, side[2]),
-                )
-            })
+            .map(|_| rng.point(DVec3::ZERO, DVec3::from_array(side)))
             .collect();
         State {
             particles: Particles::new(radius, 1.0, pos),

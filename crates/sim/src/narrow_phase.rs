@@ -347,13 +347,7 @@ mod tests {
         let side = (n as f64 * 4.19 / 0.4).cbrt().max(11.0);
         let radius = (0..n).map(|_| rng.range(0.8, 1.2)).collect();
         let pos = (0..n)
-            .map(|_| {
-                DVec3::new(
-                    rng.range(0.0, side),
-                    rng.range(0.0, side),
-                    rng.range(0.0, side),
-                )
-            })
+            .map(|_| rng.point(DVec3::ZERO, DVec3::splat(side)))
             .collect();
         let mut b = LeesEdwardsBox::cubic(side);
         b.shear_rate = 0.1;
@@ -368,13 +362,7 @@ mod tests {
         let mut list = NeighborList::new(0.3);
         let _ = list.build(&mut state);
         let vel = (0..n)
-            .map(|_| {
-                DVec3::new(
-                    rng.range(-1.0, 1.0),
-                    rng.range(-1.0, 1.0),
-                    rng.range(-1.0, 1.0),
-                )
-            })
+            .map(|_| rng.point(DVec3::NEG_ONE, DVec3::ONE))
             .collect();
         (state, list, vel)
     }

@@ -260,11 +260,7 @@ fn insert(radius: &[f64], side: f64, rng: &mut Rng) -> Result<Vec<DVec3>, SimErr
     for (count, &i) in order.iter().enumerate() {
         let mut ok = false;
         for _ in 0..MAX_ATTEMPTS {
-            let p = DVec3::new(
-                rng.range(0.0, side),
-                rng.range(0.0, side),
-                rng.range(0.0, side),
-            );
+            let p = rng.point(DVec3::ZERO, DVec3::splat(side));
             let (cx, cy, cz) = cell(p);
             let mut free = true;
             'search: for dz in [nc - 1, 0, 1] {

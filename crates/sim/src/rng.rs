@@ -5,6 +5,8 @@
 //! right to change its distributions between versions, which would silently
 //! break "same config and seed, same trajectory".
 
+use glam::DVec3;
+
 /// A small, fast, statistically strong generator (Blackman and Vigna 2018).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Rng {
@@ -48,6 +50,16 @@ impl Rng {
     /// Uniform in [lo, hi).
     pub fn range(&mut self, lo: f64, hi: f64) -> f64 {
         lo + (hi - lo) * self.uniform()
+    }
+
+    /// A point uniform in the box `[lo, hi)`, component by component, drawn
+    /// in the order x, y, z (so `point(ZERO, splat(l))` gives what three
+    /// calls of `range(0.0, l)` give).
+    pub fn point(&mut self, lo: DVec3, hi: DVec3) -> DVec3 {
+        let x = self.range(lo.x, hi.x);
+        let y = self.range(lo.y, hi.y);
+        let z = self.range(lo.z, hi.z);
+        DVec3::new(x, y, z)
     }
 
     /// A standard normal deviate (Box-Muller; one of the pair is discarded,

@@ -212,13 +212,7 @@ mod tests {
             let mut rng = Rng::new(seed);
             let n = 4096;
             let pos = (0..n)
-                .map(|_| {
-                    DVec3::new(
-                        rng.range(0.0, side),
-                        rng.range(0.0, side),
-                        rng.range(0.0, side),
-                    )
-                })
+                .map(|_| rng.point(DVec3::ZERO, DVec3::splat(side)))
                 .collect();
             let l = layering(&snapshot(pos, side), 2.0);
             // the largest of ~30 Rayleigh variables of scale 1/sqrt(2N): a

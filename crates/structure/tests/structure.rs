@@ -92,13 +92,7 @@ fn random_packings_are_not_layered() {
         let snaps: Vec<Snapshot> = (0..3)
             .map(|k| {
                 let pos: Vec<DVec3> = (0..4096)
-                    .map(|_| {
-                        DVec3::new(
-                            rng.range(0.0, SIDE),
-                            rng.range(0.0, SIDE),
-                            rng.range(0.0, SIDE),
-                        )
-                    })
+                    .map(|_| rng.point(DVec3::ZERO, DVec3::splat(SIDE)))
                     .collect();
                 snapshot(pos.clone(), on_profile(&pos), k as f64)
             })
@@ -136,13 +130,7 @@ fn a_band_in_the_velocity_profile_is_found() {
     // fifth of the height, the rest moving as two rigid blocks
     let mut rng = Rng::new(3);
     let pos: Vec<DVec3> = (0..4096)
-        .map(|_| {
-            DVec3::new(
-                rng.range(0.0, SIDE),
-                rng.range(0.0, SIDE),
-                rng.range(0.0, SIDE),
-            )
-        })
+        .map(|_| rng.point(DVec3::ZERO, DVec3::splat(SIDE)))
         .collect();
     let (lo, hi) = (12.0, 18.0);
     let banded: Vec<DVec3> = pos
