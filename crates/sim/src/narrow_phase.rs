@@ -206,10 +206,11 @@ struct Granules<'a> {
 
 /// Granules per leaf of the pair loop's split. Rayon's own split of a
 /// parallel iterator stops, where nothing is stolen, at pieces of about a
-/// (2 x threads)-th of the loop, and on two threads the last such piece (16
-/// granules, 70 microseconds at N = 4096) left the other thread waiting; leaves of two granules took the
-/// two-thread step from 77.8-79.8 to 76.0-79.0 ns per particle-step, one
-/// thread unchanged (docs/benchmarks.md).
+/// (2 x threads)-th of the loop, and on two threads the last such piece
+/// (16 granules, 70 microseconds at N = 4096) left the other thread
+/// waiting; leaves of two granules took the two-thread step from 77.8-79.8
+/// to 76.0-79.0 ns per particle-step, one thread unchanged
+/// (docs/benchmarks.md).
 const LEAF: usize = 2;
 
 impl Granules<'_> {
