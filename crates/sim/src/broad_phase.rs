@@ -236,6 +236,13 @@ impl NeighborList {
         &self.rev[self.rev_starts[j] as usize..self.rev_starts[j + 1] as usize]
     }
 
+    /// Index into the reverse index of the first entry naming `j`, or
+    /// the entry count for `j` = the particle count.
+    #[inline(always)]
+    pub fn first_reverse(&self, j: usize) -> usize {
+        self.rev_starts[j] as usize
+    }
+
     /// The lower slot of entry index `entry` (the particle whose partners it
     /// lists).
     fn owner(&self, entry: usize) -> usize {

@@ -20,21 +20,12 @@ use rayon::prelude::*;
 use crate::broad_phase::NeighborList;
 use crate::contact::ContactModel;
 use crate::drive::Drive;
-use crate::narrow_phase::{self, ForceSummary, PairInputs, Scratch};
+use crate::narrow_phase::{self, Finish, ForceSummary, PairInputs, Scratch};
 use crate::state::State;
+use crate::threads::{Balance, GRANULE};
 
 /// Particles per parallel work item when folding into the box.
 const CHUNK: usize = 512;
-
-/// Particles per parallel work item in the element-wise loops of every
-/// step: one contiguous piece per thread. Each loop is a few microseconds
-/// of work at N = 4096, and finer items only add dispatch and move more
-/// cache lines between cores (2.5 % of a two-thread step, docs/
-/// benchmarks.md). The force loops keep their finer chunks: there the work
-/// per particle varies and stealing balances it.
-fn piece(n: usize) -> usize {
-    n.div_ceil(rayon::current_num_threads()).max(64)
-}
 
 /// The two largest of four values given as two (largest, second) pairs.
 fn top2(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
@@ -80,11 +71,13 @@ pub fn fold_into_box<D: Drive>(state: &mut State, drive: &D) {
 /// Wall time spent in each stage of the pipeline.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Timers {
-    /// Half kicks, drift, boundary crossings, displacement bookkeeping.
+    /// First half kick, drift, displacement bookkeeping and the dashpot
+    /// predictor of steps without a list build.
     pub integrate: Duration,
-    /// Neighbour list rebuilds and re-sorting.
+    /// Neighbour list rebuilds, re-sorting and folding into the box.
     pub broad_phase: Duration,
-    /// Contact forces.
+    /// Contact forces and the closing half kick (done in the gather), and
+    /// the dashpot predictor after a list build.
     pub narrow_phase: Duration,
     /// Global observables (stress, energy).
     pub observe: Duration,
@@ -109,6 +102,10 @@ pub struct Stepper {
     fluct: Vec<DVec3>,
     /// The narrow phase's pair slots and partial sums.
     scratch: Scratch,
+    /// How the drift and the predictor divide among the threads: as the
+    /// gather did.
+    drift: Balance,
+    predict: Balance,
     /// Stage timers, accumulated over all steps.
     pub timers: Timers,
     /// What the last force evaluation saw.
@@ -127,6 +124,8 @@ impl Stepper {
             contact_vel: Vec::new(),
             fluct: Vec::new(),
             scratch: Scratch::default(),
+            drift: Balance::default(),
+            predict: Balance::default(),
             timers: Timers::default(),
             last: ForceSummary::default(),
         };
@@ -144,7 +143,7 @@ impl Stepper {
         model: &C,
         drive: &D,
     ) -> ForceSummary {
-        self.forces(state, model, drive, true, 0.0)
+        self.forces(state, model, drive, true, 0.0, 0.0)
     }
 
     /// Fold the positions back into the box (with the drive's velocity
@@ -177,16 +176,16 @@ impl Stepper {
         let disp = &mut self.list.disp;
         // half kick and drift (positions stay continuous until the next
         // build folds them), and the non-affine displacement for the
-        // rebuild criterion
-        let c = piece(p.len());
-        let (first2, second2) = (
-            p.pos.par_chunks_mut(c),
-            p.vel.par_chunks_mut(c),
-            p.acc.par_chunks(c),
-            disp.par_chunks_mut(c),
-        )
-            .into_par_iter()
-            .map(|(pos, vel, acc, disp)| {
+        // rebuild criterion; each particle on the thread whose gather
+        // wrote its acceleration and velocity (the closing half kick of the
+        // last step). The dashpot's predictor stays a loop of its own: done
+        // here, it made this loop 2.5 times slower on two threads, for no
+        // gain on one (docs/benchmarks.md)
+        let (first2, second2) = self.drift.run_as(
+            self.scratch.gather_balance(),
+            p.len().div_ceil(GRANULE),
+            ((&mut p.pos[..], &mut p.vel[..]), &p.acc[..], &mut disp[..]),
+            &|_, ((pos, vel), acc, disp)| {
                 let mut top = (0.0f64, 0.0f64);
                 for k in 0..pos.len() {
                     vel[k] += 0.5 * dt * acc[k];
@@ -198,33 +197,22 @@ impl Stepper {
                     pos[k] += step;
                 }
                 top
-            })
-            .reduce(|| (0.0, 0.0), top2);
+            },
+            &top2,
+        );
         self.list.add_affine_strain(b.shear_rate * dt);
         self.timers.integrate += t0.elapsed();
 
         if self.list.needs_rebuild(first2.sqrt() + second2.sqrt()) {
             self.rebuild(state, drive);
         }
-        let summary = self.forces(state, model, drive, observe, 0.5 * dt);
-
-        let t1 = Instant::now();
-        let p = &mut state.particles;
-        let c = piece(p.len());
-        (p.vel.par_chunks_mut(c), p.acc.par_chunks(c))
-            .into_par_iter()
-            .for_each(|(vel, acc)| {
-                for (v, a) in vel.iter_mut().zip(acc) {
-                    *v += 0.5 * dt * *a;
-                }
-            });
-        self.timers.integrate += t1.elapsed();
-        summary
+        self.forces(state, model, drive, observe, 0.5 * dt, 0.5 * dt)
     }
 
     /// Evaluate the accelerations at the current positions, with the dashpot
     /// seeing the stored velocities advanced by `ahead * a` (the predictor;
-    /// 0 at rest or on the first evaluation).
+    /// 0 at rest or on the first evaluation), and kick the velocities by
+    /// `kick * a` with the new accelerations (0: no kick).
     fn forces<C: ContactModel, D: Drive>(
         &mut self,
         state: &mut State,
@@ -232,6 +220,7 @@ impl Stepper {
         drive: &D,
         observe: bool,
         ahead: f64,
+        kick: f64,
     ) -> ForceSummary {
         let t = Instant::now();
         let b = state.sim_box;
@@ -244,16 +233,16 @@ impl Stepper {
         // fluctuations are not needed: not computing them keeps 24 bytes a
         // particle out of the caches each step
         let drag = drive.drag();
-        let c = piece(n);
-        (
-            self.contact_vel.par_chunks_mut(c),
-            self.fluct.par_chunks_mut(c),
-            p.vel.par_chunks(c),
-            p.acc.par_chunks(c),
-            p.pos.par_chunks(c),
-        )
-            .into_par_iter()
-            .for_each(|(cv, fl, vel, acc, pos)| {
+        // each particle on the thread that drifted it
+        self.predict.run_as(
+            self.scratch.gather_balance(),
+            n.div_ceil(GRANULE),
+            (
+                (&mut self.contact_vel[..], &mut self.fluct[..]),
+                (&p.vel[..], &p.acc[..]),
+                &p.pos[..],
+            ),
+            &|_, ((cv, fl), (vel, acc), pos)| {
                 for k in 0..cv.len() {
                     let v = vel[k] + ahead * acc[k];
                     cv[k] = drive.contact_velocity(&b, pos[k].y, v);
@@ -261,7 +250,9 @@ impl Stepper {
                         fl[k] = drive.fluctuation(&b, pos[k].y, v);
                     }
                 }
-            });
+            },
+            &|(), ()| (),
+        );
         let input = PairInputs {
             images: &images,
             radius: &p.radius,
@@ -270,12 +261,17 @@ impl Stepper {
             image_velocity: drive.dashpot_image_velocity(&b),
             inv_mass: &p.inv_mass,
         };
+        let finish = Finish {
+            drag,
+            fluct: &self.fluct,
+            vel: &mut p.vel,
+            kick,
+        };
         let summary = narrow_phase::accelerations(
             model,
             &input,
             &self.list,
-            drag,
-            &self.fluct,
+            finish,
             &mut self.scratch,
             &mut p.acc,
             observe,

@@ -8,6 +8,8 @@
 //! thread only (the one on the lower particle's granule), summed in a fixed
 //! order: no locks, no atomics, a trajectory that does not
 //! depend on the thread count, and momentum conserved exactly pair by pair.
+//! The pair loop and the gather each give one run of granules to each
+//! thread, sized by how long the runs took before ([`Balance`]).
 //!
 //! The pair loop over a granule of particles runs in two passes. The first
 //! computes every listed separation, zeroes the pair's slot and keeps the
@@ -25,7 +27,7 @@ use rayon::prelude::*;
 
 use crate::broad_phase::{Images, NeighborList, decode};
 use crate::contact::ContactModel;
-use crate::threads::GRANULE;
+use crate::threads::{Balance, Cut, GRANULE};
 
 /// One touching pair as the narrow phase sees it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -122,9 +124,21 @@ thread_local! {
 pub struct Scratch {
     pair_force: Vec<DVec3>,
     partial: Vec<ForceSummary>,
+    /// How the pair loop divides among the threads.
+    pairs: Balance,
+    /// How the gather divides among the threads (its pieces are not the
+    /// pair loop's: the lower slots own more pairs, the upper ones are
+    /// named by more, and the cross-cut pairs cost each side differently).
+    gather: Balance,
 }
 
 impl Scratch {
+    /// How the last gather divided among the threads (see
+    /// [`Balance::run_as`]).
+    pub fn gather_balance(&self) -> &Balance {
+        &self.gather
+    }
+
     /// Bytes held.
     pub fn bytes(&self) -> usize {
         self.pair_force.capacity() * size_of::<DVec3>()
@@ -132,16 +146,30 @@ impl Scratch {
     }
 }
 
-/// Compute the acceleration of every particle from its contacts, and add the
-/// drag `-drag * fluct[i]` (pass `drag = 0` for none: `fluct` is then not
-/// read).
-#[allow(clippy::too_many_arguments)]
+/// What the gather does with a particle's acceleration once its pairs are
+/// summed: the drag, and the closing half kick of the step. Done there, in
+/// the loop that wrote the acceleration, the kick costs no parallel region
+/// and no pass of its own over the velocities (docs/benchmarks.md).
+pub struct Finish<'a> {
+    /// Drag rate on the fluctuating velocity, 1/time: `-drag * fluct[i]` is
+    /// added to the acceleration. 0 for none, and `fluct` is then not read.
+    pub drag: f64,
+    /// Velocity fluctuations the drag acts on, velocity units.
+    pub fluct: &'a [DVec3],
+    /// Stored velocities, velocity units: each gets `kick * a[i]` added.
+    pub vel: &'a mut [DVec3],
+    /// Time the velocities are kicked by, time units (half a time step in
+    /// a step, 0 for none: `vel` is then left as it is).
+    pub kick: f64,
+}
+
+/// Compute the acceleration of every particle from its contacts, then
+/// finish it as `finish` says (drag, half kick).
 pub fn accelerations<C: ContactModel>(
     model: &C,
     input: &PairInputs<'_>,
     list: &NeighborList,
-    drag: f64,
-    fluct: &[DVec3],
+    finish: Finish<'_>,
     scratch: &mut Scratch,
     acc: &mut [DVec3],
     observe: bool,
@@ -156,31 +184,57 @@ pub fn accelerations<C: ContactModel>(
         own: acc,
         slots: &mut scratch.pair_force,
         partial: &mut scratch.partial,
+        list,
     };
-    work.split(list, &|first, own, forces, s| {
-        TOUCHING.with_borrow_mut(|touching| {
-            let granule = first..first + own.len();
-            *s = pair_forces(model, input, list, granule, own, forces, touching, observe);
-        })
-    });
+    let granules = n.div_ceil(GRANULE);
+    // a granule's pair loop costs about one listed pair per particle
+    // besides its pairs
+    let pair_work = |g: usize| {
+        let i = (g * GRANULE).min(n);
+        list.first_slot(i) + i
+    };
+    scratch
+        .pairs
+        .run(granules, pair_work, work, &|_, run: Granules<'_>| {
+            TOUCHING.with_borrow_mut(|touching| {
+                run.each(|first, own, forces, s| {
+                    let granule = first..first + own.len();
+                    *s = pair_forces(model, input, list, granule, own, forces, touching, observe);
+                })
+            })
+        });
     // gather: to the own pairs' sum of pass 2 (already in `acc`, in slot
     // order), the pairs that list the particle as the partner pull back
     let pair_force: &[DVec3] = &scratch.pair_force;
-    acc.par_chunks_mut(GRANULE)
-        .enumerate()
-        .for_each(|(g, own)| {
-            for (k, a) in own.iter_mut().enumerate() {
-                let i = g * GRANULE + k;
-                let mut f = *a;
-                for &p in list.reverse(i) {
-                    f -= pair_force[p as usize];
-                }
-                *a = f * input.inv_mass[i];
-                if drag != 0.0 {
-                    *a -= drag * fluct[i];
-                }
+    let Finish {
+        drag,
+        fluct,
+        vel,
+        kick,
+    } = finish;
+    let gather_work = |g: usize| {
+        let i = (g * GRANULE).min(n);
+        list.first_reverse(i) + 2 * i
+    };
+    let gather = |g: usize, (acc, vel): (&mut [DVec3], &mut [DVec3])| {
+        for (k, (a, v)) in acc.iter_mut().zip(vel).enumerate() {
+            let i = g * GRANULE + k;
+            let mut f = *a;
+            for &p in list.reverse(i) {
+                f -= pair_force[p as usize];
             }
-        });
+            *a = f * input.inv_mass[i];
+            if drag != 0.0 {
+                *a -= drag * fluct[i];
+            }
+            if kick != 0.0 {
+                *v += kick * *a;
+            }
+        }
+    };
+    scratch
+        .gather
+        .run(granules, gather_work, (acc, vel), &gather);
     let mut total = ForceSummary::default();
     for s in &scratch.partial {
         total.max_overlap = total.max_overlap.max(s.max_overlap);
@@ -202,58 +256,49 @@ struct Granules<'a> {
     own: &'a mut [DVec3],
     slots: &'a mut [DVec3],
     partial: &'a mut [ForceSummary],
+    list: &'a NeighborList,
 }
 
-/// Granules per leaf of the pair loop's split. Rayon's own split of a
-/// parallel iterator stops, where nothing is stolen, at pieces of about a
-/// (2 x threads)-th of the loop, and on two threads the last such piece
-/// (16 granules, 70 microseconds at N = 4096) left the other thread
-/// waiting; leaves of two granules took the two-thread step from 77.8-79.8
-/// to 76.0-79.0 ns per particle-step, one thread unchanged
-/// (docs/benchmarks.md).
-const LEAF: usize = 2;
-
-impl Granules<'_> {
-    /// Run `f` on each granule, halving the run on rayon's join down to
-    /// [`LEAF`] granules: the split needs no list of work items, so a step
-    /// allocates nothing here.
-    fn split<F>(self, list: &NeighborList, f: &F)
-    where
-        F: Fn(usize, &mut [DVec3], &mut [DVec3], &mut ForceSummary) + Sync,
-    {
-        let count = self.partial.len();
-        if count <= LEAF {
-            let (mut own, mut slots, mut first) = (self.own, self.slots, self.first);
-            for s in self.partial {
-                let len = own.len().min(GRANULE);
-                let (o, rest) = own.split_at_mut(len);
-                let (sl, srest) =
-                    slots.split_at_mut(list.first_slot(first + len) - list.first_slot(first));
-                f(first, o, sl, s);
-                (own, slots, first) = (rest, srest, first + len);
-            }
-            return;
-        }
-        let half = count / 2;
-        let mid = self.first + half * GRANULE;
-        let (own_a, own_b) = self.own.split_at_mut(half * GRANULE);
+impl Cut for Granules<'_> {
+    fn cut(self, granule: usize) -> (Self, Self) {
+        // the run's last granule may be short
+        let k = (granule * GRANULE).min(self.own.len());
+        let mid = self.first + k;
+        let (own_a, own_b) = self.own.split_at_mut(k);
         let (slots_a, slots_b) = self
             .slots
-            .split_at_mut(list.first_slot(mid) - list.first_slot(self.first));
-        let (part_a, part_b) = self.partial.split_at_mut(half);
+            .split_at_mut(self.list.first_slot(mid) - self.list.first_slot(self.first));
+        let (part_a, part_b) = self.partial.split_at_mut(granule);
         let a = Granules {
             first: self.first,
             own: own_a,
             slots: slots_a,
             partial: part_a,
+            list: self.list,
         };
         let b = Granules {
             first: mid,
             own: own_b,
             slots: slots_b,
             partial: part_b,
+            list: self.list,
         };
-        rayon::join(|| a.split(list, f), || b.split(list, f));
+        (a, b)
+    }
+}
+
+impl Granules<'_> {
+    /// Run `f(first particle, own, slots, summary)` on each granule in turn.
+    fn each(self, mut f: impl FnMut(usize, &mut [DVec3], &mut [DVec3], &mut ForceSummary)) {
+        let (mut own, mut slots, mut first) = (self.own, self.slots, self.first);
+        for s in self.partial {
+            let len = own.len().min(GRANULE);
+            let (o, rest) = own.split_at_mut(len);
+            let (sl, srest) =
+                slots.split_at_mut(self.list.first_slot(first + len) - self.list.first_slot(first));
+            f(first, o, sl, s);
+            (own, slots, first) = (rest, srest, first + len);
+        }
     }
 }
 
@@ -369,6 +414,34 @@ mod tests {
     }
 
     #[test]
+    fn a_run_of_granules_cuts_anywhere_up_to_its_short_end() {
+        // a balance may leave the last thread an empty piece: the cut at
+        // the end of a run whose last granule is short must give it one
+        for n in [1, 63, 65, 130] {
+            let (_, list, _) = scene(n, 11);
+            let count = n.div_ceil(GRANULE);
+            for g in 0..=count {
+                let (mut own, mut slots) = (vec![DVec3::ZERO; n], vec![DVec3::ZERO; list.len()]);
+                let mut partial = vec![ForceSummary::default(); count];
+                let run = Granules {
+                    first: 0,
+                    own: &mut own,
+                    slots: &mut slots,
+                    partial: &mut partial,
+                    list: &list,
+                };
+                let (a, b) = run.cut(g);
+                let k = (g * GRANULE).min(n);
+                assert_eq!((a.own.len(), b.own.len()), (k, n - k), "n {n}, cut {g}");
+                assert_eq!(b.first, k);
+                assert_eq!(a.slots.len(), list.first_slot(k));
+                assert_eq!(a.slots.len() + b.slots.len(), list.len());
+                assert_eq!((a.partial.len(), b.partial.len()), (g, count - g));
+            }
+        }
+    }
+
+    #[test]
     fn accelerations_match_a_serial_pair_sum_on_any_thread_count() {
         let model = LinearSpringDashpot {
             stiffness: 100.0,
@@ -397,31 +470,37 @@ mod tests {
                 image_velocity: 0.7,
                 inv_mass: &p.inv_mass,
             };
-            let drag = 0.05;
+            let (drag, kick) = (0.05, 0.02);
             let fluct: Vec<DVec3> = vel.iter().map(|v| 0.5 * *v).collect();
             let run = |threads| {
                 on_threads(threads, || {
                     let mut acc = vec![DVec3::ZERO; n];
+                    let mut kicked = vel.clone();
+                    let finish = Finish {
+                        drag,
+                        fluct: &fluct,
+                        vel: &mut kicked,
+                        kick,
+                    };
                     let summary = accelerations(
                         &model,
                         &input,
                         &list,
-                        drag,
-                        &fluct,
+                        finish,
                         &mut Scratch::default(),
                         &mut acc,
                         true,
                     );
-                    Ok((acc, summary))
+                    Ok((acc, kicked, summary))
                 })
                 .expect("a small pool")
             };
-            let (one, summary) = run(1);
+            let (one, kicked, summary) = run(1);
             // the same sums in the same order, whoever computes them
             for threads in [2, 3] {
                 assert_eq!(
                     run(threads),
-                    (one.clone(), summary),
+                    (one.clone(), kicked.clone(), summary),
                     "n {n}, {threads} threads"
                 );
             }
@@ -451,6 +530,8 @@ mod tests {
                     err <= 1e-12 * (1.0 + expect.length()),
                     "n {n}, particle {i}: {err}"
                 );
+                // the half kick with the acceleration just summed, exactly
+                assert_eq!(kicked[i], vel[i] + kick * one[i], "n {n}, particle {i}");
             }
         }
     }
