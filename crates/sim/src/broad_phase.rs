@@ -1,8 +1,9 @@
 //! Broad phase: a cell list feeding a Verlet list, correct across the sheared
 //! y boundary, rebuilt only when particles could have closed the skin.
 //!
-//! The list is a half one (each pair once, under its lower slot `i`, with
-//! partner `j > i`), stored in compressed-row form, plus a reverse index: for
+//! The list is a half one (each pair once, under the slot that owns it: the
+//! one the other follows within half the array, round its end; see
+//! [`owns`]), stored in compressed-row form, plus a reverse index: for
 //! every particle, the entries that name it as the partner. So the force loop
 //! can evaluate each pair once and each particle can still gather its own
 //! forces without a write conflict. Pairs are kept when `|r_i - r_j| < r_i +
@@ -33,7 +34,7 @@
 //! neighbours in space sit near each other in memory. Sorted, the search
 //! goes cell by cell: the particles of a cell's 27 neighbours are gathered
 //! once, at their images, into one buffer in slot order, and each particle
-//! of the cell scans the part above its own slot (a quarter less time per
+//! of the cell scans the two parts of it that it owns (a quarter less time per
 //! build than the search particle by particle, which remains for unsorted
 //! slots and boxes under four cells a side).
 
@@ -65,6 +66,28 @@ pub const MAX_PARTICLES: usize = 1 << INDEX_BITS;
 #[inline(always)]
 fn image_code(sy: i64, kx: i64, kz: i64) -> u32 {
     ((sy + 1) * 9 + (kx + 1) * 3 + (kz + 1)) as u32
+}
+
+/// Whether slot `i` owns (lists, and computes the force of) its pair with
+/// slot `j`, of `n` slots: when `j` is among the `n / 2` slots that follow
+/// `i` round the end of the array. Exactly one of any two distinct slots
+/// owns their pair.
+///
+/// Why not the lower slot: slots sorted into cell order are slabs along z,
+/// and with the lower slot owning, the pairs across the periodic boundary
+/// in z went to the bottom slab too. A thread's run of slots then computed
+/// the pairs across both its edges or across neither, and the runs that
+/// balanced the pair loop were not those that balanced the gather: the
+/// particles between the two cuts moved their data between cores twice a
+/// step. Round the end, each run computes the pairs across its upper edge
+/// and gathers those across its lower one.
+#[inline(always)]
+pub fn owns(i: usize, j: usize, n: usize) -> bool {
+    if j > i {
+        j - i <= n / 2
+    } else {
+        j + n - i <= (n - 1) / 2
+    }
 }
 
 /// Split a list entry into the partner's slot and its image code.
@@ -125,7 +148,8 @@ thread_local! {
 #[derive(Debug, Clone)]
 pub struct NeighborList {
     skin: f64,
-    /// `entries[starts[i]..starts[i+1]]` are the partners `j > i` of `i`.
+    /// `entries[starts[i]..starts[i+1]]` are the partners of `i` whose pair
+    /// it owns ([`owns`]), in slot order.
     starts: Vec<u32>,
     entries: Vec<u32>,
     /// `rev[rev_starts[j]..rev_starts[j+1]]` are the indices into `entries`
@@ -204,7 +228,7 @@ impl NeighborList {
         self.builds = builds;
     }
 
-    /// Index range into [`Self::all_entries`] of the partners `j > i` of
+    /// Index range into [`Self::all_entries`] of the owned partners of
     /// slot `i`.
     #[inline(always)]
     pub fn range(&self, i: usize) -> std::ops::Range<usize> {
@@ -218,12 +242,13 @@ impl NeighborList {
         self.starts[i] as usize
     }
 
-    /// Every entry, grouped by the lower slot (decode with [`decode`]).
+    /// Every entry, grouped by the owning slot (decode with [`decode`]).
     pub fn all_entries(&self) -> &[u32] {
         &self.entries
     }
 
-    /// The entries of slot `i`: its partners `j > i` with their images.
+    /// The entries of slot `i`: the partners whose pairs it owns, with their
+    /// images, in slot order.
     #[inline(always)]
     pub fn entries(&self, i: usize) -> &[u32] {
         &self.entries[self.range(i)]
@@ -243,7 +268,7 @@ impl NeighborList {
         self.rev_starts[j] as usize
     }
 
-    /// The lower slot of entry index `entry` (the particle whose partners it
+    /// The owning slot of entry index `entry` (the particle whose partners it
     /// lists).
     fn owner(&self, entry: usize) -> usize {
         self.starts.partition_point(|&s| s as usize <= entry) - 1
@@ -334,7 +359,7 @@ impl NeighborList {
         let b = &state.sim_box;
         let skin = self.skin;
         let r_max = self.r_max;
-        // each pair once: the partners j > i of every i, with the image of j
+        // each pair once: the owned partners of every i, with the image of j
         let by_cell = grid.by_cell();
         let [_, ny, nz] = grid.n;
         let rows = ny * nz;
@@ -374,8 +399,11 @@ impl NeighborList {
                         &p.pos,
                         p.pos[i],
                         p.radius[i] + r_max + skin,
-                        Some(i),
+                        None,
                         |j, shift, code| {
+                            if !owns(i, j, n) {
+                                return;
+                            }
                             let d = p.pos[i] - p.pos[j] - shift;
                             let reach = p.radius[i] + p.radius[j] + skin;
                             if d.length_squared() < reach * reach {
@@ -629,6 +657,7 @@ impl Grid {
     ) {
         let [nx, ny, _] = self.n;
         let [wx, wy, wz] = self.width;
+        let n = pos.len();
         let Candidates {
             runs,
             image,
@@ -663,18 +692,37 @@ impl Grid {
                         entry.push(j as u32 | (code << INDEX_BITS));
                     }
                 }
-                let mut above = 0;
-                for i in cell {
-                    // the buffer is in slot order: the partners j > i are a tail
-                    while above < entry.len() && decode(entry[above]).0 <= i {
+                // the buffer is in slot order, and the partners a slot owns
+                // (`owns`) are two runs of it: those below `i - n + (n - 1)
+                // / 2` from the start, and those above `i` up to `i + n / 2`;
+                // in a cell away from the ends of the array (most of them)
+                // the first run is empty and the second the whole tail
+                let slot = |k: usize| decode(entry[k]).0;
+                let len = entry.len();
+                let wraps =
+                    slot(len - 1) - cell.start > n / 2 || slot(0) + n - (n - 1) / 2 < cell.end;
+                let (mut low, mut above, mut high) = (0, 0, if wraps { 0 } else { len });
+                for i in cell.clone() {
+                    while above < len && slot(above) <= i {
                         above += 1;
+                    }
+                    if wraps {
+                        while low < len && slot(low) + n - (n - 1) / 2 <= i {
+                            low += 1;
+                        }
+                        high = high.max(above);
+                        while high < len && slot(high) - i <= n / 2 {
+                            high += 1;
+                        }
                     }
                     let before = list.len();
                     let (pi, ri) = (pos[i], radius[i]);
-                    for k in above..entry.len() {
-                        let reach = ri + rad[k];
-                        if (pi - image[k]).length_squared() < reach * reach {
-                            list.push(entry[k]);
+                    for run in [0..low, above..high] {
+                        for k in run {
+                            let reach = ri + rad[k];
+                            if (pi - image[k]).length_squared() < reach * reach {
+                                list.push(entry[k]);
+                            }
                         }
                     }
                     counts.push((list.len() - before) as u32);
@@ -807,6 +855,45 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn each_pair_has_one_owner_and_the_halves_of_the_slots_own_alike() {
+        for n in 1..12 {
+            for i in 0..n {
+                assert!(!owns(i, i, n));
+                for j in (0..n).filter(|&j| j != i) {
+                    assert_ne!(owns(i, j, n), owns(j, i, n), "{i} {j} of {n}");
+                }
+            }
+        }
+        // sorted into 12 slabs of cells: with the lower slot owning, the
+        // first half of the slots would own the pairs across the periodic
+        // boundary in z too (2.5 % of all); owned round the end, the halves
+        // own alike. One box's density fluctuates by about 1 % between its
+        // halves, so the fractions are averaged over nine
+        let (mut owned, mut lower) = (0.0, 0.0);
+        for seed in 1..=9 {
+            let mut s = random_state(4000, [34.0, 34.0, 34.0], 3.0, seed);
+            let mut list = NeighborList::new(0.3);
+            list.build(&mut s);
+            let n = s.particles.len();
+            let (mut mine, mut low, mut total) = (0usize, 0usize, 0usize);
+            for i in 0..n {
+                for &e in list.entries(i) {
+                    total += 1;
+                    mine += usize::from(i < n / 2);
+                    low += usize::from(i.min(decode(e).0) < n / 2);
+                }
+            }
+            owned += mine as f64 / total as f64 / 9.0;
+            lower += low as f64 / total as f64 / 9.0;
+        }
+        assert!(lower - 0.5 > 0.02, "the lower-slot rule's excess: {lower}");
+        assert!(
+            (owned - 0.5).abs() < 0.25 * (lower - 0.5),
+            "{owned} against {lower}"
+        );
     }
 
     #[test]

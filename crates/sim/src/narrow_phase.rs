@@ -1,11 +1,11 @@
 //! Narrow phase: contact detection on the listed pairs and the pair forces,
 //! with the contact part of the stress on request.
 //!
-//! Each listed pair's force is evaluated once: added to the lower particle
-//! at once and left in a per-pair slot, from which every particle then
-//! gathers minus the forces of the pairs that list it as the partner (the
-//! list's reverse index). Each slot and each particle is written by one
-//! thread only (the one on the lower particle's granule), summed in a fixed
+//! Each listed pair's force is evaluated once: added to the particle that
+//! owns the pair at once and left in a per-pair slot, from which every
+//! particle then gathers minus the forces of the pairs that list it as the
+//! partner (the list's reverse index). Each slot and each particle is
+//! written by one thread only (the one on the owner's granule), summed in a fixed
 //! order: no locks, no atomics, a trajectory that does not
 //! depend on the thread count, and momentum conserved exactly pair by pair.
 //! The pair loop and the gather each give one run of granules to each
@@ -126,9 +126,8 @@ pub struct Scratch {
     partial: Vec<ForceSummary>,
     /// How the pair loop divides among the threads.
     pairs: Balance,
-    /// How the gather divides among the threads (its pieces are not the
-    /// pair loop's: the lower slots own more pairs, the upper ones are
-    /// named by more, and the cross-cut pairs cost each side differently).
+    /// How the gather divides among the threads (its own balance: per
+    /// particle, the gather's work is not the pair loop's).
     gather: Balance,
 }
 
@@ -358,7 +357,8 @@ fn pair_forces<C: ContactModel>(
     s
 }
 
-/// Every touching pair once (`i < j` by slot), for a contact snapshot.
+/// Every touching pair once, as `(i, j, contact)` with `i < j` by slot
+/// (whichever of the two owns it), for a contact snapshot.
 pub fn contacts<C: ContactModel>(
     model: &C,
     input: &PairInputs<'_>,
@@ -369,9 +369,22 @@ pub fn contacts<C: ContactModel>(
         .into_par_iter()
         .with_min_len(GRANULE)
         .flat_map_iter(|i| {
-            list.entries(i)
-                .iter()
-                .filter_map(move |&e| input.contact(model, i, e).map(|pc| (i, decode(e).0, pc)))
+            list.entries(i).iter().filter_map(move |&e| {
+                let j = decode(e).0;
+                input.contact(model, i, e).map(|pc| {
+                    if i < j {
+                        (i, j, pc)
+                    } else {
+                        // the same contact seen from the other side
+                        let flipped = PairContact {
+                            force: -pc.force,
+                            branch: -pc.branch,
+                            ..pc
+                        };
+                        (j, i, flipped)
+                    }
+                })
+            })
         })
         .collect()
 }
@@ -411,6 +424,52 @@ mod tests {
             .map(|_| rng.point(DVec3::NEG_ONE, DVec3::ONE))
             .collect();
         (state, list, vel)
+    }
+
+    #[test]
+    fn a_snapshot_lists_each_contact_once_from_its_lower_slot() {
+        // undamped, so that every contact force pushes `i` away from `j`
+        let model = LinearSpringDashpot {
+            stiffness: 100.0,
+            damping: 0.0,
+        };
+        let (state, list, vel) = scene(257, 12);
+        let p = &state.particles;
+        let images = list.images(&state.sim_box, state.time());
+        let input = PairInputs {
+            images: &images,
+            radius: &p.radius,
+            pos: &p.pos,
+            vel: &vel,
+            image_velocity: 0.0,
+            inv_mass: &p.inv_mass,
+        };
+        let found = contacts(&model, &input, &list);
+        let mut pairs: Vec<(usize, usize)> = found.iter().map(|c| (c.0, c.1)).collect();
+        pairs.sort_unstable();
+        pairs.dedup();
+        assert_eq!(pairs.len(), found.len(), "a contact listed twice");
+        assert!(found.len() > 64, "only {} contacts", found.len());
+        // some pairs are owned by their upper slot: those come flipped
+        assert!(
+            found
+                .iter()
+                .any(|c| !list.entries(c.0).iter().any(|&e| decode(e).0 == c.1))
+        );
+        for (i, j, c) in found {
+            assert!(i < j);
+            // the branch from j to i, by the minimum image (independent of
+            // the list's image codes), and the force on i along it
+            let d = state.sim_box.minimum_image(p.pos[i] - p.pos[j]).d;
+            assert!(
+                (c.branch - d).length() < 1e-9,
+                "{i} {j}: {} vs {d}",
+                c.branch
+            );
+            assert!(c.force.dot(d) > 0.0 && c.overlap > 0.0);
+            let expect = model.normal_force(c.overlap, 0.0);
+            assert!((c.force.length() - expect).abs() < 1e-9 * expect);
+        }
     }
 
     #[test]
