@@ -16,7 +16,6 @@
 //! nothing a step computes depends on the number of threads.
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Instant;
 
 use crate::error::SimError;
 
@@ -126,18 +125,21 @@ impl<A: Cut, B: Cut, C: Cut> Cut for (A, B, C) {
 }
 
 /// How a parallel loop over granules divides among the threads: one
-/// contiguous piece each, sized by how long the pieces took before.
+/// contiguous piece each, in the same place step after step, sized by how
+/// much of each piece its own thread got through the step before.
 ///
-/// Why not rayon's stealing: a step's loops over the same particles run one
-/// after the other, and a particle whose data the last loop wrote on the
-/// other core brings its cache lines over (about 225 ns a line on the
-/// 2-core machines of docs/benchmarks.md). Stealing hands the tail of each
-/// loop to whichever thread is free, so every loop moved another set of
-/// particles. With one piece per thread, each in the same place step after
-/// step, the particles stay where they were. The pieces are sized by
-/// measured speed, not by counted work alone, because the same number of
-/// pairs costs more next to a cut (the other thread's data comes over) and
-/// on a core the machine shares with other work.
+/// Why not rayon's stealing alone: a step's loops over the same particles
+/// run one after the other, and a particle whose data the last loop wrote
+/// on the other core brings its cache lines over (about 225 ns a line on
+/// the 2-core machines of docs/benchmarks.md). Split evenly, the loops
+/// differ in where their work lies (a slot's pairs against the pairs that
+/// name it), so stealing balanced each one differently and moved another
+/// set of particles each time. Cut where each thread gets through its
+/// piece alone, the pieces stay with their threads; within a piece the
+/// work still halves down to [`LEAF`] granules that another thread may
+/// steal, so a thread the machine takes away for a while (more threads
+/// than cores) holds up at most a leaf. What the others stole from a
+/// piece tells how much too big it was.
 ///
 /// Only where the cuts fall depends on the timing, and always at granule
 /// boundaries: what a loop computes for each granule, and so the
@@ -148,54 +150,59 @@ pub struct Balance {
     share: Vec<f64>,
     /// The pieces' first granules and the end, `share.len() + 1` of them.
     cuts: Vec<usize>,
-    /// When each piece ended, seconds after the loop started.
-    end: Vec<f64>,
-    /// Each piece's fraction of the loop's weight, as cut.
+    /// The weight of each piece its own thread did, in the last run.
+    own: Vec<usize>,
+    /// Each piece's weight and what its thread did, as fractions of the
+    /// loop's.
     work: Vec<f64>,
+    done: Vec<f64>,
 }
+
+/// Granules per leaf inside a piece of [`Balance::run`]: the most another
+/// thread can be kept waiting for, and the least it can steal. Leaves of 2,
+/// 4 and 8 granules ran within the noise of each other and of pieces not
+/// cut into leaves at all (docs/benchmarks.md).
+pub const LEAF: usize = 4;
+
+/// Granules per leaf in [`Balance::run_as`], whose loops (a few
+/// microseconds a step) cost less than a join per four granules.
+pub const LEAF_FOLLOWING: usize = 16;
 
 /// How far a loop's shares move toward the balance of its last run: a
 /// fifth, so that one run's noise moves a cut by well under a granule.
 const LEARN: f64 = 0.2;
 
-/// Move `share` toward the shares with which pieces that took `end`
-/// seconds for `work` (fractions of the loop's weight) would have ended
-/// together: in proportion to their speeds, `work / end`. A piece with no
-/// work or no time keeps its share (its speed is unknown), and none
-/// shrinks below a twentieth of an equal share, from where it could not
-/// grow back.
-fn learn(share: &mut [f64], work: &[f64], end: &[f64]) {
-    let mean = end.iter().sum::<f64>() / end.len() as f64;
-    let speed = |s: f64, w: f64, e: f64| {
-        if w > 0.0 && e > 0.0 {
-            w / e
+/// Move `share` toward what each thread did in the last run: `work[k]` is
+/// piece `k`'s fraction of the loop and `done[k]` the fraction its own
+/// thread did, and what the others stole from it is counted to them in
+/// equal parts. No piece shrinks below a twentieth of an equal share, from
+/// where it could not grow back.
+fn learn(share: &mut [f64], work: &[f64], done: &[f64]) {
+    let t = share.len();
+    let stolen: f64 = work.iter().zip(done).map(|(w, d)| w - d).sum();
+    let floor = 0.05 / t as f64;
+    for k in 0..t {
+        let took = if t > 1 {
+            (stolen - (work[k] - done[k])) / (t - 1) as f64
         } else {
-            s / mean.max(f64::MIN_POSITIVE)
-        }
-    };
-    let total: f64 = (0..share.len())
-        .map(|k| speed(share[k], work[k], end[k]))
-        .sum();
-    let floor = 0.05 / share.len() as f64;
-    // each new share from its own old one only: updated in place
-    for k in 0..share.len() {
-        let v = speed(share[k], work[k], end[k]) / total;
-        share[k] = ((1.0 - LEARN) * share[k] + LEARN * v).max(floor);
+            0.0
+        };
+        share[k] = ((1.0 - LEARN) * share[k] + LEARN * (done[k] + took)).max(floor);
     }
     let norm: f64 = share.iter().sum();
     share.iter_mut().for_each(|s| *s /= norm);
 }
 
 impl Balance {
-    /// Run `f(first granule, piece)` on one piece of `work` (granules
-    /// `0..count`) per thread, cut so that each holds its share of
-    /// `weight(g)`, the loop's work before granule `g` (nondecreasing, any
-    /// unit), then learn the shares from how long the pieces took. On one
-    /// thread, `f(0, work)`, untimed.
+    /// Run `f(first granule, part)` on the parts of `work` (granules
+    /// `0..count`), one piece per thread cut so that each holds its share
+    /// of `weight(g)`, the loop's work before granule `g` (nondecreasing,
+    /// any unit), then learn the shares from what each thread did. On one
+    /// thread, `f(0, work)`.
     pub fn run<W: Cut, F: Fn(usize, W) + Sync>(
         &mut self,
         count: usize,
-        weight: impl Fn(usize) -> usize,
+        weight: impl Fn(usize) -> usize + Sync,
         work: W,
         f: &F,
     ) {
@@ -226,12 +233,12 @@ impl Balance {
             self.cuts.push(lo);
         }
         self.cuts.push(count);
-        self.end.resize(threads, 0.0);
+        self.own.resize(threads, 0);
         pieces(
             &self.cuts,
             work,
-            &mut self.end,
-            Instant::now(),
+            &mut self.own,
+            (LEAF, &weight),
             f,
             &|(), ()| (),
         );
@@ -241,15 +248,17 @@ impl Balance {
                 .windows(2)
                 .map(|c| (weight(c[1]) - weight(c[0])) as f64 / total),
         );
-        learn(&mut self.share, &self.work, &self.end);
+        self.done.clear();
+        self.done.extend(self.own.iter().map(|&w| w as f64 / total));
+        learn(&mut self.share, &self.work, &self.done);
     }
 
-    /// Run `f(first granule, piece)` on the pieces of `work` (granules
-    /// `0..count`) that `leader` had in its last run, one per thread as in
-    /// [`Self::run`], and combine what they return with `reduce`: a loop
-    /// over data another loop wrote then runs each piece on the thread that
-    /// wrote it. Equal pieces where the leader's do not fit (another thread
-    /// count or size, or a leader not yet run).
+    /// Run `f(first granule, part)` on the parts of `work` (granules
+    /// `0..count`) in the pieces `leader` had in its last run, one per
+    /// thread as in [`Self::run`], and combine what they return with
+    /// `reduce`: a loop over data another loop wrote then runs each piece
+    /// on the thread that wrote it. Equal pieces where the leader's do not
+    /// fit (another thread count or size, or a leader not yet run).
     pub fn run_as<W, R, F, G>(
         &mut self,
         leader: &Balance,
@@ -274,19 +283,27 @@ impl Balance {
         } else {
             self.cuts.extend((0..=threads).map(|k| k * count / threads));
         }
-        self.end.resize(threads, 0.0);
-        pieces(&self.cuts, work, &mut self.end, Instant::now(), f, reduce)
+        self.own.resize(threads, 0);
+        pieces(
+            &self.cuts,
+            work,
+            &mut self.own,
+            (LEAF_FOLLOWING, &|g| g),
+            f,
+            reduce,
+        )
     }
 }
 
-/// The pieces of `work` between `cuts`, halved on rayon's join, each piece's
-/// end time in `end`: the first piece runs on the calling thread, and on two
-/// threads the second on the other one, loop after loop.
+/// The pieces of `work` between `cuts`, halved on rayon's join, with the
+/// weight of each that its own thread did in `own`: the first piece runs on
+/// the calling thread, and on two threads the second on the other one,
+/// loop after loop. `leaf` is the granules per leaf and the weight.
 fn pieces<W, R, F, G>(
     cuts: &[usize],
     work: W,
-    end: &mut [f64],
-    start: Instant,
+    own: &mut [usize],
+    leaf: Leaf<'_, impl Fn(usize) -> usize + Sync>,
     f: &F,
     reduce: &G,
 ) -> R
@@ -296,19 +313,61 @@ where
     F: Fn(usize, W) -> R + Sync,
     G: Fn(R, R) -> R + Sync,
 {
-    if let [e] = end {
-        let r = f(cuts[0], work);
-        *e = start.elapsed().as_secs_f64();
+    if let [o] = own {
+        let me = rayon::current_thread_index();
+        let (r, mine) = leaves(cuts[0]..cuts[1], work, me, leaf, f, reduce);
+        *o = mine;
         return r;
     }
-    let m = end.len() / 2;
+    let m = own.len() / 2;
     let (a, b) = work.cut(cuts[m] - cuts[0]);
-    let (ea, eb) = end.split_at_mut(m);
+    let (oa, ob) = own.split_at_mut(m);
     let (ra, rb) = rayon::join(
-        || pieces(&cuts[..=m], a, ea, start, f, reduce),
-        || pieces(&cuts[m..], b, eb, start, f, reduce),
+        || pieces(&cuts[..=m], a, oa, leaf, f, reduce),
+        || pieces(&cuts[m..], b, ob, leaf, f, reduce),
     );
     reduce(ra, rb)
+}
+
+/// Granules per leaf, and the loop's cumulative weight.
+type Leaf<'a, Wt> = (usize, &'a Wt);
+
+/// One piece, granules `g`, halved on rayon's join down to leaves; with the
+/// weight of the leaves that thread `me` did.
+fn leaves<W, R, F, G>(
+    g: std::ops::Range<usize>,
+    work: W,
+    me: Option<usize>,
+    leaf: Leaf<'_, impl Fn(usize) -> usize + Sync>,
+    f: &F,
+    reduce: &G,
+) -> (R, usize)
+where
+    W: Cut,
+    R: Send,
+    F: Fn(usize, W) -> R + Sync,
+    G: Fn(R, R) -> R + Sync,
+{
+    let (size, weight) = leaf;
+    if g.len() <= size {
+        let r = f(g.start, work);
+        let mine = rayon::current_thread_index() == me;
+        return (
+            r,
+            if mine {
+                weight(g.end) - weight(g.start)
+            } else {
+                0
+            },
+        );
+    }
+    let mid = g.start + g.len() / 2;
+    let (a, b) = work.cut(mid - g.start);
+    let ((ra, wa), (rb, wb)) = rayon::join(
+        || leaves(g.start..mid, a, me, leaf, f, reduce),
+        || leaves(mid..g.end, b, me, leaf, f, reduce),
+    );
+    (reduce(ra, rb), wa + wb)
 }
 
 #[cfg(test)]
@@ -390,39 +449,58 @@ mod tests {
         }
     }
 
-    #[test]
-    fn shares_converge_to_equal_end_times() {
-        // pieces whose work costs 1, 3 and 2 seconds per unit: the shares
-        // that end together are in proportion to 1, 1/3 and 1/2, i.e.
-        // 6/11, 2/11 and 3/11
-        let cost = [1.0, 3.0, 2.0];
-        let mut share = vec![1.0 / 3.0; 3];
-        for _ in 0..200 {
-            let end: Vec<f64> = share.iter().zip(&cost).map(|(s, c)| s * c).collect();
-            let work = share.clone();
-            learn(&mut share, &work, &end);
-            assert!((share.iter().sum::<f64>() - 1.0).abs() < 1e-12);
-        }
-        for (s, want) in share.iter().zip([6.0 / 11.0, 2.0 / 11.0, 3.0 / 11.0]) {
-            // (1 - LEARN)^200 of the start's error is far below 1e-9
-            assert!((s - want).abs() < 1e-9, "{share:?}");
-        }
+    /// Two threads of speeds `v` (work fraction per second) on a loop cut
+    /// at `share`, stealing from each other once done with their own
+    /// piece: the fraction of each piece its own thread did.
+    fn two_threads(share: &[f64], v: [f64; 2]) -> Vec<f64> {
+        // together they end at 1 / (v0 + v1); a thread that is through its
+        // own piece before then steals the rest of the other's
+        let end = 1.0 / (v[0] + v[1]);
+        (0..2).map(|k| share[k].min(v[k] * end)).collect()
     }
 
     #[test]
-    fn a_piece_that_got_no_work_keeps_a_share_to_grow_back_from() {
+    fn shares_converge_to_the_threads_speeds() {
+        // a thread three times as fast ends up with three quarters
+        let mut share = vec![0.5, 0.5];
+        for _ in 0..200 {
+            let done = two_threads(&share, [1.0, 3.0]);
+            let work = share.clone();
+            learn(&mut share, &work, &done);
+            assert!((share.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        }
+        // (1 - LEARN)^200 of the start's error is far below 1e-9
+        assert!((share[1] - 0.75).abs() < 1e-9, "{share:?}");
+        // and where nothing was stolen, nothing moves, on any number
+        let mut three = vec![0.2, 0.5, 0.3];
+        learn(&mut three, &[0.2, 0.5, 0.3], &[0.2, 0.5, 0.3]);
+        for (s, want) in three.iter().zip([0.2, 0.5, 0.3]) {
+            assert!((s - want).abs() < 1e-12, "{three:?}");
+        }
+        // what one piece lost goes to the two that took it
+        learn(&mut three, &[0.2, 0.5, 0.3], &[0.2, 0.4, 0.3]);
+        assert!(
+            three[1] < 0.5 && three[0] > 0.2 && three[2] > 0.3,
+            "{three:?}"
+        );
+    }
+
+    #[test]
+    fn a_piece_whose_thread_did_nothing_keeps_a_share_to_grow_back_from() {
+        // the second thread was away (a machine with more threads than
+        // cores): the first stole its whole piece, run after run
         let mut share = vec![0.5, 0.5];
         for _ in 0..500 {
-            // the second piece is empty: it took no time for no work
-            learn(&mut share, &[1.0, 0.0], &[1e-4, 0.0]);
+            let work = share.clone();
+            learn(&mut share, &work, &[work[0], 0.0]);
         }
         assert!(share[1] >= 0.05 / 2.0 / 1.1, "{share:?}");
         assert!((share.iter().sum::<f64>() - 1.0).abs() < 1e-12);
-        // and with work again, at an equal speed, it is back to half
+        // back, and as fast as the first, it steals until it has half
         for _ in 0..200 {
-            let end = share.clone();
+            let done = two_threads(&share, [1.0, 1.0]);
             let work = share.clone();
-            learn(&mut share, &work, &end);
+            learn(&mut share, &work, &done);
         }
         assert!((share[1] - 0.5).abs() < 1e-9, "{share:?}");
     }
