@@ -71,13 +71,12 @@ pub fn fold_into_box<D: Drive>(state: &mut State, drive: &D) {
 /// Wall time spent in each stage of the pipeline.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Timers {
-    /// First half kick, drift, displacement bookkeeping and the dashpot
-    /// predictor of steps without a list build.
+    /// First half kick, drift, displacement bookkeeping.
     pub integrate: Duration,
     /// Neighbour list rebuilds, re-sorting and folding into the box.
     pub broad_phase: Duration,
-    /// Contact forces and the closing half kick (done in the gather), and
-    /// the dashpot predictor after a list build.
+    /// Dashpot predictor, contact forces and the closing half kick (done in
+    /// the gather).
     pub narrow_phase: Duration,
     /// Global observables (stress, energy).
     pub observe: Duration,
@@ -104,8 +103,7 @@ pub struct Stepper {
     scratch: Scratch,
     /// How the drift and the predictor divide among the threads: as the
     /// gather did.
-    drift: Balance,
-    predict: Balance,
+    following: Balance,
     /// Stage timers, accumulated over all steps.
     pub timers: Timers,
     /// What the last force evaluation saw.
@@ -124,8 +122,7 @@ impl Stepper {
             contact_vel: Vec::new(),
             fluct: Vec::new(),
             scratch: Scratch::default(),
-            drift: Balance::default(),
-            predict: Balance::default(),
+            following: Balance::default(),
             timers: Timers::default(),
             last: ForceSummary::default(),
         };
@@ -179,9 +176,9 @@ impl Stepper {
         // rebuild criterion; each particle on the thread whose gather
         // wrote its acceleration and velocity (the closing half kick of the
         // last step). The dashpot's predictor stays a loop of its own: done
-        // here, it made this loop 2.5 times slower on two threads, for no
-        // gain on one (docs/benchmarks.md)
-        let (first2, second2) = self.drift.run_as(
+        // here, it made this loop 1.5 to 2.5 times slower on two threads
+        // (docs/benchmarks.md, "A fifth look")
+        let (first2, second2) = self.following.run_as(
             self.scratch.gather_balance(),
             p.len().div_ceil(GRANULE),
             ((&mut p.pos[..], &mut p.vel[..]), &p.acc[..], &mut disp[..]),
@@ -234,7 +231,7 @@ impl Stepper {
         // particle out of the caches each step
         let drag = drive.drag();
         // each particle on the thread that drifted it
-        self.predict.run_as(
+        self.following.run_as(
             self.scratch.gather_balance(),
             n.div_ceil(GRANULE),
             (

@@ -5,11 +5,12 @@
 //! owns the pair at once and left in a per-pair slot, from which every
 //! particle then gathers minus the forces of the pairs that list it as the
 //! partner (the list's reverse index). Each slot and each particle is
-//! written by one thread only (the one on the owner's granule), summed in a fixed
-//! order: no locks, no atomics, a trajectory that does not
-//! depend on the thread count, and momentum conserved exactly pair by pair.
-//! The pair loop and the gather each give one run of granules to each
-//! thread, sized by how long the runs took before ([`Balance`]).
+//! written by one thread only (the one on the owner's granule), summed in a
+//! fixed order: no locks, no atomics, a trajectory that does not depend on
+//! the thread count, and momentum conserved exactly pair by pair. The pair
+//! loop and the gather each give one run of granules to each thread, sized
+//! by what each thread got through of its own the step before
+//! ([`Balance`]).
 //!
 //! The pair loop over a granule of particles runs in two passes. The first
 //! computes every listed separation, zeroes the pair's slot and keeps the
@@ -426,6 +427,24 @@ mod tests {
         (state, list, vel)
     }
 
+    /// The pair inputs of a scene, with dashpot velocities `vel`.
+    fn inputs<'a>(
+        state: &'a State,
+        images: &'a Images,
+        vel: &'a [DVec3],
+        image_velocity: f64,
+    ) -> PairInputs<'a> {
+        let p = &state.particles;
+        PairInputs {
+            images,
+            radius: &p.radius,
+            pos: &p.pos,
+            vel,
+            image_velocity,
+            inv_mass: &p.inv_mass,
+        }
+    }
+
     #[test]
     fn a_snapshot_lists_each_contact_once_from_its_lower_slot() {
         // undamped, so that every contact force pushes `i` away from `j`
@@ -436,14 +455,7 @@ mod tests {
         let (state, list, vel) = scene(257, 12);
         let p = &state.particles;
         let images = list.images(&state.sim_box, state.time());
-        let input = PairInputs {
-            images: &images,
-            radius: &p.radius,
-            pos: &p.pos,
-            vel: &vel,
-            image_velocity: 0.0,
-            inv_mass: &p.inv_mass,
-        };
+        let input = inputs(&state, &images, &vel, 0.0);
         let found = contacts(&model, &input, &list);
         let mut pairs: Vec<(usize, usize)> = found.iter().map(|c| (c.0, c.1)).collect();
         pairs.sort_unstable();
@@ -521,14 +533,7 @@ mod tests {
             let (state, list, vel) = scene(n, seed);
             let p = &state.particles;
             let images = list.images(&state.sim_box, state.time());
-            let input = PairInputs {
-                images: &images,
-                radius: &p.radius,
-                pos: &p.pos,
-                vel: &vel,
-                image_velocity: 0.7,
-                inv_mass: &p.inv_mass,
-            };
+            let input = inputs(&state, &images, &vel, 0.7);
             let (drag, kick) = (0.05, 0.02);
             let fluct: Vec<DVec3> = vel.iter().map(|v| 0.5 * *v).collect();
             let run = |threads| {

@@ -6,11 +6,11 @@
 //! Why awake: a step has four parallel regions of 10 to 150 microseconds
 //! (drift, dashpot predictor, pair loop, gather with the closing kick).
 //! Rayon's idle workers go to sleep after a few rounds of looking for work,
-//! and waking a sleeping virtual CPU costs a good part of a region; a worker that polls instead
-//! takes its share at once. [`keep_busy`] keeps the other workers polling
-//! (and yielding to the operating system now and then, so that an
-//! oversubscribed machine still makes progress) while a run steps: 6 % of a
-//! two-thread step at N = 4096 (docs/benchmarks.md).
+//! and waking a sleeping virtual CPU costs a good part of a region; a
+//! worker that polls instead takes its share at once. [`keep_busy`] keeps
+//! the other workers polling (and yielding to the operating system now and
+//! then, so that an oversubscribed machine still makes progress) while a
+//! run steps: 6 % of a two-thread step at N = 4096 (docs/benchmarks.md).
 //!
 //! Partial sums are kept per [`GRANULE`] and combined in granule order, so
 //! nothing a step computes depends on the number of threads.
