@@ -159,9 +159,9 @@ pub struct Balance {
 }
 
 /// Granules per leaf inside a piece of [`Balance::run`]: the most another
-/// thread can be kept waiting for, and the least it can steal. Leaves of 2,
-/// 4 and 8 granules ran within the noise of each other and of pieces not
-/// cut into leaves at all (docs/benchmarks.md).
+/// thread can be kept waiting for, and the least it can steal. Leaves of 2
+/// and 4 granules ran within the noise of each other and of pieces not cut
+/// into leaves at all (docs/benchmarks.md).
 pub const LEAF: usize = 4;
 
 /// Granules per leaf in [`Balance::run_as`], whose loops (a few
