@@ -4,7 +4,9 @@
 # same machine: for each repeat, each thread count, each binary in turn.
 # Prints ns per particle-step per run, then the median and the scaling
 # against one thread. Only `cg` and python3 are needed, so it runs on a
-# machine without the build tools (carry the binaries there).
+# machine without the build tools: carry the binaries there, stripped and
+# compressed (`strip -o cg target/release/cg && gzip -1 cg`: 25 MB, where
+# the release build with its debug information is 640 MB).
 #
 # Usage: benches/scaling.sh "1 2 4 8 16" REPEAT STEPS BIN [BIN ...]
 # e.g.   benches/scaling.sh "1 2 4 8 16" 3 3000 target/release/cg old/cg
