@@ -149,7 +149,7 @@ thread_local! {
 pub struct NeighborList {
     skin: f64,
     /// `entries[starts[i]..starts[i+1]]` are the partners of `i` whose pair
-    /// it owns ([`owns`]), in slot order.
+    /// it owns ([`owns`]).
     starts: Vec<u32>,
     entries: Vec<u32>,
     /// `rev[rev_starts[j]..rev_starts[j+1]]` are the indices into `entries`
@@ -248,7 +248,7 @@ impl NeighborList {
     }
 
     /// The entries of slot `i`: the partners whose pairs it owns, with their
-    /// images, in slot order.
+    /// images.
     #[inline(always)]
     pub fn entries(&self, i: usize) -> &[u32] {
         &self.entries[self.range(i)]
