@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Thread scaling of one or more cg binaries on the paper's system (N = 4096,
-# phi = 0.62, shear rate 0.1), interleaved so that every binary sees the
+# or $N if set; phi = 0.62, shear rate 0.1), interleaved so that every binary sees the
 # same machine: for each repeat, each thread count, each binary in turn.
 # Prints ns per particle-step per run, then the median and the scaling
 # against one thread. Only `cg` and python3 are needed, so it runs on a
@@ -10,6 +10,7 @@
 #
 # Usage: benches/scaling.sh "1 2 4 8 16" REPEAT STEPS BIN [BIN ...]
 # e.g.   benches/scaling.sh "1 2 4 8 16" 3 3000 target/release/cg old/cg
+#        N=65536 benches/scaling.sh "1 4 16" 3 300 target/release/cg
 set -euo pipefail
 threads=${1:?thread counts, e.g. "1 2 4 8 16"}
 repeat=${2:?repeats}
@@ -24,7 +25,7 @@ trap 'rm -f "$out"' EXIT
 for _ in $(seq "$repeat"); do
     for t in $threads; do
         for bin in "$@"; do
-            ns=$("$bin" bench --n 4096 --phi 0.62 --rate 0.1 --steps "$steps" --threads "$t" --json |
+            ns=$("$bin" bench --n "${N:-4096}" --phi 0.62 --rate 0.1 --steps "$steps" --threads "$t" --json |
                 python3 -c 'import json,sys; print(json.load(sys.stdin)[0]["ns_per_particle_step"])')
             printf '%s %s %s\n' "$bin" "$t" "$ns" | tee -a "$out"
         done

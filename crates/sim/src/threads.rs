@@ -15,6 +15,7 @@
 //! Partial sums are kept per [`GRANULE`] and combined in granule order, so
 //! nothing a step computes depends on the number of threads.
 
+use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::error::SimError;
@@ -234,7 +235,7 @@ impl Balance {
         }
         self.cuts.push(count);
         self.own.resize(threads, 0);
-        pieces(
+        dispatch(
             &self.cuts,
             work,
             &mut self.own,
@@ -284,7 +285,7 @@ impl Balance {
             self.cuts.extend((0..=threads).map(|k| k * count / threads));
         }
         self.own.resize(threads, 0);
-        pieces(
+        dispatch(
             &self.cuts,
             work,
             &mut self.own,
@@ -293,6 +294,116 @@ impl Balance {
             reduce,
         )
     }
+}
+
+/// Pieces go to their threads by rayon's join up to this many threads, and
+/// beyond by worker index ([`pinned`]) unless there are more threads than
+/// cores.
+///
+/// On two threads a join already keeps each piece on its thread: the
+/// caller runs the first, the one other worker takes the second, loop
+/// after loop. On more, which worker takes a piece from a join changes from
+/// loop to loop, and the particles it holds would then bring their lines
+/// over from the core that last wrote them, at about three times the cost
+/// of streaming them from one's own caches on the 2-core machines
+/// (docs/benchmarks.md, "A sixth look"). A broadcast, though, ends only
+/// when every worker has run, and with more threads than cores that waits
+/// on the operating system each loop: there the join stays.
+const JOIN_UP_TO: usize = 2;
+
+/// The cores this process may use (read once: it can read the cgroup's
+/// files).
+fn cores() -> usize {
+    static CORES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, usize::from))
+}
+
+/// The pieces of `work` between `cuts`, each with the weight of it that
+/// its own thread did in `own`, combined with `reduce` in piece order.
+fn dispatch<W, R, F, G>(
+    cuts: &[usize],
+    work: W,
+    own: &mut [usize],
+    leaf: Leaf<'_, impl Fn(usize) -> usize + Sync>,
+    f: &F,
+    reduce: &G,
+) -> R
+where
+    W: Cut,
+    R: Send,
+    F: Fn(usize, W) -> R + Sync,
+    G: Fn(R, R) -> R + Sync,
+{
+    if own.len() <= JOIN_UP_TO || rayon::current_num_threads() > cores() {
+        pieces(cuts, work, own, leaf, f, reduce)
+    } else {
+        pinned(cuts, work, own, leaf, f, reduce)
+    }
+}
+
+/// Lock a mutex whatever another holder's panic left in it (the panic
+/// itself reaches the caller through rayon).
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// The pieces of `work` between `cuts`, piece `k` on the pool's worker `k`
+/// (rayon's broadcast), each halved down to leaves that idle workers may
+/// steal. A worker done with its own piece takes any piece whose worker
+/// has not started it, so a worker that starts late holds the loop up by
+/// its lateness, not by its piece's work too. A piece is handed over under
+/// an uncontended lock, two allocations of one slot per piece a loop; the
+/// pool's workers beyond the pieces only steal leaves.
+fn pinned<W, R, F, G>(
+    cuts: &[usize],
+    work: W,
+    own: &mut [usize],
+    leaf: Leaf<'_, impl Fn(usize) -> usize + Sync>,
+    f: &F,
+    reduce: &G,
+) -> R
+where
+    W: Cut,
+    R: Send,
+    F: Fn(usize, W) -> R + Sync,
+    G: Fn(R, R) -> R + Sync,
+{
+    let t = own.len();
+    let mut parts = Vec::with_capacity(t);
+    let mut rest = work;
+    for c in cuts[1..t].iter().zip(&cuts[..t - 1]) {
+        let (a, b) = rest.cut(c.0 - c.1);
+        parts.push(Mutex::new(Some(a)));
+        rest = b;
+    }
+    parts.push(Mutex::new(Some(rest)));
+    let done: Vec<Mutex<Option<(R, usize)>>> = (0..t).map(|_| Mutex::new(None)).collect();
+    rayon::broadcast(|ctx| {
+        let me = ctx.index();
+        if me >= t {
+            return;
+        }
+        for k in (me..t).chain(0..me) {
+            let part = lock(&parts[k]).take();
+            if let Some(part) = part {
+                let r = leaves(cuts[k]..cuts[k + 1], part, Some(k), leaf, f, reduce);
+                *lock(&done[k]) = Some(r);
+            }
+        }
+    });
+    let mut combined = None;
+    for (o, d) in own.iter_mut().zip(done) {
+        let (r, mine) = d
+            .into_inner()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .expect("every piece is taken by some worker");
+        *o = mine;
+        combined = Some(match combined {
+            None => r,
+            Some(a) => reduce(a, r),
+        });
+    }
+    combined.expect("at least one piece")
 }
 
 /// The pieces of `work` between `cuts`, halved on rayon's join, with the
@@ -444,6 +555,50 @@ mod tests {
                         "the follower cuts where the leader did"
                     );
                     assert!(lead.cuts.windows(2).all(|c| c[0] <= c[1]));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn pinned_pieces_visit_every_element_once_and_reduce_in_order() {
+        // the pinned dispatch runs only with more threads than two and no
+        // more than cores, which a 2-core machine never has: called here
+        // directly, on pools larger than the machine too
+        for threads in [3, 4, 5] {
+            for n in [3usize * 64, 257, 1000] {
+                let count = n.div_ceil(GRANULE);
+                let t = threads.min(count);
+                let cuts: Vec<usize> = (0..=t).map(|k| k * count / t).collect();
+                let mut seen = vec![0usize; n];
+                let mut own = vec![0; t];
+                let firsts = on_threads(threads, || {
+                    Ok(pinned(
+                        &cuts,
+                        &mut seen[..],
+                        &mut own,
+                        (2, &|g: usize| g),
+                        &|g, piece: &mut [usize]| {
+                            for (k, x) in piece.iter_mut().enumerate() {
+                                *x += g * GRANULE + k + 1;
+                            }
+                            vec![g]
+                        },
+                        &|mut a: Vec<usize>, b: Vec<usize>| {
+                            a.extend(b);
+                            a
+                        },
+                    ))
+                })
+                .expect("a small pool");
+                let expect: Vec<usize> = (1..=n).collect();
+                assert_eq!(seen, expect, "{threads} threads, n {n}");
+                // the leaves' results in granule order, whoever ran them
+                assert!(firsts.windows(2).all(|w| w[0] < w[1]), "{firsts:?}");
+                assert_eq!(firsts.first(), Some(&0));
+                // what each piece's own worker did is at most the piece
+                for (k, &o) in own.iter().enumerate() {
+                    assert!(o <= cuts[k + 1] - cuts[k], "piece {k}: {o}");
                 }
             }
         }
