@@ -85,10 +85,24 @@ impl PairInputs<'_> {
     /// The force of a pair known to touch.
     #[inline(always)]
     fn touching<C: ContactModel>(&self, model: &C, i: usize, entry: u32) -> PairContact {
+        let r = self.branch(i, entry).0.length();
+        self.touching_at(model, i, entry, r, 1.0 / r)
+    }
+
+    /// The force of a pair known to touch at distance `r`, `inv_r = 1 / r`
+    /// (computed apart, where they vectorise).
+    #[inline(always)]
+    fn touching_at<C: ContactModel>(
+        &self,
+        model: &C,
+        i: usize,
+        entry: u32,
+        r: f64,
+        inv_r: f64,
+    ) -> PairContact {
         let (d, j, code) = self.branch(i, entry);
-        let r = d.length();
         // one division, not glam's three
-        let normal = d * (1.0 / r);
+        let normal = d * inv_r;
         let dv = self.vel[i]
             - self.vel[j]
             - DVec3::new(self.images.sy[code] * self.image_velocity, 0.0, 0.0);
@@ -111,11 +125,19 @@ impl PairInputs<'_> {
     }
 }
 
+/// The touching pairs of the granule a worker is on: (particle, slot), and
+/// their squared distances, then distances, and inverse distances.
+#[derive(Default)]
+struct Touching {
+    pair: Vec<(u32, u32)>,
+    r: Vec<f64>,
+    inv_r: Vec<f64>,
+}
+
 thread_local! {
-    /// The touching pairs of the granule a worker is on, as (particle, slot):
-    /// one buffer per thread, grown once and then reused, so the hot loop
+    /// One per thread, grown once and then reused, so the hot loop
     /// allocates nothing.
-    static TOUCHING: RefCell<Vec<(u32, u32)>> = const { RefCell::new(Vec::new()) };
+    static TOUCHING: RefCell<Touching> = RefCell::new(Touching::default());
 }
 
 /// The narrow phase's scratch: one force slot per listed pair and one
@@ -314,13 +336,16 @@ fn pair_forces<C: ContactModel>(
     granule: Range<usize>,
     own: &mut [DVec3],
     forces: &mut [DVec3],
-    touching: &mut Vec<(u32, u32)>,
+    touching: &mut Touching,
     observe: bool,
 ) -> ForceSummary {
     let (first, base) = (granule.start, list.first_slot(granule.start));
     let mut s = ForceSummary::default();
     // pass 1: zero every slot, keep the touching pairs
-    touching.resize(forces.len(), (0, 0));
+    let Touching { pair, r, inv_r } = touching;
+    pair.resize(forces.len(), (0, 0));
+    r.resize(forces.len(), 0.0);
+    inv_r.resize(forces.len(), 0.0);
     let mut m = 0;
     for i in granule {
         let (pi, ri) = (input.pos[i], input.radius[i]);
@@ -329,17 +354,25 @@ fn pair_forces<C: ContactModel>(
             let d = pi - input.pos[j] - input.images.shift[code];
             let reach = ri + input.radius[j];
             forces[p - base] = DVec3::ZERO;
-            touching[m] = (i as u32, p as u32);
-            m += usize::from(d.length_squared() < reach * reach);
+            let r2 = d.length_squared();
+            pair[m] = (i as u32, p as u32);
+            r[m] = r2;
+            m += usize::from(r2 < reach * reach);
         }
+    }
+    // the square roots and divisions of the touching pairs, in a loop of
+    // their own, where they run two at a time
+    for (r, inv_r) in r[..m].iter_mut().zip(&mut inv_r[..m]) {
+        *r = r.sqrt();
+        *inv_r = 1.0 / *r;
     }
     // pass 2: the touching pairs' forces, one long loop; the lower
     // particle's share is summed here, the partner's is left in the pair's
     // slot for the gather
     own.iter_mut().for_each(|f| *f = DVec3::ZERO);
-    for &(i, p) in &touching[..m] {
+    for (k, &(i, p)) in pair[..m].iter().enumerate() {
         let (i, p) = (i as usize, p as usize);
-        let pc = input.touching(model, i, list.all_entries()[p]);
+        let pc = input.touching_at(model, i, list.all_entries()[p], r[k], inv_r[k]);
         forces[p - base] = pc.force;
         own[i - first] += pc.force;
         s.max_overlap = s.max_overlap.max(pc.overlap);
