@@ -15,7 +15,9 @@
 //! The pair loop over a granule of particles runs in two passes. The first
 //! computes every listed separation, zeroes the pair's slot and keeps the
 //! touching pairs by a branch-free compaction (`k += touching as usize`); the
-//! second evaluates forces on those alone, in one long loop. Whether a listed
+//! touching pairs' square roots and divisions then run in a loop of their
+//! own, two at a time; the second pass evaluates forces on those pairs
+//! alone, in one long loop. Whether a listed
 //! pair touches is a coin flip the branch predictor cannot learn (about 40 %
 //! touch at the default skin), and the mispredictions cost more than the
 //! arithmetic (docs/benchmarks.md has the measured steps).
