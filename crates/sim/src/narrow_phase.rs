@@ -17,10 +17,10 @@
 //! touching pairs by a branch-free compaction (`k += touching as usize`); the
 //! touching pairs' square roots and divisions then run in a loop of their
 //! own, two at a time; the second pass evaluates forces on those pairs
-//! alone, in one long loop. Whether a listed
-//! pair touches is a coin flip the branch predictor cannot learn (about 40 %
-//! touch at the default skin), and the mispredictions cost more than the
-//! arithmetic (docs/benchmarks.md has the measured steps).
+//! alone, in one long loop. Whether a listed pair touches is a coin flip
+//! the branch predictor cannot learn (about 40 % touch at the default
+//! skin), and the mispredictions cost more than the arithmetic
+//! (docs/benchmarks.md has the measured steps).
 
 use std::cell::RefCell;
 use std::ops::Range;
@@ -129,7 +129,6 @@ impl PairInputs<'_> {
 
 /// The touching pairs of the granule a worker is on: (particle, slot), and
 /// their squared distances, then distances, and inverse distances.
-#[derive(Default)]
 struct Touching {
     pair: Vec<(u32, u32)>,
     r: Vec<f64>,
@@ -139,7 +138,13 @@ struct Touching {
 thread_local! {
     /// One per thread, grown once and then reused, so the hot loop
     /// allocates nothing.
-    static TOUCHING: RefCell<Touching> = RefCell::new(Touching::default());
+    static TOUCHING: RefCell<Touching> = const {
+        RefCell::new(Touching {
+            pair: Vec::new(),
+            r: Vec::new(),
+            inv_r: Vec::new(),
+        })
+    };
 }
 
 /// The narrow phase's scratch: one force slot per listed pair and one
