@@ -686,17 +686,20 @@ impl Grid {
                 rad.clear();
                 entry.clear();
                 for (run, shift, code) in runs.iter() {
-                    for j in run.clone() {
-                        image.push(pos[j] + *shift);
-                        rad.push(radius[j] + skin);
-                        entry.push(j as u32 | (code << INDEX_BITS));
-                    }
+                    // one reservation a run and array, not a check a push
+                    image.extend(pos[run.clone()].iter().map(|&p| p + *shift));
+                    rad.extend(radius[run.clone()].iter().map(|&r| r + skin));
+                    entry.extend(run.clone().map(|j| j as u32 | (code << INDEX_BITS)));
                 }
                 // the buffer is in slot order, and the partners a slot owns
                 // (`owns`) are two runs of it: those below `i - n + (n - 1)
                 // / 2` from the start, and those above `i` up to `i + n / 2`;
                 // in a cell away from the ends of the array (most of them)
                 // the first run is empty and the second the whole tail
+                // slices, whose addresses and lengths stay in registers
+                // through the pushes below (through the vectors they were
+                // reloaded for every candidate)
+                let (image, rad, entry) = (&image[..], &rad[..], &entry[..]);
                 let slot = |k: usize| decode(entry[k]).0;
                 let len = entry.len();
                 let wraps =
@@ -718,10 +721,14 @@ impl Grid {
                     let before = list.len();
                     let (pi, ri) = (pos[i], radius[i]);
                     for run in [0..low, above..high] {
-                        for k in run {
-                            let reach = ri + rad[k];
-                            if (pi - image[k]).length_squared() < reach * reach {
-                                list.push(entry[k]);
+                        let candidates = image[run.clone()]
+                            .iter()
+                            .zip(&rad[run.clone()])
+                            .zip(&entry[run]);
+                        for ((im, &rk), &e) in candidates {
+                            let reach = ri + rk;
+                            if (pi - *im).length_squared() < reach * reach {
+                                list.push(e);
                             }
                         }
                     }
