@@ -674,4 +674,25 @@ mod tests {
         });
         assert!(result.is_err());
     }
+
+    #[test]
+    fn a_panic_in_a_pinned_piece_reaches_the_caller() {
+        // whichever worker runs the failing granule, the broadcast ends and
+        // hands the panic on (a hang would fail the test by timeout)
+        let result = std::panic::catch_unwind(|| {
+            let _ = on_threads(3, || {
+                let mut data = vec![0usize; 6 * GRANULE];
+                pinned(
+                    &[0, 2, 4, 6],
+                    &mut data[..],
+                    &mut [0; 3],
+                    (1, &|g: usize| g),
+                    &|g, _: &mut [usize]| assert_ne!(g, 3, "granule 3 fails"),
+                    &|(), ()| (),
+                );
+                Ok(())
+            });
+        });
+        assert!(result.is_err());
+    }
 }
