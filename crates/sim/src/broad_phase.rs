@@ -691,15 +691,15 @@ impl Grid {
                     rad.extend(radius[run.clone()].iter().map(|&r| r + skin));
                     entry.extend(run.clone().map(|j| j as u32 | (code << INDEX_BITS)));
                 }
+                // slices, whose addresses and lengths stay in registers
+                // through the pushes below (through the vectors they were
+                // reloaded for every candidate)
+                let (image, rad, entry) = (&image[..], &rad[..], &entry[..]);
                 // the buffer is in slot order, and the partners a slot owns
                 // (`owns`) are two runs of it: those below `i - n + (n - 1)
                 // / 2` from the start, and those above `i` up to `i + n / 2`;
                 // in a cell away from the ends of the array (most of them)
                 // the first run is empty and the second the whole tail
-                // slices, whose addresses and lengths stay in registers
-                // through the pushes below (through the vectors they were
-                // reloaded for every candidate)
-                let (image, rad, entry) = (&image[..], &rad[..], &entry[..]);
                 let slot = |k: usize| decode(entry[k]).0;
                 let len = entry.len();
                 let wraps =
