@@ -15,6 +15,7 @@
 //! Partial sums are kept per [`GRANULE`] and combined in granule order, so
 //! nothing a step computes depends on the number of threads.
 
+use std::marker::PhantomData;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -235,14 +236,7 @@ impl Balance {
         }
         self.cuts.push(count);
         self.own.resize(threads, 0);
-        dispatch(
-            &self.cuts,
-            work,
-            &mut self.own,
-            (LEAF, &weight),
-            f,
-            &|(), ()| (),
-        );
+        Job::new(LEAF, &weight, f, &|(), ()| ()).run(&self.cuts, work, &mut self.own);
         self.work.clear();
         self.work.extend(
             self.cuts
@@ -285,19 +279,12 @@ impl Balance {
             self.cuts.extend((0..=threads).map(|k| k * count / threads));
         }
         self.own.resize(threads, 0);
-        dispatch(
-            &self.cuts,
-            work,
-            &mut self.own,
-            (LEAF_FOLLOWING, &|g| g),
-            f,
-            reduce,
-        )
+        Job::new(LEAF_FOLLOWING, &|g: usize| g, f, reduce).run(&self.cuts, work, &mut self.own)
     }
 }
 
 /// Pieces go to their threads by rayon's join up to this many threads, and
-/// beyond by worker index ([`pinned`]) unless there are more threads than
+/// beyond by worker index ([`Job::pinned`]) unless there are more threads than
 /// cores.
 ///
 /// On two threads a join already keeps each piece on its thread: the
@@ -318,167 +305,138 @@ fn cores() -> usize {
     *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, usize::from))
 }
 
-/// The pieces of `work` between `cuts`, each with the weight of it that
-/// its own thread did in `own`, combined with `reduce` in piece order.
-fn dispatch<W, R, F, G>(
-    cuts: &[usize],
-    work: W,
-    own: &mut [usize],
-    leaf: Leaf<'_, impl Fn(usize) -> usize + Sync>,
-    f: &F,
-    reduce: &G,
-) -> R
-where
-    W: Cut,
-    R: Send,
-    F: Fn(usize, W) -> R + Sync,
-    G: Fn(R, R) -> R + Sync,
-{
-    if own.len() <= JOIN_UP_TO || rayon::current_num_threads() > cores() {
-        pieces(cuts, work, own, leaf, f, reduce)
-    } else {
-        pinned(cuts, work, own, leaf, f, reduce)
-    }
-}
-
 /// Lock a mutex whatever another holder's panic left in it (the panic
 /// itself reaches the caller through rayon).
 fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
-/// The pieces of `work` between `cuts`, piece `k` on the pool's worker `k`
-/// (rayon's broadcast), each halved down to leaves that idle workers may
-/// steal. A worker done with its own piece takes any piece whose worker
-/// has not started it, so a worker that starts late holds the loop up by
-/// its lateness, not by its piece's work too. A piece is handed over under
-/// an uncontended lock, two allocations of one slot per piece a loop; the
-/// pool's workers beyond the pieces only steal leaves.
-fn pinned<W, R, F, G>(
-    cuts: &[usize],
-    work: W,
-    own: &mut [usize],
-    leaf: Leaf<'_, impl Fn(usize) -> usize + Sync>,
-    f: &F,
-    reduce: &G,
-) -> R
+/// What a loop does on its leaves, shared by every thread: the granules
+/// per leaf, the loop's cumulative weight, the work of a leaf and how two
+/// results combine.
+struct Job<'a, W, R, Wt, F, G> {
+    leaf: usize,
+    weight: &'a Wt,
+    f: &'a F,
+    reduce: &'a G,
+    _types: PhantomData<fn(W) -> R>,
+}
+
+impl<'a, W, R, Wt, F, G> Job<'a, W, R, Wt, F, G>
 where
     W: Cut,
     R: Send,
+    Wt: Fn(usize) -> usize + Sync,
     F: Fn(usize, W) -> R + Sync,
     G: Fn(R, R) -> R + Sync,
 {
-    let t = own.len();
-    let mut parts = Vec::with_capacity(t);
-    let mut rest = work;
-    for c in cuts[1..t].iter().zip(&cuts[..t - 1]) {
-        let (a, b) = rest.cut(c.0 - c.1);
-        parts.push(Mutex::new(Some(a)));
-        rest = b;
-    }
-    parts.push(Mutex::new(Some(rest)));
-    let done: Vec<Mutex<Option<(R, usize)>>> = (0..t).map(|_| Mutex::new(None)).collect();
-    rayon::broadcast(|ctx| {
-        let me = ctx.index();
-        if me >= t {
-            return;
+    fn new(leaf: usize, weight: &'a Wt, f: &'a F, reduce: &'a G) -> Self {
+        Self {
+            leaf,
+            weight,
+            f,
+            reduce,
+            _types: PhantomData,
         }
-        for k in (me..t).chain(0..me) {
-            let part = lock(&parts[k]).take();
-            if let Some(part) = part {
-                let r = leaves(cuts[k]..cuts[k + 1], part, Some(k), leaf, f, reduce);
-                *lock(&done[k]) = Some(r);
+    }
+
+    /// The pieces of `work` between `cuts`, each with the weight of it that
+    /// its own thread did in `own`, combined in piece order.
+    fn run(&self, cuts: &[usize], work: W, own: &mut [usize]) -> R {
+        if own.len() <= JOIN_UP_TO || rayon::current_num_threads() > cores() {
+            self.pieces(cuts, work, own)
+        } else {
+            self.pinned(cuts, work, own)
+        }
+    }
+
+    /// The pieces, piece `k` on the pool's worker `k` (rayon's broadcast),
+    /// each halved down to leaves that idle workers may steal. A worker
+    /// done with its own piece takes any piece whose worker has not started
+    /// it, so a worker that starts late holds the loop up by its lateness,
+    /// not by its piece's work too. A piece is handed over under an
+    /// uncontended lock, two allocations of one slot per piece a loop; the
+    /// pool's workers beyond the pieces only steal leaves.
+    fn pinned(&self, cuts: &[usize], work: W, own: &mut [usize]) -> R {
+        let t = own.len();
+        let mut parts = Vec::with_capacity(t);
+        let mut rest = work;
+        for c in cuts[1..t].iter().zip(&cuts[..t - 1]) {
+            let (a, b) = rest.cut(c.0 - c.1);
+            parts.push(Mutex::new(Some(a)));
+            rest = b;
+        }
+        parts.push(Mutex::new(Some(rest)));
+        let done: Vec<Mutex<Option<(R, usize)>>> = (0..t).map(|_| Mutex::new(None)).collect();
+        rayon::broadcast(|ctx| {
+            let me = ctx.index();
+            if me >= t {
+                return;
             }
-        }
-    });
-    let mut combined = None;
-    for (o, d) in own.iter_mut().zip(done) {
-        let (r, mine) = d
-            .into_inner()
-            .unwrap_or_else(std::sync::PoisonError::into_inner)
-            .expect("every piece is taken by some worker");
-        *o = mine;
-        combined = Some(match combined {
-            None => r,
-            Some(a) => reduce(a, r),
+            for k in (me..t).chain(0..me) {
+                let part = lock(&parts[k]).take();
+                if let Some(part) = part {
+                    let r = self.leaves(cuts[k]..cuts[k + 1], part, Some(k));
+                    *lock(&done[k]) = Some(r);
+                }
+            }
         });
+        let mut combined = None;
+        for (o, d) in own.iter_mut().zip(done) {
+            let (r, mine) = d
+                .into_inner()
+                .unwrap_or_else(std::sync::PoisonError::into_inner)
+                .expect("every piece is taken by some worker");
+            *o = mine;
+            combined = Some(match combined {
+                None => r,
+                Some(a) => (self.reduce)(a, r),
+            });
+        }
+        combined.expect("at least one piece")
     }
-    combined.expect("at least one piece")
-}
 
-/// The pieces of `work` between `cuts`, halved on rayon's join, with the
-/// weight of each that its own thread did in `own`: the first piece runs on
-/// the calling thread, and on two threads the second on the other one,
-/// loop after loop. `leaf` is the granules per leaf and the weight.
-fn pieces<W, R, F, G>(
-    cuts: &[usize],
-    work: W,
-    own: &mut [usize],
-    leaf: Leaf<'_, impl Fn(usize) -> usize + Sync>,
-    f: &F,
-    reduce: &G,
-) -> R
-where
-    W: Cut,
-    R: Send,
-    F: Fn(usize, W) -> R + Sync,
-    G: Fn(R, R) -> R + Sync,
-{
-    if let [o] = own {
-        let me = rayon::current_thread_index();
-        let (r, mine) = leaves(cuts[0]..cuts[1], work, me, leaf, f, reduce);
-        *o = mine;
-        return r;
+    /// The pieces, halved on rayon's join: the first piece runs on the
+    /// calling thread, and on two threads the second on the other one,
+    /// loop after loop.
+    fn pieces(&self, cuts: &[usize], work: W, own: &mut [usize]) -> R {
+        if let [o] = own {
+            let me = rayon::current_thread_index();
+            let (r, mine) = self.leaves(cuts[0]..cuts[1], work, me);
+            *o = mine;
+            return r;
+        }
+        let m = own.len() / 2;
+        let (a, b) = work.cut(cuts[m] - cuts[0]);
+        let (oa, ob) = own.split_at_mut(m);
+        let (ra, rb) = rayon::join(
+            || self.pieces(&cuts[..=m], a, oa),
+            || self.pieces(&cuts[m..], b, ob),
+        );
+        (self.reduce)(ra, rb)
     }
-    let m = own.len() / 2;
-    let (a, b) = work.cut(cuts[m] - cuts[0]);
-    let (oa, ob) = own.split_at_mut(m);
-    let (ra, rb) = rayon::join(
-        || pieces(&cuts[..=m], a, oa, leaf, f, reduce),
-        || pieces(&cuts[m..], b, ob, leaf, f, reduce),
-    );
-    reduce(ra, rb)
-}
 
-/// Granules per leaf, and the loop's cumulative weight.
-type Leaf<'a, Wt> = (usize, &'a Wt);
-
-/// One piece, granules `g`, halved on rayon's join down to leaves; with the
-/// weight of the leaves that thread `me` did.
-fn leaves<W, R, F, G>(
-    g: std::ops::Range<usize>,
-    work: W,
-    me: Option<usize>,
-    leaf: Leaf<'_, impl Fn(usize) -> usize + Sync>,
-    f: &F,
-    reduce: &G,
-) -> (R, usize)
-where
-    W: Cut,
-    R: Send,
-    F: Fn(usize, W) -> R + Sync,
-    G: Fn(R, R) -> R + Sync,
-{
-    let (size, weight) = leaf;
-    if g.len() <= size {
-        let r = f(g.start, work);
-        let mine = rayon::current_thread_index() == me;
-        return (
-            r,
-            if mine {
-                weight(g.end) - weight(g.start)
+    /// One piece, granules `g`, halved on rayon's join down to leaves; with
+    /// the weight of the leaves that thread `me` did.
+    fn leaves(&self, g: std::ops::Range<usize>, work: W, me: Option<usize>) -> (R, usize) {
+        if g.len() <= self.leaf {
+            let r = (self.f)(g.start, work);
+            let mine = rayon::current_thread_index() == me;
+            let weight = if mine {
+                (self.weight)(g.end) - (self.weight)(g.start)
             } else {
                 0
-            },
+            };
+            return (r, weight);
+        }
+        let mid = g.start + g.len() / 2;
+        let (a, b) = work.cut(mid - g.start);
+        let ((ra, wa), (rb, wb)) = rayon::join(
+            || self.leaves(g.start..mid, a, me),
+            || self.leaves(mid..g.end, b, me),
         );
+        ((self.reduce)(ra, rb), wa + wb)
     }
-    let mid = g.start + g.len() / 2;
-    let (a, b) = work.cut(mid - g.start);
-    let ((ra, wa), (rb, wb)) = rayon::join(
-        || leaves(g.start..mid, a, me, leaf, f, reduce),
-        || leaves(mid..g.end, b, me, leaf, f, reduce),
-    );
-    (reduce(ra, rb), wa + wb)
 }
 
 #[cfg(test)]
@@ -572,22 +530,21 @@ mod tests {
                 let cuts: Vec<usize> = (0..=t).map(|k| k * count / t).collect();
                 let mut seen = vec![0usize; n];
                 let mut own = vec![0; t];
+                let mark = |g, piece: &mut [usize]| {
+                    for (k, x) in piece.iter_mut().enumerate() {
+                        *x += g * GRANULE + k + 1;
+                    }
+                    vec![g]
+                };
+                let join = |mut a: Vec<usize>, b: Vec<usize>| {
+                    a.extend(b);
+                    a
+                };
                 let firsts = on_threads(threads, || {
-                    Ok(pinned(
+                    Ok(Job::new(2, &|g: usize| g, &mark, &join).pinned(
                         &cuts,
                         &mut seen[..],
                         &mut own,
-                        (2, &|g: usize| g),
-                        &|g, piece: &mut [usize]| {
-                            for (k, x) in piece.iter_mut().enumerate() {
-                                *x += g * GRANULE + k + 1;
-                            }
-                            vec![g]
-                        },
-                        &|mut a: Vec<usize>, b: Vec<usize>| {
-                            a.extend(b);
-                            a
-                        },
                     ))
                 })
                 .expect("a small pool");
@@ -682,13 +639,11 @@ mod tests {
         let result = std::panic::catch_unwind(|| {
             let _ = on_threads(3, || {
                 let mut data = vec![0usize; 6 * GRANULE];
-                pinned(
+                let fail = |g, _: &mut [usize]| assert_ne!(g, 3, "granule 3 fails");
+                Job::new(1, &|g: usize| g, &fail, &|(), ()| ()).pinned(
                     &[0, 2, 4, 6],
                     &mut data[..],
                     &mut [0; 3],
-                    (1, &|g: usize| g),
-                    &|g, _: &mut [usize]| assert_ne!(g, 3, "granule 3 fails"),
-                    &|(), ()| (),
                 );
                 Ok(())
             });
