@@ -84,15 +84,8 @@ impl PairInputs<'_> {
         (self.pos[i] - self.pos[j] - self.images.shift[code], j, code)
     }
 
-    /// The force of a pair known to touch.
-    #[inline(always)]
-    fn touching<C: ContactModel>(&self, model: &C, i: usize, entry: u32) -> PairContact {
-        let r = self.branch(i, entry).0.length();
-        self.touching_at(model, i, entry, r, 1.0 / r)
-    }
-
     /// The force of a pair known to touch at distance `r`, `inv_r = 1 / r`
-    /// (computed apart, where they vectorise).
+    /// (computed apart, where the pair loop vectorises them).
     #[inline(always)]
     fn touching_at<C: ContactModel>(
         &self,
@@ -123,7 +116,10 @@ impl PairInputs<'_> {
     pub fn contact<C: ContactModel>(&self, model: &C, i: usize, entry: u32) -> Option<PairContact> {
         let (d, j, _) = self.branch(i, entry);
         let reach = self.radius[i] + self.radius[j];
-        (d.length_squared() < reach * reach).then(|| self.touching(model, i, entry))
+        (d.length_squared() < reach * reach).then(|| {
+            let r = d.length();
+            self.touching_at(model, i, entry, r, 1.0 / r)
+        })
     }
 }
 

@@ -361,8 +361,8 @@ where
         let t = own.len();
         let mut parts = Vec::with_capacity(t);
         let mut rest = work;
-        for c in cuts[1..t].iter().zip(&cuts[..t - 1]) {
-            let (a, b) = rest.cut(c.0 - c.1);
+        for c in cuts.windows(2).take(t - 1) {
+            let (a, b) = rest.cut(c[1] - c[0]);
             parts.push(Mutex::new(Some(a)));
             rest = b;
         }
