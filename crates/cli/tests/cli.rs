@@ -264,23 +264,31 @@ fn kill_nine_then_resume_equals_uninterrupted() {
     assert_eq!(status["phase"], "finished");
 }
 
-/// Python readers (pyarrow, polars) open the files and find the documented
-/// columns. Runs when python3 with pyarrow and polars is available, and is
-/// required to run where CG_REQUIRE_PYTHON is set (CI).
-#[test]
-fn python_readers_open_the_run() {
+/// Whether python3 can import `modules`, for the tests that compare with
+/// Python readers; where CG_REQUIRE_PYTHON is set (CI) they must be there.
+fn python_has(modules: &[&str]) -> bool {
     let have = Command::new("python3")
-        .args(["-c", "import pyarrow, polars"])
+        .args(["-c", &format!("import {}", modules.join(", "))])
         .output()
         .is_ok_and(|o| o.status.success());
     if !have {
         assert!(
             std::env::var_os("CG_REQUIRE_PYTHON").is_none(),
-            "CG_REQUIRE_PYTHON is set but python3 lacks pyarrow/polars"
+            "CG_REQUIRE_PYTHON is set but python3 lacks one of {modules:?}"
         );
         eprintln!(
-            "skipped: python3 with pyarrow and polars not found (pip install -r tests/python/requirements.txt)"
+            "skipped: python3 cannot import {modules:?} (pip install -r tests/python/requirements.txt)"
         );
+    }
+    have
+}
+
+/// Python readers (pyarrow, polars) open the files and find the documented
+/// columns. Runs when python3 with pyarrow and polars is available, and is
+/// required to run where CG_REQUIRE_PYTHON is set (CI).
+#[test]
+fn python_readers_open_the_run() {
+    if !python_has(&["pyarrow", "polars"]) {
         return;
     }
     let tmp = tempfile::tempdir().unwrap();
@@ -659,18 +667,7 @@ fn sweep_and_analyse_refuse_bad_input() {
 /// where python3 has freud; required where CG_REQUIRE_PYTHON is set (CI).
 #[test]
 fn order_parameters_agree_with_freud() {
-    let have = Command::new("python3")
-        .args(["-c", "import freud, polars"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !have {
-        assert!(
-            std::env::var_os("CG_REQUIRE_PYTHON").is_none(),
-            "CG_REQUIRE_PYTHON is set but python3 lacks freud/polars"
-        );
-        eprintln!(
-            "skipped: python3 with freud-analysis and polars not found (pip install -r tests/python/requirements.txt)"
-        );
+    if !python_has(&["freud", "polars"]) {
         return;
     }
     let tmp = tempfile::tempdir().unwrap();

@@ -209,6 +209,35 @@ fn for_each_bin(
     }
 }
 
+/// Call `f(i, y, v, bin, w)` for every particle `i` of `snap` at each of
+/// its y `images` (height `y` and velocity `v` there, length and velocity
+/// units) and every bin to which the kernel gives it weight `w`.
+fn for_each_particle_bin(
+    kernel: &Kernel,
+    snap: &Snapshot,
+    images: &[i32],
+    n: usize,
+    dy: f64,
+    mut f: impl FnMut(usize, f64, DVec3, usize, f64),
+) {
+    let b = snap.sim_box;
+    for i in 0..snap.pos.len() {
+        for &s in images {
+            let y = snap.pos[i].y + f64::from(s) * b.ly;
+            let v = snap.vel[i] + DVec3::new(b.image_velocity(s), 0.0, 0.0);
+            for_each_bin(
+                kernel,
+                n,
+                dy,
+                y,
+                y,
+                |lo, hi| kernel.bin_average(y, lo, hi),
+                |bin, w| f(i, y, v, bin, w),
+            );
+        }
+    }
+}
+
 /// Coarse-grain one snapshot (with its contacts, if any) into a profile.
 /// `density` is the particle material density (to turn radii into masses).
 pub fn snapshot_profile(
@@ -234,31 +263,16 @@ pub fn snapshot_profile(
     let reach = 1 + (k.cutoff / b.ly).floor() as i32;
     let images: Vec<i32> = (-reach..=reach).collect();
     // pass 1: mass, volume, momentum and the moments of the local fit
-    for i in 0..snap.pos.len() {
-        let vol = sphere_volume(snap.radius[i]);
-        for &s in &images {
-            let y = snap.pos[i].y + f64::from(s) * b.ly;
-            let v = snap.vel[i] + DVec3::new(b.image_velocity(s), 0.0, 0.0);
-            for_each_bin(
-                k,
-                n,
-                dy,
-                y,
-                y,
-                |lo, hi| k.bin_average(y, lo, hi),
-                |bin, w| {
-                    let mw = mass[i] * w;
-                    let d = y - (bin as f64 + 0.5) * dy;
-                    acc.mass[bin] += mw;
-                    acc.volume[bin] += vol * w;
-                    acc.momentum[bin] += mw * v;
-                    acc.s1[bin] += mw * d;
-                    acc.s2[bin] += mw * d * d;
-                    acc.t1[bin] += mw * d * v;
-                },
-            );
-        }
-    }
+    for_each_particle_bin(k, snap, &images, n, dy, |i, y, v, bin, w| {
+        let mw = mass[i] * w;
+        let d = y - (bin as f64 + 0.5) * dy;
+        acc.mass[bin] += mw;
+        acc.volume[bin] += sphere_volume(snap.radius[i]) * w;
+        acc.momentum[bin] += mw * v;
+        acc.s1[bin] += mw * d;
+        acc.s2[bin] += mw * d * d;
+        acc.t1[bin] += mw * d * v;
+    });
     // the local linear fit V(y') = V0 + G (y' - y_bin) of each bin
     let fit: Vec<(DVec3, DVec3)> = (0..n)
         .map(|bin| {
@@ -272,31 +286,18 @@ pub fn snapshot_profile(
         })
         .collect();
     // pass 2: kinetic stress from the fluctuations
-    for i in 0..snap.pos.len() {
-        let stream = b.stream_velocity(snap.pos[i].y);
-        for &s in &images {
-            let y = snap.pos[i].y + f64::from(s) * b.ly;
-            let v = snap.vel[i] + DVec3::new(b.image_velocity(s), 0.0, 0.0);
-            for_each_bin(
-                k,
-                n,
-                dy,
-                y,
-                y,
-                |lo, hi| k.bin_average(y, lo, hi),
-                |bin, w| {
-                    let c = match spec.fluctuation {
-                        Fluctuation::Local => {
-                            let (v0, g) = fit[bin];
-                            v - v0 - g * (y - (bin as f64 + 0.5) * dy)
-                        }
-                        Fluctuation::Imposed => snap.vel[i] - DVec3::new(stream, 0.0, 0.0),
-                    };
-                    add_scaled(&mut acc.kinetic[bin], &outer(c, c), mass[i] * w);
-                },
-            );
-        }
-    }
+    for_each_particle_bin(k, snap, &images, n, dy, |i, y, v, bin, w| {
+        let c = match spec.fluctuation {
+            Fluctuation::Local => {
+                let (v0, g) = fit[bin];
+                v - v0 - g * (y - (bin as f64 + 0.5) * dy)
+            }
+            Fluctuation::Imposed => {
+                snap.vel[i] - DVec3::new(b.stream_velocity(snap.pos[i].y), 0.0, 0.0)
+            }
+        };
+        add_scaled(&mut acc.kinetic[bin], &outer(c, c), mass[i] * w);
+    });
     // contacts: the line integral of the kernel along each branch vector
     if let Some(c) = contacts {
         let mut slot =

@@ -55,33 +55,17 @@ fn print_report(r: &RunReport, verbose: bool) {
     );
     if verbose {
         let t = &r.timers;
-        let pct = |d: std::time::Duration| 100.0 * d.as_secs_f64() / wall.max(1e-12);
-        println!(
-            "  integrate    {:8.3} s {:5.1} %",
-            t.integrate.as_secs_f64(),
-            pct(t.integrate)
-        );
-        println!(
-            "  broad phase  {:8.3} s {:5.1} % ({} list builds)",
-            t.broad_phase.as_secs_f64(),
-            pct(t.broad_phase),
-            r.list_builds
-        );
-        println!(
-            "  narrow phase {:8.3} s {:5.1} %",
-            t.narrow_phase.as_secs_f64(),
-            pct(t.narrow_phase)
-        );
-        println!(
-            "  observe      {:8.3} s {:5.1} %",
-            t.observe.as_secs_f64(),
-            pct(t.observe)
-        );
-        println!(
-            "  output       {:8.3} s {:5.1} %",
-            r.output.as_secs_f64(),
-            pct(r.output)
-        );
+        let builds = format!(" ({} list builds)", r.list_builds);
+        for (stage, d, extra) in [
+            ("integrate", t.integrate, ""),
+            ("broad phase", t.broad_phase, builds.as_str()),
+            ("narrow phase", t.narrow_phase, ""),
+            ("observe", t.observe, ""),
+            ("output", r.output, ""),
+        ] {
+            let pct = 100.0 * d.as_secs_f64() / wall.max(1e-12);
+            println!("  {stage:<12} {:8.3} s {pct:5.1} %{extra}", d.as_secs_f64());
+        }
         println!(
             "  memory       {:8.0} bytes per particle",
             r.bytes_per_particle
