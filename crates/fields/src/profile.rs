@@ -252,11 +252,8 @@ pub fn snapshot_profile(
     let dy = b.ly / n as f64;
     let area = b.lx * b.lz;
     let k = &spec.kernel;
-    let mass: Vec<f64> = snap
-        .radius
-        .iter()
-        .map(|&r| density * sphere_volume(r))
-        .collect();
+    let volume: Vec<f64> = snap.radius.iter().map(|&r| sphere_volume(r)).collect();
+    let mass: Vec<f64> = volume.iter().map(|&v| density * v).collect();
     let mut acc = Acc::new(n);
     // enough y images for the kernel to wrap the box (wide kernels reach
     // more than one box height)
@@ -267,7 +264,7 @@ pub fn snapshot_profile(
         let mw = mass[i] * w;
         let d = y - (bin as f64 + 0.5) * dy;
         acc.mass[bin] += mw;
-        acc.volume[bin] += sphere_volume(snap.radius[i]) * w;
+        acc.volume[bin] += volume[i] * w;
         acc.momentum[bin] += mw * v;
         acc.s1[bin] += mw * d;
         acc.s2[bin] += mw * d * d;
