@@ -8,6 +8,7 @@
 //! checkpoints and guards. [`units`] states the unit system; [`boundary`]
 //! owns the Lees-Edwards image rule that every crate of the workspace uses.
 
+pub mod atomic;
 pub mod bench;
 pub mod boundary;
 pub mod broad_phase;

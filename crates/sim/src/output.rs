@@ -109,11 +109,6 @@ impl PartWriter {
 /// `metadata`. An existing file at `dest` is replaced only once the new one
 /// is complete.
 pub fn write_file(dest: &Path, batch: &RecordBatch, metadata: &[KeyValue]) -> Result<(), SimError> {
-    let name = dest
-        .file_name()
-        .and_then(|n| n.to_str())
-        .unwrap_or("table.parquet");
-    let tmp = dest.with_file_name(format!(".{name}.tmp"));
     // Dictionary encoding pays only for columns that repeat (step, time,
     // box, ...); on the unique floats of positions and forces the writer
     // builds a dictionary only to abandon it. So: off, except for those.
@@ -128,17 +123,12 @@ pub fn write_file(dest: &Path, batch: &RecordBatch, metadata: &[KeyValue]) -> Re
         props = props.set_column_dictionary_enabled(ColumnPath::from(*name), true);
     }
     let props = props.build();
-    let file = File::create(&tmp).map_err(|e| SimError::io(&tmp, e))?;
-    let mut writer = ArrowWriter::try_new(file, batch.schema(), Some(props))
-        .map_err(|e| SimError::parquet(&tmp, e))?;
-    writer
-        .write(batch)
-        .map_err(|e| SimError::parquet(&tmp, e))?;
-    let file = writer
-        .into_inner()
-        .map_err(|e| SimError::parquet(&tmp, e))?;
-    file.sync_all().map_err(|e| SimError::io(&tmp, e))?;
-    fs::rename(&tmp, dest).map_err(|e| SimError::io(dest, e))
+    crate::atomic::write_with(dest, |file, tmp| {
+        let mut writer = ArrowWriter::try_new(file, batch.schema(), Some(props))
+            .map_err(|e| SimError::parquet(tmp, e))?;
+        writer.write(batch).map_err(|e| SimError::parquet(tmp, e))?;
+        writer.into_inner().map_err(|e| SimError::parquet(tmp, e))
+    })
 }
 
 /// Key-value pairs as Parquet metadata.
@@ -196,6 +186,22 @@ pub fn parts(path: &Path) -> Result<Vec<PathBuf>, SimError> {
     }
     found.sort();
     others.sort();
+    // the parts of a run are numbered from 0 without a gap: a missing one
+    // is data lost, never something to read past
+    if let Some(k) = found
+        .iter()
+        .enumerate()
+        .position(|(k, (i, _))| *i != k as u64)
+    {
+        return Err(SimError::format(
+            path.join(part_name(k as u64)),
+            format!(
+                "is missing: the table holds parts up to {} but not this one (deleted or lost); the data \
+                 of that snapshot interval are gone, so the run must be resumed from an earlier checkpoint or run again",
+                part_name(found[found.len() - 1].0)
+            ),
+        ));
+    }
     let mut all: Vec<PathBuf> = found.into_iter().map(|(_, p)| p).collect();
     all.extend(others);
     if all.is_empty() {
