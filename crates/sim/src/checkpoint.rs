@@ -8,7 +8,6 @@
 //! survives a crash during the write.
 
 use std::fs;
-use std::io::Write;
 use std::path::Path;
 
 use glam::DVec3;
@@ -16,6 +15,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::boundary::LeesEdwardsBox;
 use crate::error::SimError;
+use crate::observe::EnergyAccount;
 use crate::params::Params;
 use crate::prepare::Protocol;
 use crate::state::{Particles, State};
@@ -37,6 +37,10 @@ pub struct Header {
     pub sim_box: LeesEdwardsBox,
     /// Momentum handed out by boundary crossings so far.
     pub crossing_momentum: f64,
+    /// The energy account so far (checkpoints written before it existed
+    /// resume with an empty account).
+    #[serde(default)]
+    pub energy: EnergyAccount,
     /// Index of the next output part to write.
     pub next_part: u64,
     /// Neighbour-list builds so far (statistics only).
@@ -80,16 +84,7 @@ pub fn write(path: &Path, header: &Header, state: &State) -> Result<(), SimError
     }
     let sum = fnv1a(&buf);
     buf.extend_from_slice(&sum.to_le_bytes());
-    let tmp = path.with_file_name(format!(
-        ".{}.tmp",
-        path.file_name()
-            .and_then(|s| s.to_str())
-            .unwrap_or("checkpoint")
-    ));
-    let mut f = fs::File::create(&tmp).map_err(|e| SimError::io(&tmp, e))?;
-    f.write_all(&buf).map_err(|e| SimError::io(&tmp, e))?;
-    f.sync_all().map_err(|e| SimError::io(&tmp, e))?;
-    fs::rename(&tmp, path).map_err(|e| SimError::io(path, e))
+    crate::atomic::write(path, &buf)
 }
 
 /// Read a checkpoint back, verifying its checksum.
@@ -152,4 +147,85 @@ pub fn read(path: &Path) -> Result<(Header, State), SimError> {
         crossing_momentum: header.crossing_momentum,
     };
     Ok((header, state))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Rng;
+
+    /// A double drawn from the whole range of bit patterns that are finite,
+    /// so that awkward mantissas (the ones a fast but inexact decimal parser
+    /// gets one ulp wrong) come up often.
+    fn any_double(rng: &mut Rng) -> f64 {
+        loop {
+            let x = f64::from_bits(rng.next_u64());
+            if x.is_finite() {
+                return x;
+            }
+        }
+    }
+
+    /// Every float of the header comes back bit for bit, for many random
+    /// values, not only the few a run happens to hold.
+    #[test]
+    fn every_header_float_round_trips_exactly() {
+        let mut rng = Rng::new(7);
+        let state = State {
+            particles: Particles::new(vec![1.0], 1.0, vec![DVec3::splat(0.5)]),
+            sim_box: LeesEdwardsBox::cubic(3.0),
+            step: 0,
+            dt: 0.01,
+            crossing_momentum: 0.0,
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("c.bin");
+        for _ in 0..300 {
+            let mut params = Params::default();
+            params.system.phi = any_double(&mut rng);
+            params.shear.rate = any_double(&mut rng);
+            params.shear.background_drag = any_double(&mut rng);
+            params.contact.restitution = rng.uniform();
+            let mut header = Header {
+                params,
+                protocol: Protocol {
+                    insert_phi: any_double(&mut rng),
+                    insert_side: any_double(&mut rng),
+                    side: rng.range(10.0, 40.0),
+                    phi: rng.uniform(),
+                    compress_steps: rng.next_u64(),
+                    relax_steps: 0,
+                    residual_force: any_double(&mut rng),
+                    max_overlap: any_double(&mut rng),
+                    coordination: any_double(&mut rng),
+                    description: String::new(),
+                },
+                step: rng.next_u64(),
+                dt: any_double(&mut rng),
+                sim_box: LeesEdwardsBox {
+                    lx: rng.range(10.0, 40.0),
+                    ly: any_double(&mut rng),
+                    lz: any_double(&mut rng),
+                    offset: any_double(&mut rng),
+                    shear_rate: any_double(&mut rng),
+                },
+                crossing_momentum: any_double(&mut rng),
+                energy: EnergyAccount {
+                    shear_work: any_double(&mut rng),
+                    contact_dissipation: any_double(&mut rng),
+                    drag_dissipation: any_double(&mut rng),
+                    last: Default::default(),
+                },
+                next_part: 3,
+                list_builds: 5,
+                n: 1,
+            };
+            header.energy.last.shear = any_double(&mut rng);
+            write(&path, &header, &state).unwrap();
+            let (back, _) = read(&path).unwrap();
+            // Debug prints each double in full, so equal text is equal bits
+            // (and -0.0 stays apart from 0.0)
+            assert_eq!(format!("{back:?}"), format!("{header:?}"));
+        }
+    }
 }
