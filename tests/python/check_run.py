@@ -31,7 +31,8 @@ CONTACTS = {
 }
 SERIES = {"step": pl.Int64}
 for name in ["time", "strain", "p", "tau", "temperature", "coordination",
-             "kinetic_energy", "elastic_energy", "max_overlap"]:
+             "kinetic_energy", "elastic_energy", "max_overlap", "shear_work",
+             "contact_dissipation", "drag_dissipation"]:
     SERIES[name] = pl.Float64
 for suffix in ["", "_kin", "_con"]:
     for t in ["xx", "yy", "zz", "xy", "xz", "yz"]:

@@ -36,8 +36,17 @@ pub struct Summary {
     pub seed: i64,
     /// Drive (boundary or affine).
     pub drive: String,
-    /// Background damping of the affine drive.
-    pub background_damping: f64,
+    /// What the dashpot sees under the affine drive (full or fluctuating;
+    /// "full" under the boundary drive, where it sees everything).
+    pub affine_dashpot: String,
+    /// Background drag coefficient C, mass/time.
+    pub background_drag: f64,
+    /// Drag law (uniform or mass).
+    pub drag_law: String,
+    /// The model in a few words, from drive, dashpot and drag
+    /// ([`cg_sim::Params::model_label`]): the flow-curve figures draw one
+    /// line style per model.
+    pub model: String,
     /// Run status (finished, shearing, failed, ...).
     pub status: String,
     /// Strain reached.
@@ -78,6 +87,13 @@ pub struct Summary {
     pub T_star_err: f64,
     /// Contacts per particle.
     pub coordination: f64,
+    /// Energy balance over the window: `(dE - W + D_contact + D_drag) / W`
+    /// with `E` the kinetic and elastic energy and `W` the shear's work
+    /// (null for series written before the energy account).
+    pub energy_residual: Option<f64>,
+    /// The drag's share of the dissipation in the window, `D_drag /
+    /// (D_contact + D_drag)`: near 1 the flow is overdamped by the drag.
+    pub drag_share: Option<f64>,
     /// Block size (series rows) of the quantity among p, tau and T_g with
     /// the fewest blocks (the slowest to decorrelate).
     pub block: i64,
@@ -133,6 +149,38 @@ fn series_columns(path: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>, CliError
         .collect()
 }
 
+/// The energy balance of a steady window.
+#[derive(Debug, Clone, Copy)]
+struct Balance {
+    residual: f64,
+    drag_share: f64,
+}
+
+/// The energy balance of the series from strain `from` to its end, if the
+/// series carries the energy account.
+fn energy_account(series: &Path, from: f64) -> Option<Balance> {
+    let c = series_columns(
+        series,
+        &[
+            "strain",
+            "kinetic_energy",
+            "elastic_energy",
+            "shear_work",
+            "contact_dissipation",
+            "drag_dissipation",
+        ],
+    )
+    .ok()?;
+    let a = c[0].partition_point(|&x| x < from);
+    let b = c[0].len().checked_sub(1)?;
+    let d = |k: usize| c[k][b] - c[k][a];
+    let (de, w, dc, dd) = (d(1) + d(2), d(3), d(4), d(5));
+    (b > a && w != 0.0).then(|| Balance {
+        residual: (de - w + dc + dd) / w,
+        drag_share: dd / (dc + dd),
+    })
+}
+
 /// The run's parameters: `run.toml` if present, else the files' metadata.
 pub fn run_params(paths: &RunPaths) -> Result<Params, CliError> {
     let toml = paths.dir.join("run.toml");
@@ -156,6 +204,13 @@ pub fn analyse(
     from_strain: Option<f64>,
     with_structure: bool,
 ) -> Result<Summary, CliError> {
+    if let Some(s) = from_strain
+        && !s.is_finite()
+    {
+        return Err(CliError::Usage(format!(
+            "--from-strain {s}: give a finite strain (where the steady window starts)"
+        )));
+    }
     let paths = RunPaths::resolve(path)?;
     for (table, p) in [("series", &paths.series)] {
         if !p.exists() {
@@ -222,6 +277,7 @@ pub fn analyse(
                     .to_lowercase())
         ));
     }
+    let account = energy_account(&paths.series, strain[cut]);
     let pe = stats::estimate(p_w);
     let te = stats::estimate(tau_w);
     let tge = stats::estimate(t_w);
@@ -245,7 +301,10 @@ pub fn analyse(
         n: params.system.n as i64,
         seed: params.system.seed as i64,
         drive: format!("{:?}", params.shear.drive).to_lowercase(),
-        background_damping: params.shear.background_damping,
+        affine_dashpot: format!("{:?}", params.shear.affine_dashpot).to_lowercase(),
+        background_drag: params.shear.background_drag,
+        drag_law: format!("{:?}", params.shear.drag_law).to_lowercase(),
+        model: params.model_label(),
         status: status.map_or_else(
             || "unknown".to_string(),
             |s| format!("{:?}", s.phase).to_lowercase(),
@@ -269,6 +328,8 @@ pub fn analyse(
         T_star: tge.mean * rho * d / k,
         T_star_err: tge.err * rho * d / k,
         coordination: stats::mean(&coord[cut..]),
+        energy_residual: account.map(|a| a.residual),
+        drag_share: account.map(|a| a.drag_share),
         block: slowest.block as i64,
         blocks: slowest.blocks as i64,
         blocks_of: slowest_name.to_string(),
@@ -283,22 +344,26 @@ pub fn analyse(
         dir: paths.dir.display().to_string(),
     };
     if with_structure && paths.particles.exists() {
-        // the structure needs snapshots in the window; a run with too few
-        // simply has no verdict
-        if let Ok(r) = cg_structure::analyse(
+        // a window without snapshots simply has no verdict; a damaged or
+        // unreadable particle table is an error, never a silent "no verdict"
+        match cg_structure::analyse(
             &paths.particles,
             &cg_structure::Options {
                 from_strain: Some(s.strain_discarded),
                 r_cut: None,
             },
         ) {
-            s.layered = Some(r.layered);
-            s.layer_count = Some(r.layer_count as i64);
-            s.layer_order = Some(r.layer_order);
-            s.onset_strain = r.onset_strain;
-            s.shear_band = Some(r.shear_band);
-            s.localisation = Some(r.localisation);
-            s.band_noise_floor = r.band_noise_floor;
+            Ok(r) => {
+                s.layered = Some(r.layered);
+                s.layer_count = Some(r.layer_count as i64);
+                s.layer_order = Some(r.layer_order);
+                s.onset_strain = r.onset_strain;
+                s.shear_band = Some(r.shear_band);
+                s.localisation = Some(r.localisation);
+                s.band_noise_floor = r.band_noise_floor;
+            }
+            Err(cg_structure::StructureError::Invalid(_)) => {}
+            Err(e) => return Err(e.into()),
         }
     }
     Ok(s)
@@ -335,7 +400,10 @@ pub fn summary_frame(rows: &[Summary]) -> Result<DataFrame, CliError> {
         i("n", rows, |r| r.n),
         i("seed", rows, |r| r.seed),
         t("drive", rows, |r| r.drive.clone()),
-        f("background_damping", rows, |r| r.background_damping),
+        t("affine_dashpot", rows, |r| r.affine_dashpot.clone()),
+        f("background_drag", rows, |r| r.background_drag),
+        t("drag_law", rows, |r| r.drag_law.clone()),
+        t("model", rows, |r| r.model.clone()),
         t("status", rows, |r| r.status.clone()),
         f("strain_total", rows, |r| r.strain_total),
         f("strain_discarded", rows, |r| r.strain_discarded),
@@ -359,6 +427,8 @@ pub fn summary_frame(rows: &[Summary]) -> Result<DataFrame, CliError> {
         f("T_star", rows, |r| r.T_star),
         f("T_star_err", rows, |r| r.T_star_err),
         f("coordination", rows, |r| r.coordination),
+        of("energy_residual", rows, |r| r.energy_residual),
+        of("drag_share", rows, |r| r.drag_share),
         i("block", rows, |r| r.block),
         i("blocks", rows, |r| r.blocks),
         Column::new(

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use cg_sim::Params;
-use cg_sim::params::{AffineDashpot, DriveKind};
+use cg_sim::params::{AffineDashpot, DragLaw, DriveKind};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use crate::error::CliError;
@@ -71,6 +71,15 @@ pub enum DashpotFlag {
     Fluctuating,
 }
 
+/// The drag law flag's values.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum DragLawFlag {
+    /// The same coefficient for every particle (default; the paper's drivers).
+    Uniform,
+    /// Proportional to the mass at the same mean: one drag rate for all.
+    Mass,
+}
+
 /// Parameter overrides shared by every command that builds a run
 /// configuration: a TOML file first, then the flags on top.
 #[derive(Debug, Args, Clone, Default)]
@@ -99,9 +108,15 @@ pub struct ParamFlags {
     /// Under the affine drive, what the dashpot sees.
     #[arg(long, value_enum)]
     pub affine_dashpot: Option<DashpotFlag>,
-    /// Under the affine drive, background drag on the fluctuations, 1/time.
-    #[arg(long)]
-    pub background_damping: Option<f64>,
+    /// Background drag coefficient C on each particle's velocity relative
+    /// to the imposed profile (force -C c), mass/time units, under either
+    /// drive. The paper's drivers: 0.1 gamma_n (about 216). Default 0.
+    #[arg(long, value_name = "C")]
+    pub background_drag: Option<f64>,
+    /// How the drag depends on the particle: the same C for all (uniform,
+    /// default) or C m/<m> (mass, one rate for all).
+    #[arg(long, value_enum)]
+    pub drag_law: Option<DragLawFlag>,
     /// Strain between snapshots (and checkpoints).
     #[arg(long, value_name = "STRAIN")]
     pub snapshot_every: Option<f64>,
@@ -125,7 +140,8 @@ impl ParamFlags {
             seed,
             drive,
             affine_dashpot,
-            background_damping,
+            background_drag,
+            drag_law,
             snapshot_every,
             steps_per_contact,
             skin,
@@ -137,7 +153,8 @@ impl ParamFlags {
             || seed.is_some()
             || drive.is_some()
             || affine_dashpot.is_some()
-            || background_damping.is_some()
+            || background_drag.is_some()
+            || drag_law.is_some()
             || snapshot_every.is_some()
             || steps_per_contact.is_some()
             || skin.is_some()
@@ -180,8 +197,14 @@ impl ParamFlags {
                 DashpotFlag::Fluctuating => AffineDashpot::Fluctuating,
             };
         }
-        if let Some(v) = self.background_damping {
-            p.shear.background_damping = v;
+        if let Some(v) = self.background_drag {
+            p.shear.background_drag = v;
+        }
+        if let Some(v) = self.drag_law {
+            p.shear.drag_law = match v {
+                DragLawFlag::Uniform => DragLaw::Uniform,
+                DragLawFlag::Mass => DragLaw::Mass,
+            };
         }
         if let Some(v) = self.snapshot_every {
             p.output.snapshot_every = v;

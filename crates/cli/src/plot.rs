@@ -83,13 +83,21 @@ struct Pt {
     mark: Mark,
 }
 
-/// A labelled series of points (one volume fraction).
+/// A labelled series of points (one volume fraction of one model).
 struct Series {
     label: String,
     points: Vec<Pt>,
     /// A dashed model curve drawn in the series' colour.
     model: Vec<(f64, f64)>,
+    /// Index of its colour in [`PALETTE`].
+    colour: usize,
+    /// Index of its line style in [`STYLES`] (one per simulation model).
+    style: usize,
 }
+
+/// Line styles told apart in the legend: solid, then dotted, then dash-dot
+/// like (long dashes); the dense-rheology curves are dashed (8 on, 6 off).
+const STYLES: [(u32, u32); 3] = [(0, 0), (2, 5), (14, 5)];
 
 /// What to draw.
 struct Chart<'a> {
@@ -102,6 +110,8 @@ struct Chart<'a> {
     note: &'a str,
     /// Horizontal reference levels, drawn dashed grey (and kept in range).
     levels: &'a [f64],
+    /// The line styles' meanings, when there is more than one.
+    styles: &'a [String],
 }
 
 fn plot_err(e: impl std::fmt::Display) -> CliError {
@@ -191,16 +201,19 @@ where
                     ))
                     .map_err(plot_err)?;
             }
-            for (k, s) in c.series.iter().enumerate() {
-                let col = PALETTE[k % PALETTE.len()];
+            for s in &c.series {
+                let col = PALETTE[s.colour % PALETTE.len()];
                 let mut pts = s.points.clone();
                 pts.sort_by(|a, b| a.x.total_cmp(&b.x));
-                $chart
-                    .draw_series(LineSeries::new(
-                        pts.iter().map(|p| (p.x, p.y)),
-                        col.stroke_width(2),
-                    ))
-                    .map_err(plot_err)?;
+                let line = pts.iter().map(|p| (p.x, p.y));
+                match STYLES[s.style % STYLES.len()] {
+                    (0, _) => $chart
+                        .draw_series(LineSeries::new(line, col.stroke_width(2)))
+                        .map_err(plot_err)?,
+                    (on, off) => $chart
+                        .draw_series(DashedLineSeries::new(line, on, off, col.stroke_width(2)))
+                        .map_err(plot_err)?,
+                };
                 if !s.model.is_empty() {
                     $chart
                         .draw_series(DashedLineSeries::new(
@@ -285,8 +298,13 @@ where
         Text::new(s.to_string(), at, ("sans-serif", size).into_font())
     };
     let mut y = 40;
-    for (k, s) in c.series.iter().enumerate() {
-        let col = PALETTE[k % PALETTE.len()];
+    let mut shown = Vec::new();
+    for s in &c.series {
+        if shown.contains(&s.colour) {
+            continue;
+        }
+        shown.push(s.colour);
+        let col = PALETTE[s.colour % PALETTE.len()];
         legend_area
             .draw(&Circle::new((14, y), R, col.filled()))
             .map_err(plot_err)?;
@@ -294,6 +312,35 @@ where
             .draw(&text(&s.label, (30, y - 10), 18))
             .map_err(plot_err)?;
         y += 30;
+    }
+    if c.styles.len() > 1 {
+        for (k, name) in c.styles.iter().enumerate() {
+            y += 12;
+            let ends = [(4, y), (40, y)];
+            match STYLES[k % STYLES.len()] {
+                (0, _) => legend_area
+                    .draw(&PathElement::new(ends, BLACK.stroke_width(2)))
+                    .map_err(plot_err)?,
+                (on, off) => {
+                    for seg in (4..40).step_by((on + off) as usize) {
+                        let end = (seg + on as i32).min(40);
+                        legend_area
+                            .draw(&PathElement::new(
+                                [(seg, y), (end, y)],
+                                BLACK.stroke_width(2),
+                            ))
+                            .map_err(plot_err)?;
+                    }
+                }
+            }
+            // the model's words, a clause a line
+            for (j, part) in name.split(", ").enumerate() {
+                legend_area
+                    .draw(&text(part, (46, y - 8 + 18 * j as i32), 15))
+                    .map_err(plot_err)?;
+            }
+            y += 18 * name.split(", ").count() as i32;
+        }
     }
     let any = |m: Mark| {
         c.series
@@ -481,23 +528,75 @@ fn model_curve(rows: &[usize], x: &[f64], p_star: &[f64]) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// The columns of a summary the flow curves draw.
+const FLOW_COLUMNS: [&str; 15] = [
+    "phi",
+    "shear_rate",
+    "eta",
+    "eta_err",
+    "mu",
+    "mu_err",
+    "I",
+    "T_star",
+    "T_star_err",
+    "p_star",
+    "layered",
+    "shear_band",
+    "steady",
+    "status",
+    "model",
+];
+
+/// A summary's flow-curve columns. Summaries written before the `model`
+/// column name their model by `drive` (and the older rate drag,
+/// `background_damping`), which is what they ran.
+fn flow_columns(path: &Path) -> Result<DataFrame, CliError> {
+    let mut df = crate::analysis::read_summary(path)?;
+    if df.column("model").is_err() {
+        let drive = df
+            .column("drive")
+            .and_then(|c| c.str().cloned())
+            .map_err(|_| {
+                CliError::Usage(format!(
+                    "{}: not a sweep summary (no 'model' or 'drive' column)",
+                    path.display()
+                ))
+            })?;
+        let damping = f64_col(&df, "background_damping").unwrap_or_else(|_| vec![0.0; df.height()]);
+        let model: Vec<String> = drive
+            .iter()
+            .zip(&damping)
+            .map(|(d, &z)| {
+                let d = d.unwrap_or("boundary");
+                if z > 0.0 && d == "affine" {
+                    format!("{d}, rate drag {z}")
+                } else {
+                    d.to_string()
+                }
+            })
+            .collect();
+        df.with_column(Column::new("model".into(), model))
+            .map_err(plot_err)?;
+    }
+    df.select(FLOW_COLUMNS).map_err(|e| {
+        CliError::Usage(format!(
+            "{}: not a sweep summary ({e}); summarise it with this version of cg",
+            path.display()
+        ))
+    })
+}
+
 /// Figures 2, 4 and 5 of the paper from one or more sweeps'
 /// `summary.parquet` (their rows drawn together), into `out` (created).
-/// Layered or banded runs are open circles.
+/// Colour is the volume fraction, line style the model (drive, dashpot,
+/// drag); layered or banded runs are open circles.
 pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, CliError> {
     let (first, rest) = summaries
         .split_first()
         .ok_or_else(|| CliError::Usage("no summary to plot".into()))?;
-    let mut df = crate::analysis::read_summary(first)?;
+    let mut df = flow_columns(first)?;
     for path in rest {
-        let more = crate::analysis::read_summary(path)?;
-        df.vstack_mut(&more).map_err(|e| {
-            CliError::Usage(format!(
-                "{} does not match the columns of {} ({e}): summarise both with this version of cg",
-                path.display(),
-                first.display()
-            ))
-        })?;
+        df.vstack_mut(&flow_columns(path)?).map_err(plot_err)?;
     }
     std::fs::create_dir_all(out).map_err(|e| CliError::io(out, e))?;
     let phi = f64_col(&df, "phi")?;
@@ -513,28 +612,47 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
     let layered = bool_col(&df, "layered")?;
     let banded = bool_col(&df, "shear_band")?;
     let steady = bool_col(&df, "steady")?;
+    let text = |name: &str| -> Result<Vec<String>, CliError> {
+        Ok(df
+            .column(name)
+            .map_err(plot_err)?
+            .str()
+            .map_err(plot_err)?
+            .iter()
+            .map(|s| s.unwrap_or("").to_string())
+            .collect())
+    };
     // only finished runs are points of a flow curve
-    let status = df
-        .column("status")
-        .map_err(|_| CliError::Usage("the summary lacks column 'status'".into()))?;
-    let finished: Vec<bool> = status
-        .str()
-        .map_err(plot_err)?
-        .iter()
-        .map(|s| s == Some("finished"))
-        .collect();
+    let finished: Vec<bool> = text("status")?.iter().map(|s| s == "finished").collect();
+    let model = text("model")?;
+    let mut models: Vec<String> = Vec::new();
+    for m in &model {
+        if !models.contains(m) {
+            models.push(m.clone());
+        }
+    }
     let mut phis: Vec<f64> = phi.clone();
     phis.sort_by(f64::total_cmp);
     phis.dedup();
-    let series = |y: &[f64], e: &[f64], x: &[f64], model: bool| -> Vec<Series> {
-        phis.iter()
-            .map(|&f| {
+    // the dense-rheology curves follow the first model's runs only
+    let series = |y: &[f64], e: &[f64], x: &[f64], dense: bool| -> Vec<Series> {
+        let mut out = Vec::new();
+        for (style, m) in models.iter().enumerate() {
+            for (colour, &f) in phis.iter().enumerate() {
                 let rows: Vec<usize> = (0..phi.len())
                     .filter(|&k| {
-                        finished[k] && phi[k] == f && y[k].is_finite() && y[k] > 0.0 && x[k] > 0.0
+                        finished[k]
+                            && model[k] == *m
+                            && phi[k] == f
+                            && y[k].is_finite()
+                            && y[k] > 0.0
+                            && x[k] > 0.0
                     })
                     .collect();
-                Series {
+                if rows.is_empty() {
+                    continue;
+                }
+                out.push(Series {
                     label: format!("φ = {f:.2}"),
                     points: rows
                         .iter()
@@ -552,16 +670,24 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
                             },
                         })
                         .collect(),
-                    model: if model {
+                    model: if dense && style == 0 {
                         model_curve(&rows, x, &p_star)
                     } else {
                         Vec::new()
                     },
-                }
-            })
-            .collect()
+                    colour,
+                    style,
+                });
+            }
+        }
+        out
     };
     let note = "";
+    let dense_note = if models.len() > 1 {
+        "dashed: μ(I, p*),\nShi et al. 2020,\nat the p* of the\nsolid-line runs"
+    } else {
+        "dashed: μ(I, p*),\nShi et al. 2020,\nat the runs' p*"
+    };
     let mut files = write_both(
         &out.join("viscosity"),
         &Chart {
@@ -573,6 +699,7 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
             series: series(&eta, &eta_err, &rate, false),
             note,
             levels: &[],
+            styles: &models,
         },
     )?;
     files.extend(write_both(
@@ -584,8 +711,9 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
             log_x: true,
             log_y: false,
             series: series(&mu, &mu_err, &inertial, true),
-            note: "dashed: μ(I, p*),\nShi et al. 2020,\nat the runs' p*",
+            note: dense_note,
             levels: &[],
+            styles: &models,
         },
     )?);
     files.extend(write_both(
@@ -599,6 +727,21 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
             series: series(&t_star, &t_err, &inertial, false),
             note,
             levels: &[],
+            styles: &models,
+        },
+    )?);
+    files.extend(write_both(
+        &out.join("softness"),
+        &Chart {
+            title: "Softness against shear rate",
+            x_label: "shear rate dγ/dt  (1/t_u)",
+            y_label: "p* = p d / k",
+            log_x: true,
+            log_y: true,
+            series: series(&p_star, &vec![f64::NAN; p_star.len()], &rate, false),
+            note,
+            levels: &[],
+            styles: &models,
         },
     )?);
     Ok(files)
@@ -627,6 +770,8 @@ pub fn cost_accuracy(rows: &[CostPoint], stem: &Path) -> Result<Vec<PathBuf>, Cl
                     })
                     .collect(),
                 model: Vec::new(),
+                colour: series.len(),
+                style: 0,
             });
         }
     }
@@ -641,6 +786,7 @@ pub fn cost_accuracy(rows: &[CostPoint], stem: &Path) -> Result<Vec<PathBuf>, Cl
             series,
             note: "left to right:\ndt = t_c/10 ... t_c/100;\nnoise floor about\n3e-3 (2 s.e.)",
             levels: &[],
+            styles: &[],
         },
     )
 }
@@ -674,21 +820,29 @@ pub fn width_plateau(
             label: "mean p".into(),
             points: rows.iter().map(|r| pt(r.0, r.2)).collect(),
             model: Vec::new(),
+            colour: 0,
+            style: 0,
         },
         Series {
             label: "mean τ".into(),
             points: rows.iter().map(|r| pt(r.0, r.4)).collect(),
             model: Vec::new(),
+            colour: 1,
+            style: 0,
         },
         Series {
             label: "spread p(y)".into(),
             points: rows.iter().map(|r| pt(r.0, r.3)).collect(),
             model: Vec::new(),
+            colour: 2,
+            style: 0,
         },
         Series {
             label: "spread τ(y)".into(),
             points: rows.iter().map(|r| pt(r.0, r.5)).collect(),
             model: Vec::new(),
+            colour: 3,
+            style: 0,
         },
     ];
     write_both(
@@ -702,20 +856,26 @@ pub fn width_plateau(
             series,
             note: "means over y: flat;\nspread over y:\nnoise, falls with w",
             levels: &[],
+            styles: &[],
         },
     )
 }
 
+/// One run's layer order against strain: its label, the (strain, order)
+/// points, and the strain of the onset of layering, if it layered.
+pub type OrderCurve = (String, Vec<(f64, f64)>, Option<f64>);
+
 /// Order parameters against strain for several runs (the transient into
 /// layers): the layer order at each run's dominant count, and q6.
 pub fn order_evolution(
-    runs: &[(String, Vec<(f64, f64)>)],
+    runs: &[OrderCurve],
     n: usize,
     stem: &Path,
 ) -> Result<Vec<PathBuf>, CliError> {
     let series = runs
         .iter()
-        .map(|(label, pts)| Series {
+        .enumerate()
+        .map(|(colour, (label, pts, onset))| Series {
             label: label.clone(),
             points: pts
                 .iter()
@@ -723,10 +883,17 @@ pub fn order_evolution(
                     x,
                     y,
                     err: 0.0,
-                    mark: Mark::Filled,
+                    // the snapshot where the layers set in, open
+                    mark: if onset.is_some_and(|o| (x - o).abs() < 1e-9) {
+                        Mark::Open
+                    } else {
+                        Mark::Filled
+                    },
                 })
                 .collect(),
             model: Vec::new(),
+            colour,
+            style: 0,
         })
         .collect();
     let random = 1.0 / (n.max(1) as f64).sqrt();
@@ -739,8 +906,9 @@ pub fn order_evolution(
             log_x: false,
             log_y: true,
             series,
-            note: "dashed: 1/√N\n(random packing)\nand 0.2 (layered)",
+            note: "dashed: 1/√N\n(random packing)\nand 0.2 (layered);\nopen: the onset",
             levels: &[random, cg_structure::report::LAYER_THRESHOLD],
+            styles: &[],
         },
     )
 }

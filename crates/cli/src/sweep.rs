@@ -12,7 +12,7 @@
 //! rate = [1e-3, 1e-2, 0.1]      # required, non-empty
 //! seed = [1, 2]                 # optional (default: system.seed)
 //! drive = ["boundary"]          # optional: boundary, affine
-//! background_damping = [0.0]    # optional (affine drive; the boundary drive runs at the first)
+//! background_drag = [0.0, 216] # optional: drag coefficients C (mass/time), under every drive
 //! strain = 10.0                 # optional (default: shear.strain)
 //! strain_by_rate = [[1.0, 15.0]]  # optional: from rate 1 on, 15 strain units
 //! ```
@@ -39,9 +39,9 @@ pub struct SweepSpec {
     /// Drives (default: the base configuration's).
     #[serde(default)]
     pub drive: Vec<DriveKind>,
-    /// Background damping values for the affine drive (default: the base's).
+    /// Background drag coefficients, mass/time (default: the base's).
     #[serde(default)]
-    pub background_damping: Vec<f64>,
+    pub background_drag: Vec<f64>,
     /// Total strain of every run (default: the base's).
     #[serde(default)]
     pub strain: Option<f64>,
@@ -103,30 +103,23 @@ pub fn parse(text: &str, origin: &Path) -> Result<Vec<Point>, CliError> {
     } else {
         spec.drive.clone()
     };
-    let dampings = if spec.background_damping.is_empty() {
-        vec![base.shear.background_damping]
+    let drags = if spec.background_drag.is_empty() {
+        vec![base.shear.background_drag]
     } else {
-        spec.background_damping.clone()
+        spec.background_drag.clone()
     };
     let mut points = Vec::new();
     for &phi in &spec.phi {
         for &rate in &spec.rate {
             for &seed in &seeds {
                 for &drive in &drives {
-                    // background damping acts only under the affine drive:
-                    // the boundary drive runs once, at the first value
-                    let damps = if drive == DriveKind::Boundary {
-                        &dampings[..1]
-                    } else {
-                        &dampings[..]
-                    };
-                    for &damping in damps {
+                    for &drag in &drags {
                         let mut p = base.clone();
                         p.system.phi = phi;
                         p.shear.rate = rate;
                         p.system.seed = seed;
                         p.shear.drive = drive;
-                        p.shear.background_damping = damping;
+                        p.shear.background_drag = drag;
                         if let Some(s) = spec.strain {
                             p.shear.strain = s;
                         }
@@ -138,7 +131,7 @@ pub fn parse(text: &str, origin: &Path) -> Result<Vec<Point>, CliError> {
                         p.validate()
                             .map_err(|e| bad(format!("point phi {phi}, rate {rate}: {e}")))?;
                         points.push(Point {
-                            name: point_name(&p, drives.len() > 1 || dampings.len() > 1),
+                            name: point_name(&p, drives.len() > 1, drags.len() > 1),
                             params: p,
                         });
                     }
@@ -156,17 +149,17 @@ pub fn parse(text: &str, origin: &Path) -> Result<Vec<Point>, CliError> {
 }
 
 /// A run folder name that sorts by phi, then rate.
-fn point_name(p: &Params, with_drive: bool) -> String {
+fn point_name(p: &Params, with_drive: bool, with_drag: bool) -> String {
     let mut name = format!(
-        "phi{:.3}_rate{:.0e}_seed{}",
+        "phi{:.3}_rate{:e}_seed{}",
         p.system.phi, p.shear.rate, p.system.seed
     )
     .replace("e-", "em");
     if with_drive {
         name.push_str(&format!("_{:?}", p.shear.drive).to_lowercase());
-        if p.shear.drive == DriveKind::Affine {
-            name.push_str(&format!("_damp{}", p.shear.background_damping));
-        }
+    }
+    if with_drag {
+        name.push_str(&format!("_drag{}", p.shear.background_drag));
     }
     name
 }
@@ -182,14 +175,18 @@ pub fn create(config: &Path, dir: &Path) -> Result<Manifest, CliError> {
     let path = dir.join(MANIFEST);
     if path.exists() {
         let old = open(dir)?;
-        if old.points != manifest.points {
+        if old.points == manifest.points {
+            return Ok(old);
+        }
+        if !longer_runs_of(&old, &manifest) {
             return Err(CliError::Usage(format!(
-                "{} already holds a different sweep; choose another --out, or rerun `cg sweep {}` to continue it",
+                "{} already holds a different sweep; choose another --out, or rerun `cg sweep {}` to continue it \
+                 (a sweep file may only add strain to the runs of the sweep it started)",
                 dir.display(),
                 dir.display()
             )));
         }
-        return Ok(old);
+        // the same points run longer: their runs are extended
     }
     std::fs::create_dir_all(dir).map_err(|e| CliError::io(dir, e))?;
     let tmp = dir.join(".sweep.json.tmp");
@@ -200,6 +197,17 @@ pub fn create(config: &Path, dir: &Path) -> Result<Manifest, CliError> {
     .map_err(|e| CliError::io(&tmp, e))?;
     std::fs::rename(&tmp, &path).map_err(|e| CliError::io(&path, e))?;
     Ok(manifest)
+}
+
+/// Whether `new` is `old` with some runs' strain raised and nothing else
+/// changed.
+fn longer_runs_of(old: &Manifest, new: &Manifest) -> bool {
+    old.points.len() == new.points.len()
+        && old.points.iter().zip(&new.points).all(|(a, b)| {
+            let mut same = b.params.clone();
+            same.shear.strain = a.params.shear.strain;
+            a.name == b.name && a.params == same && b.params.shear.strain >= a.params.shear.strain
+        })
 }
 
 /// Open an existing sweep folder.
@@ -235,16 +243,33 @@ mod tests {
     }
 
     #[test]
-    fn damping_varies_only_under_the_affine_drive() {
-        let text = "[sweep]\nphi = [0.55]\nrate = [0.001]\ndrive = [\"boundary\", \"affine\"]\nbackground_damping = [0.0, 1e-4]\n";
+    fn drag_varies_under_every_drive() {
+        let text = "[sweep]\nphi = [0.55]\nrate = [0.001]\ndrive = [\"boundary\", \"affine\"]\nbackground_drag = [0.0, 216.0]\n";
         let pts = parse(text, Path::new("s.toml")).unwrap();
         let names: Vec<&str> = pts.iter().map(|p| p.name.as_str()).collect();
         assert_eq!(
             names,
             [
-                "phi0.550_rate1em3_seed1_boundary",
-                "phi0.550_rate1em3_seed1_affine_damp0",
-                "phi0.550_rate1em3_seed1_affine_damp0.0001"
+                "phi0.550_rate1em3_seed1_boundary_drag0",
+                "phi0.550_rate1em3_seed1_boundary_drag216",
+                "phi0.550_rate1em3_seed1_affine_drag0",
+                "phi0.550_rate1em3_seed1_affine_drag216"
+            ]
+        );
+    }
+
+    #[test]
+    fn close_rates_get_distinct_names() {
+        let text = "[sweep]\nphi = [0.55]\nrate = [0.1, 0.12, 0.15, 5e-4]\n";
+        let pts = parse(text, Path::new("s.toml")).unwrap();
+        let names: Vec<&str> = pts.iter().map(|p| p.name.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "phi0.550_rate1em1_seed1",
+                "phi0.550_rate1.2em1_seed1",
+                "phi0.550_rate1.5em1_seed1",
+                "phi0.550_rate5em4_seed1"
             ]
         );
     }

@@ -172,6 +172,38 @@ fn bad_input_gets_one_readable_line() {
             vec!["run", "--resume", tmp.path().to_str().unwrap()],
             "no checkpoint.bin",
         ),
+        (
+            vec![
+                "run",
+                "--out",
+                out.to_str().unwrap(),
+                "--background-drag",
+                "-1",
+            ],
+            "shear.background_drag",
+        ),
+        (
+            vec![
+                "run",
+                "--out",
+                out.to_str().unwrap(),
+                "--background-drag",
+                "1e6",
+            ],
+            "shear.background_drag",
+        ),
+        (
+            vec![
+                "run",
+                "--resume",
+                tmp.path().to_str().unwrap(),
+                "--strain",
+                "5",
+                "--phi",
+                "0.5",
+            ],
+            "only --strain",
+        ),
     ];
     for (args, needle) in cases {
         let err = fails(cg().args(&args).output().unwrap());
@@ -233,6 +265,11 @@ fn kill_nine_then_resume_equals_uninterrupted() {
     std::thread::sleep(Duration::from_millis(30));
     let _ = child.kill(); // SIGKILL on Unix
     child.wait().unwrap();
+    // the kill must have landed mid-run, or the resume below proves nothing
+    assert!(
+        !finished(&killed),
+        "the run finished before the kill; make small_run longer"
+    );
 
     // everything on disk is readable as it stands
     for table in ["run.parquet", "contacts.parquet", "series.parquet"] {
@@ -433,7 +470,7 @@ fn a_tiny_sweep_ends_in_a_summary_and_figures() {
             .output()
             .unwrap(),
     );
-    assert!(msg.contains("does not match the columns"), "{msg}");
+    assert!(msg.contains("not a sweep summary"), "{msg}");
     // the order parameter against strain of both runs
     let order = tmp.path().join("order");
     ok(cg()

@@ -9,7 +9,7 @@ use serde::Serialize;
 use crate::drive::{AffineDrive, BoundaryDrive, Drive};
 use crate::error::SimError;
 use crate::integrate::{Stepper, Timers};
-use crate::observe::SeriesRow;
+use crate::observe::{EnergyAccount, Powers, SeriesRow};
 use crate::params::{DriveKind, Params};
 use crate::prepare;
 use crate::run::bytes_per_particle;
@@ -59,7 +59,9 @@ impl Bench {
         let mut stepper = Stepper::new(&mut state, params.numerics.skin);
         let model = params.contact_model();
         match params.shear.drive {
-            DriveKind::Boundary => stepper.start_forces(&mut state, &model, &BoundaryDrive),
+            DriveKind::Boundary => {
+                stepper.start_forces(&mut state, &model, &BoundaryDrive::from_params(params))
+            }
             DriveKind::Affine => {
                 stepper.start_forces(&mut state, &model, &AffineDrive::from_params(params))
             }
@@ -80,9 +82,14 @@ impl Bench {
         on_threads(threads, || {
             let threads = rayon::current_num_threads();
             match p.shear.drive {
-                DriveKind::Boundary => {
-                    time_steps(p, state, stepper, &BoundaryDrive, steps, threads)
-                }
+                DriveKind::Boundary => time_steps(
+                    p,
+                    state,
+                    stepper,
+                    &BoundaryDrive::from_params(p),
+                    steps,
+                    threads,
+                ),
                 DriveKind::Affine => time_steps(
                     p,
                     state,
@@ -152,7 +159,8 @@ pub fn prepared(params: &Params) -> Result<State, SimError> {
     if params.shear.drive == DriveKind::Boundary {
         let b = state.sim_box;
         for k in 0..state.particles.len() {
-            state.particles.vel[k] = BoundaryDrive.on_profile(&b, state.particles.pos[k].y);
+            state.particles.vel[k] =
+                BoundaryDrive::default().on_profile(&b, state.particles.pos[k].y);
         }
     }
     Ok(state)
@@ -183,7 +191,13 @@ pub fn sheared_series(
     threads: usize,
 ) -> Result<Sheared, SimError> {
     on_threads(threads, || match params.shear.drive {
-        DriveKind::Boundary => shear_with(params, start, strain, every, &BoundaryDrive),
+        DriveKind::Boundary => shear_with(
+            params,
+            start,
+            strain,
+            every,
+            &BoundaryDrive::from_params(params),
+        ),
         DriveKind::Affine => shear_with(
             params,
             start,
@@ -209,14 +223,16 @@ fn shear_with<D: Drive>(
     let total = (strain / strain_per_step).round() as u64;
     let every = ((every / strain_per_step).round() as u64).max(1);
     let mut stepper = Stepper::new(&mut state, params.numerics.skin);
-    stepper.start_forces(&mut state, &model, drive);
+    let f0 = stepper.start_forces(&mut state, &model, drive);
+    let mut energy = EnergyAccount::start(Powers::of(&f0, drive, params.shear.rate));
     let builds = stepper.list.builds();
     let mut rows = Vec::new();
     let t = Instant::now();
     for k in 1..=total {
         let observe = k % every == 0;
         let f = stepper.step(&mut state, &model, drive, observe);
-        let row = observe.then(|| SeriesRow::measure(&state, drive, &f));
+        energy.add(state.dt, Powers::of(&f, drive, params.shear.rate));
+        let row = observe.then(|| SeriesRow::measure(&state, drive, &f, &energy));
         let blown = row.as_ref().is_some_and(|r| !r.temperature.is_finite());
         if f.max_overlap > params.numerics.max_overlap * r_min
             || !f.max_overlap.is_finite()

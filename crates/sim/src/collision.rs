@@ -78,7 +78,7 @@ pub fn collide(params: &Params, r1: f64, r2: f64, speed: f64) -> Result<Collisio
         dt,
         crossing_momentum: 0.0,
     };
-    let drive = BoundaryDrive;
+    let drive = BoundaryDrive::default();
     let mut stepper = Stepper::new(&mut state, params.numerics.skin);
     stepper.start_forces(&mut state, &model, &drive);
     let overlap = |s: &State| {

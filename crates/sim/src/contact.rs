@@ -17,6 +17,12 @@ pub trait ContactModel: Sync + Send {
     /// -vn`).
     fn normal_force(&self, delta: f64, vn: f64) -> f64;
 
+    /// The part of [`Self::normal_force`] that depends on `vn`, force units:
+    /// its power `-dashpot_force * vn` is what the contact dissipates.
+    fn dashpot_force(&self, delta: f64, vn: f64) -> f64 {
+        self.normal_force(delta, vn) - self.normal_force(delta, 0.0)
+    }
+
     /// Elastic energy stored at overlap `delta`, energy units.
     fn elastic_energy(&self, delta: f64) -> f64;
 }
@@ -70,6 +76,11 @@ impl ContactModel for LinearSpringDashpot {
     #[inline(always)]
     fn normal_force(&self, delta: f64, vn: f64) -> f64 {
         self.stiffness * delta - self.damping * vn
+    }
+
+    #[inline(always)]
+    fn dashpot_force(&self, _: f64, vn: f64) -> f64 {
+        -self.damping * vn
     }
 
     #[inline(always)]

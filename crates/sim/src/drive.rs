@@ -10,16 +10,67 @@
 //! - [`AffineDrive`]: the stored velocity is the fluctuation `c` about the
 //!   streaming profile, and every particle is advected by `shear_rate * (y -
 //!   ly/2)` each step, as in MercuryDPM's simple-shear drivers (no SLLOD term
-//!   acts on `c`). Optionally a background drag `-zeta m c` damps the
-//!   fluctuations. The dashpot sees either the true relative velocity (`c_i -
+//!   acts on `c`). The dashpot sees either the true relative velocity (`c_i -
 //!   c_j + shear_rate * b_y`, [`AffineDashpot::Full`], the default) or only
 //!   the fluctuating part ([`AffineDashpot::Fluctuating`], MercuryDPM's
 //!   choice): see docs/physics.md for why both are offered.
+//!
+//! Either drive may carry a background [`Drag`] on the fluctuating velocity
+//! (the velocity relative to the imposed profile, whatever the drive), so
+//! drive and drag can be varied separately.
 
 use glam::DVec3;
 
 use crate::boundary::LeesEdwardsBox;
-use crate::params::AffineDashpot;
+use crate::params::{AffineDashpot, DragLaw, Params};
+
+/// A background drag on each particle's fluctuating velocity `c`: the
+/// force `-zeta_i m_i c`, with the rate `zeta_i` as the law says.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Drag {
+    /// No drag.
+    #[default]
+    None,
+    /// The same coefficient `C` (mass/time) for every particle: force `-C
+    /// c`, so light particles are damped faster (rate `C / m_i`). The
+    /// paper's drivers do this.
+    Coefficient(f64),
+    /// The same rate `zeta` (1/time) for every particle: force `-zeta m_i
+    /// c`, proportional to the mass.
+    Rate(f64),
+}
+
+impl Drag {
+    /// The drag a run's parameters describe: `shear.background_drag` under
+    /// `shear.drag_law`, the mass law at the rate that gives the mean
+    /// particle the same coefficient.
+    pub fn from_params(p: &Params) -> Self {
+        let c = p.shear.background_drag;
+        if c == 0.0 {
+            return Self::None;
+        }
+        match p.shear.drag_law {
+            DragLaw::Uniform => Self::Coefficient(c),
+            DragLaw::Mass => Self::Rate(c / p.expected_mean_mass()),
+        }
+    }
+
+    /// The drag rate on a particle of inverse mass `inv_mass`, 1/time.
+    #[inline(always)]
+    pub fn rate(&self, inv_mass: f64) -> f64 {
+        match *self {
+            Self::None => 0.0,
+            Self::Coefficient(c) => c * inv_mass,
+            Self::Rate(z) => z,
+        }
+    }
+
+    /// Whether there is any drag.
+    #[inline(always)]
+    pub fn is_some(&self) -> bool {
+        *self != Self::None
+    }
+}
 
 /// How the imposed shear acts on the particles.
 pub trait Drive: Sync + Send {
@@ -47,8 +98,23 @@ pub trait Drive: Sync + Send {
         self.lab_velocity(b, y, v) - DVec3::new(b.stream_velocity(y), 0.0, 0.0)
     }
 
-    /// Drag rate on the fluctuating velocity, 1/time (0 for none).
-    fn drag(&self) -> f64;
+    /// The background drag on the fluctuating velocity.
+    fn drag(&self) -> Drag;
+
+    /// How much of the kinetic stress the imposed shear works against: 1
+    /// when the fluctuation about the profile feels `-shear_rate c_y e_x`
+    /// from particles moving across the streamlines (the boundary drive,
+    /// where particles carry their whole velocity), 0 when the stored
+    /// fluctuation is advected without it (the affine drive, no SLLOD
+    /// term). The energy account needs it: the shear puts in `shear_rate V
+    /// (tau_contact + this * tau_kinetic)`.
+    fn kinetic_work(&self) -> f64;
+
+    /// The mean-shear part of the relative velocity the dashpot does not
+    /// see, as a multiple of `shear_rate b_y e_x`: 1 for the affine drive's
+    /// fluctuating dashpot, 0 otherwise. The energy account needs it to
+    /// find the dashpot's true power.
+    fn dashpot_misses_shear(&self) -> f64;
 
     /// The stored velocity that puts a particle at height `y` on the
     /// imposed profile.
@@ -57,7 +123,19 @@ pub trait Drive: Sync + Send {
 
 /// Shear enters through the moving images only.
 #[derive(Debug, Clone, Copy, Default)]
-pub struct BoundaryDrive;
+pub struct BoundaryDrive {
+    /// Background drag on the velocity relative to the imposed profile.
+    pub drag: Drag,
+}
+
+impl BoundaryDrive {
+    /// The boundary drive a run's parameters describe.
+    pub fn from_params(p: &Params) -> Self {
+        Self {
+            drag: Drag::from_params(p),
+        }
+    }
+}
 
 impl Drive for BoundaryDrive {
     #[inline(always)]
@@ -85,7 +163,15 @@ impl Drive for BoundaryDrive {
         v
     }
 
-    fn drag(&self) -> f64 {
+    fn drag(&self) -> Drag {
+        self.drag
+    }
+
+    fn kinetic_work(&self) -> f64 {
+        1.0
+    }
+
+    fn dashpot_misses_shear(&self) -> f64 {
         0.0
     }
 
@@ -99,16 +185,16 @@ impl Drive for BoundaryDrive {
 pub struct AffineDrive {
     /// What the dashpot sees.
     pub dashpot: AffineDashpot,
-    /// Background drag rate on the fluctuating velocity, 1/time.
-    pub damping: f64,
+    /// Background drag on the fluctuating (stored) velocity.
+    pub drag: Drag,
 }
 
 impl AffineDrive {
     /// The affine drive a run's parameters describe.
-    pub fn from_params(p: &crate::params::Params) -> Self {
+    pub fn from_params(p: &Params) -> Self {
         Self {
             dashpot: p.shear.affine_dashpot,
-            damping: p.shear.background_damping,
+            drag: Drag::from_params(p),
         }
     }
 }
@@ -145,8 +231,19 @@ impl Drive for AffineDrive {
         v + DVec3::new(b.stream_velocity(y), 0.0, 0.0)
     }
 
-    fn drag(&self) -> f64 {
-        self.damping
+    fn drag(&self) -> Drag {
+        self.drag
+    }
+
+    fn kinetic_work(&self) -> f64 {
+        0.0
+    }
+
+    fn dashpot_misses_shear(&self) -> f64 {
+        match self.dashpot {
+            AffineDashpot::Full => 0.0,
+            AffineDashpot::Fluctuating => 1.0,
+        }
     }
 
     fn on_profile(&self, _: &LeesEdwardsBox, _: f64) -> DVec3 {
@@ -172,10 +269,10 @@ mod tests {
     fn both_drives_agree_on_the_lab_frame() {
         let b = b();
         let y = 7.0;
-        let bd = BoundaryDrive;
+        let bd = BoundaryDrive::default();
         let ad = AffineDrive {
             dashpot: AffineDashpot::Full,
-            damping: 0.0,
+            drag: Drag::None,
         };
         // a particle on the profile, in each drive's storage convention
         let vb = bd.on_profile(&b, y);
@@ -196,11 +293,11 @@ mod tests {
         let b = b();
         // crossing upward: re-enters at the bottom where the profile is
         // slower by shear_rate * ly = 2
-        assert_eq!(BoundaryDrive.crossing_kick(&b, 1), -2.0);
-        assert_eq!(BoundaryDrive.crossing_kick(&b, -1), 2.0);
+        assert_eq!(BoundaryDrive::default().crossing_kick(&b, 1), -2.0);
+        assert_eq!(BoundaryDrive::default().crossing_kick(&b, -1), 2.0);
         let ad = AffineDrive {
             dashpot: AffineDashpot::Fluctuating,
-            damping: 0.0,
+            drag: Drag::None,
         };
         assert_eq!(ad.crossing_kick(&b, 1), 0.0);
         assert_eq!(ad.dashpot_image_velocity(&b), 0.0);

@@ -22,7 +22,7 @@ use crate::contact::ContactModel;
 use crate::drive::Drive;
 use crate::narrow_phase::{self, Finish, ForceSummary, PairInputs, Scratch};
 use crate::state::State;
-use crate::threads::{Balance, GRANULE};
+use crate::threads::{Balance, GRANULE, PerGranule};
 
 /// Particles per parallel work item when folding into the box.
 const CHUNK: usize = 512;
@@ -99,6 +99,8 @@ pub struct Stepper {
     contact_vel: Vec<DVec3>,
     /// Predicted fluctuating velocities (for the drag).
     fluct: Vec<DVec3>,
+    /// Per granule: the drag's power and `sum m c_x c_y`, summed in order.
+    granule_sums: Vec<[f64; 2]>,
     /// The narrow phase's pair slots and partial sums.
     scratch: Scratch,
     /// How the drift and the predictor divide among the threads: as the
@@ -121,6 +123,7 @@ impl Stepper {
             list: NeighborList::new(skin),
             contact_vel: Vec::new(),
             fluct: Vec::new(),
+            granule_sums: Vec::new(),
             scratch: Scratch::default(),
             following: Balance::default(),
             timers: Timers::default(),
@@ -224,28 +227,42 @@ impl Stepper {
         let images = self.list.images(&b, state.time());
         let p = &mut state.particles;
         let n = p.len();
+        let granules = n.div_ceil(GRANULE);
         self.contact_vel.resize(n, DVec3::ZERO);
         self.fluct.resize(n, DVec3::ZERO);
-        // undamped (the boundary drive, or no background damping), the
-        // fluctuations are not needed: not computing them keeps 24 bytes a
-        // particle out of the caches each step
+        self.granule_sums.resize(granules, [0.0; 2]);
+        // without drag the fluctuations are not stored: not writing them
+        // keeps 24 bytes a particle out of the caches each step
         let drag = drive.drag();
-        // each particle on the thread that drifted it
+        let kinetic_work = drive.kinetic_work();
+        // each particle on the thread that drifted it; the drag's power and
+        // the kinetic xy stress (for the energy account) summed per granule
         self.following.run_as(
             self.scratch.gather_balance(),
-            n.div_ceil(GRANULE),
+            granules,
             (
                 (&mut self.contact_vel[..], &mut self.fluct[..]),
-                (&p.vel[..], &p.acc[..]),
-                &p.pos[..],
+                ((&p.vel[..], &p.acc[..]), (&p.pos[..], &p.mass[..])),
+                PerGranule(&mut self.granule_sums[..]),
             ),
-            &|_, ((cv, fl), (vel, acc), pos)| {
-                for k in 0..cv.len() {
-                    let v = vel[k] + ahead * acc[k];
-                    cv[k] = drive.contact_velocity(&b, pos[k].y, v);
-                    if drag != 0.0 {
-                        fl[k] = drive.fluctuation(&b, pos[k].y, v);
+            &|_, ((cv, fl), ((vel, acc), (pos, mass)), sums)| {
+                for (g, sum) in sums.0.iter_mut().enumerate() {
+                    let (mut drag_power, mut kinetic_xy) = (0.0, 0.0);
+                    for k in g * GRANULE..((g + 1) * GRANULE).min(cv.len()) {
+                        let v = vel[k] + ahead * acc[k];
+                        let y = pos[k].y;
+                        cv[k] = drive.contact_velocity(&b, y, v);
+                        if drag.is_some() || kinetic_work != 0.0 {
+                            let c = drive.fluctuation(&b, y, v);
+                            let m = mass[k];
+                            kinetic_xy += m * c.x * c.y;
+                            if drag.is_some() {
+                                fl[k] = c;
+                                drag_power += drag.rate(1.0 / m) * m * c.length_squared();
+                            }
+                        }
                     }
+                    *sum = [drag_power, kinetic_xy];
                 }
             },
             &|(), ()| (),
@@ -257,6 +274,7 @@ impl Stepper {
             vel: &self.contact_vel,
             image_velocity: drive.dashpot_image_velocity(&b),
             inv_mass: &p.inv_mass,
+            dashpot_shear: drive.dashpot_misses_shear() * b.shear_rate,
         };
         let finish = Finish {
             drag,
@@ -273,6 +291,11 @@ impl Stepper {
             &mut p.acc,
             observe,
         );
+        let mut summary = summary;
+        for [drag_power, kinetic_xy] in &self.granule_sums {
+            summary.drag_power += drag_power;
+            summary.kinetic_xy += kinetic_xy;
+        }
         self.last = summary;
         self.timers.narrow_phase += t.elapsed();
         summary
@@ -294,6 +317,7 @@ impl Stepper {
             vel: &self.contact_vel,
             image_velocity: drive.dashpot_image_velocity(&state.sim_box),
             inv_mass: &state.particles.inv_mass,
+            dashpot_shear: drive.dashpot_misses_shear() * state.sim_box.shear_rate,
         };
         narrow_phase::contacts(model, &input, &self.list)
     }
@@ -311,7 +335,7 @@ mod tests {
     use super::*;
     use crate::boundary::LeesEdwardsBox;
     use crate::contact::LinearSpringDashpot;
-    use crate::drive::{AffineDrive, BoundaryDrive};
+    use crate::drive::{AffineDrive, BoundaryDrive, Drag};
     use crate::params::AffineDashpot;
     use crate::state::Particles;
 
@@ -337,13 +361,16 @@ mod tests {
         };
         let mut state = lone_particle(0.8);
         // moving up and with the local profile
-        state.particles.vel[0] =
-            DVec3::new(BoundaryDrive.on_profile(&state.sim_box, 11.95).x, 10.0, 0.0);
+        state.particles.vel[0] = DVec3::new(
+            BoundaryDrive::default().on_profile(&state.sim_box, 11.95).x,
+            10.0,
+            0.0,
+        );
         let vx_before = state.particles.vel[0].x;
         let mut stepper = Stepper::new(&mut state, 0.2);
-        stepper.step(&mut state, &model, &BoundaryDrive, false);
+        stepper.step(&mut state, &model, &BoundaryDrive::default(), false);
         // positions stay continuous until the next build folds them
-        stepper.rebuild(&mut state, &BoundaryDrive);
+        stepper.rebuild(&mut state, &BoundaryDrive::default());
         let b = state.sim_box;
         let p = state.particles.pos[0];
         // crossed: y = 11.95 + 0.1 - 12, x = 3 + vx dt - offset (folded)
@@ -365,7 +392,7 @@ mod tests {
         };
         let drive = AffineDrive {
             dashpot: AffineDashpot::Full,
-            damping: 0.0,
+            drag: Drag::None,
         };
         let mut state = lone_particle(1.7);
         state.particles.vel[0] = DVec3::new(0.3, 10.0, 0.0);
@@ -379,5 +406,95 @@ mod tests {
         assert!((p.x - advected.rem_euclid(12.0)).abs() < 1e-12);
         assert_eq!(state.particles.vel[0], DVec3::new(0.3, 10.0, 0.0));
         assert_eq!(state.crossing_momentum, 0.0);
+    }
+
+    /// A free particle's fluctuation under the drag decays as `exp(-C t /
+    /// m)` (uniform law) or `exp(-zeta t)` (rate law), under both drives.
+    /// With the drag evaluated at the predicted velocity, the scheme's
+    /// decaying mode multiplies the velocity by `lambda = 1 - x + x^2/2 +
+    /// x^3/4 + O(x^4)` per step (`x = rate dt`; the root of `2 lambda^2 +
+    /// (3x - 2) lambda - x = 0`), against `exp(-x)`: a relative error of
+    /// `5 x^3 / 12` a step, `5 rate t x^2 / 12` after time `t`, which the
+    /// test asserts to within 10 % and then checks that it falls fourfold
+    /// when `dt` halves.
+    #[test]
+    fn drag_decays_a_free_velocity_exponentially() {
+        let model = LinearSpringDashpot {
+            stiffness: 1.0,
+            damping: 0.0,
+        };
+        let error_after = |drag: Drag, boundary: bool, dt: f64| -> (f64, f64) {
+            let mut state = lone_particle(0.0);
+            state.dt = dt;
+            let (m, y, b) = (
+                state.particles.mass[0],
+                state.particles.pos[0].y,
+                state.sim_box,
+            );
+            // no y velocity: the particle stays on its streamline, where the
+            // profile under the boundary drive is constant
+            let c0 = DVec3::new(0.3, 0.0, -0.2);
+            let t_end = 40.0;
+            let steps = (t_end / dt).round() as u64;
+            // `drive(stepper, state, true)` evaluates the first forces,
+            // `false` takes a step
+            let mut run = |drive: &dyn Fn(&mut Stepper, &mut State, bool), base: DVec3| {
+                state.particles.vel[0] = base + c0;
+                let mut stepper = Stepper::new(&mut state, 0.2);
+                drive(&mut stepper, &mut state, true);
+                for _ in 0..steps {
+                    drive(&mut stepper, &mut state, false);
+                }
+                state.particles.vel[0] - base
+            };
+            let c = if boundary {
+                let d = BoundaryDrive { drag };
+                let base = d.on_profile(&b, y);
+                run(
+                    &|st, s, start| {
+                        if start {
+                            st.start_forces(s, &model, &d);
+                        } else {
+                            st.step(s, &model, &d, false);
+                        }
+                    },
+                    base,
+                )
+            } else {
+                let d = AffineDrive {
+                    dashpot: AffineDashpot::Full,
+                    drag,
+                };
+                run(
+                    &|st, s, start| {
+                        if start {
+                            st.start_forces(s, &model, &d);
+                        } else {
+                            st.step(s, &model, &d, false);
+                        }
+                    },
+                    DVec3::ZERO,
+                )
+            };
+            let rate = drag.rate(1.0 / m);
+            let exact = c0 * (-rate * steps as f64 * dt).exp();
+            let predicted = 5.0 * rate * steps as f64 * dt * (rate * dt).powi(2) / 12.0;
+            ((c - exact).length() / exact.length(), predicted)
+        };
+        let m = lone_particle(0.0).particles.mass[0];
+        for boundary in [true, false] {
+            for drag in [Drag::Coefficient(0.05 * m), Drag::Rate(0.05)] {
+                let (e1, predicted) = error_after(drag, boundary, 0.2);
+                assert!(
+                    (e1 / predicted - 1.0).abs() < 0.1,
+                    "{drag:?} boundary {boundary}: error {e1:e}, expected {predicted:e}"
+                );
+                let (e2, _) = error_after(drag, boundary, 0.1);
+                assert!(
+                    (e1 / e2 - 4.0).abs() < 0.4,
+                    "{drag:?}: second order, {e1:e} then {e2:e}"
+                );
+            }
+        }
     }
 }

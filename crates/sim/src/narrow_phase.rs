@@ -30,6 +30,7 @@ use rayon::prelude::*;
 
 use crate::broad_phase::{Images, NeighborList, decode};
 use crate::contact::ContactModel;
+use crate::drive::Drag;
 use crate::threads::{Balance, Cut, GRANULE};
 
 /// One touching pair as the narrow phase sees it.
@@ -43,6 +44,9 @@ pub struct PairContact {
     pub overlap: f64,
     /// Normal force magnitude (positive repulsive), force units.
     pub normal_force: f64,
+    /// Normal relative velocity `(v_i - v_j) . n` the dashpot saw
+    /// (positive when separating), velocity units.
+    pub normal_velocity: f64,
 }
 
 /// What a force evaluation saw, summed over pairs (each pair once).
@@ -53,10 +57,22 @@ pub struct ForceSummary {
     /// Contacts (touching pairs). Counted only when observing.
     pub contacts: u64,
     /// `sum f_ij (x) b_ij` over contacts, `[xx, yy, zz, xy, xz, yz]`, force
-    /// length (divide by the volume for a stress). Only when observing.
+    /// length (divide by the volume for a stress). Only when observing, but
+    /// for `xy`, which the energy account needs at every step.
     pub virial: [f64; 6],
     /// Elastic energy stored in the contacts. Only when observing.
     pub elastic_energy: f64,
+    /// Power the dashpots dissipate, `-sum f_dashpot v_n` with the true
+    /// normal relative velocity (the mean shear included where the dashpot
+    /// does not see it), energy/time. Every step.
+    pub dissipation: f64,
+    /// Power the background drag dissipates, `sum zeta_i m_i |c_i|^2`,
+    /// energy/time. Every step.
+    pub drag_power: f64,
+    /// `sum m_i c_ix c_iy` of the fluctuations the dashpot saw, the kinetic
+    /// stress's `xy` times the volume, mass velocity^2. Every step, where
+    /// the drive's [`crate::drive::Drive::kinetic_work`] is not zero.
+    pub kinetic_xy: f64,
 }
 
 /// The inputs of a force evaluation, borrowed from the state and scratch.
@@ -73,6 +89,10 @@ pub struct PairInputs<'a> {
     pub image_velocity: f64,
     /// 1 / mass.
     pub inv_mass: &'a [f64],
+    /// `shear_rate` times the drive's
+    /// [`crate::drive::Drive::dashpot_misses_shear`], 1/time: the mean
+    /// shear the dashpot's velocities leave out, for the dissipated power.
+    pub dashpot_shear: f64,
 }
 
 impl PairInputs<'_> {
@@ -102,12 +122,14 @@ impl PairInputs<'_> {
             - self.vel[j]
             - DVec3::new(self.images.sy[code] * self.image_velocity, 0.0, 0.0);
         let overlap = self.radius[i] + self.radius[j] - r;
-        let fn_ = model.normal_force(overlap, dv.dot(normal));
+        let vn = dv.dot(normal);
+        let fn_ = model.normal_force(overlap, vn);
         PairContact {
             force: fn_ * normal,
             branch: d,
             overlap,
             normal_force: fn_,
+            normal_velocity: vn,
         }
     }
 
@@ -176,9 +198,9 @@ impl Scratch {
 /// the loop that wrote the acceleration, the kick costs no parallel region
 /// and no pass of its own over the velocities (docs/benchmarks.md).
 pub struct Finish<'a> {
-    /// Drag rate on the fluctuating velocity, 1/time: `-drag * fluct[i]` is
-    /// added to the acceleration. 0 for none, and `fluct` is then not read.
-    pub drag: f64,
+    /// Drag on the fluctuating velocity: `-drag.rate(1/m_i) * fluct[i]` is
+    /// added to the acceleration. With none, `fluct` is not read.
+    pub drag: Drag,
     /// Velocity fluctuations the drag acts on, velocity units.
     pub fluct: &'a [DVec3],
     /// Stored velocities, velocity units: each gets `kick * a[i]` added.
@@ -249,8 +271,8 @@ pub fn accelerations<C: ContactModel>(
                 f -= pair_force[p as usize];
             }
             *a = f * input.inv_mass[i];
-            if drag != 0.0 {
-                *a -= drag * fluct[i];
+            if drag.is_some() {
+                *a -= drag.rate(input.inv_mass[i]) * fluct[i];
             }
             if kick != 0.0 {
                 *v += kick * *a;
@@ -268,6 +290,7 @@ pub fn accelerations<C: ContactModel>(
             total.virial[k] += s.virial[k];
         }
         total.elastic_energy += s.elastic_energy;
+        total.dissipation += s.dissipation;
     }
     total
 }
@@ -379,12 +402,14 @@ fn pair_forces<C: ContactModel>(
         forces[p - base] = pc.force;
         own[i - first] += pc.force;
         s.max_overlap = s.max_overlap.max(pc.overlap);
+        let (f, b) = (pc.force, pc.branch);
+        s.virial[3] += f.x * b.y;
+        let vn_true = pc.normal_velocity + input.dashpot_shear * b.y * b.x * inv_r[k];
+        s.dissipation -= model.dashpot_force(pc.overlap, pc.normal_velocity) * vn_true;
         if observe {
-            let (f, b) = (pc.force, pc.branch);
             s.virial[0] += f.x * b.x;
             s.virial[1] += f.y * b.y;
             s.virial[2] += f.z * b.z;
-            s.virial[3] += f.x * b.y;
             s.virial[4] += f.x * b.z;
             s.virial[5] += f.y * b.z;
             s.elastic_energy += model.elastic_energy(pc.overlap);
@@ -478,6 +503,7 @@ mod tests {
             vel,
             image_velocity,
             inv_mass: &p.inv_mass,
+            dashpot_shear: 0.0,
         }
     }
 
@@ -570,14 +596,14 @@ mod tests {
             let p = &state.particles;
             let images = list.images(&state.sim_box, state.time());
             let input = inputs(&state, &images, &vel, 0.7);
-            let (drag, kick) = (0.05, 0.02);
+            let (rate, kick) = (0.05, 0.02);
             let fluct: Vec<DVec3> = vel.iter().map(|v| 0.5 * *v).collect();
             let run = |threads| {
                 on_threads(threads, || {
                     let mut acc = vec![DVec3::ZERO; n];
                     let mut kicked = vel.clone();
                     let finish = Finish {
-                        drag,
+                        drag: Drag::Rate(rate),
                         fluct: &fluct,
                         vel: &mut kicked,
                         kick,
@@ -622,7 +648,7 @@ mod tests {
                 "n {n}: only {contacts} contacts"
             );
             for i in 0..n {
-                let expect = force[i] * p.inv_mass[i] - drag * fluct[i];
+                let expect = force[i] * p.inv_mass[i] - rate * fluct[i];
                 // a handful of terms of size up to k * overlap ~ 200, summed
                 // in another order: rounding of a few 1e-14
                 let err = (one[i] - expect).length();

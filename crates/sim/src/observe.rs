@@ -6,6 +6,13 @@
 //! imposed profile `shear_rate * (y - ly/2)`, `f_ij` the force on `i` by `j`
 //! and `b_ij` the branch vector from `j`'s image to `i`. Then `p = tr(sigma)/3`
 //! and `tau = -sigma_xy`, positive under a positive shear rate.
+//!
+//! The energy account ([`EnergyAccount`]) integrates, step by step, the
+//! power the imposed shear puts in and the powers the dashpots and the
+//! background drag take out, so that over any window
+//! `d(kinetic_energy + elastic_energy) = d(shear_work) -
+//! d(contact_dissipation) - d(drag_dissipation)` up to the integrator's
+//! error (docs/physics.md derives it for both drives).
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -42,6 +49,68 @@ pub struct SeriesRow {
     pub elastic_energy: f64,
     /// Largest overlap, length units.
     pub max_overlap: f64,
+    /// The energy account since the shear started.
+    pub energy: EnergyAccount,
+}
+
+/// The powers of one force evaluation, energy/time.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Powers {
+    /// Put in by the imposed shear, `shear_rate V (tau_contact + k
+    /// tau_kinetic)` with `k` the drive's
+    /// [`crate::drive::Drive::kinetic_work`].
+    pub shear: f64,
+    /// Dissipated by the dashpots.
+    pub contact: f64,
+    /// Dissipated by the background drag.
+    pub drag: f64,
+}
+
+impl Powers {
+    /// The powers of the force evaluation `f`, which the drive `drive`
+    /// made at shear rate `shear_rate`.
+    pub fn of<D: Drive>(f: &ForceSummary, drive: &D, shear_rate: f64) -> Self {
+        Self {
+            shear: -shear_rate * (f.virial[3] + drive.kinetic_work() * f.kinetic_xy),
+            contact: f.dissipation,
+            drag: f.drag_power,
+        }
+    }
+}
+
+/// Energies put in and taken out since the shear started, energy units,
+/// integrated by the trapezoid rule over the force evaluations (the same
+/// forces velocity Verlet kicks with, so the account closes to the
+/// scheme's second order).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct EnergyAccount {
+    /// Work done by the imposed shear.
+    pub shear_work: f64,
+    /// Energy dissipated by the dashpots.
+    pub contact_dissipation: f64,
+    /// Energy dissipated by the background drag.
+    pub drag_dissipation: f64,
+    /// The powers of the last force evaluation.
+    pub last: Powers,
+}
+
+impl EnergyAccount {
+    /// An empty account whose first interval starts at powers `p`.
+    pub fn start(p: Powers) -> Self {
+        Self {
+            last: p,
+            ..Self::default()
+        }
+    }
+
+    /// Add a step of `dt` that ended at powers `p`.
+    pub fn add(&mut self, dt: f64, p: Powers) {
+        let h = 0.5 * dt;
+        self.shear_work += h * (self.last.shear + p.shear);
+        self.contact_dissipation += h * (self.last.contact + p.contact);
+        self.drag_dissipation += h * (self.last.drag + p.drag);
+        self.last = p;
+    }
 }
 
 impl SeriesRow {
@@ -61,9 +130,15 @@ impl SeriesRow {
         -self.stress()[3]
     }
 
-    /// Compute a row from `state` and the force evaluation `forces` of the
-    /// same instant (which must have been made with `observe`).
-    pub fn measure<D: Drive>(state: &State, drive: &D, forces: &ForceSummary) -> Self {
+    /// Compute a row from `state`, the force evaluation `forces` of the
+    /// same instant (which must have been made with `observe`) and the
+    /// energy account up to it.
+    pub fn measure<D: Drive>(
+        state: &State,
+        drive: &D,
+        forces: &ForceSummary,
+        energy: &EnergyAccount,
+    ) -> Self {
         let p = &state.particles;
         let b = state.sim_box;
         let (kin, mass): (Sym, f64) = (
@@ -111,6 +186,7 @@ impl SeriesRow {
             kinetic_energy: 0.5 * twice_ke,
             elastic_energy: forces.elastic_energy,
             max_overlap: forces.max_overlap,
+            energy: *energy,
         }
     }
 }

@@ -21,9 +21,11 @@ pub const PHI_MAX: f64 = 0.72;
 pub const MIN_STEPS_PER_CONTACT: f64 = std::f64::consts::FRAC_PI_2;
 
 /// Everything that defines a run. Serialised as the run's `run.toml` and as
-/// JSON in the files' metadata.
+/// JSON in the files' metadata. Files written before the drag became a
+/// coefficient (`shear.background_damping`, a rate) still load: see
+/// [`ShearParams::background_drag`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
-#[serde(deny_unknown_fields, default)]
+#[serde(try_from = "ParamsFile")]
 pub struct Params {
     /// The particles and the box.
     pub system: SystemParams,
@@ -92,10 +94,34 @@ pub struct ShearParams {
     /// relative velocity. Default `full`. Ignored by the boundary drive, whose
     /// particles carry their whole velocity anyway.
     pub affine_dashpot: AffineDashpot,
-    /// Under the affine drive, a background drag `-m * rate * c` on each
-    /// particle's fluctuating velocity `c`, 1/time. Default 0 (off); values
-    /// well below the shear rate damp fluctuations without fixing them.
-    pub background_damping: f64,
+    /// Background drag coefficient `C`, mass/time: a force `-C c_i` on each
+    /// particle's fluctuating velocity `c_i` (its velocity relative to the
+    /// imposed profile `shear_rate (y - ly/2)`), under either drive. Default
+    /// 0 (off). The paper's MercuryDPM drivers use `0.1 gamma_n`, about 216
+    /// (`data/mercury_model.toml`): a drag time `m/C` of about 39 for the
+    /// mean particle, which makes flows slower than a shear rate of about
+    /// 1e-2 overdamped (docs/physics.md). Files that give the older
+    /// `background_damping = zeta` (a rate, 1/time, which acted only under
+    /// the affine drive) load as `background_drag = zeta * <m>` with
+    /// `drag_law = "mass"`, the same force, and as no drag under the
+    /// boundary drive, which ignored it.
+    pub background_drag: f64,
+    /// How the drag depends on the particle. Default `uniform` (the same `C`
+    /// for every particle, as the paper's drivers); `mass` scales it with
+    /// the mass at the same mean (`C m_i / <m>`, `<m>` the expected mean
+    /// mass), a drag of one rate `C / <m>` for all.
+    pub drag_law: DragLaw,
+}
+
+/// How the background drag depends on the particle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum DragLaw {
+    /// Force `-C c`, the same coefficient for every particle.
+    #[default]
+    Uniform,
+    /// Force `-C (m_i / <m>) c`: the same rate for every particle.
+    Mass,
 }
 
 /// The two shear drives.
@@ -209,7 +235,8 @@ impl Default for ShearParams {
             strain: 10.0,
             drive: DriveKind::Boundary,
             affine_dashpot: AffineDashpot::Full,
-            background_damping: 0.0,
+            background_drag: 0.0,
+            drag_law: DragLaw::Uniform,
         }
     }
 }
@@ -284,6 +311,30 @@ impl Params {
     /// Read back from [`Self::to_json`].
     pub fn from_json(text: &str) -> Result<Self, SimError> {
         serde_json::from_str(text).map_err(|e| SimError::Config(e.to_string()))
+    }
+
+    /// The model in a few words (drive, dashpot, drag), for legends and
+    /// tables: "boundary", or "affine, fluctuating dashpot, drag 215.7" (four
+    /// significant digits).
+    pub fn model_label(&self) -> String {
+        let sh = &self.shear;
+        let mut label = match (sh.drive, sh.affine_dashpot) {
+            (DriveKind::Boundary, _) => "boundary".to_string(),
+            (DriveKind::Affine, AffineDashpot::Full) => "affine".to_string(),
+            (DriveKind::Affine, AffineDashpot::Fluctuating) => {
+                "affine, fluctuating dashpot".to_string()
+            }
+        };
+        if sh.background_drag > 0.0 {
+            // four significant digits
+            let scale = 10f64.powi(3 - sh.background_drag.log10().floor() as i32);
+            let c = (sh.background_drag * scale).round() / scale;
+            label.push_str(&format!(", drag {c}"));
+            if sh.drag_law == DragLaw::Mass {
+                label.push_str(" (mass)");
+            }
+        }
+        label
     }
 
     /// The contact law these parameters define.
@@ -361,7 +412,7 @@ impl Params {
         }
         positive("shear.rate", self.shear.rate)?;
         nonnegative("shear.strain", self.shear.strain)?;
-        nonnegative("shear.background_damping", self.shear.background_damping)?;
+        nonnegative("shear.background_drag", self.shear.background_drag)?;
         let n = &self.numerics;
         if !(n.steps_per_contact >= MIN_STEPS_PER_CONTACT && n.steps_per_contact.is_finite()) {
             return Err(bad(
@@ -402,9 +453,36 @@ impl Params {
                 "must not exceed output.snapshot_every (series rows are flushed with each snapshot)",
             ));
         }
+        let d = self.derived();
+        let strain_per_step = self.shear.rate * d.dt;
+        if self.shear.strain > 0.0 && (self.shear.strain / strain_per_step).round() < 1.0 {
+            return Err(bad(
+                "shear.rate",
+                self.shear.rate,
+                &format!(
+                    "shears by {strain_per_step:.3e} in one time step (dt = {:.3e}), more than twice the requested \
+                     shear.strain = {}: not one step would run. Lower the rate or ask for more strain",
+                    d.dt, self.shear.strain
+                ),
+            ));
+        }
+        // The drag is integrated with the dashpot's predictor, whose error
+        // per step is (rate dt)^3 / 6 (docs/physics.md): a rate near 1/dt
+        // would be neither accurate nor, from 2/dt, stable.
+        let fastest = crate::drive::Drag::from_params(self).rate(1.0 / d.min_mass);
+        if fastest * d.dt > 0.1 {
+            return Err(bad(
+                "shear.background_drag",
+                self.shear.background_drag,
+                &format!(
+                    "relaxes the lightest particle's velocity in {:.1} time steps (fewer than 10): the time step \
+                     cannot follow it; lower the drag or raise numerics.steps_per_contact",
+                    1.0 / (fastest * d.dt)
+                ),
+            ));
+        }
         // The neighbour search needs the box to be wider than twice the
         // largest list cutoff, so that a pair has at most one image in range.
-        let d = self.derived();
         let side = self.box_side();
         let cutoff = 2.0 * d.r_max + n.skin;
         if side < 2.0 * cutoff {
@@ -422,9 +500,9 @@ impl Params {
         Ok(())
     }
 
-    /// Total particle volume for `n` particles is random; this is the cube
-    /// side for the *expected* volume, used only for the box-size check.
-    fn box_side(&self) -> f64 {
+    /// The expected particle volume `4 pi <r^3> / 3`, length^3, for radii
+    /// uniform in `[r_min, r_max]`.
+    fn expected_volume(&self) -> f64 {
         let d = self.derived();
         // <r^3> for r uniform in [a, b] is (b^4 - a^4) / (4 (b - a)).
         let (a, b) = (d.r_min, d.r_max);
@@ -433,8 +511,98 @@ impl Params {
         } else {
             a.powi(3)
         };
-        let volume = self.system.n as f64 * 4.0 / 3.0 * std::f64::consts::PI * r3;
+        4.0 / 3.0 * std::f64::consts::PI * r3
+    }
+
+    /// The expected mass of a particle `<m> = rho 4 pi <r^3> / 3`, mass
+    /// units (8610 for Table 1; the mean-diameter particle weighs 8378).
+    pub fn expected_mean_mass(&self) -> f64 {
+        self.system.density * self.expected_volume()
+    }
+
+    /// Total particle volume for `n` particles is random; this is the cube
+    /// side for the *expected* volume, used only for the box-size check.
+    fn box_side(&self) -> f64 {
+        let volume = self.system.n as f64 * self.expected_volume();
         (volume / self.system.phi).cbrt()
+    }
+}
+
+/// [`Params`] as files hold it: the same keys plus the older rate-based
+/// drag, converted on reading.
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+struct ParamsFile {
+    system: SystemParams,
+    contact: ContactParams,
+    shear: ShearFile,
+    numerics: NumericsParams,
+    prepare: PrepareParams,
+    output: OutputParams,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct ShearFile {
+    rate: f64,
+    strain: f64,
+    drive: DriveKind,
+    affine_dashpot: AffineDashpot,
+    background_drag: Option<f64>,
+    drag_law: Option<DragLaw>,
+    /// Before the drag was a coefficient: a rate, 1/time, affine drive only.
+    background_damping: Option<f64>,
+}
+
+impl Default for ShearFile {
+    fn default() -> Self {
+        let d = ShearParams::default();
+        Self {
+            rate: d.rate,
+            strain: d.strain,
+            drive: d.drive,
+            affine_dashpot: d.affine_dashpot,
+            background_drag: None,
+            drag_law: None,
+            background_damping: None,
+        }
+    }
+}
+
+impl TryFrom<ParamsFile> for Params {
+    type Error = String;
+
+    fn try_from(f: ParamsFile) -> Result<Self, String> {
+        let s = f.shear;
+        let mut p = Params {
+            system: f.system,
+            contact: f.contact,
+            shear: ShearParams {
+                rate: s.rate,
+                strain: s.strain,
+                drive: s.drive,
+                affine_dashpot: s.affine_dashpot,
+                background_drag: s.background_drag.unwrap_or(0.0),
+                drag_law: s.drag_law.unwrap_or_default(),
+            },
+            numerics: f.numerics,
+            prepare: f.prepare,
+            output: f.output,
+        };
+        if let Some(zeta) = s.background_damping {
+            if s.background_drag.is_some() || s.drag_law.is_some() {
+                return Err("shear.background_damping (a rate, 1/time) is the older form of \
+                            shear.background_drag (a coefficient, mass/time): give only background_drag"
+                    .into());
+            }
+            // what the rate meant: -zeta m c under the affine drive, ignored
+            // under the boundary drive
+            if p.shear.drive == DriveKind::Affine && zeta != 0.0 {
+                p.shear.background_drag = zeta * p.expected_mean_mass();
+                p.shear.drag_law = DragLaw::Mass;
+            }
+        }
+        Ok(p)
     }
 }
 
@@ -544,6 +712,8 @@ mod tests {
                 "output.series_every",
                 Box::new(|p| p.output.series_every = 1.0),
             ),
+            // one step at 1e4 shears by 98, past the 10 asked for
+            ("shear.rate", Box::new(|p| p.shear.rate = 1e4)),
         ];
         for (key, f) in cases {
             let mut p = Params::default();
@@ -559,5 +729,54 @@ mod tests {
         p.system.n = 200;
         p.system.phi = 0.3;
         p.validate().unwrap();
+    }
+
+    #[test]
+    fn the_older_rate_drag_loads_as_the_same_force() {
+        // affine: -zeta m c, now C = zeta <m> under the mass law
+        let p =
+            Params::from_toml("[shear]\ndrive = \"affine\"\nbackground_damping = 1e-4\n").unwrap();
+        assert_eq!(p.shear.drag_law, DragLaw::Mass);
+        let rate = crate::drive::Drag::from_params(&p).rate(1.0);
+        assert!((rate / 1e-4 - 1.0).abs() < 1e-15, "{rate}");
+        // the boundary drive ignored it, and still does
+        let p = Params::from_toml("[shear]\nbackground_damping = 1e-4\n").unwrap();
+        assert_eq!(p.shear.background_drag, 0.0);
+        // and JSON (the files' metadata, checkpoints) takes the same path
+        let j = r#"{"shear":{"drive":"affine","background_damping":0.01}}"#;
+        assert_eq!(Params::from_json(j).unwrap().shear.drag_law, DragLaw::Mass);
+        let e = Params::from_toml("[shear]\nbackground_damping = 1e-4\nbackground_drag = 2.0\n")
+            .unwrap_err();
+        assert!(e.to_string().contains("give only background_drag"), "{e}");
+    }
+
+    #[test]
+    fn a_drag_the_time_step_cannot_follow_is_refused() {
+        let mut p = Params::default();
+        p.shear.background_drag = 215.7;
+        p.validate().unwrap();
+        // the lightest particle (4848) relaxing within ten steps of 0.0098
+        p.shear.background_drag = 5e4;
+        let e = p.validate().unwrap_err().to_string();
+        assert!(
+            e.contains("shear.background_drag") && e.contains("time steps"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn model_labels_name_drive_dashpot_and_drag() {
+        let mut p = Params::default();
+        assert_eq!(p.model_label(), "boundary");
+        p.shear.drive = DriveKind::Affine;
+        p.shear.affine_dashpot = AffineDashpot::Fluctuating;
+        p.shear.background_drag = 215.7215;
+        assert_eq!(p.model_label(), "affine, fluctuating dashpot, drag 215.7");
+        p.shear.drag_law = DragLaw::Mass;
+        p.shear.background_drag = 2.157;
+        assert_eq!(
+            p.model_label(),
+            "affine, fluctuating dashpot, drag 2.157 (mass)"
+        );
     }
 }

@@ -6,7 +6,7 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use crate::boundary::LeesEdwardsBox;
-use crate::drive::AffineDrive;
+use crate::drive::{AffineDrive, Drag};
 use crate::error::SimError;
 use crate::integrate::Stepper;
 use crate::params::{AffineDashpot, Params};
@@ -135,7 +135,11 @@ pub fn prepare(
     let model = params.contact_model();
     let drive = AffineDrive {
         dashpot: AffineDashpot::Full,
-        damping: params.prepare.damping,
+        drag: if params.prepare.damping > 0.0 {
+            Drag::Rate(params.prepare.damping)
+        } else {
+            Drag::None
+        },
     };
     let mut stepper = Stepper::new(&mut state, params.numerics.skin);
     stepper.start_forces(&mut state, &model, &drive);
@@ -173,7 +177,7 @@ pub fn prepare(
     // state well below random close packing.
     let free = AffineDrive {
         dashpot: AffineDashpot::Full,
-        damping: 0.0,
+        drag: Drag::None,
     };
     let force_tol = FORCE_TOL * params.contact.stiffness * params.system.mean_diameter;
     let mut fire = Fire::new(d.dt);

@@ -10,6 +10,7 @@
 //! | `series.parquet/` | global time series, one part per snapshot interval |
 //! | `checkpoint.bin` | the exact state at the last snapshot |
 //! | `status.json` | running / finished / failed, with the last message |
+//! | `run.lock` | the advisory lock of the process writing the run |
 //!
 //! At every snapshot the driver writes the three parts, rebuilds the
 //! neighbour list (so the resumed run, which must rebuild, sees the very same
@@ -29,7 +30,7 @@ use crate::contact::LinearSpringDashpot;
 use crate::drive::{AffineDrive, BoundaryDrive, Drive};
 use crate::error::SimError;
 use crate::integrate::{Stepper, Timers};
-use crate::observe::SeriesRow;
+use crate::observe::{EnergyAccount, Powers, SeriesRow};
 use crate::output::{BackgroundWriter, PartWriter, Task};
 use crate::params::{DriveKind, Params};
 use crate::prepare::{self, Protocol};
@@ -52,6 +53,8 @@ pub mod files {
     pub const CHECKPOINT: &str = "checkpoint.bin";
     /// Progress and outcome.
     pub const STATUS: &str = "status.json";
+    /// Advisory lock of the process writing the run.
+    pub const LOCK: &str = "run.lock";
 }
 
 /// What stage a run is in.
@@ -109,7 +112,7 @@ impl Status {
     }
 
     fn write(&self, dir: &Path) -> Result<(), SimError> {
-        write_atomic(
+        crate::atomic::write(
             &dir.join(files::STATUS),
             serde_json::to_string_pretty(self)
                 .expect("serialises")
@@ -144,6 +147,9 @@ pub struct RunReport {
     pub list_builds: u64,
     /// Bytes of state and scratch per particle.
     pub bytes_per_particle: f64,
+    /// What the user should know about how the run went (an extension that
+    /// is not bitwise a longer run, say).
+    pub notes: Vec<String>,
 }
 
 impl RunReport {
@@ -151,15 +157,6 @@ impl RunReport {
     pub fn particle_steps_per_second(&self) -> f64 {
         self.n as f64 * self.steps as f64 / self.wall.as_secs_f64().max(1e-9)
     }
-}
-
-fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SimError> {
-    let tmp = path.with_file_name(format!(
-        ".{}.tmp",
-        path.file_name().and_then(|s| s.to_str()).unwrap_or("file")
-    ));
-    fs::write(&tmp, bytes).map_err(|e| SimError::io(&tmp, e))?;
-    fs::rename(&tmp, path).map_err(|e| SimError::io(path, e))
 }
 
 /// When series rows and snapshots fall, in steps, and the total.
@@ -230,7 +227,7 @@ pub fn start(
     monitor: &mut Monitor<'_>,
 ) -> Result<RunReport, SimError> {
     params.validate()?;
-    if dir.join(files::CONFIG).exists() || dir.join(files::CHECKPOINT).exists() {
+    if dir.join(files::CHECKPOINT).exists() {
         return Err(SimError::Output {
             path: dir.to_path_buf(),
             message:
@@ -239,7 +236,16 @@ pub fn start(
         });
     }
     fs::create_dir_all(dir).map_err(|e| SimError::io(dir, e))?;
-    write_atomic(&dir.join(files::CONFIG), params.to_toml().as_bytes())?;
+    let _lock = RunLock::acquire(dir)?;
+    // a folder without a checkpoint holds nothing to keep: a run killed
+    // during its preparation, or before its first checkpoint was written
+    for table in [files::PARTICLES, files::CONTACTS, files::SERIES] {
+        let t = dir.join(table);
+        if t.exists() {
+            PartWriter::create(&t, Vec::new())?.truncate(0)?;
+        }
+    }
+    crate::atomic::write(&dir.join(files::CONFIG), params.to_toml().as_bytes())?;
     on_threads(threads, || {
         let t = Instant::now();
         Status {
@@ -265,7 +271,14 @@ pub fn start(
         state.sim_box.offset = 0.0;
         let prepare_wall = t.elapsed();
         let mut report = match params.shear.drive {
-            DriveKind::Boundary => fresh(params, protocol, dir, BoundaryDrive, state, monitor),
+            DriveKind::Boundary => fresh(
+                params,
+                protocol,
+                dir,
+                BoundaryDrive::from_params(params),
+                state,
+                monitor,
+            ),
             DriveKind::Affine => fresh(
                 params,
                 protocol,
@@ -301,31 +314,157 @@ fn fresh<D: Drive>(
         state,
         0,
         0,
+        EnergyAccount::default(),
     )?;
     runner.start_forces();
     runner.snapshot()?;
     runner.shear(monitor)
 }
 
-/// Continue the run in `dir` from its checkpoint to the end.
+/// An advisory lock on a run folder (`run.lock`), held by the process that
+/// writes it for as long as it runs: a second writer is refused, and the
+/// operating system lets go of it when the holder dies, `kill -9` included.
+#[derive(Debug)]
+pub struct RunLock {
+    _file: fs::File,
+}
+
+impl RunLock {
+    /// Take the lock of `dir` (which must exist), or say who holds it.
+    pub fn acquire(dir: &Path) -> Result<Self, SimError> {
+        use std::io::{Read, Seek, Write};
+        let path = dir.join(files::LOCK);
+        let mut file = fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&path)
+            .map_err(|e| SimError::io(&path, e))?;
+        match file.try_lock() {
+            Ok(()) => {
+                let me = format!("pid {} on {}", std::process::id(), hostname());
+                file.set_len(0)
+                    .and_then(|_| file.rewind())
+                    .and_then(|_| file.write_all(me.as_bytes()))
+                    .map_err(|e| SimError::io(&path, e))?;
+                Ok(Self { _file: file })
+            }
+            Err(fs::TryLockError::WouldBlock) => {
+                let mut holder = String::new();
+                let _ = file.read_to_string(&mut holder);
+                Err(SimError::Output {
+                    path: dir.to_path_buf(),
+                    message: format!(
+                        "is being written by another process ({}): wait for it to end, or stop it first",
+                        if holder.is_empty() {
+                            "unknown"
+                        } else {
+                            holder.trim()
+                        }
+                    ),
+                })
+            }
+            Err(fs::TryLockError::Error(e)) => Err(SimError::io(&path, e)),
+        }
+    }
+
+    /// Who holds the lock of `dir` now (`pid N on HOST`), if anyone does.
+    pub fn holder(dir: &Path) -> Option<String> {
+        let path = dir.join(files::LOCK);
+        let file = fs::File::open(&path).ok()?;
+        match file.try_lock_shared() {
+            Ok(()) => None,
+            Err(_) => fs::read_to_string(&path).ok().map(|s| s.trim().to_string()),
+        }
+    }
+}
+
+/// This machine's name, for the lock's holder line.
+pub fn hostname() -> String {
+    fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|s| s.trim().to_string())
+        .unwrap_or_else(|_| "this host".into())
+}
+
+/// Continue the run in `dir` from its checkpoint to the end; with
+/// `extend_to`, to that total strain instead of the one it was started
+/// with (a finished run then goes on). An extended run is bitwise the run
+/// that would have been started with the larger strain when its last
+/// snapshot lies on that run's snapshot grid (a strain that is a multiple
+/// of `output.snapshot_every`); otherwise it differs by the extra snapshot
+/// and list rebuild at the old end, and the report says so.
 pub fn resume(
     dir: &Path,
     threads: usize,
+    extend_to: Option<f64>,
     monitor: &mut Monitor<'_>,
 ) -> Result<RunReport, SimError> {
     let path = dir.join(files::CHECKPOINT);
     if !path.exists() {
-        return Err(SimError::Output {
-            path: dir.to_path_buf(),
-            message: "has no checkpoint.bin to resume from (was the run started with `cg run --out`? a run killed \
-                      during preparation must be started again)"
+        let config = dir.join(files::CONFIG);
+        if !config.exists() {
+            return Err(SimError::Output {
+                path: dir.to_path_buf(),
+                message: "has no checkpoint.bin to resume from and no run.toml (start a run with `cg run --out`)"
+                    .into(),
+            });
+        }
+        // killed before its first checkpoint: nothing was kept, so it starts
+        // again from its own parameters
+        let text = fs::read_to_string(&config).map_err(|e| SimError::io(&config, e))?;
+        let mut params =
+            Params::from_toml(&text).map_err(|e| SimError::format(&config, e.to_string()))?;
+        if let Some(strain) = extend_to {
+            params.shear.strain = strain;
+        }
+        let mut report = start(&params, dir, threads, monitor)?;
+        report.notes.push(
+            "the run had no checkpoint (it was stopped during its preparation or before its first snapshot): \
+             it started again from run.toml"
                 .into(),
-        });
+        );
+        return Ok(report);
     }
-    let (header, state) = checkpoint::read(&path)?;
+    let _lock = RunLock::acquire(dir)?;
+    let (mut header, state) = checkpoint::read(&path)?;
     header.params.validate()?;
-    on_threads(threads, || match header.params.shear.drive {
-        DriveKind::Boundary => resumed(header, dir, BoundaryDrive, state, monitor),
+    let mut notes = Vec::new();
+    if let Some(strain) = extend_to.filter(|&s| s != header.params.shear.strain) {
+        let reached = state.strain();
+        let old_end = Cadence::of(&header.params).total;
+        if !(strain.is_finite() && strain >= header.params.shear.strain.min(reached)) {
+            return Err(SimError::InvalidParam {
+                key: "shear.strain".into(),
+                value: strain.to_string(),
+                reason: format!(
+                    "cannot end the run before its checkpoint: it was started for strain {} and its checkpoint \
+                     is at {reached:.4}; give a total strain of at least that",
+                    header.params.shear.strain
+                ),
+            });
+        }
+        header.params.shear.strain = strain;
+        header.params.validate()?;
+        let cadence = Cadence::of(&header.params);
+        if state.step == old_end && state.step < cadence.total && !cadence.is_snapshot(state.step) {
+            notes.push(format!(
+                "the old end (strain {reached:.4}) is not on the snapshot grid of output.snapshot_every = {}: \
+                 the extended run has one extra snapshot and list rebuild there, so it is not bitwise the run \
+                 started with --strain {strain}",
+                header.params.output.snapshot_every
+            ));
+        }
+        crate::atomic::write(&dir.join(files::CONFIG), header.params.to_toml().as_bytes())?;
+    }
+    let mut report = on_threads(threads, || match header.params.shear.drive {
+        DriveKind::Boundary => resumed(
+            header.clone(),
+            dir,
+            BoundaryDrive::from_params(&header.params),
+            state,
+            monitor,
+        ),
         DriveKind::Affine => resumed(
             header.clone(),
             dir,
@@ -333,7 +472,9 @@ pub fn resume(
             state,
             monitor,
         ),
-    })
+    })?;
+    report.notes = notes;
+    Ok(report)
 }
 
 fn resumed<D: Drive>(
@@ -353,9 +494,32 @@ fn resumed<D: Drive>(
         state,
         header.next_part,
         header.list_builds,
+        header.energy,
     )?;
     for w in runner.writers() {
         w.truncate(header.next_part)?;
+    }
+    // the parts the checkpoint counts on must all be there and whole
+    let mut tables = vec![files::PARTICLES, files::SERIES];
+    if runner.params.output.contacts {
+        tables.push(files::CONTACTS);
+    }
+    for table in tables {
+        let kept = crate::output::check_parts(&dir.join(table))?;
+        if kept.len() as u64 != header.next_part {
+            return Err(SimError::format(
+                dir.join(table),
+                format!(
+                    "holds {} parts where the checkpoint expects {}: parts written before the checkpoint are lost, \
+                     so resuming would leave a gap; run it again with `cg run --out`",
+                    kept.len(),
+                    header.next_part
+                ),
+            ));
+        }
+    }
+    if runner.state.step < runner.cadence.total {
+        runner.status(Phase::Shearing, None).write(dir)?;
     }
     runner.shear(monitor)
 }
@@ -379,6 +543,7 @@ struct Runner<D: Drive> {
     writer: BackgroundWriter,
     overlap_limit: f64,
     temperature_limit: f64,
+    energy: EnergyAccount,
 }
 
 impl<D: Drive> Runner<D> {
@@ -392,6 +557,7 @@ impl<D: Drive> Runner<D> {
         mut state: State,
         next_part: u64,
         builds: u64,
+        energy: EnergyAccount,
     ) -> Result<Self, SimError> {
         let meta = |kind: &str| -> Vec<(String, String)> {
             vec![
@@ -433,6 +599,7 @@ impl<D: Drive> Runner<D> {
             writer: BackgroundWriter::spawn(),
             overlap_limit,
             temperature_limit,
+            energy,
         })
     }
 
@@ -445,7 +612,9 @@ impl<D: Drive> Runner<D> {
         let forces = self
             .stepper
             .start_forces(&mut self.state, &self.model, &self.drive);
-        let row = SeriesRow::measure(&self.state, &self.drive, &forces);
+        self.energy =
+            EnergyAccount::start(Powers::of(&forces, &self.drive, self.params.shear.rate));
+        let row = SeriesRow::measure(&self.state, &self.drive, &forces, &self.energy);
         self.pending.push(row);
     }
 
@@ -486,6 +655,7 @@ impl<D: Drive> Runner<D> {
             dt: self.state.dt,
             sim_box: self.state.sim_box,
             crossing_momentum: self.state.crossing_momentum,
+            energy: self.energy,
             next_part: self.next_part,
             list_builds: self.stepper.list.builds(),
             n: self.state.particles.len(),
@@ -528,6 +698,22 @@ impl<D: Drive> Runner<D> {
             .status(Phase::Failed, Some(err.to_string()))
             .write(&self.dir);
         err
+    }
+
+    /// Record in `status.json` that writing failed (a full disk, say), if
+    /// that small write still goes through; the parts and the checkpoint
+    /// before stay valid, so the run resumes once there is room.
+    fn write_failed(&mut self, e: SimError) -> SimError {
+        let _ = self.writer.finish();
+        let _ = self
+            .status(
+                Phase::Failed,
+                Some(format!(
+                    "{e} (the run resumes from its last checkpoint once this is fixed)"
+                )),
+            )
+            .write(&self.dir);
+        e
     }
 
     fn guard(&mut self, max_overlap: f64, row: Option<&SeriesRow>) -> Result<(), SimError> {
@@ -575,9 +761,13 @@ impl<D: Drive> Runner<D> {
             let s = self
                 .stepper
                 .step(&mut self.state, &self.model, &self.drive, observe);
+            self.energy.add(
+                self.state.dt,
+                Powers::of(&s, &self.drive, self.params.shear.rate),
+            );
             let row = observe.then(|| {
                 let t = Instant::now();
-                let r = SeriesRow::measure(&self.state, &self.drive, &s);
+                let r = SeriesRow::measure(&self.state, &self.drive, &s, &self.energy);
                 self.stepper.timers.observe += t.elapsed();
                 r
             });
@@ -586,7 +776,7 @@ impl<D: Drive> Runner<D> {
                 self.pending.push(r);
             }
             if self.cadence.is_snapshot(next) {
-                self.snapshot()?;
+                self.snapshot().map_err(|e| self.write_failed(e))?;
             }
             if next.is_multiple_of(64) {
                 let (t, s0) = last_report;
@@ -600,7 +790,7 @@ impl<D: Drive> Runner<D> {
                         steps_per_second: (next - s0) as f64 / dt,
                     });
                     if control == Control::Stop {
-                        self.writer.finish()?;
+                        self.writer.finish().map_err(|e| self.write_failed(e))?;
                         return Ok(self.report(t0, first, timers_before, false));
                     }
                     last_report = (Instant::now(), next);
@@ -608,7 +798,7 @@ impl<D: Drive> Runner<D> {
             }
         }
         let t = Instant::now();
-        self.writer.finish()?;
+        self.writer.finish().map_err(|e| self.write_failed(e))?;
         self.output += t.elapsed();
         self.status(Phase::Finished, None).write(&self.dir)?;
         let _ = monitor(&Progress {
@@ -640,6 +830,7 @@ impl<D: Drive> Runner<D> {
             output: self.output,
             list_builds: self.stepper.list.builds() - self.builds_before,
             bytes_per_particle: bytes_per_particle(&self.state, &self.stepper),
+            notes: Vec::new(),
         }
     }
 }

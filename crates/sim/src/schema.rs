@@ -71,6 +71,9 @@ pub fn series_columns() -> Vec<String> {
         "kinetic_energy",
         "elastic_energy",
         "max_overlap",
+        "shear_work",
+        "contact_dissipation",
+        "drag_dissipation",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -177,6 +180,9 @@ pub fn series_batch(rows: &[SeriesRow]) -> RecordBatch {
         col(&|r| r.kinetic_energy),
         col(&|r| r.elastic_energy),
         col(&|r| r.max_overlap),
+        col(&|r| r.energy.shear_work),
+        col(&|r| r.energy.contact_dissipation),
+        col(&|r| r.energy.drag_dissipation),
     ];
     for part in 0..3 {
         for k in 0..6 {

@@ -109,6 +109,18 @@ impl<T: Sync> Cut for &[T] {
     }
 }
 
+/// One element per granule (a partial sum each, say), cut with the
+/// particles' arrays: summed in order afterwards, they give the same total
+/// whatever the thread count.
+pub struct PerGranule<'a, T>(pub &'a mut [T]);
+
+impl<T: Send> Cut for PerGranule<'_, T> {
+    fn cut(self, granule: usize) -> (Self, Self) {
+        let (a, b) = self.0.split_at_mut(granule.min(self.0.len()));
+        (PerGranule(a), PerGranule(b))
+    }
+}
+
 /// Arrays over the same particles cut together.
 impl<A: Cut, B: Cut> Cut for (A, B) {
     fn cut(self, granule: usize) -> (Self, Self) {

@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use cg_sim::drive::{AffineDrive, BoundaryDrive, Drive};
+use cg_sim::drive::{AffineDrive, BoundaryDrive, Drag, Drive};
 use cg_sim::integrate::Stepper;
 use cg_sim::observe::SeriesRow;
 use cg_sim::params::{AffineDashpot, DriveKind};
@@ -67,7 +67,7 @@ fn momentum_is_conserved_in_shear() {
         };
         let builds = match kind {
             DriveKind::Boundary => {
-                let d = BoundaryDrive;
+                let d = BoundaryDrive::default();
                 for (v, x) in state.particles.vel.iter_mut().zip(&state.particles.pos) {
                     *v = d.on_profile(&state.sim_box, x.y);
                 }
@@ -78,7 +78,7 @@ fn momentum_is_conserved_in_shear() {
             DriveKind::Affine => {
                 let d = AffineDrive {
                     dashpot: AffineDashpot::Full,
-                    damping: 0.0,
+                    drag: Drag::None,
                 };
                 check(&mut state, &|st, s| {
                     st.step(s, &model, &d, false);
@@ -114,10 +114,10 @@ fn elastic_energy_error_is_second_order() {
             *v = 0.05 * DVec3::new(rng.normal(), rng.normal(), rng.normal());
         }
         let model = p.contact_model();
-        let drive = BoundaryDrive;
+        let drive = BoundaryDrive::default();
         let mut stepper = Stepper::new(&mut state, p.numerics.skin);
         let energy = |state: &State, f: &cg_sim::narrow_phase::ForceSummary| {
-            let r = SeriesRow::measure(state, &drive, f);
+            let r = SeriesRow::measure(state, &drive, f, &Default::default());
             r.kinetic_energy + r.elastic_energy
         };
         let f0 = stepper.start_forces(&mut state, &model, &drive);
@@ -196,7 +196,7 @@ fn deterministic_across_threads_and_resume() {
         return;
     }
     assert_eq!(Status::read(&c).unwrap().phase, Phase::Shearing);
-    let resumed = run::resume(&c, 2, &mut continue_always).unwrap();
+    let resumed = run::resume(&c, 2, None, &mut continue_always).unwrap();
     assert!(resumed.finished);
     for table in ["run.parquet", "contacts.parquet", "series.parquet"] {
         assert_eq!(
@@ -320,7 +320,7 @@ fn existing_runs_are_not_overwritten() {
     let e = run::start(&p, &dir, 0, &mut continue_always).unwrap_err();
     assert!(e.to_string().contains("already holds a run"), "{e}");
     assert_eq!(before, bytes_of(&dir, "run.parquet"));
-    let r = run::resume(&dir, 0, &mut continue_always).unwrap();
+    let r = run::resume(&dir, 0, None, &mut continue_always).unwrap();
     assert_eq!(r.steps, 0);
 }
 
@@ -359,8 +359,200 @@ fn damaged_checkpoint_is_refused() {
     let mid = bytes.len() / 2;
     bytes[mid] ^= 0xff;
     std::fs::write(&ck, &bytes).unwrap();
-    let e = run::resume(&dir, 0, &mut continue_always).unwrap_err();
+    let e = run::resume(&dir, 0, None, &mut continue_always).unwrap_err();
     assert!(e.to_string().contains("checksum"), "{e}");
     std::fs::write(&ck, &bytes[..100]).unwrap();
-    assert!(run::resume(&dir, 0, &mut continue_always).is_err());
+    assert!(run::resume(&dir, 0, None, &mut continue_always).is_err());
+}
+
+/// Read every column of a table as floats (the integer `step` too), for
+/// comparing the data of two runs whose metadata differ.
+fn columns_of(dir: &Path, table: &str) -> Vec<(String, Vec<f64>)> {
+    let t = read_table(&dir.join(table)).unwrap();
+    let schema = t.batches[0].schema();
+    schema
+        .fields()
+        .iter()
+        .map(|f| {
+            let name = f.name().clone();
+            let v = match f.data_type() {
+                arrow_schema::DataType::Float64 => t.f64s(&name).unwrap(),
+                arrow_schema::DataType::Int64 => {
+                    t.i64s(&name).unwrap().iter().map(|&x| x as f64).collect()
+                }
+                _ => t.u32s(&name).unwrap().iter().map(|&x| x as f64).collect(),
+            };
+            (name, v)
+        })
+        .collect()
+}
+
+/// A finished run extended to a larger strain is, column by column and bit
+/// by bit, the run started with that strain (the old end lies on the
+/// snapshot grid); the new strain becomes the run's configuration.
+#[test]
+fn an_extended_run_is_the_longer_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let mut long = shear_params();
+    long.shear.strain = 2.0;
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    run_to_end(&long, &a, 1);
+    run_to_end(&shear_params(), &b, 2);
+    let e = run::resume(&b, 1, Some(0.5), &mut continue_always).unwrap_err();
+    assert!(e.to_string().contains("shear.strain"), "{e}");
+    let r = run::resume(&b, 1, Some(2.0), &mut continue_always).unwrap();
+    assert!(r.finished && r.steps > 0 && r.notes.is_empty(), "{r:?}");
+    for table in ["run.parquet", "contacts.parquet", "series.parquet"] {
+        let (ca, cb) = (columns_of(&a, table), columns_of(&b, table));
+        assert_eq!(ca.len(), cb.len());
+        for ((name, x), (_, y)) in ca.iter().zip(&cb) {
+            assert!(
+                x.len() == y.len() && x.iter().zip(y).all(|(u, v)| u.to_bits() == v.to_bits()),
+                "{table}: column {name} differs after the extension"
+            );
+        }
+    }
+    let toml = std::fs::read_to_string(b.join("run.toml")).unwrap();
+    assert_eq!(Params::from_toml(&toml).unwrap(), long);
+    assert_eq!(Status::read(&b).unwrap().strain_total, 2.0);
+}
+
+/// The energy account closes: over a window, the change of kinetic plus
+/// elastic energy equals the shear's work minus what the dashpots and the
+/// drag dissipated, under both drives, both dashpots, with and without the
+/// drag. The residual is the integrator's error, second order in dt: the
+/// test asserts it below 2e-3 of the work at 50 steps per contact (measured
+/// 8.2e-4 to 9.4e-4 in the four cases, 3.3e-3 to 3.8e-3 at 25) and that it
+/// falls at least threefold when dt halves, which a missing or misplaced
+/// term (each is 1 % to 100 % of the work) could not do.
+#[test]
+fn the_energy_account_balances() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cases = [
+        (DriveKind::Boundary, AffineDashpot::Full, 0.0),
+        (DriveKind::Boundary, AffineDashpot::Full, 216.0),
+        (DriveKind::Affine, AffineDashpot::Full, 0.0),
+        (DriveKind::Affine, AffineDashpot::Fluctuating, 216.0),
+    ];
+    for (k, (drive, dashpot, drag)) in cases.into_iter().enumerate() {
+        let mut residuals = Vec::new();
+        for spc in [25.0, 50.0] {
+            let mut p = small(300, 0.6, 0.05);
+            p.shear.strain = 1.5;
+            p.shear.drive = drive;
+            p.shear.affine_dashpot = dashpot;
+            p.shear.background_drag = drag;
+            p.numerics.steps_per_contact = spc;
+            p.output.snapshot_every = 0.5;
+            let dir = tmp.path().join(format!("e{k}_{spc}"));
+            run_to_end(&p, &dir, 0);
+            let t = read_table(&dir.join("series.parquet")).unwrap();
+            let col = |n: &str| t.f64s(n).unwrap();
+            let strain = col("strain");
+            let a = strain.partition_point(|&s| s < 0.5);
+            let b = strain.len() - 1;
+            let d = |v: Vec<f64>| v[b] - v[a];
+            let de = d(col("kinetic_energy")) + d(col("elastic_energy"));
+            let (w, dc, dd) = (
+                d(col("shear_work")),
+                d(col("contact_dissipation")),
+                d(col("drag_dissipation")),
+            );
+            assert!(w > 0.0 && dc > 0.0, "{drive:?}: work {w}, dissipation {dc}");
+            assert_eq!(dd > 0.0, drag > 0.0, "{drive:?}: drag dissipation {dd}");
+            residuals.push(((de - w + dc + dd) / w).abs());
+        }
+        let case = format!("{drive:?} {dashpot:?} drag {drag}");
+        assert!(residuals[1] < 2e-3, "{case}: residuals {residuals:?}");
+        assert!(
+            residuals[0] > 3.0 * residuals[1],
+            "{case}: residuals {residuals:?} should fall as dt^2"
+        );
+    }
+}
+
+/// A second writer of a run folder is refused while the first runs, with
+/// the holder named; once the first ends, the folder is free again.
+#[test]
+fn a_run_folder_has_one_writer() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("r");
+    let p = shear_params();
+    let (started_tx, started_rx) = std::sync::mpsc::channel();
+    let (go_tx, go_rx) = std::sync::mpsc::channel::<()>();
+    let first = {
+        let (dir, p) = (dir.clone(), p.clone());
+        std::thread::spawn(move || {
+            let mut once = Some((started_tx, go_rx));
+            run::start(&p, &dir, 1, &mut |_: &run::Progress| {
+                // hold the run at its first report until the main thread
+                // has tried to write the folder
+                if let Some((tx, rx)) = once.take() {
+                    tx.send(()).unwrap();
+                    rx.recv().unwrap();
+                }
+                Control::Continue
+            })
+            .unwrap()
+        })
+    };
+    started_rx.recv().unwrap();
+    for e in [
+        run::start(&p, &dir, 1, &mut continue_always).unwrap_err(),
+        run::resume(&dir, 1, None, &mut continue_always).unwrap_err(),
+    ] {
+        let msg = e.to_string();
+        assert!(
+            msg.contains("being written by another process")
+                && msg.contains(&format!("pid {}", std::process::id())),
+            "{msg}"
+        );
+    }
+    assert!(run::RunLock::holder(&dir).is_some());
+    go_tx.send(()).unwrap();
+    assert!(first.join().unwrap().finished);
+    assert_eq!(run::RunLock::holder(&dir), None);
+    assert_eq!(
+        run::resume(&dir, 1, None, &mut continue_always)
+            .unwrap()
+            .steps,
+        0
+    );
+}
+
+/// A run stopped before its first checkpoint (during its preparation) is
+/// no dead end: resuming starts it again, and so does `start` on its
+/// folder.
+#[test]
+fn a_run_killed_before_its_first_checkpoint_starts_again() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("r");
+    let p = shear_params();
+    let whole = tmp.path().join("whole");
+    run_to_end(&p, &whole, 1);
+    // what a kill during the preparation leaves: run.toml, status.json,
+    // perhaps a first part without its checkpoint
+    run_to_end(&p, &dir, 1);
+    std::fs::remove_file(dir.join("checkpoint.bin")).unwrap();
+    for table in ["run.parquet", "contacts.parquet", "series.parquet"] {
+        let mut parts: Vec<_> = std::fs::read_dir(dir.join(table))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        parts.sort();
+        for extra in &parts[1..] {
+            std::fs::remove_file(extra).unwrap();
+        }
+    }
+    let r = run::resume(&dir, 1, None, &mut continue_always).unwrap();
+    assert!(r.finished && r.notes[0].contains("started again"), "{r:?}");
+    for table in ["run.parquet", "contacts.parquet", "series.parquet"] {
+        assert_eq!(bytes_of(&whole, table), bytes_of(&dir, table), "{table}");
+    }
+    std::fs::remove_file(dir.join("checkpoint.bin")).unwrap();
+    run_to_end(&p, &dir, 1);
+    assert_eq!(
+        bytes_of(&whole, "run.parquet"),
+        bytes_of(&dir, "run.parquet")
+    );
 }

@@ -13,9 +13,10 @@ pub fn run(a: AnalyseArgs) -> Result<(), CliError> {
     }
     let pm = |v: f64, e: f64| format!("{v:.5e} +- {e:.1e}");
     println!(
-        "{} (phi {}, shear rate {}, N {}, {} drive, status {})",
-        s.dir, s.phi, s.shear_rate, s.n, s.drive, s.status
+        "{} (phi {}, shear rate {}, N {}, status {})",
+        s.dir, s.phi, s.shear_rate, s.n, s.status
     );
+    println!("  model         {}", s.model);
     println!(
         "  window        strain {:.3} to {:.3}: {}",
         s.strain_discarded,
@@ -38,6 +39,12 @@ pub fn run(a: AnalyseArgs) -> Result<(), CliError> {
         pm(s.T_star, s.T_star_err)
     );
     println!("  coordination  {:.3}", s.coordination);
+    if let (Some(r), Some(d)) = (s.energy_residual, s.drag_share) {
+        println!(
+            "  energy        balance residual {r:.1e} of the shear's work; the drag takes {:.1} % of the dissipation",
+            100.0 * d
+        );
+    }
     println!(
         "  errors from {} blocks of {} series rows ({}, the slowest to decorrelate{})",
         s.blocks,

@@ -61,6 +61,7 @@ pub fn run(c: PlotCommand) -> Result<(), CliError> {
                         .iter()
                         .map(|e| (e.strain, e.order_at_dominant.max(1e-4)))
                         .collect(),
+                    rep.onset_strain,
                 ));
             }
             plot::order_evolution(&curves, n, &out)?

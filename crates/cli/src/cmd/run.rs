@@ -2,20 +2,27 @@
 
 use cg_sim::run::{self, RunReport};
 
-use crate::args::RunArgs;
+use crate::args::{ParamFlags, RunArgs};
 use crate::error::CliError;
 use crate::progress::RunBar;
 
 /// Run or resume, then report.
 pub fn run(a: RunArgs) -> Result<(), CliError> {
     let report = if let Some(dir) = &a.resume {
-        if a.params.config.is_some() || a.params.params_given() {
+        let extend = a.params.strain;
+        let others = ParamFlags {
+            strain: None,
+            ..a.params.clone()
+        };
+        if others.config.is_some() || others.params_given() {
             return Err(CliError::Usage(
-                "--resume continues a run with its own parameters (DIR/run.toml); drop the parameter flags".into(),
+                "--resume continues a run with its own parameters (DIR/run.toml); drop the parameter flags \
+                 (only --strain S may be given, to extend the run to a total strain S)"
+                    .into(),
             ));
         }
         let mut bar = RunBar::new(&dir.display().to_string());
-        let r = run::resume(dir, a.threads, &mut |p| bar.update(p));
+        let r = run::resume(dir, a.threads, extend, &mut |p| bar.update(p));
         bar.finish();
         r?
     } else {
@@ -34,6 +41,9 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
 }
 
 fn print_report(r: &RunReport, verbose: bool) {
+    for note in &r.notes {
+        eprintln!("note: {note}");
+    }
     if r.steps == 0 {
         println!(
             "{}: already finished at strain {:.4}; nothing to do",

@@ -170,6 +170,8 @@ pub fn state(dir: &Path, p: &Point) -> (State, Option<Status>) {
         (None, _) if !rd.exists() => State::NotStarted,
         (None, _) => State::Interrupted,
         (Some(s), _) => match s.phase {
+            // a sweep whose strain grew extends its finished runs
+            Phase::Finished if s.strain_total < p.params.shear.strain => State::Interrupted,
             Phase::Finished => State::Finished,
             Phase::Failed => State::Failed,
             _ => State::Interrupted,
@@ -262,7 +264,7 @@ pub fn run_task(dir: &Path, m: &Manifest, k: usize, threads: usize) -> Result<()
         Control::Continue
     };
     let result = if rd.join(run::files::CHECKPOINT).exists() {
-        run::resume(&rd, threads, &mut quiet)
+        run::resume(&rd, threads, Some(p.params.shear.strain), &mut quiet)
     } else {
         // killed before its first checkpoint (during preparation): nothing
         // in it can be used, so start it again
