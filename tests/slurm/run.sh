@@ -1,58 +1,108 @@
 #!/usr/bin/env bash
-# End-to-end test of `cg sweep --slurm` against a real, one-node Slurm
-# started on this machine (localhost only), torn down afterwards.
+# End-to-end test of `cg sweep --slurm` against a real, one-node Slurm that
+# this script starts for itself and tears down afterwards.
 #
 # Usage: tests/slurm/run.sh PATH_TO_CG
-# Needs root and Debian's packages (installed here if missing). Every wait
-# is bounded; if Slurm cannot start, the script says so and fails.
+#
+# Everything it starts is private: munged with its own key, socket and pid
+# file, slurmctld and slurmd with their own slurm.conf (through SLURM_CONF),
+# spool, state, logs and ports, all under one temporary folder. Nothing in
+# /etc is read or written, and at the end only the pids it started are
+# stopped. Where a Slurm or munge is already running or configured on the
+# machine (a node of a real cluster), it refuses to run unless
+# CG_SLURM_TEST_FORCE=1 says to go ahead beside it.
+#
+# Needs root (slurmd runs jobs as their user) and Debian's packages
+# slurm-wlm and munge (installed here if missing). Every wait is bounded;
+# if Slurm cannot start, the script says so and fails.
 set -euo pipefail
 cg=$(realpath "$1")
-here=$(cd "$(dirname "$0")" && pwd)
-work=$(mktemp -d)
 host=$(hostname)
-conf=/etc/slurm/slurm.conf
 
 say() { echo "slurm test: $*"; }
-fail() { say "FAILED: $*"; for f in /var/log/slurmctld.log /var/log/slurmd.log; do [ -f "$f" ] && tail -n 20 "$f"; done; exit 1; }
-cleanup() {
-    scancel --user=root >/dev/null 2>&1 || true
-    pkill -x slurmd >/dev/null 2>&1 || true
-    pkill -x slurmctld >/dev/null 2>&1 || true
-    pkill -x munged >/dev/null 2>&1 || true
-    rm -rf "$work"
-}
-trap cleanup EXIT
+
+existing=""
+for d in slurmctld slurmd munged; do
+    if pgrep -x "$d" >/dev/null 2>&1; then existing="$existing $d (running)"; fi
+done
+for f in /etc/slurm/slurm.conf /etc/slurm-llnl/slurm.conf; do
+    if [ -f "$f" ]; then existing="$existing $f"; fi
+done
+if [ -n "${SLURM_CONF:-}" ]; then existing="$existing SLURM_CONF=$SLURM_CONF"; fi
+if [ -n "$existing" ] && [ "${CG_SLURM_TEST_FORCE:-0}" != 1 ]; then
+    say "REFUSED: this machine already has a Slurm or munge:$existing"
+    say "the test starts its own private daemons and would run beside them; set CG_SLURM_TEST_FORCE=1 to do so anyway"
+    exit 1
+fi
 
 if ! command -v slurmctld >/dev/null || ! command -v munged >/dev/null; then
     say "installing slurm-wlm and munge"
     export DEBIAN_FRONTEND=noninteractive
     timeout 300 apt-get update -qq >/dev/null || true
-    timeout 600 apt-get install -y -qq slurm-wlm munge >/dev/null || fail "could not install slurm-wlm and munge with apt-get"
+    timeout 600 apt-get install -y -qq slurm-wlm munge >/dev/null || { say "FAILED: could not install slurm-wlm and munge with apt-get"; exit 1; }
+    # the packages' own scripts may have started a munged of their own
+    # (there was none before, or we would have refused above)
+    pkill -x munged >/dev/null 2>&1 || true
 fi
 
-# munge with a fresh random key
-mkdir -p /etc/munge /var/lib/munge /var/log/munge /run/munge
-dd if=/dev/urandom of=/etc/munge/munge.key bs=1024 count=1 status=none
-chown -R munge:munge /etc/munge /var/lib/munge /var/log/munge /run/munge 2>/dev/null || true
-chmod 400 /etc/munge/munge.key
-munged --force || fail "munged did not start"
+work=$(mktemp -d)
+chmod 755 "$work"
+fail() {
+    say "FAILED: $*"
+    for f in "$work"/slurmctld.log "$work"/slurmd.log "$work"/munged.log; do
+        [ -f "$f" ] && { echo "--- $f"; tail -n 20 "$f"; }
+    done
+    exit 1
+}
+cleanup() {
+    scancel --user=root >/dev/null 2>&1 || true
+    # our daemons only, by the pids they wrote; wait for each to go (slurmd
+    # takes a few seconds), and kill what is still there after 15 s
+    for pidfile in "$work"/slurmd.pid "$work"/slurmctld.pid "$work"/munged.pid; do
+        [ -f "$pidfile" ] || continue
+        pid=$(cat "$pidfile")
+        kill "$pid" >/dev/null 2>&1 || continue
+        for _ in $(seq 150); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+        kill -9 "$pid" >/dev/null 2>&1 || true
+    done
+    rm -rf "$work"
+}
+trap cleanup EXIT
 
-mkdir -p /etc/slurm /var/spool/slurmctld /var/spool/slurmd
-cat > "$conf" <<CONF
+# munge, with a fresh random key, its own socket
+dd if=/dev/urandom of="$work/munge.key" bs=1024 count=1 status=none
+chmod 400 "$work/munge.key"
+socket="$work/munge.socket"
+munged --force --key-file="$work/munge.key" --socket="$socket" \
+    --pid-file="$work/munged.pid" --log-file="$work/munged.log" \
+    --seed-file="$work/munged.seed" || fail "munged did not start"
+
+# ports away from Slurm's defaults (6817, 6818)
+port_ctl=$((20000 + RANDOM % 20000))
+port_d=$((port_ctl + 1))
+mkdir -p "$work/state" "$work/spool"
+export SLURM_CONF="$work/slurm.conf"
+cat > "$SLURM_CONF" <<CONF
 ClusterName=cgtest
 SlurmctldHost=$host
+SlurmctldPort=$port_ctl
+SlurmdPort=$port_d
 SlurmUser=root
 SlurmdUser=root
 AuthType=auth/munge
-StateSaveLocation=/var/spool/slurmctld
-SlurmdSpoolDir=/var/spool/slurmd
+CredType=cred/munge
+AuthInfo=socket=$socket
+StateSaveLocation=$work/state
+SlurmdSpoolDir=$work/spool
+SlurmctldPidFile=$work/slurmctld.pid
+SlurmdPidFile=$work/slurmd.pid
+SlurmctldLogFile=$work/slurmctld.log
+SlurmdLogFile=$work/slurmd.log
 ProctrackType=proctrack/linuxproc
 TaskPlugin=task/none
 SelectType=select/cons_tres
 SelectTypeParameters=CR_Core
 ReturnToService=2
-SlurmctldLogFile=/var/log/slurmctld.log
-SlurmdLogFile=/var/log/slurmd.log
 NodeName=$host CPUs=$(nproc) State=UNKNOWN
 PartitionName=debug Nodes=$host Default=YES MaxTime=INFINITE State=UP
 CONF
@@ -63,7 +113,7 @@ for _ in $(seq 60); do
     sleep 1
 done
 sinfo -h -o '%T' | grep -qE '^(idle|mixed|allocated)' || fail "the node did not come up within 60 s ($(sinfo 2>&1 | tail -n 1))"
-say "cluster up: $(sinfo -h -o '%P %D %T')"
+say "private cluster up on ports $port_ctl/$port_d: $(sinfo -h -o '%P %D %T')"
 
 cat > "$work/tiny.toml" <<TOML
 [system]
