@@ -10,7 +10,6 @@
 
 use std::path::Path;
 
-use cg_sim::Params;
 use cg_sim::read::RunPaths;
 use cg_sim::run::{Phase, Status};
 use polars::prelude::*;
@@ -181,23 +180,6 @@ fn energy_account(series: &Path, from: f64) -> Option<Balance> {
     })
 }
 
-/// The run's parameters: `run.toml` if present, else the files' metadata.
-pub fn run_params(paths: &RunPaths) -> Result<Params, CliError> {
-    let toml = paths.dir.join("run.toml");
-    if toml.exists() {
-        let text = std::fs::read_to_string(&toml).map_err(|e| CliError::io(&toml, e))?;
-        return Params::from_toml(&text)
-            .map_err(|e| CliError::Usage(format!("{}: {e}", toml.display())));
-    }
-    let t = cg_sim::read::read_table(&paths.series)?;
-    t.params().ok_or_else(|| {
-        CliError::Usage(format!(
-            "{}: no run.toml and no cg.config metadata: not a cg run",
-            paths.dir.display()
-        ))
-    })
-}
-
 /// Analyse the run at `path` (its folder or one of its tables).
 pub fn analyse(
     path: &Path,
@@ -221,7 +203,7 @@ pub fn analyse(
             )));
         }
     }
-    let params = run_params(&paths)?;
+    let params = cg_sim::read::run_params(&paths.dir)?;
     let status = Status::read(&paths.dir).ok();
     let cols = series_columns(
         &paths.series,

@@ -194,6 +194,114 @@ impl Table {
     }
 }
 
+/// The parameters embedded in the last part of a table (`cg.config`): the
+/// newest, since an extended run's later parts carry its larger strain.
+fn embedded_params(table: &Path) -> Result<Option<Params>, SimError> {
+    let all = parts(table)?;
+    let last = all.last().expect("parts() returns at least one");
+    let file = File::open(last).map_err(|e| SimError::io(last, e))?;
+    let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| {
+        SimError::format(
+            last,
+            format!("not a readable Parquet file ({e}); is it truncated or from another program?"),
+        )
+    })?;
+    let kv = builder.metadata().file_metadata().key_value_metadata();
+    let config = kv.and_then(|kv| {
+        kv.iter()
+            .find(|item| item.key == "cg.config")
+            .and_then(|item| item.value.clone())
+    });
+    config
+        .map(|json| {
+            Params::from_json(&json).map_err(|e| {
+                SimError::format(last, format!("its cg.config metadata does not parse: {e}"))
+            })
+        })
+        .transpose()
+}
+
+/// Every `section.key = value` on which two parameter sets differ.
+pub fn differences(a: &Params, b: &Params) -> Vec<(String, String, String)> {
+    fn flat(p: &Params) -> Vec<(String, String)> {
+        let table: toml::Table = toml::from_str(&p.to_toml()).expect("parameters round-trip");
+        let mut out = Vec::new();
+        for (section, keys) in table {
+            if let toml::Value::Table(keys) = keys {
+                for (k, v) in keys {
+                    out.push((format!("{section}.{k}"), v.to_string()));
+                }
+            }
+        }
+        out
+    }
+    let (fa, fb) = (flat(a), flat(b));
+    fa.into_iter()
+        .zip(fb)
+        .filter(|(x, y)| x.1 != y.1)
+        .map(|((k, x), (_, y))| (k, x, y))
+        .collect()
+}
+
+/// The parameters of the run in `dir`, from its one authority: the
+/// checkpoint (what a resume continues), or where there is none (a run
+/// made elsewhere, or stopped before its first checkpoint) the metadata
+/// embedded in its tables. `run.toml` is a copy for people: where it
+/// disagrees, that is an error naming each value, never silently one or the
+/// other.
+pub fn run_params(dir: &Path) -> Result<Params, SimError> {
+    let ckpt = dir.join(crate::run::files::CHECKPOINT);
+    let (params, source) = if ckpt.exists() {
+        (crate::checkpoint::read(&ckpt)?.0.params, ckpt)
+    } else {
+        let mut found = None;
+        for table in [crate::run::files::SERIES, crate::run::files::PARTICLES] {
+            let t = dir.join(table);
+            if t.exists()
+                && let Some(p) = embedded_params(&t)?
+            {
+                found = Some((p, t));
+                break;
+            }
+        }
+        found.ok_or_else(|| {
+            SimError::format(
+                dir,
+                "holds neither a checkpoint nor tables with cg.config metadata: not a cg run folder",
+            )
+        })?
+    };
+    check_copy(dir, &params, &source)?;
+    Ok(params)
+}
+
+/// Check that the run's `run.toml`, where there is one, says what its
+/// authority `params` (read from `source`) says.
+pub fn check_copy(dir: &Path, params: &Params, source: &Path) -> Result<(), SimError> {
+    let copy = dir.join(crate::run::files::CONFIG);
+    if !copy.exists() {
+        return Ok(());
+    }
+    let text = std::fs::read_to_string(&copy).map_err(|e| SimError::io(&copy, e))?;
+    let written = Params::from_toml(&text).map_err(|e| SimError::format(&copy, e.to_string()))?;
+    let diff = differences(&written, params);
+    if diff.is_empty() {
+        return Ok(());
+    }
+    let list: Vec<String> = diff
+        .iter()
+        .map(|(k, a, b)| format!("{k} = {a} there, {b} in {}", source.display()))
+        .collect();
+    Err(SimError::format(
+        &copy,
+        format!(
+            "disagrees with the run's own record: {}. run.toml is only a copy: restore it, or delete it \
+             (the run's files keep the parameters)",
+            list.join("; ")
+        ),
+    ))
+}
+
 /// Row ranges of consecutive equal `step` values.
 fn groups(step: &[i64]) -> Vec<(i64, std::ops::Range<usize>)> {
     let mut out = Vec::new();

@@ -428,6 +428,7 @@ pub fn resume(
     }
     let _lock = RunLock::acquire(dir)?;
     let (mut header, state) = checkpoint::read(&path)?;
+    crate::read::check_copy(dir, &header.params, &path)?;
     header.params.validate()?;
     let mut notes = Vec::new();
     if let Some(strain) = extend_to.filter(|&s| s != header.params.shear.strain) {

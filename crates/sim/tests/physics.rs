@@ -556,3 +556,75 @@ fn a_run_killed_before_its_first_checkpoint_starts_again() {
         bytes_of(&dir, "run.parquet")
     );
 }
+
+/// The checkpoint (or the tables' metadata) is the run's one record of its
+/// parameters; an edited or emptied run.toml is refused with both values
+/// named, by resume and by the readers alike, and a deleted one is not
+/// needed.
+#[test]
+fn run_toml_is_a_checked_copy() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("r");
+    let p = shear_params();
+    run_to_end(&p, &dir, 1);
+    assert_eq!(cg_sim::read::run_params(&dir).unwrap(), p);
+    let toml = dir.join("run.toml");
+    let good = std::fs::read_to_string(&toml).unwrap();
+    for bad in [good.replace("phi = 0.6", "phi = 0.5"), String::new()] {
+        std::fs::write(&toml, &bad).unwrap();
+        for e in [
+            cg_sim::read::run_params(&dir).unwrap_err(),
+            run::resume(&dir, 1, None, &mut continue_always).unwrap_err(),
+        ] {
+            let msg = e.to_string();
+            assert!(
+                msg.contains("system.phi = 0.5") || msg.contains("system.n = 4096"),
+                "{msg}"
+            );
+            assert!(msg.contains("checkpoint.bin"), "{msg}");
+        }
+    }
+    std::fs::remove_file(&toml).unwrap();
+    assert_eq!(cg_sim::read::run_params(&dir).unwrap(), p);
+    // without a checkpoint the tables' metadata speak for the run
+    std::fs::remove_file(dir.join("checkpoint.bin")).unwrap();
+    assert_eq!(cg_sim::read::run_params(&dir).unwrap(), p);
+}
+
+/// A part lost or cut short before the checkpoint is named, by the readers
+/// and by resume, never read past.
+#[test]
+fn damaged_parts_are_named() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("r");
+    run_to_end(&shear_params(), &dir, 1);
+    let part = |table: &str, k: u64| dir.join(table).join(format!("part-{k:06}.parquet"));
+    // a truncated particle part
+    let bytes = std::fs::read(part("run.parquet", 1)).unwrap();
+    std::fs::write(part("run.parquet", 1), &bytes[..bytes.len() / 2]).unwrap();
+    let e = read_snapshots(&dir.join("run.parquet"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("part-000001.parquet"), "{e}");
+    let e = run::resume(&dir, 1, None, &mut continue_always)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("part-000001.parquet") && e.contains("not a whole Parquet file"),
+        "{e}"
+    );
+    std::fs::write(part("run.parquet", 1), &bytes).unwrap();
+    // a deleted series part
+    std::fs::remove_file(part("series.parquet", 2)).unwrap();
+    let e = read_table(&dir.join("series.parquet"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("part-000002.parquet") && e.contains("missing"),
+        "{e}"
+    );
+    let e = run::resume(&dir, 1, None, &mut continue_always)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("part-000002.parquet"), "{e}");
+}
