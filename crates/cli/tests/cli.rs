@@ -576,6 +576,37 @@ fn an_interrupted_sweep_loses_no_finished_run() {
     assert_eq!(t.rows(), 2);
 }
 
+/// The same sweep file with a larger strain, run again on its folder,
+/// extends every finished run to it; any other change is refused.
+#[test]
+fn a_sweep_whose_strain_grows_extends_its_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = tmp.path().join("grow.toml");
+    let text = |strain: f64, phi: f64| {
+        format!(
+            "[system]\nn = 300\n[prepare]\nrelax_time = 5.0\n[output]\nsnapshot_every = 0.25\n[sweep]\nphi = [{phi}]\nrate = [0.1]\nstrain = {strain}\n"
+        )
+    };
+    let out = tmp.path().join("sweep");
+    let sweep = || {
+        cg().args(["sweep", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()])
+            .output()
+            .unwrap()
+    };
+    std::fs::write(&cfg, text(0.5, 0.6)).unwrap();
+    ok(sweep());
+    let run = out.join("phi0.600_rate1em1_seed1");
+    assert_eq!(status(&run)["strain_total"], 0.5);
+    std::fs::write(&cfg, text(1.0, 0.6)).unwrap();
+    ok(sweep());
+    assert!(finished(&run));
+    assert_eq!(status(&run)["strain_total"], 1.0);
+    assert!((status(&run)["strain"].as_f64().unwrap() - 1.0).abs() < 1e-3);
+    std::fs::write(&cfg, text(1.0, 0.61)).unwrap();
+    let msg = fails(sweep());
+    assert!(msg.contains("different sweep"), "{msg}");
+}
+
 /// A run another host is on (a Slurm task on a compute node) counts as
 /// running while its marker is fresh, and no second process takes it; once
 /// the marker is stale the run is interrupted, and a requeued Slurm task
