@@ -204,6 +204,14 @@ fn bad_input_gets_one_readable_line() {
             ],
             "only --strain",
         ),
+        (
+            vec!["run", "--out", out.to_str().unwrap(), "--n", "1000000000"],
+            "GB of memory",
+        ),
+        (
+            vec!["run", "--out", out.to_str().unwrap(), "--rate", "1e4"],
+            "not one step would run",
+        ),
     ];
     for (args, needle) in cases {
         let err = fails(cg().args(&args).output().unwrap());
@@ -589,9 +597,14 @@ fn a_sweep_whose_strain_grows_extends_its_runs() {
     };
     let out = tmp.path().join("sweep");
     let sweep = || {
-        cg().args(["sweep", cfg.to_str().unwrap(), "--out", out.to_str().unwrap()])
-            .output()
-            .unwrap()
+        cg().args([
+            "sweep",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap()
     };
     std::fs::write(&cfg, text(0.5, 0.6)).unwrap();
     ok(sweep());

@@ -18,6 +18,7 @@ pub mod contact;
 pub mod drive;
 pub mod error;
 pub mod integrate;
+pub mod limits;
 pub mod narrow_phase;
 pub mod observe;
 pub mod output;

@@ -227,6 +227,11 @@ pub fn start(
     monitor: &mut Monitor<'_>,
 ) -> Result<RunReport, SimError> {
     params.validate()?;
+    crate::limits::check_memory(
+        params.system.n as f64 * crate::limits::RUN_BYTES_PER_PARTICLE,
+        "system.n",
+        params.system.n,
+    )?;
     if dir.join(files::CHECKPOINT).exists() {
         return Err(SimError::Output {
             path: dir.to_path_buf(),

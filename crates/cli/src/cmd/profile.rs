@@ -41,6 +41,18 @@ pub fn run(a: ProfileArgs) -> Result<(), CliError> {
             Fluctuation::Local
         },
     };
+    // each profile holds a few dozen columns of `points` rows, one per
+    // snapshot of the window (all of them kept with --per-snapshot)
+    let kept = if a.per_snapshot {
+        data.snapshots.len() + 1
+    } else {
+        2
+    };
+    cg_sim::limits::check_memory(
+        a.points as f64 * 40.0 * 8.0 * kept as f64,
+        "--points",
+        a.points,
+    )?;
     let chosen: Vec<_> = window(&data.snapshots, a.from_strain, a.to_strain)?
         .into_iter()
         .cloned()

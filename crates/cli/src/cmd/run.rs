@@ -8,6 +8,14 @@ use crate::progress::RunBar;
 
 /// Run or resume, then report.
 pub fn run(a: RunArgs) -> Result<(), CliError> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if a.threads > cores {
+        eprintln!(
+            "warning: --threads {} is more than the {cores} cores here: the threads wait for each other awake and \
+             the run goes slower, not faster",
+            a.threads
+        );
+    }
     let report = if let Some(dir) = &a.resume {
         let extend = a.params.strain;
         let others = ParamFlags {
