@@ -164,7 +164,16 @@ impl ParamFlags {
     pub fn params(&self) -> Result<Params, CliError> {
         let mut p = match &self.config {
             Some(path) => {
-                let text = std::fs::read_to_string(path).map_err(|e| CliError::io(path, e))?;
+                let text = std::fs::read_to_string(path).map_err(|e| {
+                    if e.kind() == std::io::ErrorKind::InvalidData {
+                        CliError::Usage(format!(
+                            "{}: not a text file (TOML is UTF-8 text; see data/paper.toml)",
+                            path.display()
+                        ))
+                    } else {
+                        CliError::io(path, e)
+                    }
+                })?;
                 Params::from_toml(&text)
                     .map_err(|e| CliError::Usage(format!("{}: {e}", path.display())))?
             }

@@ -237,6 +237,20 @@ fn bad_input_gets_one_readable_line() {
         .unwrap(),
     );
     assert!(err.contains("phii"), "{err}");
+    // a binary file is a bad request like any other config error (exit 2)
+    std::fs::write(&cfg, [0u8, 159, 146, 150, 255]).unwrap();
+    let out_ = cg()
+        .args([
+            "run",
+            "--out",
+            out.to_str().unwrap(),
+            "--config",
+            cfg.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out_.status.code(), Some(2));
+    assert!(fails(out_).contains("not a text file"));
 }
 
 /// kill -9 in the middle of a run leaves every table readable up to the
