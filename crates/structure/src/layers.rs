@@ -61,17 +61,26 @@ pub fn layering(snap: &Snapshot, mean_diameter: f64) -> Layering {
     // n layers also light up the harmonics 2n, 3n, ... (equally, for
     // perfect layers): take the smallest n within 5 % of the largest
     let top = amps.iter().map(|a| a.1).fold(0.0, f64::max);
-    let &(n, order, re, im) = amps
+    let &(n, ..) = amps
         .iter()
         .find(|a| a.1 >= 0.95 * top)
         .expect("at least one layer count");
+    layering_at(snap, n)
+}
+
+/// The layering of a snapshot at a given layer count `n`: its amplitude
+/// and where the centres of `n` layers would sit.
+pub fn layering_at(snap: &Snapshot, n: usize) -> Layering {
+    let ly = snap.sim_box.ly;
+    let y: Vec<f64> = snap.pos.iter().map(|p| p.y).collect();
+    let (re, im) = amplitude(&y, ly, n);
     let spacing = ly / n as f64;
     // exp(i k y) peaks where k y = arg: the first centre
     let phase = (im.atan2(re) / TAU * spacing).rem_euclid(spacing);
     Layering {
         strain: snap.strain,
         count: n,
-        order,
+        order: (re * re + im * im).sqrt(),
         phase,
         spacing,
     }

@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 use crate::bond_order::{hexatic, mean_steinhardt};
 use crate::error::StructureError;
 use crate::flow::{BAND_THRESHOLD, banding, clustering, secondary_flow};
-use crate::layers::{Layering, amplitude, assign, crossings_per_strain, layering};
+use crate::layers::{Layering, amplitude, assign, crossings_per_strain, layering, layering_at};
 
 /// Fourier amplitude above which a run counts as layered.
 pub const LAYER_THRESHOLD: f64 = 0.2;
@@ -75,6 +75,12 @@ pub struct StructureReport {
     /// Layer changes per particle per unit strain in the window (null when
     /// not layered or when no consecutive snapshots share a count).
     pub crossings_per_strain: Option<f64>,
+    /// The same, before the onset of layering, counted across the planes
+    /// the final number of layers would occupy in each snapshot: how often
+    /// particles changed "layer" while there were none yet, the baseline
+    /// for [`Self::crossings_per_strain`] (null when not layered or
+    /// layered from the start).
+    pub crossings_before_onset: Option<f64>,
     /// Mean per-particle Steinhardt q4 over (up to 8 snapshots of) the window.
     pub q4: f64,
     /// Mean per-particle Steinhardt q6.
@@ -190,6 +196,11 @@ pub fn analyse_snapshots(
     } else {
         None
     };
+    let crossings_before = onset_strain.and_then(|onset| {
+        let before: Vec<&Snapshot> = snaps.iter().filter(|s| s.strain < onset).collect();
+        let at: Vec<Layering> = before.iter().map(|s| layering_at(s, dominant)).collect();
+        crossings_per_strain(&before, &at)
+    });
 
     // bond order on a few snapshots spread over the window
     let stride = n_win.div_ceil(BOND_SNAPSHOTS).max(1);
@@ -256,6 +267,7 @@ pub fn analyse_snapshots(
         layer_spacing: ly / dominant as f64,
         layer_spacing_diameters: ly / dominant as f64 / d,
         crossings_per_strain: crossings,
+        crossings_before_onset: crossings_before,
         q4: mean(|b| b.0),
         q6: mean(|b| b.1),
         psi6: mean(|b| b.2),

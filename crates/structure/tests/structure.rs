@@ -163,3 +163,30 @@ fn a_band_in_the_velocity_profile_is_found() {
         "{r:?}"
     );
 }
+
+/// A fluid whose particles wander (a new random packing each snapshot)
+/// that then freezes into fixed layers: no layer changes after the onset,
+/// and before it a particle lands in another of the would-be layers with
+/// probability `1 - 1/n` per snapshot interval (here 15 layers, a unit of
+/// strain apart: 14/15 per strain, to within the sampling of 4096
+/// particles over 4 intervals, a few per cent).
+#[test]
+fn layer_changes_before_and_after_the_onset() {
+    let layered = partly_layered(4096, 15, 0.0, SIDE, 1);
+    let snaps: Vec<Snapshot> = (0..10)
+        .map(|k| {
+            let pos = if k < 5 {
+                partly_layered(4096, 15, 0.0, 0.0, 100 + k)
+            } else {
+                layered.clone()
+            };
+            snapshot(pos.clone(), on_profile(&pos), k as f64)
+        })
+        .collect();
+    let r = verdict(&snaps);
+    assert!(r.layered, "{r:?}");
+    assert_eq!(r.onset_strain, Some(5.0));
+    assert_eq!(r.crossings_per_strain, Some(0.0));
+    let before = r.crossings_before_onset.expect("counted before the onset");
+    assert!((before - 14.0 / 15.0).abs() < 0.03, "{before}");
+}

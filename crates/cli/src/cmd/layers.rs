@@ -100,9 +100,11 @@ pub fn run(a: LayersArgs) -> Result<(), CliError> {
         r.layer_spacing_diameters
     );
     match (r.onset_strain, r.crossings_per_strain) {
-        (Some(s), Some(c)) => {
-            println!("onset strain  {s:.3}; layer changes per particle per strain {c:.3}")
-        }
+        (Some(s), Some(c)) => println!(
+            "onset strain  {s:.3}; layer changes per particle per strain {c:.3}{}",
+            r.crossings_before_onset
+                .map_or(String::new(), |b| format!(" (before the onset: {b:.3})"))
+        ),
         (Some(s), None) => println!("onset strain  {s:.3}"),
         _ => {}
     }
