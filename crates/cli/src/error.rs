@@ -23,12 +23,17 @@ pub enum CliError {
     /// Flags that do not fit together or a value out of range.
     #[error("{0}")]
     Usage(String),
+    /// Stopped by SIGINT or SIGTERM, resumable; says how to go on.
+    #[error("{0}")]
+    Interrupted(String),
 }
 
 impl CliError {
-    /// 2 for mistakes in the request, 1 for failures while doing the work.
+    /// 2 for mistakes in the request, 1 for failures while doing the work,
+    /// 130 for work stopped by a signal (resumable), as shells report it.
     pub fn exit_code(&self) -> u8 {
         match self {
+            CliError::Interrupted(_) => 130,
             CliError::Usage(_)
             | CliError::Sim(
                 cg_sim::SimError::InvalidParam { .. }

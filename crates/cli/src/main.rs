@@ -8,6 +8,7 @@ mod cmd;
 mod error;
 mod plot;
 mod progress;
+mod signals;
 mod slurm;
 mod stats;
 mod sweep;

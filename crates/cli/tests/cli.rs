@@ -323,6 +323,67 @@ fn kill_nine_then_resume_equals_uninterrupted() {
     assert_eq!(status["phase"], "finished");
 }
 
+/// SIGTERM to a sweep stops it and its running task (no process left
+/// behind), exit 130; the interrupted run resumes when the sweep is run
+/// again, and `cg run` answers SIGTERM the same way.
+#[test]
+fn sigterm_stops_a_sweep_and_its_children() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = tmp.path().join("slow.toml");
+    std::fs::write(
+        &cfg,
+        "[system]\nn = 300\n[prepare]\nrelax_time = 5.0\n[output]\nsnapshot_every = 0.25\n[sweep]\nphi = [0.6]\nrate = [5e-3]\nstrain = 1.5\n",
+    )
+    .unwrap();
+    let out = tmp.path().join("sweep");
+    let child = cg()
+        .args([
+            "sweep",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let run = out.join("phi0.600_rate5em3_seed1");
+    let start = Instant::now();
+    while status(&run)["strain"].as_f64().is_none_or(|s| s < 0.3)
+        && start.elapsed() < Duration::from_secs(120)
+    {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let task = std::fs::read_to_string(run.join("running.pid")).unwrap();
+    let task_pid = task.split_whitespace().next().unwrap().to_string();
+    let _ = Command::new("bash")
+        .args(["-c", &format!("kill -TERM {}", child.id())])
+        .status();
+    let out_ = child.wait_with_output().unwrap();
+    assert_eq!(
+        out_.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&out_.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out_.stderr).contains("stopped by a signal"));
+    // the task is gone (or a zombie of init's, which counts as gone)
+    let alive = std::fs::read_to_string(format!("/proc/{task_pid}/stat")).is_ok_and(|st| {
+        !st.rsplit(')')
+            .next()
+            .unwrap_or("")
+            .trim_start()
+            .starts_with('Z')
+    });
+    assert!(!alive, "the sweep's task {task_pid} outlived it");
+    assert!(!finished(&run));
+    ok(cg()
+        .args(["sweep", out.to_str().unwrap()])
+        .output()
+        .unwrap());
+    assert!(finished(&run));
+}
+
 /// Whether python3 can import `modules`, for the tests that compare with
 /// Python readers; where CG_REQUIRE_PYTHON is set (CI) they must be there.
 fn python_has(modules: &[&str]) -> bool {

@@ -16,6 +16,7 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
             a.threads
         );
     }
+    crate::signals::catch()?;
     let report = if let Some(dir) = &a.resume {
         let extend = a.params.strain;
         let others = ParamFlags {
@@ -30,7 +31,9 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
             ));
         }
         let mut bar = RunBar::new(&dir.display().to_string());
-        let r = run::resume(dir, a.threads, extend, &mut |p| bar.update(p));
+        let r = run::resume(dir, a.threads, extend, &mut |p| {
+            crate::signals::control(p, bar.update(p))
+        });
         bar.finish();
         r?
     } else {
@@ -40,11 +43,21 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
             .expect("clap requires --out without --resume");
         let params = a.params.params()?;
         let mut bar = RunBar::new(&dir.display().to_string());
-        let r = run::start(&params, dir, a.threads, &mut |p| bar.update(p));
+        let r = run::start(&params, dir, a.threads, &mut |p| {
+            crate::signals::control(p, bar.update(p))
+        });
         bar.finish();
         r?
     };
     print_report(&report, a.verbose);
+    if !report.finished {
+        return Err(CliError::Interrupted(format!(
+            "{}: stopped by a signal at strain {:.4}; `cg run --resume {}` goes on from its last checkpoint",
+            report.dir.display(),
+            report.strain,
+            report.dir.display()
+        )));
+    }
     Ok(())
 }
 

@@ -259,9 +259,10 @@ pub fn run_task(dir: &Path, m: &Manifest, k: usize, threads: usize) -> Result<()
     let marker = rd.join(RUNNING);
     std::fs::write(&marker, Marker::text()).map_err(|e| CliError::io(&marker, e))?;
     let mut beat = Instant::now();
-    let mut quiet = |_: &run::Progress| {
+    crate::signals::catch()?;
+    let mut quiet = |p: &run::Progress| {
         heartbeat(&marker, &mut beat, HEARTBEAT);
-        Control::Continue
+        crate::signals::control(p, Control::Continue)
     };
     let result = if rd.join(run::files::CHECKPOINT).exists() {
         run::resume(&rd, threads, Some(p.params.shear.strain), &mut quiet)
@@ -274,7 +275,12 @@ pub fn run_task(dir: &Path, m: &Manifest, k: usize, threads: usize) -> Result<()
         run::start(&p.params, &rd, threads, &mut quiet)
     };
     let _ = std::fs::remove_file(&marker);
-    result?;
+    if !result?.finished {
+        return Err(CliError::Interrupted(format!(
+            "{}: stopped by a signal; it resumes from its last checkpoint",
+            rd.display()
+        )));
+    }
     Ok(())
 }
 
@@ -322,7 +328,12 @@ fn run_local(
     let mut running: Vec<(usize, Child)> = Vec::new();
     let mut failed: Vec<String> = Vec::new();
     let start = Instant::now();
+    crate::signals::catch()?;
     loop {
+        if crate::signals::requested() {
+            bar.finish_and_clear();
+            return Err(stop_children(running));
+        }
         while running.len() < jobs {
             let Some(k) = queue.next() else { break };
             let rd = sweep::run_dir(dir, &m.points[k]);
@@ -385,6 +396,29 @@ fn run_local(
         );
     }
     Ok(())
+}
+
+/// Stop the running tasks (SIGTERM: each ends at its last checkpoint) and
+/// wait for them, at most a minute before killing what is left.
+fn stop_children(running: Vec<(usize, Child)>) -> CliError {
+    for (_, c) in &running {
+        crate::signals::terminate(c.id());
+    }
+    let waited = Instant::now();
+    for (_, mut c) in running {
+        while c.try_wait().ok().flatten().is_none() {
+            if waited.elapsed() > Duration::from_secs(60) {
+                let _ = c.kill();
+                let _ = c.wait();
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+    CliError::Interrupted(
+        "sweep stopped by a signal; its runs stopped at their last checkpoints: rerun `cg sweep DIR` to go on"
+            .into(),
+    )
 }
 
 /// Analyse every run that has data, write `summary.parquet` and the

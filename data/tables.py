@@ -1,0 +1,134 @@
+"""The tables of docs/reproduction.md, printed as Markdown from the
+committed sweep summaries (data/*_summary.parquet):
+
+    python3 data/tables.py
+
+Needs polars (tests/python/requirements.txt). Each summary is the
+`summary.parquet` of the sweep named in its file name, copied here after
+`cg sweep ... --summarise`.
+"""
+
+import math
+import pathlib
+
+import polars as pl
+
+DATA = pathlib.Path(__file__).parent
+GAMMA_N = 2157.124  # `cg contact`
+MEAN_MASS = 8610.29  # expected particle mass <m>, docs/physics.md
+
+
+def load(*names):
+    frames = []
+    for n in names:
+        path = DATA / f"{n}_summary.parquet"
+        if path.exists():
+            frames.append(pl.read_parquet(path).with_columns(pl.lit(n).alias("sweep")))
+    return pl.concat(frames, how="diagonal_relaxed") if frames else None
+
+
+def fmt(v, err=None, star=False):
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return ""
+    s = f"{v:.3g}" if abs(v) < 1000 else f"{v:.0f}"
+    return s + ("*" if star else "")
+
+
+def grid(df, value, title):
+    rates = sorted(df["shear_rate"].unique().to_list())
+    phis = sorted(df["phi"].unique().to_list())
+    print(f"\n{title}\n")
+    print("|phi \\ rate | " + " | ".join(f"{r:g}" for r in rates) + " |")
+    print("|---" * (len(rates) + 1) + "|")
+    for f in phis:
+        row = []
+        for r in rates:
+            sel = df.filter((pl.col("phi") == f) & (pl.col("shear_rate") == r))
+            if sel.height == 0:
+                row.append("")
+                continue
+            # the longest run of a point wins (a seed-1 run extended, say)
+            sel = sel.sort("strain_total", descending=True).head(1)
+            steady = bool(sel["steady"][0])
+            v = sel[value][0]
+            layered = sel["layered"][0]
+            row.append(fmt(v, star=not steady) + (" (L)" if layered else ""))
+        print(f"| {f:.2f} | " + " | ".join(row) + " |")
+
+
+def ours():
+    return load("reproduction", "low_rates", "very_low_rates")
+
+
+def papers():
+    return load("mercury_reproduction", "mercury_low_rates", "mercury_very_low_rates")
+
+
+def ingredients():
+    df = load(
+        "mercury_reproduction",
+        "mercury_drag_scan",
+        "mercury_with_boundary",
+        "mercury_with_mass",
+        "mercury_with_full",
+    )
+    if df is None:
+        return
+    df = df.filter((pl.col("shear_rate") == 1e-3) & (pl.col("phi").is_in([0.55, 0.62])))
+    print("\nThe ingredient table (shear rate 1e-3, N = 1000, 20 strain units)\n")
+    print("| phi | model | C / gamma_n | eta | mu | T* | drag share | layer order | layered |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for row in df.sort(["phi", "sweep", "background_drag"]).iter_rows(named=True):
+        print(
+            f"| {row['phi']:.2f} | {row['model']} | {row['background_drag'] / GAMMA_N:.2f} | "
+            f"{fmt(row['eta'])} +- {fmt(row['eta_err'])}{'' if row['steady'] else '*'} | {row['mu']:.3f} | "
+            f"{row['T_star']:.2e} | {fmt(row['drag_share'])} | {row['layer_order']:.3f} | "
+            f"{'yes' if row['layered'] else 'no'} |"
+        )
+
+
+def collapse():
+    """eta / C against St = rate <m> / C, for the runs of the paper's model
+    (every drag and rate), per volume fraction."""
+    df = load("mercury_reproduction", "mercury_low_rates", "mercury_very_low_rates", "mercury_drag_scan")
+    if df is None:
+        return
+    df = df.filter((pl.col("background_drag") > 0) & (pl.col("model").str.starts_with("affine, fluctuating")))
+    df = df.with_columns(
+        (pl.col("eta") / pl.col("background_drag")).alias("eta_over_C"),
+        (pl.col("shear_rate") * MEAN_MASS / pl.col("background_drag")).alias("St"),
+    )
+    print("\nThe overdamped picture: eta / C against St = rate <m> / C\n")
+    print("| phi | C / gamma_n | rate | St | eta / C | drag share |")
+    print("|---|---|---|---|---|---|")
+    for row in df.filter(pl.col("phi").is_in([0.55, 0.62])).sort(["phi", "St"]).iter_rows(named=True):
+        print(
+            f"| {row['phi']:.2f} | {row['background_drag'] / GAMMA_N:.2f} | {row['shear_rate']:g} | "
+            f"{row['St']:.3g} | {row['eta_over_C']:.3g} | {row['drag_share']:.2f} |"
+        )
+
+
+def residuals():
+    for name, df in [("ours", ours()), ("the paper's", papers())]:
+        if df is None or "energy_residual" not in df.columns:
+            print(f"\n{name}: no energy account in these summaries")
+            continue
+        r = df.filter(pl.col("energy_residual").is_not_null())["energy_residual"].abs()
+        if r.len():
+            print(
+                f"\nenergy residual, {name} model: {r.len()} runs, median {r.median():.1e}, "
+                f"largest {r.max():.1e}"
+            )
+
+
+if __name__ == "__main__":
+    o, p = ours(), papers()
+    if o is not None:
+        grid(o, "eta", "eta, our model (boundary drive, no drag); * not steady, (L) layered")
+    if p is not None:
+        grid(p, "eta", "eta, the paper's model (affine drive, fluctuating dashpot, drag 0.1 gamma_n)")
+        grid(p, "mu", "mu, the paper's model")
+        grid(p, "T_star", "T*, the paper's model")
+    ingredients()
+    collapse()
+    residuals()
