@@ -529,7 +529,7 @@ fn model_curve(rows: &[usize], x: &[f64], p_star: &[f64]) -> Vec<(f64, f64)> {
 }
 
 /// The columns of a summary the flow curves draw.
-const FLOW_COLUMNS: [&str; 15] = [
+const FLOW_COLUMNS: [&str; 16] = [
     "phi",
     "shear_rate",
     "eta",
@@ -545,6 +545,7 @@ const FLOW_COLUMNS: [&str; 15] = [
     "steady",
     "status",
     "model",
+    "strain_total",
 ];
 
 /// A summary's flow-curve columns. Summaries written before the `model`
@@ -589,7 +590,9 @@ fn flow_columns(path: &Path) -> Result<DataFrame, CliError> {
 /// Figures 2, 4 and 5 of the paper from one or more sweeps'
 /// `summary.parquet` (their rows drawn together), into `out` (created).
 /// Colour is the volume fraction, line style the model (drive, dashpot,
-/// drag); layered or banded runs are open circles.
+/// drag); layered or banded runs are open circles. Where several runs of
+/// one model share a volume fraction and shear rate (seeds, or a run
+/// repeated longer), the longest is drawn.
 pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, CliError> {
     let (first, rest) = summaries
         .split_first()
@@ -622,9 +625,24 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
             .map(|s| s.unwrap_or("").to_string())
             .collect())
     };
-    // only finished runs are points of a flow curve
-    let finished: Vec<bool> = text("status")?.iter().map(|s| s == "finished").collect();
     let model = text("model")?;
+    // only finished runs are points of a flow curve, and of several runs of
+    // one point (a run repeated longer in another sweep) the longest
+    let strain_total = f64_col(&df, "strain_total")?;
+    let status = text("status")?;
+    let finished: Vec<bool> = (0..phi.len())
+        .map(|k| {
+            status[k] == "finished"
+                && !(0..phi.len()).any(|j| {
+                    j != k
+                        && status[j] == "finished"
+                        && model[j] == model[k]
+                        && phi[j] == phi[k]
+                        && rate[j] == rate[k]
+                        && (strain_total[j], j) > (strain_total[k], k)
+                })
+        })
+        .collect();
     let mut models: Vec<String> = Vec::new();
     for m in &model {
         if !models.contains(m) {
