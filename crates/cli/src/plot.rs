@@ -112,6 +112,8 @@ struct Chart<'a> {
     levels: &'a [f64],
     /// The line styles' meanings, when there is more than one.
     styles: &'a [String],
+    /// What an open circle means, a line each.
+    open: &'a [&'a str],
 }
 
 fn plot_err(e: impl std::fmt::Display) -> CliError {
@@ -241,14 +243,21 @@ where
                             .map_err(plot_err)?;
                     }
                 }
+                // open circles after the filled ones, so that a neighbour
+                // drawn later does not cover them
                 $chart
-                    .draw_series(pts.iter().filter(|p| p.mark != Mark::Cross).map(|p| {
-                        if p.mark == Mark::Open {
-                            Circle::new((p.x, p.y), R, ShapeStyle::from(&WHITE).filled())
-                        } else {
-                            Circle::new((p.x, p.y), R, col.filled())
-                        }
-                    }))
+                    .draw_series(
+                        pts.iter()
+                            .filter(|p| p.mark == Mark::Filled)
+                            .map(|p| Circle::new((p.x, p.y), R, col.filled())),
+                    )
+                    .map_err(plot_err)?;
+                $chart
+                    .draw_series(
+                        pts.iter()
+                            .filter(|p| p.mark == Mark::Open)
+                            .map(|p| Circle::new((p.x, p.y), R, ShapeStyle::from(&WHITE).filled())),
+                    )
                     .map_err(plot_err)?;
                 $chart
                     .draw_series(
@@ -352,13 +361,12 @@ where
         legend_area
             .draw(&Circle::new((14, y), R, BLACK.stroke_width(2)))
             .map_err(plot_err)?;
-        legend_area
-            .draw(&text("layered or", (30, y - 10), 16))
-            .map_err(plot_err)?;
-        legend_area
-            .draw(&text("banded", (30, y + 8), 16))
-            .map_err(plot_err)?;
-        y += 20;
+        for (k, line) in c.open.iter().enumerate() {
+            legend_area
+                .draw(&text(line, (30, y - 10 + 18 * k as i32), 16))
+                .map_err(plot_err)?;
+        }
+        y += 2 + 18 * c.open.len().saturating_sub(1) as i32;
     }
     if any(Mark::Cross) {
         y += 14;
@@ -718,6 +726,7 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
             note,
             levels: &[],
             styles: &models,
+            open: &["layered or", "banded"],
         },
     )?;
     files.extend(write_both(
@@ -732,6 +741,7 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
             note: dense_note,
             levels: &[],
             styles: &models,
+            open: &["layered or", "banded"],
         },
     )?);
     files.extend(write_both(
@@ -746,6 +756,7 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
             note,
             levels: &[],
             styles: &models,
+            open: &["layered or", "banded"],
         },
     )?);
     files.extend(write_both(
@@ -760,6 +771,7 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
             note,
             levels: &[],
             styles: &models,
+            open: &["layered or", "banded"],
         },
     )?);
     Ok(files)
@@ -805,6 +817,7 @@ pub fn cost_accuracy(rows: &[CostPoint], stem: &Path) -> Result<Vec<PathBuf>, Cl
             note: "left to right:\ndt = t_c/10 ... t_c/100;\nnoise floor about\n3e-3 (2 s.e.)",
             levels: &[],
             styles: &[],
+            open: &["layered or", "banded"],
         },
     )
 }
@@ -875,6 +888,7 @@ pub fn width_plateau(
             note: "means over y: flat;\nspread over y:\nnoise, falls with w",
             levels: &[],
             styles: &[],
+            open: &["layered or", "banded"],
         },
     )
 }
@@ -924,9 +938,10 @@ pub fn order_evolution(
             log_x: false,
             log_y: true,
             series,
-            note: "dashed: 1/√N\n(random packing)\nand 0.2 (layered);\nopen: the onset",
+            note: "dashed: 1/√N\n(random packing)\nand 0.2 (layered)",
             levels: &[random, cg_structure::report::LAYER_THRESHOLD],
             styles: &[],
+            open: &["onset of", "layering"],
         },
     )
 }

@@ -3,7 +3,6 @@
 use crate::args::PlotCommand;
 use crate::error::CliError;
 use crate::plot;
-use cg_sim::params::DriveKind;
 
 /// Draw the requested figure and say where it went.
 pub fn run(c: PlotCommand) -> Result<(), CliError> {
@@ -44,15 +43,9 @@ pub fn run(c: PlotCommand) -> Result<(), CliError> {
                 let params = cg_sim::read::read_table(&paths.series)?.params();
                 let label = params.as_ref().map_or_else(
                     || r.display().to_string(),
-                    // short enough for the legend column
-                    |p| match p.shear.drive {
-                        DriveKind::Boundary => {
-                            format!("φ {}, dγ/dt {:e}", p.system.phi, p.shear.rate)
-                        }
-                        DriveKind::Affine => {
-                            format!("φ {}, {:e}, affine", p.system.phi, p.shear.rate)
-                        }
-                    },
+                    // short enough for the legend column: the model is the
+                    // caption's to say
+                    |p| format!("{}, {:e}, N {}", p.system.phi, p.shear.rate, p.system.n),
                 );
                 n = n.max(params.map_or(0, |p| p.system.n));
                 curves.push((
