@@ -61,7 +61,13 @@ def ours():
 
 
 def papers():
-    return load("mercury_reproduction", "mercury_low_rates", "mercury_very_low_rates")
+    return load(
+        "mercury_reproduction",
+        "mercury_low_rates",
+        "mercury_very_low_rates",
+        "mercury_layering",
+        "mercury_layering_seeds",
+    )
 
 
 def ingredients():

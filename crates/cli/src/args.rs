@@ -282,15 +282,6 @@ pub struct ContactArgs {
 /// `cg bench`.
 #[derive(Debug, Args)]
 pub struct BenchArgs {
-    /// Number of particles.
-    #[arg(long, default_value_t = 4096)]
-    pub n: usize,
-    /// Volume fraction.
-    #[arg(long, default_value_t = 0.62)]
-    pub phi: f64,
-    /// Shear rate.
-    #[arg(long, default_value_t = 0.1)]
-    pub rate: f64,
     /// Timed steps.
     #[arg(long, default_value_t = 2000)]
     pub steps: u64,
@@ -307,7 +298,8 @@ pub struct BenchArgs {
     /// Print JSON (one object per timing, in an array).
     #[arg(long)]
     pub json: bool,
-    /// Further parameters (skin, steps per contact, drive, ...).
+    /// The system to time (default: the paper's, N 4096, phi 0.62, shear
+    /// rate 0.1), and further parameters (skin, steps per contact, drive).
     #[command(flatten)]
     pub params: ParamFlags,
 }
@@ -560,4 +552,18 @@ pub struct TimestepArgs {
     /// Folder for the table and the chart.
     #[arg(long, value_name = "DIR", default_value = "study-timestep")]
     pub out: PathBuf,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// clap's own consistency checks (unique names, valid defaults), which
+    /// a release build skips and a debug build turns into a panic at run
+    /// time.
+    #[test]
+    fn the_command_line_is_consistent() {
+        use clap::CommandFactory;
+        Cli::command().debug_assert();
+    }
 }

@@ -384,6 +384,23 @@ fn sigterm_stops_a_sweep_and_its_children() {
     assert!(finished(&run));
 }
 
+/// `cg bench --json` on a tiny system: the numbers it promises, in the
+/// debug build too (where clap checks its argument table).
+#[test]
+fn bench_reports_json() {
+    let out = ok(cg()
+        .args([
+            "bench", "--n", "300", "--phi", "0.5", "--steps", "50", "--warmup", "10", "--json",
+        ])
+        .output()
+        .unwrap());
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let r = &v[0];
+    assert_eq!(r["n"], 300);
+    assert_eq!(r["steps"], 50);
+    assert!(r["ns_per_particle_step"].as_f64().unwrap() > 0.0, "{r}");
+}
+
 /// Whether python3 can import `modules`, for the tests that compare with
 /// Python readers; where CG_REQUIRE_PYTHON is set (CI) they must be there.
 fn python_has(modules: &[&str]) -> bool {

@@ -7,11 +7,7 @@ use crate::error::CliError;
 
 /// Prepare once, then time each requested thread count.
 pub fn run(a: BenchArgs) -> Result<(), CliError> {
-    let mut flags = a.params.clone();
-    flags.n = Some(flags.n.unwrap_or(a.n));
-    flags.phi = Some(flags.phi.unwrap_or(a.phi));
-    flags.rate = Some(flags.rate.unwrap_or(a.rate));
-    let params = flags.params()?;
+    let params = a.params.params()?;
     if a.steps == 0 {
         return Err(CliError::Usage("--steps must be at least 1".into()));
     }
