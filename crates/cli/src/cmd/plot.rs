@@ -45,7 +45,12 @@ pub fn run(c: PlotCommand) -> Result<(), CliError> {
                     || r.display().to_string(),
                     // short enough for the legend column: the model is the
                     // caption's to say
-                    |p| format!("{}, {:e}, N {}", p.system.phi, p.shear.rate, p.system.n),
+                    |p| {
+                        format!(
+                            "{} {:e} N{} s{}",
+                            p.system.phi, p.shear.rate, p.system.n, p.system.seed
+                        )
+                    },
                 );
                 n = n.max(params.map_or(0, |p| p.system.n));
                 curves.push((
