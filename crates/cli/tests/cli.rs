@@ -820,10 +820,22 @@ fn sweep_and_analyse_refuse_bad_input() {
             .output()
             .unwrap(),
     );
+    // the message names the folder given, not its parent
     assert!(
-        err.contains("no such") || err.contains("no series"),
+        err.contains("no series") && err.contains(&format!("{}:", tmp.path().display())),
         "{err}"
     );
+    let err = fails(
+        cg().args([
+            "analyse",
+            tmp.path().to_str().unwrap(),
+            "--from-strain",
+            "nan",
+        ])
+        .output()
+        .unwrap(),
+    );
+    assert!(err.contains("finite"), "{err}");
     let err = fails(
         cg().args(["sweep", tmp.path().to_str().unwrap(), "--status"])
             .output()

@@ -38,7 +38,9 @@ impl RunPaths {
                 std::io::Error::new(std::io::ErrorKind::NotFound, "no such run file or folder"),
             ));
         }
-        let is_run_dir = path.join("run.parquet").exists() || path.join("series.parquet").exists();
+        // a folder is the run folder, even one without tables yet (the error
+        // then names it, not its parent)
+        let is_run_dir = path.is_dir() && path.extension().is_none_or(|e| e != "parquet");
         let (dir, particles) = if is_run_dir {
             (path.to_path_buf(), path.join("run.parquet"))
         } else {
