@@ -419,69 +419,44 @@ mod tests {
     /// when `dt` halves.
     #[test]
     fn drag_decays_a_free_velocity_exponentially() {
-        let model = LinearSpringDashpot {
-            stiffness: 1.0,
-            damping: 0.0,
-        };
-        let error_after = |drag: Drag, boundary: bool, dt: f64| -> (f64, f64) {
+        /// The fluctuation left of `c0` after `t_end` under `drive`, for a
+        /// lone particle started on the profile plus `c0`.
+        fn decayed<D: Drive>(drive: &D, dt: f64, c0: DVec3, t_end: f64) -> DVec3 {
+            let model = LinearSpringDashpot {
+                stiffness: 1.0,
+                damping: 0.0,
+            };
             let mut state = lone_particle(0.0);
             state.dt = dt;
-            let (m, y, b) = (
-                state.particles.mass[0],
-                state.particles.pos[0].y,
-                state.sim_box,
-            );
-            // no y velocity: the particle stays on its streamline, where the
-            // profile under the boundary drive is constant
-            let c0 = DVec3::new(0.3, 0.0, -0.2);
-            let t_end = 40.0;
-            let steps = (t_end / dt).round() as u64;
-            // `drive(stepper, state, true)` evaluates the first forces,
-            // `false` takes a step
-            let mut run = |drive: &dyn Fn(&mut Stepper, &mut State, bool), base: DVec3| {
-                state.particles.vel[0] = base + c0;
-                let mut stepper = Stepper::new(&mut state, 0.2);
-                drive(&mut stepper, &mut state, true);
-                for _ in 0..steps {
-                    drive(&mut stepper, &mut state, false);
-                }
-                state.particles.vel[0] - base
-            };
+            let base = drive.on_profile(&state.sim_box, state.particles.pos[0].y);
+            state.particles.vel[0] = base + c0;
+            let mut stepper = Stepper::new(&mut state, 0.2);
+            stepper.start_forces(&mut state, &model, drive);
+            for _ in 0..(t_end / dt).round() as u64 {
+                stepper.step(&mut state, &model, drive, false);
+            }
+            state.particles.vel[0] - base
+        }
+        // no y velocity: the particle stays on its streamline, where the
+        // profile under the boundary drive is constant
+        let c0 = DVec3::new(0.3, 0.0, -0.2);
+        let t_end = 40.0;
+        let m = lone_particle(0.0).particles.mass[0];
+        let error_after = |drag: Drag, boundary: bool, dt: f64| -> (f64, f64) {
             let c = if boundary {
-                let d = BoundaryDrive { drag };
-                let base = d.on_profile(&b, y);
-                run(
-                    &|st, s, start| {
-                        if start {
-                            st.start_forces(s, &model, &d);
-                        } else {
-                            st.step(s, &model, &d, false);
-                        }
-                    },
-                    base,
-                )
+                decayed(&BoundaryDrive { drag }, dt, c0, t_end)
             } else {
                 let d = AffineDrive {
                     dashpot: AffineDashpot::Full,
                     drag,
                 };
-                run(
-                    &|st, s, start| {
-                        if start {
-                            st.start_forces(s, &model, &d);
-                        } else {
-                            st.step(s, &model, &d, false);
-                        }
-                    },
-                    DVec3::ZERO,
-                )
+                decayed(&d, dt, c0, t_end)
             };
-            let rate = drag.rate(1.0 / m);
-            let exact = c0 * (-rate * steps as f64 * dt).exp();
-            let predicted = 5.0 * rate * steps as f64 * dt * (rate * dt).powi(2) / 12.0;
+            let (rate, t) = (drag.rate(1.0 / m), (t_end / dt).round() * dt);
+            let exact = c0 * (-rate * t).exp();
+            let predicted = 5.0 * rate * t * (rate * dt).powi(2) / 12.0;
             ((c - exact).length() / exact.length(), predicted)
         };
-        let m = lone_particle(0.0).particles.mass[0];
         for boundary in [true, false] {
             for drag in [Drag::Coefficient(0.05 * m), Drag::Rate(0.05)] {
                 let (e1, predicted) = error_after(drag, boundary, 0.2);
