@@ -318,7 +318,7 @@ where
             .draw(&Circle::new((14, y), R, col.filled()))
             .map_err(plot_err)?;
         legend_area
-            .draw(&text(&s.label, (30, y - 10), 18))
+            .draw(&text(&s.label, (28, y - 9), 16))
             .map_err(plot_err)?;
         y += 30;
     }

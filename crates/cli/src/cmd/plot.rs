@@ -45,10 +45,18 @@ pub fn run(c: PlotCommand) -> Result<(), CliError> {
                     || r.display().to_string(),
                     // short enough for the legend column: the model is the
                     // caption's to say
+                    // (B: boundary drive, A: affine)
                     |p| {
                         format!(
-                            "{} {:e} N{} s{}",
-                            p.system.phi, p.shear.rate, p.system.n, p.system.seed
+                            "{} {:e} N{} s{} {}",
+                            p.system.phi,
+                            p.shear.rate,
+                            p.system.n,
+                            p.system.seed,
+                            match p.shear.drive {
+                                cg_sim::params::DriveKind::Boundary => "B",
+                                cg_sim::params::DriveKind::Affine => "A",
+                            }
                         )
                     },
                 );
