@@ -600,7 +600,7 @@ fn flow_columns(path: &Path) -> Result<DataFrame, CliError> {
 /// Colour is the volume fraction, line style the model (drive, dashpot,
 /// drag); layered or banded runs are open circles. Where several runs of
 /// one model share a volume fraction and shear rate (seeds, or a run
-/// repeated longer), the longest is drawn.
+/// repeated longer), the longest is drawn (of equals, the first listed).
 pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, CliError> {
     let (first, rest) = summaries
         .split_first()
@@ -635,7 +635,8 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
     };
     let model = text("model")?;
     // only finished runs are points of a flow curve, and of several runs of
-    // one point (a run repeated longer in another sweep) the longest
+    // one point (a run repeated longer in another sweep) the longest, of
+    // equals the first
     let strain_total = f64_col(&df, "strain_total")?;
     let status = text("status")?;
     let finished: Vec<bool> = (0..phi.len())
@@ -647,7 +648,8 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
                         && model[j] == model[k]
                         && phi[j] == phi[k]
                         && rate[j] == rate[k]
-                        && (strain_total[j], j) > (strain_total[k], k)
+                        && (strain_total[j] > strain_total[k]
+                            || (strain_total[j] == strain_total[k] && j < k))
                 })
         })
         .collect();
