@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
-use crate::drive::{AffineDrive, BoundaryDrive, Drive};
+use crate::drive::{BoundaryDrive, Drive};
 use crate::error::SimError;
 use crate::integrate::{Stepper, Timers};
 use crate::observe::{EnergyAccount, Powers, SeriesRow};
@@ -58,14 +58,8 @@ impl Bench {
         let mut state = prepared(params)?;
         let mut stepper = Stepper::new(&mut state, params.numerics.skin);
         let model = params.contact_model();
-        match params.shear.drive {
-            DriveKind::Boundary => {
-                stepper.start_forces(&mut state, &model, &BoundaryDrive::from_params(params))
-            }
-            DriveKind::Affine => {
-                stepper.start_forces(&mut state, &model, &AffineDrive::from_params(params))
-            }
-        };
+        crate::with_drive!(params, |drive| stepper
+            .start_forces(&mut state, &model, &drive));
         let mut b = Self {
             params: params.clone(),
             state,
@@ -81,24 +75,9 @@ impl Bench {
         let (p, state, stepper) = (&self.params, &mut self.state, &mut self.stepper);
         on_threads(threads, || {
             let threads = rayon::current_num_threads();
-            match p.shear.drive {
-                DriveKind::Boundary => time_steps(
-                    p,
-                    state,
-                    stepper,
-                    &BoundaryDrive::from_params(p),
-                    steps,
-                    threads,
-                ),
-                DriveKind::Affine => time_steps(
-                    p,
-                    state,
-                    stepper,
-                    &AffineDrive::from_params(p),
-                    steps,
-                    threads,
-                ),
-            }
+            crate::with_drive!(p, |drive| time_steps(
+                p, state, stepper, &drive, steps, threads
+            ))
         })
     }
 }
@@ -190,21 +169,10 @@ pub fn sheared_series(
     every: f64,
     threads: usize,
 ) -> Result<Sheared, SimError> {
-    on_threads(threads, || match params.shear.drive {
-        DriveKind::Boundary => shear_with(
-            params,
-            start,
-            strain,
-            every,
-            &BoundaryDrive::from_params(params),
-        ),
-        DriveKind::Affine => shear_with(
-            params,
-            start,
-            strain,
-            every,
-            &AffineDrive::from_params(params),
-        ),
+    on_threads(threads, || {
+        crate::with_drive!(params, |drive| shear_with(
+            params, start, strain, every, &drive
+        ))
     })
 }
 

@@ -72,6 +72,26 @@ impl Drag {
     }
 }
 
+/// Evaluate `$body` with `$drive` bound to the drive (and drag) that the
+/// parameters `$params` name: the one dispatch from
+/// [`crate::params::DriveKind`] to a [`Drive`], each arm its own
+/// monomorphised copy of `$body`.
+#[macro_export]
+macro_rules! with_drive {
+    ($params:expr, |$drive:ident| $body:expr) => {
+        match $params.shear.drive {
+            $crate::params::DriveKind::Boundary => {
+                let $drive = $crate::drive::BoundaryDrive::from_params($params);
+                $body
+            }
+            $crate::params::DriveKind::Affine => {
+                let $drive = $crate::drive::AffineDrive::from_params($params);
+                $body
+            }
+        }
+    };
+}
+
 /// How the imposed shear acts on the particles.
 pub trait Drive: Sync + Send {
     /// Extra x velocity with which a particle at height `y` is moved besides

@@ -27,12 +27,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::checkpoint::{self, Header};
 use crate::contact::LinearSpringDashpot;
-use crate::drive::{AffineDrive, BoundaryDrive, Drive};
+use crate::drive::Drive;
 use crate::error::SimError;
 use crate::integrate::{Stepper, Timers};
 use crate::observe::{EnergyAccount, Powers, SeriesRow};
 use crate::output::{BackgroundWriter, PartWriter, Task};
-use crate::params::{DriveKind, Params};
+use crate::params::Params;
 use crate::prepare::{self, Protocol};
 use crate::schema;
 use crate::state::State;
@@ -275,24 +275,9 @@ pub fn start(
         state.sim_box.shear_rate = params.shear.rate;
         state.sim_box.offset = 0.0;
         let prepare_wall = t.elapsed();
-        let mut report = match params.shear.drive {
-            DriveKind::Boundary => fresh(
-                params,
-                protocol,
-                dir,
-                BoundaryDrive::from_params(params),
-                state,
-                monitor,
-            ),
-            DriveKind::Affine => fresh(
-                params,
-                protocol,
-                dir,
-                AffineDrive::from_params(params),
-                state,
-                monitor,
-            ),
-        }?;
+        let mut report = crate::with_drive!(params, |drive| fresh(
+            params, protocol, dir, drive, state, monitor
+        ))?;
         report.prepare_wall = prepare_wall;
         Ok(report)
     })
@@ -463,21 +448,14 @@ pub fn resume(
         }
         crate::atomic::write(&dir.join(files::CONFIG), header.params.to_toml().as_bytes())?;
     }
-    let mut report = on_threads(threads, || match header.params.shear.drive {
-        DriveKind::Boundary => resumed(
+    let mut report = on_threads(threads, || {
+        crate::with_drive!(&header.params, |drive| resumed(
             header.clone(),
             dir,
-            BoundaryDrive::from_params(&header.params),
+            drive,
             state,
-            monitor,
-        ),
-        DriveKind::Affine => resumed(
-            header.clone(),
-            dir,
-            AffineDrive::from_params(&header.params),
-            state,
-            monitor,
-        ),
+            monitor
+        ))
     })?;
     report.notes = notes;
     Ok(report)
