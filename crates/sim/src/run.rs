@@ -370,11 +370,14 @@ impl RunLock {
     }
 }
 
-/// This machine's name, for the lock's holder line.
+/// This machine's name (one word; "localhost" where the system does not
+/// say), for the lock's holder line and the sweep's task markers.
 pub fn hostname() -> String {
     fs::read_to_string("/proc/sys/kernel/hostname")
         .map(|s| s.trim().to_string())
-        .unwrap_or_else(|_| "this host".into())
+        .ok()
+        .filter(|s| !s.is_empty())
+        .unwrap_or_else(|| "localhost".into())
 }
 
 /// Continue the run in `dir` from its checkpoint to the end; with

@@ -133,7 +133,7 @@ impl Marker {
     /// The marker this process leaves.
     fn text() -> String {
         let job = slurm_job().map_or(String::new(), |j| format!(" {j}"));
-        format!("{} {}{job}", std::process::id(), hostname())
+        format!("{} {}{job}", std::process::id(), run::hostname())
     }
 
     /// Whether the task that left it is still at work. On this host the
@@ -141,7 +141,7 @@ impl Marker {
     /// unless the marker is this Slurm job's own, left by the incarnation
     /// that was requeued (Slurm keeps the job id).
     fn alive(&self) -> bool {
-        if self.host == hostname() {
+        if self.host == run::hostname() {
             process_alive(self.pid)
         } else if self.job.is_some() && self.job == slurm_job() {
             false
@@ -151,7 +151,7 @@ impl Marker {
     }
 
     fn foreign(&self) -> bool {
-        self.host != hostname()
+        self.host != run::hostname()
     }
 }
 
@@ -178,12 +178,6 @@ pub fn state(dir: &Path, p: &Point) -> (State, Option<Status>) {
         },
     };
     (st, status)
-}
-
-fn hostname() -> String {
-    std::fs::read_to_string("/proc/sys/kernel/hostname")
-        .map(|s| s.trim().to_string())
-        .unwrap_or_default()
 }
 
 fn print_status(dir: &Path, m: &Manifest) -> Result<(), CliError> {
