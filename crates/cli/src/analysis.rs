@@ -193,7 +193,7 @@ pub fn analyse(
             "--from-strain {s}: give a finite strain (where the steady window starts)"
         )));
     }
-    let paths = RunPaths::resolve(path)?;
+    let paths = RunPaths::open(path)?;
     for (table, p) in [("series", &paths.series)] {
         if !p.exists() {
             return Err(CliError::Usage(format!(

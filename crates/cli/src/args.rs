@@ -40,6 +40,10 @@ pub enum Command {
     /// Steady-state averages of a run with error bars, dimensionless numbers
     /// and structure verdicts.
     Analyse(AnalyseArgs),
+    /// Check every file of one or more run folders: whole, in order, in
+    /// agreement with the checkpoint. Exit 0 when all are sound, 1 when any
+    /// file is damaged or lost.
+    Check(CheckArgs),
     /// Run a sweep over volume fractions and shear rates (locally or on
     /// Slurm), report where it stands, or summarise it.
     Sweep(SweepArgs),
@@ -371,6 +375,24 @@ pub struct AnalyseArgs {
     /// Skip the structure analysis (faster; no layering or band verdicts).
     #[arg(long)]
     pub no_structure: bool,
+}
+
+/// `cg check`.
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    /// Run folders (a sweep's runs: `cg check SWEEP/*/`).
+    #[arg(required = true)]
+    pub runs: Vec<PathBuf>,
+    /// Read only footers, schemas and steps, not every column (much
+    /// faster on long runs; misses damage inside a part's data).
+    #[arg(long)]
+    pub quick: bool,
+    /// List every file, not only those that are not as they should be.
+    #[arg(long, short)]
+    pub verbose: bool,
+    /// Print JSON (every file, whatever --verbose says).
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `cg sweep`.

@@ -23,6 +23,9 @@ pub enum CliError {
     /// Flags that do not fit together or a value out of range.
     #[error("{0}")]
     Usage(String),
+    /// The request ran, and what it checked is not sound (`cg check`).
+    #[error("{0}")]
+    Unsound(String),
     /// Stopped by SIGINT or SIGTERM, resumable; says how to go on.
     #[error("{0}")]
     Interrupted(String),

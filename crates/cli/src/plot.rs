@@ -953,7 +953,7 @@ pub fn order_evolution(
 /// height y, the way the paper's Figure 3 shows layering.
 pub fn snapshot(run: &Path, strain: Option<f64>, out: &Path) -> Result<Vec<PathBuf>, CliError> {
     register_font();
-    let paths = cg_sim::read::RunPaths::resolve(run)?;
+    let paths = cg_sim::read::RunPaths::open(run)?;
     let (snaps, table) = cg_sim::read::read_snapshots(&paths.particles)?;
     let first = &snaps[0];
     let last = match strain {

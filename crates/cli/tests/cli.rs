@@ -1,33 +1,12 @@
 //! End-to-end tests: the real `cg` binary in temporary folders.
 
+mod common;
+
+use common::*;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn cg() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_cg"))
-}
-
-fn ok(out: Output) -> String {
-    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
-    assert!(
-        out.status.success(),
-        "cg failed:\nstdout: {stdout}\nstderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    stdout
-}
-
-fn fails(out: Output) -> String {
-    assert!(!out.status.success(), "cg should have failed");
-    let err = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert!(
-        !err.contains("panicked"),
-        "a panic is not an error message: {err}"
-    );
-    assert!(!err.contains("RUST_BACKTRACE"), "{err}");
-    err
-}
 
 /// A small, quick run (about a second of shear).
 fn small_run(dir: &Path) -> Vec<String> {
@@ -50,16 +29,6 @@ fn small_run(dir: &Path) -> Vec<String> {
     .iter()
     .map(|s| s.to_string())
     .collect()
-}
-
-fn parts(dir: &Path, table: &str) -> Vec<Vec<u8>> {
-    let mut p: Vec<PathBuf> = std::fs::read_dir(dir.join(table))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "parquet"))
-        .collect();
-    p.sort();
-    p.iter().map(|p| std::fs::read(p).unwrap()).collect()
 }
 
 #[test]
@@ -581,18 +550,6 @@ fn a_tiny_sweep_ends_in_a_summary_and_figures() {
         .unwrap());
     let png = std::fs::read(order.with_extension("png")).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
-}
-
-/// A run's status.json, or null while it has none.
-fn status(run: &Path) -> serde_json::Value {
-    std::fs::read_to_string(run.join("status.json"))
-        .ok()
-        .and_then(|s| serde_json::from_str(&s).ok())
-        .unwrap_or_default()
-}
-
-fn finished(run: &Path) -> bool {
-    status(run)["phase"] == "finished"
 }
 
 /// A sweep killed with its whole process group (as a closed terminal or a

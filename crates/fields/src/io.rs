@@ -50,7 +50,7 @@ pub struct RunData {
 
 /// Read a run from its folder or from `DIR/run.parquet`.
 pub fn load_run(path: &Path) -> Result<RunData, FieldsError> {
-    let paths = RunPaths::resolve(path)?;
+    let paths = RunPaths::open(path)?;
     let (snapshots, table) = read_snapshots(&paths.particles)?;
     let contacts = if paths.contacts.exists() {
         read_contacts(&paths.contacts)?

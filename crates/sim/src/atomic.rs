@@ -26,6 +26,7 @@ pub fn write_with(
     let result = (|| {
         let file = File::create(&tmp).map_err(|e| SimError::io(&tmp, e))?;
         let file = fill(file, &tmp)?;
+        crate::fault::point("write", || tmp.display().to_string());
         file.sync_all().map_err(|e| SimError::io(&tmp, e))?;
         drop(file);
         fs::rename(&tmp, path).map_err(|e| SimError::io(path, e))

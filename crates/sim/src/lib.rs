@@ -17,6 +17,8 @@ pub mod collision;
 pub mod contact;
 pub mod drive;
 pub mod error;
+pub mod fault;
+pub mod folder;
 pub mod integrate;
 pub mod limits;
 pub mod narrow_phase;

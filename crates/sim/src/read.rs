@@ -12,6 +12,7 @@ use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 
 use crate::boundary::LeesEdwardsBox;
 use crate::error::SimError;
+use crate::folder::files;
 use crate::output::parts;
 use crate::params::Params;
 
@@ -42,7 +43,7 @@ impl RunPaths {
         // then names it, not its parent)
         let is_run_dir = path.is_dir() && path.extension().is_none_or(|e| e != "parquet");
         let (dir, particles) = if is_run_dir {
-            (path.to_path_buf(), path.join("run.parquet"))
+            (path.to_path_buf(), path.join(files::PARTICLES))
         } else {
             let dir = match path.parent() {
                 Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
@@ -50,9 +51,9 @@ impl RunPaths {
             };
             let is_other_table = path
                 .file_name()
-                .is_some_and(|n| n == "contacts.parquet" || n == "series.parquet");
+                .is_some_and(|n| n == files::CONTACTS || n == files::SERIES);
             let particles = if is_other_table {
-                dir.join("run.parquet")
+                dir.join(files::PARTICLES)
             } else {
                 path.to_path_buf()
             };
@@ -60,10 +61,21 @@ impl RunPaths {
         };
         Ok(Self {
             particles,
-            contacts: dir.join("contacts.parquet"),
-            series: dir.join("series.parquet"),
+            contacts: dir.join(files::CONTACTS),
+            series: dir.join(files::SERIES),
             dir,
         })
+    }
+
+    /// [`Self::resolve`], then the quick check of every file of the run
+    /// folder ([`crate::folder::check`]): a lost, truncated or foreign part
+    /// is an error naming it, before anything is read.
+    pub fn open(path: &Path) -> Result<Self, SimError> {
+        let paths = Self::resolve(path)?;
+        if crate::folder::holds_a_run(&paths.dir) {
+            crate::folder::check(&paths.dir, crate::folder::Depth::Quick)?.first_damage()?;
+        }
+        Ok(paths)
     }
 }
 
@@ -198,13 +210,17 @@ impl Table {
 
 /// The parameters embedded in the last part of a table (`cg.config`): the
 /// newest, since an extended run's later parts carry its larger strain.
-fn embedded_params(table: &Path) -> Result<Option<Params>, SimError> {
+pub(crate) fn embedded_params(table: &Path) -> Result<Option<Params>, SimError> {
     let all = parts(table)?;
-    let last = all.last().expect("parts() returns at least one");
-    let file = File::open(last).map_err(|e| SimError::io(last, e))?;
+    part_params(all.last().expect("parts() returns at least one"))
+}
+
+/// The parameters embedded in one part file (`cg.config`), if it has them.
+pub(crate) fn part_params(part: &Path) -> Result<Option<Params>, SimError> {
+    let file = File::open(part).map_err(|e| SimError::io(part, e))?;
     let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| {
         SimError::format(
-            last,
+            part,
             format!("not a readable Parquet file ({e}); is it truncated or from another program?"),
         )
     })?;
@@ -217,10 +233,21 @@ fn embedded_params(table: &Path) -> Result<Option<Params>, SimError> {
     config
         .map(|json| {
             Params::from_json(&json).map_err(|e| {
-                SimError::format(last, format!("its cg.config metadata does not parse: {e}"))
+                SimError::format(part, format!("its cg.config metadata does not parse: {e}"))
             })
         })
         .transpose()
+}
+
+/// The total strain a `run.toml` asks for beyond its checkpoint's, where
+/// that is its only difference: an extension (`cg run --resume DIR --strain
+/// S`) stopped before its first checkpoint, which a resume completes.
+pub fn pending_extension(dir: &Path, params: &Params) -> Option<f64> {
+    let text = std::fs::read_to_string(dir.join(files::CONFIG)).ok()?;
+    let written = Params::from_toml(&text).ok()?;
+    let diff = differences(&written, params);
+    (diff.len() == 1 && diff[0].0 == "shear.strain" && written.shear.strain > params.shear.strain)
+        .then_some(written.shear.strain)
 }
 
 /// Every `section.key = value` on which two parameter sets differ.
@@ -252,12 +279,12 @@ pub fn differences(a: &Params, b: &Params) -> Vec<(String, String, String)> {
 /// disagrees, that is an error naming each value, never silently one or the
 /// other.
 pub fn run_params(dir: &Path) -> Result<Params, SimError> {
-    let ckpt = dir.join(crate::run::files::CHECKPOINT);
+    let ckpt = dir.join(files::CHECKPOINT);
     let (params, source) = if ckpt.exists() {
         (crate::checkpoint::read(&ckpt)?.0.params, ckpt)
     } else {
         let mut found = None;
-        for table in [crate::run::files::SERIES, crate::run::files::PARTICLES] {
+        for table in [files::SERIES, files::PARTICLES] {
             let t = dir.join(table);
             if t.exists()
                 && let Some(p) = embedded_params(&t)?
@@ -280,14 +307,14 @@ pub fn run_params(dir: &Path) -> Result<Params, SimError> {
 /// Check that the run's `run.toml`, where there is one, says what its
 /// authority `params` (read from `source`) says.
 pub fn check_copy(dir: &Path, params: &Params, source: &Path) -> Result<(), SimError> {
-    let copy = dir.join(crate::run::files::CONFIG);
+    let copy = dir.join(files::CONFIG);
     if !copy.exists() {
         return Ok(());
     }
     let text = std::fs::read_to_string(&copy).map_err(|e| SimError::io(&copy, e))?;
     let written = Params::from_toml(&text).map_err(|e| SimError::format(&copy, e.to_string()))?;
     let diff = differences(&written, params);
-    if diff.is_empty() {
+    if diff.is_empty() || pending_extension(dir, params).is_some() {
         return Ok(());
     }
     let list: Vec<String> = diff

@@ -29,6 +29,7 @@ use crate::checkpoint::{self, Header};
 use crate::contact::LinearSpringDashpot;
 use crate::drive::Drive;
 use crate::error::SimError;
+use crate::folder::files;
 use crate::integrate::{Stepper, Timers};
 use crate::observe::{EnergyAccount, Powers, SeriesRow};
 use crate::output::{BackgroundWriter, PartWriter, Task};
@@ -38,24 +39,6 @@ use crate::schema;
 use crate::state::State;
 use crate::threads::on_threads;
 use crate::units;
-
-/// File names inside a run folder.
-pub mod files {
-    /// Resolved parameters.
-    pub const CONFIG: &str = "run.toml";
-    /// Particle snapshots.
-    pub const PARTICLES: &str = "run.parquet";
-    /// Contact snapshots.
-    pub const CONTACTS: &str = "contacts.parquet";
-    /// Time series.
-    pub const SERIES: &str = "series.parquet";
-    /// Exact state for resuming.
-    pub const CHECKPOINT: &str = "checkpoint.bin";
-    /// Progress and outcome.
-    pub const STATUS: &str = "status.json";
-    /// Advisory lock of the process writing the run.
-    pub const LOCK: &str = "run.lock";
-}
 
 /// What stage a run is in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -263,6 +246,7 @@ pub fn start(
         }
         .write(dir)?;
         let (mut state, protocol) = prepare::prepare(params, |f| {
+            crate::fault::point("prepare", || format!("{:.0} % prepared", 100.0 * f));
             // the packing is not saved until it is done: a stop waits
             let _ = monitor(&Progress {
                 phase: Phase::Preparing,
@@ -424,6 +408,13 @@ pub fn resume(
     crate::read::check_copy(dir, &header.params, &path)?;
     header.params.validate()?;
     let mut notes = Vec::new();
+    let pending = crate::read::pending_extension(dir, &header.params);
+    if let (None, Some(s)) = (extend_to, pending) {
+        notes.push(format!(
+            "run.toml asks for strain {s}: an extension stopped before its first checkpoint, completed now"
+        ));
+    }
+    let extend_to = extend_to.or(pending);
     if let Some(strain) = extend_to.filter(|&s| s != header.params.shear.strain) {
         let reached = state.strain();
         let old_end = Cadence::of(&header.params).total;
@@ -460,7 +451,7 @@ pub fn resume(
             monitor
         ))
     })?;
-    report.notes = notes;
+    report.notes.splice(0..0, notes);
     Ok(report)
 }
 
@@ -471,6 +462,25 @@ fn resumed<D: Drive>(
     state: State,
     monitor: &mut Monitor<'_>,
 ) -> Result<RunReport, SimError> {
+    // the parts the checkpoint counts on must all be there, whole and in
+    // order; the rest is rewritten (status, parts past the checkpoint) or
+    // was checked before (run.toml)
+    let check = crate::folder::check(dir, crate::folder::Depth::Quick)?;
+    let kept = |p: &Path| {
+        files::TABLES.iter().any(|t| p.starts_with(dir.join(t)))
+            && p.file_name()
+                .and_then(|n| crate::output::part_index(&n.to_string_lossy()))
+                .is_none_or(|k| k < header.next_part)
+    };
+    if let Some(f) = check.damaged().find(|f| kept(&f.path)) {
+        return Err(SimError::format(
+            &f.path,
+            format!(
+                "{}; resuming would build on it, so the run was left as it is",
+                f.what
+            ),
+        ));
+    }
     let model = header.params.contact_model();
     let mut runner = Runner::new(
         header.params,
@@ -485,25 +495,6 @@ fn resumed<D: Drive>(
     )?;
     for w in runner.writers() {
         w.truncate(header.next_part)?;
-    }
-    // the parts the checkpoint counts on must all be there and whole
-    let mut tables = vec![files::PARTICLES, files::SERIES];
-    if runner.params.output.contacts {
-        tables.push(files::CONTACTS);
-    }
-    for table in tables {
-        let kept = crate::output::check_parts(&dir.join(table))?;
-        if kept.len() as u64 != header.next_part {
-            return Err(SimError::format(
-                dir.join(table),
-                format!(
-                    "holds {} parts where the checkpoint expects {}: parts written before the checkpoint are lost, \
-                     so resuming would leave a gap; run it again with `cg run --out`",
-                    kept.len(),
-                    header.next_part
-                ),
-            ));
-        }
     }
     if runner.state.step < runner.cadence.total {
         runner.status(Phase::Shearing, None).write(dir)?;

@@ -415,6 +415,28 @@ fn an_extended_run_is_the_longer_run() {
     let toml = std::fs::read_to_string(b.join("run.toml")).unwrap();
     assert_eq!(Params::from_toml(&toml).unwrap(), long);
     assert_eq!(Status::read(&b).unwrap().strain_total, 2.0);
+
+    // an extension killed after it rewrote run.toml and before its first
+    // checkpoint: a plain resume completes it, and says so
+    let c = tmp.path().join("c");
+    run_to_end(&shear_params(), &c, 1);
+    std::fs::write(c.join("run.toml"), long.to_toml()).unwrap();
+    let check = cg_sim::folder::check(&c, cg_sim::folder::Depth::Quick).unwrap();
+    assert!(check.damaged().next().is_none(), "{check:?}");
+    let r = run::resume(&c, 1, None, &mut continue_always).unwrap();
+    assert!(
+        r.finished && r.notes.iter().any(|n| n.contains("extension")),
+        "{r:?}"
+    );
+    let bits = |d: &Path, t: &str| -> Vec<(String, Vec<u64>)> {
+        columns_of(d, t)
+            .into_iter()
+            .map(|(n, v)| (n, v.iter().map(|x| x.to_bits()).collect()))
+            .collect()
+    };
+    for table in ["run.parquet", "contacts.parquet", "series.parquet"] {
+        assert_eq!(bits(&a, table), bits(&c, table), "{table}");
+    }
 }
 
 /// The energy account closes: over a window, the change of kinetic plus
@@ -610,7 +632,7 @@ fn damaged_parts_are_named() {
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("part-000001.parquet") && e.contains("not a whole Parquet file"),
+        e.contains("part-000001.parquet") && e.contains("not a readable Parquet file"),
         "{e}"
     );
     std::fs::write(part("run.parquet", 1), &bytes).unwrap();

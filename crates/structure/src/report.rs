@@ -114,7 +114,7 @@ pub struct StructureReport {
 
 /// Analyse the run at `path` (its folder or `DIR/run.parquet`).
 pub fn analyse(path: &Path, opts: &Options) -> Result<StructureReport, StructureError> {
-    let paths = RunPaths::resolve(path)?;
+    let paths = RunPaths::open(path)?;
     let (snaps, table) = read_snapshots(&paths.particles)?;
     let d = table.params().map_or(2.0, |p| p.system.mean_diameter);
     analyse_snapshots(&snaps, d, opts)

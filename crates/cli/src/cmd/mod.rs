@@ -2,6 +2,7 @@
 
 pub mod analyse;
 pub mod bench;
+pub mod check;
 pub mod contact;
 pub mod demo;
 pub mod layers;

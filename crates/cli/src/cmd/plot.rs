@@ -39,7 +39,7 @@ pub fn run(c: PlotCommand) -> Result<(), CliError> {
                         r_cut: None,
                     },
                 )?;
-                let paths = cg_sim::read::RunPaths::resolve(r)?;
+                let paths = cg_sim::read::RunPaths::open(r)?;
                 let params = cg_sim::read::read_table(&paths.series)?.params();
                 let label = params.as_ref().map_or_else(
                     || r.display().to_string(),

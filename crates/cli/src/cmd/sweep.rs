@@ -258,12 +258,12 @@ pub fn run_task(dir: &Path, m: &Manifest, k: usize, threads: usize) -> Result<()
         heartbeat(&marker, &mut beat, HEARTBEAT);
         crate::signals::control(p, Control::Continue)
     };
-    let result = if rd.join(run::files::CHECKPOINT).exists() {
+    let result = if rd.join(cg_sim::folder::files::CHECKPOINT).exists() {
         run::resume(&rd, threads, Some(p.params.shear.strain), &mut quiet)
     } else {
         // killed before its first checkpoint (during preparation): nothing
         // in it can be used, so start it again
-        for f in [run::files::CONFIG, run::files::STATUS] {
+        for f in [cg_sim::folder::files::CONFIG, cg_sim::folder::files::STATUS] {
             let _ = std::fs::remove_file(rd.join(f));
         }
         run::start(&p.params, &rd, threads, &mut quiet)
@@ -421,7 +421,11 @@ pub fn summarise(dir: &Path, m: &Manifest) -> Result<(), CliError> {
     let rows: Vec<Result<Summary, (String, CliError)>> = m
         .points
         .par_iter()
-        .filter(|p| sweep::run_dir(dir, p).join(run::files::SERIES).exists())
+        .filter(|p| {
+            sweep::run_dir(dir, p)
+                .join(cg_sim::folder::files::SERIES)
+                .exists()
+        })
         .map(|p| {
             analysis::analyse(&sweep::run_dir(dir, p), None, true).map_err(|e| (p.name.clone(), e))
         })

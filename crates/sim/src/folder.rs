@@ -1,0 +1,636 @@
+//! The run folder as a whole: what each of its files is called, and the
+//! check that says what state every one of them is in. `cg check` prints
+//! the check; the readers run its quick form before they trust a run's
+//! tables, so a lost, truncated or foreign part is an error that names the
+//! file, never a result quietly computed on less data.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::path::{Path, PathBuf};
+
+use arrow_array::{Array, Int64Array};
+use arrow_schema::DataType;
+use parquet::arrow::ProjectionMask;
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use serde::Serialize;
+
+use crate::checkpoint::{self, Header};
+use crate::error::SimError;
+use crate::output::{part_index, part_name};
+use crate::params::Params;
+use crate::run::{Cadence, RunLock, Status};
+use crate::schema;
+
+/// File names inside a run folder (docs/schema.md describes each).
+pub mod files {
+    /// Resolved parameters: a copy for people, the checkpoint is the record.
+    pub const CONFIG: &str = "run.toml";
+    /// Particle snapshots.
+    pub const PARTICLES: &str = "run.parquet";
+    /// Contact snapshots.
+    pub const CONTACTS: &str = "contacts.parquet";
+    /// Time series.
+    pub const SERIES: &str = "series.parquet";
+    /// Exact state for resuming.
+    pub const CHECKPOINT: &str = "checkpoint.bin";
+    /// Progress and outcome.
+    pub const STATUS: &str = "status.json";
+    /// Advisory lock of the process writing the run.
+    pub const LOCK: &str = "run.lock";
+    /// The three tables, in the order the run writes a snapshot's parts.
+    pub const TABLES: [&str; 3] = [PARTICLES, CONTACTS, SERIES];
+}
+
+/// How much of every part [`check`] reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Depth {
+    /// Footers, schemas and the `step` column: finds a lost, truncated,
+    /// foreign or misplaced part at a small fraction of a full read.
+    Quick,
+    /// Also decode every column of every part, as an analysis would: finds
+    /// damage inside a part's data as well.
+    Full,
+}
+
+/// What state a file is in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Health {
+    /// As it should be.
+    Ok,
+    /// Worth knowing, and harmless: a part written after the checkpoint
+    /// (a resume rewrites it), a temporary left by a kill, a lock held by
+    /// the process writing the run now.
+    Note,
+    /// Damaged or lost: what is read from the run would be wrong or
+    /// incomplete.
+    Damaged,
+}
+
+/// One file (or one that should be there) and its state.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FileState {
+    /// The file.
+    pub path: PathBuf,
+    /// Its state.
+    pub health: Health,
+    /// What was found, in a few words, with what to do when it is damaged.
+    pub what: String,
+}
+
+/// The state of every file of a run folder.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FolderCheck {
+    /// The run folder.
+    pub dir: PathBuf,
+    /// Every file looked at, in folder order (checkpoint, copies, tables).
+    pub files: Vec<FileState>,
+}
+
+impl FolderCheck {
+    /// The damaged files.
+    pub fn damaged(&self) -> impl Iterator<Item = &FileState> {
+        self.files.iter().filter(|f| f.health == Health::Damaged)
+    }
+
+    /// The first damage that matters to a reader, as the error it
+    /// returns, naming the file: all but a damaged status.json, which says
+    /// only where the run stands.
+    pub fn first_damage(&self) -> Result<(), SimError> {
+        let status = self.dir.join(files::STATUS);
+        match self.damaged().find(|f| f.path != status) {
+            None => Ok(()),
+            Some(f) => Err(SimError::format(
+                &f.path,
+                format!(
+                    "{} (`cg check {}` lists the state of every file)",
+                    f.what,
+                    self.dir.display()
+                ),
+            )),
+        }
+    }
+}
+
+/// Whether `dir` holds any file a run writes.
+pub fn holds_a_run(dir: &Path) -> bool {
+    [files::CHECKPOINT, files::CONFIG, files::STATUS]
+        .iter()
+        .chain(files::TABLES.iter())
+        .any(|f| dir.join(f).exists())
+}
+
+/// The message of `e` without the path it starts with, when that path is
+/// `path` (the check lists the path beside it).
+fn reason(e: &SimError, path: &Path) -> String {
+    let s = e.to_string();
+    let prefix = format!("{}: ", path.display());
+    s.strip_prefix(&prefix).map_or(s.clone(), str::to_string)
+}
+
+struct Report {
+    files: Vec<FileState>,
+}
+
+impl Report {
+    fn add(&mut self, path: PathBuf, health: Health, what: impl Into<String>) {
+        self.files.push(FileState {
+            path,
+            health,
+            what: what.into(),
+        });
+    }
+}
+
+/// Check every file of the run in `dir`. Fails only when `dir` is not a
+/// folder holding a run; everything found inside is reported, not raised.
+pub fn check(dir: &Path, depth: Depth) -> Result<FolderCheck, SimError> {
+    if !dir.is_dir() || !holds_a_run(dir) {
+        return Err(SimError::format(
+            dir,
+            "holds no run (no checkpoint.bin, run.toml, status.json or tables): give a folder made by `cg run`",
+        ));
+    }
+    let mut r = Report { files: Vec::new() };
+    let header = check_checkpoint(dir, &mut r);
+    let params = match &header {
+        Some(h) => Some(h.params.clone()),
+        None => files::TABLES
+            .iter()
+            .map(|t| dir.join(t))
+            .filter(|t| t.exists())
+            .find_map(|t| crate::read::embedded_params(&t).ok().flatten()),
+    };
+    check_copy(dir, params.as_ref(), header.is_some(), &mut r);
+    check_status(dir, header.as_ref(), &mut r);
+    let lock = dir.join(files::LOCK);
+    if let Some(holder) = RunLock::holder(dir) {
+        r.add(
+            lock,
+            Health::Note,
+            format!("held by {holder}: a process is writing this run now"),
+        );
+    } else if lock.exists() {
+        r.add(lock, Health::Ok, "free");
+    }
+    let mut steps: BTreeMap<&str, Vec<Option<(i64, i64)>>> = BTreeMap::new();
+    for table in files::TABLES {
+        let wanted = table != files::CONTACTS || params.as_ref().is_none_or(|p| p.output.contacts);
+        if wanted {
+            let s = check_table(dir, table, header.as_ref(), depth, &mut r);
+            steps.insert(table, s);
+        }
+    }
+    // the last part the checkpoint counts was written with it, from the
+    // same parameters: a checkpoint of another run shows here
+    if let Some(h) = header.as_ref().filter(|h| h.next_part > 0) {
+        for table in steps.keys() {
+            let last = dir.join(table).join(part_name(h.next_part - 1));
+            let sound = r
+                .files
+                .iter()
+                .any(|f| f.path == last && f.health != Health::Damaged);
+            let Some(p) = sound
+                .then(|| crate::read::part_params(&last).ok().flatten())
+                .flatten()
+            else {
+                continue;
+            };
+            let diff = crate::read::differences(&p, &h.params);
+            if !diff.is_empty() {
+                let list: Vec<String> = diff
+                    .iter()
+                    .map(|(k, a, b)| format!("{k} = {a} here, {b} in {}", files::CHECKPOINT))
+                    .collect();
+                let state = r
+                    .files
+                    .iter_mut()
+                    .find(|f| f.path == last)
+                    .expect("found above");
+                state.health = Health::Damaged;
+                state.what = format!(
+                    "was written by a run other than the checkpoint's ({}): the checkpoint belongs to another \
+                     run; restore the run's own",
+                    list.join("; ")
+                );
+            }
+        }
+    }
+    // a snapshot's particle and contact parts are taken at the same step
+    if let (Some(a), Some(b)) = (steps.get(files::PARTICLES), steps.get(files::CONTACTS)) {
+        for (k, (x, y)) in a.iter().zip(b).enumerate() {
+            if let (Some(x), Some(y)) = (x, y)
+                && x.0 != y.0
+            {
+                r.add(
+                    dir.join(files::CONTACTS).join(part_name(k as u64)),
+                    Health::Damaged,
+                    format!(
+                        "is at step {} where {} is at step {}: the two tables come from different runs",
+                        y.0,
+                        Path::new(files::PARTICLES).join(part_name(k as u64)).display(),
+                        x.0
+                    ),
+                );
+            }
+        }
+    }
+    Ok(FolderCheck {
+        dir: dir.to_path_buf(),
+        files: r.files,
+    })
+}
+
+fn check_checkpoint(dir: &Path, r: &mut Report) -> Option<Header> {
+    let path = dir.join(files::CHECKPOINT);
+    if !path.exists() {
+        r.add(
+            path,
+            Health::Note,
+            "none: the run was stopped before its first checkpoint (`cg run --resume` starts it again), \
+             or was written by something else and cannot be resumed",
+        );
+        return None;
+    }
+    match checkpoint::read(&path) {
+        Ok((h, state)) => {
+            let total = Cadence::of(&h.params).total;
+            r.add(
+                path,
+                Health::Ok,
+                format!(
+                    "step {} of {total} (strain {:.4} of {}), {} parts per table",
+                    h.step,
+                    state.strain(),
+                    h.params.shear.strain,
+                    h.next_part
+                ),
+            );
+            Some(h)
+        }
+        Err(e) => {
+            r.add(
+                path.clone(),
+                Health::Damaged,
+                format!(
+                    "{}: the run cannot be resumed; its tables up to the damage stay readable",
+                    reason(&e, &path)
+                ),
+            );
+            None
+        }
+    }
+}
+
+fn check_copy(dir: &Path, params: Option<&Params>, from_checkpoint: bool, r: &mut Report) {
+    let path = dir.join(files::CONFIG);
+    if !path.exists() {
+        r.add(
+            path,
+            Health::Note,
+            "none (only a copy for people: the run's files hold its parameters)",
+        );
+        return;
+    }
+    let written = std::fs::read_to_string(&path)
+        .map_err(|e| e.to_string())
+        .and_then(|t| Params::from_toml(&t).map_err(|e| e.to_string()));
+    let source = if from_checkpoint {
+        files::CHECKPOINT
+    } else {
+        "the tables' cg.config"
+    };
+    match (written, params) {
+        (Err(e), _) => r.add(
+            path,
+            Health::Damaged,
+            format!("does not parse ({e}): restore it, or delete it (the run's files keep the parameters)"),
+        ),
+        (Ok(w), Some(p)) => {
+            let diff = crate::read::differences(&w, p);
+            if let Some(s) = crate::read::pending_extension(dir, p) {
+                r.add(
+                    path,
+                    Health::Note,
+                    format!(
+                        "asks for strain {s}, the checkpoint for {}: an extension stopped before its first \
+                         checkpoint, which `cg run --resume` completes",
+                        p.shear.strain
+                    ),
+                );
+            } else if diff.is_empty() {
+                r.add(path, Health::Ok, format!("agrees with {source}"));
+            } else {
+                let list: Vec<String> = diff
+                    .iter()
+                    .map(|(k, a, b)| format!("{k} = {a} here, {b} in {source}"))
+                    .collect();
+                r.add(
+                    path,
+                    Health::Damaged,
+                    format!(
+                        "disagrees with the run's own record: {}; restore it, or delete it",
+                        list.join("; ")
+                    ),
+                );
+            }
+        }
+        // nothing to compare with: a run stopped during its preparation,
+        // which a resume starts again from this very file
+        (Ok(_), None) => r.add(
+            path,
+            Health::Ok,
+            "parses; the run has no other record yet, so a resume starts from it",
+        ),
+    }
+}
+
+fn check_status(dir: &Path, header: Option<&Header>, r: &mut Report) {
+    let path = dir.join(files::STATUS);
+    if !path.exists() {
+        r.add(path, Health::Note, "none");
+        return;
+    }
+    match Status::read(dir) {
+        Ok(s) => {
+            let phase = format!("{:?}", s.phase).to_lowercase();
+            let mut what = format!(
+                "{phase} at step {} of {} (strain {:.4})",
+                s.step, s.total_steps, s.strain
+            );
+            if let Some(m) = &s.message {
+                what.push_str(&format!(": {m}"));
+            }
+            let health = match (s.phase, header) {
+                (crate::run::Phase::Failed, _) => Health::Note,
+                (crate::run::Phase::Finished, Some(h)) if h.step < s.total_steps => {
+                    what.push_str(&format!(
+                        "; but the checkpoint is at step {}: `cg run --resume` completes it",
+                        h.step
+                    ));
+                    Health::Damaged
+                }
+                _ => Health::Ok,
+            };
+            r.add(path, health, what);
+        }
+        Err(e) => r.add(
+            path.clone(),
+            Health::Damaged,
+            format!(
+                "does not parse ({}): the run's state cannot be told; `cg run --resume` rewrites it",
+                reason(&e, &path)
+            ),
+        ),
+    }
+}
+
+/// The columns a reader needs in each table, with their types (later
+/// additions such as `shear_rate` or the energy account are optional, so
+/// files written before them still pass).
+fn required(table: &str) -> Vec<(String, DataType)> {
+    let own = |c: &[(&str, DataType)], skip: &[&str]| -> Vec<(String, DataType)> {
+        c.iter()
+            .filter(|(n, _)| !skip.contains(n))
+            .map(|(n, t)| (n.to_string(), t.clone()))
+            .collect()
+    };
+    match table {
+        files::PARTICLES => own(schema::PARTICLE_COLUMNS, &["shear_rate"]),
+        files::CONTACTS => own(schema::CONTACT_COLUMNS, &[]),
+        _ => schema::series_columns()
+            .into_iter()
+            .take_while(|n| n != "kinetic_energy")
+            .map(|n| {
+                let t = if n == "step" {
+                    DataType::Int64
+                } else {
+                    DataType::Float64
+                };
+                (n, t)
+            })
+            .collect(),
+    }
+}
+
+/// Check one table; returns each part's first and last step (None where
+/// the part is missing or unreadable).
+fn check_table(
+    dir: &Path,
+    table: &str,
+    header: Option<&Header>,
+    depth: Depth,
+    r: &mut Report,
+) -> Vec<Option<(i64, i64)>> {
+    let path = dir.join(table);
+    let expected = header.map(|h| h.next_part);
+    if !path.exists() {
+        let (health, what) = match expected {
+            Some(n) if n > 0 => (
+                Health::Damaged,
+                format!(
+                    "is missing, where the checkpoint counts {n} parts: the run's data are lost; run it again"
+                ),
+            ),
+            _ => (Health::Note, "none yet".to_string()),
+        };
+        r.add(path, health, what);
+        return Vec::new();
+    }
+    let need = required(table);
+    if path.is_file() {
+        let s = check_part(&path, &need, depth, r);
+        return vec![s];
+    }
+    let entries = match std::fs::read_dir(&path) {
+        Ok(e) => e,
+        Err(e) => {
+            r.add(path, Health::Damaged, format!("cannot be listed: {e}"));
+            return Vec::new();
+        }
+    };
+    let mut parts = BTreeMap::new();
+    let mut extra = Vec::new();
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if let Some(k) = part_index(&name) {
+            parts.insert(k, entry.path());
+        } else if name.starts_with('.') && name.ends_with(".tmp") {
+            r.add(
+                entry.path(),
+                Health::Note,
+                "a temporary left by a process stopped while writing it; the next resume removes it",
+            );
+        } else if name.ends_with(".parquet") && !name.starts_with(['.', '_']) {
+            extra.push(entry.path());
+        }
+    }
+    let count = parts.keys().next_back().map_or(0, |k| k + 1);
+    let mut steps = Vec::new();
+    let mut last: Option<i64> = None;
+    for k in 0..count {
+        let Some(p) = parts.get(&k) else {
+            r.add(
+                path.join(part_name(k)),
+                Health::Damaged,
+                format!(
+                    "is missing: the table holds parts up to {} but not this one; the data of its snapshot \
+                     interval are lost, so run it again (or restore the part from a copy)",
+                    part_name(count - 1)
+                ),
+            );
+            steps.push(None);
+            continue;
+        };
+        let s = check_part(p, &need, depth, r);
+        if let (Some((first, _)), Some(before)) = (s, last)
+            && first <= before
+        {
+            let state = r.files.last_mut().expect("check_part added it");
+            state.health = Health::Damaged;
+            state.what = format!(
+                "starts at step {first}, not after step {before} where the part before it ends: a part of \
+                 another run, or a copy; restore the original"
+            );
+        }
+        if let Some((_, end)) = s {
+            last = Some(end);
+        }
+        if expected.is_some_and(|n| k >= n)
+            && r.files.last().is_some_and(|f| f.health == Health::Ok)
+        {
+            let state = r.files.last_mut().expect("just added");
+            state.health = Health::Note;
+            state.what.push_str(
+                ": written after the checkpoint (the run was stopped between the two); a resume rewrites it",
+            );
+        }
+        steps.push(s);
+    }
+    if let Some(n) = expected
+        && count < n
+    {
+        let and_after = if count + 1 < n {
+            format!(", and so are the parts after it up to {}", part_name(n - 1))
+        } else {
+            String::new()
+        };
+        r.add(
+            path.join(part_name(count)),
+            Health::Damaged,
+            format!(
+                "is missing{and_after}: the checkpoint counts {n} parts, so the end of the run's data is lost; \
+                 run it again"
+            ),
+        );
+    }
+    let no_extra = extra.is_empty();
+    for p in extra {
+        let (health, what) = if header.is_some() {
+            (
+                Health::Damaged,
+                "is not a part of this run, yet readers would read it with the run's parts: move it out",
+            )
+        } else {
+            (
+                Health::Note,
+                "a Parquet file outside the part numbering: readers read it after the parts",
+            )
+        };
+        r.add(p, health, what);
+    }
+    if count == 0 && no_extra && expected.is_none_or(|n| n == 0) {
+        r.add(path, Health::Note, "holds no parts yet");
+    }
+    steps
+}
+
+fn plural(n: i64) -> &'static str {
+    if n == 1 { "" } else { "s" }
+}
+
+/// Check one part file: readable, with the columns a reader needs, its
+/// steps in order; with [`Depth::Full`], every column decoded.
+fn check_part(
+    path: &Path,
+    need: &[(String, DataType)],
+    depth: Depth,
+    r: &mut Report,
+) -> Option<(i64, i64)> {
+    let mut damaged = |what: String| {
+        r.files.push(FileState {
+            path: path.to_path_buf(),
+            health: Health::Damaged,
+            what,
+        });
+        None
+    };
+    let open = || -> Result<ParquetRecordBatchReaderBuilder<File>, String> {
+        let file = File::open(path).map_err(|e| e.to_string())?;
+        ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| {
+            format!("not a readable Parquet file ({e}): truncated, or written by another program")
+        })
+    };
+    let builder = match open() {
+        Ok(b) => b,
+        Err(e) => return damaged(e),
+    };
+    let schema = builder.schema().clone();
+    for (name, kind) in need {
+        match schema.field_with_name(name) {
+            Ok(f) if f.data_type() == kind => {}
+            Ok(f) => {
+                return damaged(format!(
+                    "column '{name}' has type {}, where a cg run writes {kind}: written by another program",
+                    f.data_type()
+                ));
+            }
+            Err(_) => {
+                return damaged(format!(
+                    "lacks column '{name}': not a part of this table (written by another program, or another table's part)"
+                ));
+            }
+        }
+    }
+    let rows = builder.metadata().file_metadata().num_rows();
+    let step_at = schema.index_of("step").expect("required above");
+    let mask = ProjectionMask::roots(builder.parquet_schema(), [step_at]);
+    let reader = if depth == Depth::Full {
+        builder.build()
+    } else {
+        builder.with_projection(mask).build()
+    };
+    let mut steps: Vec<i64> = Vec::new();
+    match reader {
+        Ok(reader) => {
+            for batch in reader {
+                match batch {
+                    Ok(b) => {
+                        let c = b
+                            .column_by_name("step")
+                            .and_then(|c| c.as_any().downcast_ref::<Int64Array>());
+                        if let Some(c) = c {
+                            steps.extend(c.iter().flatten());
+                        }
+                    }
+                    Err(e) => return damaged(format!("its data are damaged: {e}")),
+                }
+            }
+        }
+        Err(e) => return damaged(format!("its data cannot be read: {e}")),
+    }
+    if steps.windows(2).any(|w| w[1] < w[0]) {
+        return damaged("its steps go backwards: not written by a cg run".into());
+    }
+    let span = steps.first().zip(steps.last()).map(|(a, b)| (*a, *b));
+    r.files.push(FileState {
+        path: path.to_path_buf(),
+        health: Health::Ok,
+        what: match span {
+            Some((a, b)) if a == b => format!("{rows} row{} at step {a}", plural(rows)),
+            Some((a, b)) => format!("{rows} row{}, steps {a} to {b}", plural(rows)),
+            None => "no rows".into(),
+        },
+    });
+    span
+}
