@@ -383,8 +383,10 @@ pub struct CheckArgs {
     /// Run folders (a sweep's runs: `cg check SWEEP/*/`).
     #[arg(required = true)]
     pub runs: Vec<PathBuf>,
-    /// Read only footers, schemas and steps, not every column (much
-    /// faster on long runs; misses damage inside a part's data).
+    /// Check footers, schemas, steps and the checksums the checkpoint
+    /// recorded, without decoding every column (what every reader checks
+    /// before it reads a run; faster, and as thorough where the checkpoint
+    /// has checksums).
     #[arg(long)]
     pub quick: bool,
     /// List every file, not only those that are not as they should be.

@@ -358,6 +358,8 @@ struct Damage {
     /// Whether `cg analyse` and `cg run --resume` go through.
     analyse_ok: bool,
     resume_ok: bool,
+    /// What a refused resume must say, where not the damaged file's name.
+    resume_says: Option<&'static str>,
 }
 
 fn part(dir: &Path, table: &str, k: u64) -> PathBuf {
@@ -369,6 +371,29 @@ fn truncate(p: &Path) {
     std::fs::write(p, &b[..b.len() / 2]).unwrap();
 }
 
+/// Every file under `dir` but the lock, with its bytes.
+fn files_of(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(dir).unwrap().flatten() {
+        if e.path().is_dir() {
+            out.extend(files_of(&e.path()));
+        } else if e.file_name() != "run.lock" {
+            out.push((e.path(), std::fs::read(e.path()).unwrap()));
+        }
+    }
+    out.sort();
+    out
+}
+
+/// Flip one bit in the middle of a file, where the data pages are (a
+/// flip there decodes without complaint more often than not).
+fn flip(p: &Path) {
+    let mut b = std::fs::read(p).unwrap();
+    let k = b.len() / 2;
+    b[k] ^= 0x10;
+    std::fs::write(p, b).unwrap();
+}
+
 /// Every way a run folder gets damaged that the issue lists and a few more,
 /// with the message each must produce.
 fn damages() -> Vec<Damage> {
@@ -377,25 +402,46 @@ fn damages() -> Vec<Damage> {
             name: "truncated particle part",
             harm: |d| truncate(&part(d, "run.parquet", 1)),
             file: Some("run.parquet/part-000001.parquet"),
-            says: "not a readable Parquet file",
+            says: "where the checkpoint recorded",
             analyse_ok: false,
             resume_ok: false,
+            resume_says: None,
         },
         Damage {
             name: "truncated series part",
             harm: |d| truncate(&part(d, "series.parquet", 2)),
             file: Some("series.parquet/part-000002.parquet"),
-            says: "not a readable Parquet file",
+            says: "where the checkpoint recorded",
             analyse_ok: false,
             resume_ok: false,
+            resume_says: None,
         },
         Damage {
             name: "empty contacts part",
             harm: |d| std::fs::write(part(d, "contacts.parquet", 3), b"").unwrap(),
             file: Some("contacts.parquet/part-000003.parquet"),
-            says: "not a readable Parquet file",
+            says: "is 0 bytes, where the checkpoint recorded",
             analyse_ok: false,
             resume_ok: false,
+            resume_says: None,
+        },
+        Damage {
+            name: "one bit flipped in a series part",
+            harm: |d| flip(&part(d, "series.parquet", 3)),
+            file: Some("series.parquet/part-000003.parquet"),
+            says: "differ from the checksum the checkpoint recorded",
+            analyse_ok: false,
+            resume_ok: false,
+            resume_says: None,
+        },
+        Damage {
+            name: "one bit flipped in a particle part",
+            harm: |d| flip(&part(d, "run.parquet", 2)),
+            file: Some("run.parquet/part-000002.parquet"),
+            says: "differ from the checksum the checkpoint recorded",
+            analyse_ok: false,
+            resume_ok: false,
+            resume_says: None,
         },
         Damage {
             name: "series part deleted in the middle",
@@ -404,6 +450,7 @@ fn damages() -> Vec<Damage> {
             says: "is missing",
             analyse_ok: false,
             resume_ok: false,
+            resume_says: None,
         },
         Damage {
             name: "last series part deleted",
@@ -412,6 +459,7 @@ fn damages() -> Vec<Damage> {
             says: "the checkpoint counts 6 parts",
             analyse_ok: false,
             resume_ok: false,
+            resume_says: None,
         },
         Damage {
             name: "last particle part deleted",
@@ -420,6 +468,7 @@ fn damages() -> Vec<Damage> {
             says: "the checkpoint counts 6 parts",
             analyse_ok: false,
             resume_ok: false,
+            resume_says: None,
         },
         Damage {
             name: "contacts table deleted",
@@ -428,6 +477,7 @@ fn damages() -> Vec<Damage> {
             says: "is missing, where the checkpoint counts 6 parts",
             analyse_ok: false,
             resume_ok: false,
+            resume_says: None,
         },
         Damage {
             name: "series part in the particle table",
@@ -435,9 +485,10 @@ fn damages() -> Vec<Damage> {
                 std::fs::copy(part(d, "series.parquet", 1), part(d, "run.parquet", 1)).unwrap();
             },
             file: Some("run.parquet/part-000001.parquet"),
-            says: "lacks column 'id'",
+            says: "where the checkpoint recorded",
             analyse_ok: false,
             resume_ok: false,
+            resume_says: None,
         },
         Damage {
             name: "an earlier part copied over a later one",
@@ -448,6 +499,7 @@ fn damages() -> Vec<Damage> {
             says: "starts at step 0",
             analyse_ok: false,
             resume_ok: false,
+            resume_says: None,
         },
         Damage {
             name: "foreign file among the parts",
@@ -462,6 +514,7 @@ fn damages() -> Vec<Damage> {
             says: "is not a part of this run",
             analyse_ok: false,
             resume_ok: false,
+            resume_says: None,
         },
         Damage {
             name: "run.toml edited",
@@ -474,6 +527,7 @@ fn damages() -> Vec<Damage> {
             says: "system.phi = 0.5 here, 0.6 in checkpoint.bin",
             analyse_ok: false,
             resume_ok: false,
+            resume_says: None,
         },
         Damage {
             name: "run.toml emptied",
@@ -482,6 +536,7 @@ fn damages() -> Vec<Damage> {
             says: "disagrees with the run's own record",
             analyse_ok: false,
             resume_ok: false,
+            resume_says: None,
         },
         Damage {
             name: "run.toml binary",
@@ -490,6 +545,7 @@ fn damages() -> Vec<Damage> {
             says: "does not parse",
             analyse_ok: false,
             resume_ok: false,
+            resume_says: None,
         },
         Damage {
             name: "checkpoint truncated",
@@ -498,6 +554,7 @@ fn damages() -> Vec<Damage> {
             says: "checksum mismatch",
             analyse_ok: false,
             resume_ok: false,
+            resume_says: None,
         },
         Damage {
             name: "checkpoint not a checkpoint",
@@ -506,6 +563,7 @@ fn damages() -> Vec<Damage> {
             says: "wrong magic number",
             analyse_ok: false,
             resume_ok: false,
+            resume_says: None,
         },
         Damage {
             name: "checkpoint of another run, run.toml deleted",
@@ -521,10 +579,32 @@ fn damages() -> Vec<Damage> {
                 std::fs::copy(other.join("checkpoint.bin"), d.join("checkpoint.bin")).unwrap();
                 std::fs::remove_file(d.join("run.toml")).unwrap();
             },
-            file: Some("run.parquet/part-000005.parquet"),
-            says: "system.seed = 1 here, 99 in checkpoint.bin",
+            file: Some("checkpoint.bin"),
+            says: "belongs to another run: system.seed = 99 here, 1 in the tables",
             analyse_ok: false,
             resume_ok: false,
+            resume_says: None,
+        },
+        Damage {
+            name: "checkpoint deleted",
+            harm: |d| std::fs::remove_file(d.join("checkpoint.bin")).unwrap(),
+            file: None,
+            says: "can be read but not resumed",
+            analyse_ok: true,
+            resume_ok: false,
+            resume_says: Some("but no checkpoint.bin"),
+        },
+        Damage {
+            name: "series part in the particle table, checkpoint deleted",
+            harm: |d| {
+                std::fs::copy(part(d, "series.parquet", 1), part(d, "run.parquet", 1)).unwrap();
+                std::fs::remove_file(d.join("checkpoint.bin")).unwrap();
+            },
+            file: Some("run.parquet/part-000001.parquet"),
+            says: "lacks column 'id'",
+            analyse_ok: false,
+            resume_ok: false,
+            resume_says: Some("but no checkpoint.bin"),
         },
         Damage {
             name: "status.json garbage",
@@ -533,6 +613,7 @@ fn damages() -> Vec<Damage> {
             says: "`cg run --resume` rewrites it",
             analyse_ok: true,
             resume_ok: true,
+            resume_says: None,
         },
         Damage {
             name: "leftover temporary",
@@ -543,6 +624,7 @@ fn damages() -> Vec<Damage> {
             says: "a temporary left by a process stopped while writing it",
             analyse_ok: true,
             resume_ok: true,
+            resume_says: None,
         },
         Damage {
             name: "run.toml deleted",
@@ -551,6 +633,7 @@ fn damages() -> Vec<Damage> {
             says: "only a copy for people",
             analyse_ok: true,
             resume_ok: true,
+            resume_says: None,
         },
     ]
 }
@@ -582,6 +665,7 @@ fn every_damaged_file_is_named() {
         let dir = tmp.path().join(format!("case{k}"));
         copy_dir(&good, &dir);
         (d.harm)(&dir);
+        let before = files_of(&dir);
         let check = cg()
             .args(["check", dir.to_str().unwrap()])
             .output()
@@ -607,9 +691,8 @@ fn every_damaged_file_is_named() {
             .args(["analyse", dir.to_str().unwrap()])
             .output()
             .unwrap();
-        let named = |out: std::process::Output, what: &str| {
+        let named = |out: std::process::Output, what: &str, file: &str| {
             let err = fails(out);
-            let file = d.file.unwrap();
             assert!(
                 err.contains(file)
                     || err.contains(&file.replace('/', std::path::MAIN_SEPARATOR_STR)),
@@ -620,7 +703,7 @@ fn every_damaged_file_is_named() {
         if d.analyse_ok {
             ok(analyse);
         } else {
-            named(analyse, "cg analyse");
+            named(analyse, "cg analyse", d.file.unwrap());
         }
         let resume = cg()
             .args(["run", "--resume", dir.to_str().unwrap()])
@@ -633,7 +716,10 @@ fn every_damaged_file_is_named() {
                 .output()
                 .unwrap());
         } else {
-            named(resume, "cg run --resume");
+            named(resume, "cg run --resume", d.resume_says.or(d.file).unwrap());
+            // a refused request leaves the folder as it was (the lock file
+            // aside, which names its last holder)
+            assert_eq!(files_of(&dir), before, "{}: cg changed the folder", d.name);
         }
         table.push(d.name);
     }

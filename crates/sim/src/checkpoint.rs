@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 use crate::boundary::LeesEdwardsBox;
 use crate::error::SimError;
 use crate::observe::EnergyAccount;
+use crate::output::Digests;
 use crate::params::Params;
 use crate::prepare::Protocol;
 use crate::state::{Particles, State};
@@ -45,17 +46,12 @@ pub struct Header {
     pub next_part: u64,
     /// Neighbour-list builds so far (statistics only).
     pub list_builds: u64,
+    /// Length and checksum of every part counted (`next_part` per table;
+    /// empty in checkpoints written before digests were recorded).
+    #[serde(default)]
+    pub digests: Digests,
     /// Number of particles.
     pub n: usize,
-}
-
-fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
 }
 
 /// Write a checkpoint of `state` atomically to `path`.
@@ -82,7 +78,7 @@ pub fn write(path: &Path, header: &Header, state: &State) -> Result<(), SimError
             }
         }
     }
-    let sum = fnv1a(&buf);
+    let sum = crate::output::fnv1a(&buf);
     buf.extend_from_slice(&sum.to_le_bytes());
     crate::atomic::write(path, &buf)
 }
@@ -95,7 +91,7 @@ pub fn read(path: &Path) -> Result<(Header, State), SimError> {
         return Err(bad("wrong magic number (not a cg checkpoint)"));
     }
     let (body, tail) = buf.split_at(buf.len() - 8);
-    if fnv1a(body) != u64::from_le_bytes(tail.try_into().expect("8 bytes")) {
+    if crate::output::fnv1a(body) != u64::from_le_bytes(tail.try_into().expect("8 bytes")) {
         return Err(bad("checksum mismatch (truncated or damaged)"));
     }
     let hlen = u64::from_le_bytes(body[8..16].try_into().expect("8 bytes")) as usize;
@@ -218,6 +214,15 @@ mod tests {
                 },
                 next_part: 3,
                 list_builds: 5,
+                // u64 beyond f64's 2^53 must come back exactly too
+                digests: [(
+                    "run.parquet".to_string(),
+                    vec![crate::output::PartDigest {
+                        bytes: rng.next_u64(),
+                        fnv1a: rng.next_u64(),
+                    }],
+                )]
+                .into(),
                 n: 1,
             };
             header.energy.last.shear = any_double(&mut rng);

@@ -16,7 +16,7 @@ use serde::Serialize;
 
 use crate::checkpoint::{self, Header};
 use crate::error::SimError;
-use crate::output::{part_index, part_name};
+use crate::output::{PartDigest, part_index, part_name};
 use crate::params::Params;
 use crate::run::{Cadence, RunLock, Status};
 use crate::schema;
@@ -44,8 +44,9 @@ pub mod files {
 /// How much of every part [`check`] reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Depth {
-    /// Footers, schemas and the `step` column: finds a lost, truncated,
-    /// foreign or misplaced part at a small fraction of a full read.
+    /// Footers, schemas, the `step` column, and each part's bytes against
+    /// the checksum the checkpoint recorded: finds a lost, truncated,
+    /// foreign, misplaced or altered part without decoding the data.
     Quick,
     /// Also decode every column of every part, as an analysis would: finds
     /// damage inside a part's data as well.
@@ -182,38 +183,33 @@ pub fn check(dir: &Path, depth: Depth) -> Result<FolderCheck, SimError> {
         }
     }
     // the last part the checkpoint counts was written with it, from the
-    // same parameters: a checkpoint of another run shows here
+    // same parameters: a checkpoint of another run shows here, and is the
+    // cause of whatever else disagrees with it
     if let Some(h) = header.as_ref().filter(|h| h.next_part > 0) {
-        for table in steps.keys() {
+        let theirs = steps.keys().find_map(|table| {
             let last = dir.join(table).join(part_name(h.next_part - 1));
-            let sound = r
-                .files
-                .iter()
-                .any(|f| f.path == last && f.health != Health::Damaged);
-            let Some(p) = sound
-                .then(|| crate::read::part_params(&last).ok().flatten())
-                .flatten()
-            else {
-                continue;
-            };
+            let p = crate::read::part_params(&last).ok().flatten()?;
             let diff = crate::read::differences(&p, &h.params);
-            if !diff.is_empty() {
-                let list: Vec<String> = diff
-                    .iter()
-                    .map(|(k, a, b)| format!("{k} = {a} here, {b} in {}", files::CHECKPOINT))
-                    .collect();
-                let state = r
-                    .files
-                    .iter_mut()
-                    .find(|f| f.path == last)
-                    .expect("found above");
-                state.health = Health::Damaged;
-                state.what = format!(
-                    "was written by a run other than the checkpoint's ({}): the checkpoint belongs to another \
-                     run; restore the run's own",
-                    list.join("; ")
-                );
-            }
+            (!diff.is_empty()).then_some((last, diff))
+        });
+        if let Some((last, diff)) = theirs {
+            let list: Vec<String> = diff
+                .iter()
+                .map(|(k, a, b)| format!("{k} = {b} here, {a} in the tables"))
+                .collect();
+            let ckpt = dir.join(files::CHECKPOINT);
+            let state = r
+                .files
+                .iter_mut()
+                .find(|f| f.path == ckpt)
+                .expect("checked first");
+            state.health = Health::Damaged;
+            state.what = format!(
+                "belongs to another run: {} ({} was written with the others); restore the run's own \
+                 checkpoint, or delete it to read the tables (the run then cannot be resumed)",
+                list.join("; "),
+                last.strip_prefix(dir).unwrap_or(&last).display()
+            );
         }
     }
     // a snapshot's particle and contact parts are taken at the same step
@@ -244,11 +240,24 @@ pub fn check(dir: &Path, depth: Depth) -> Result<FolderCheck, SimError> {
 fn check_checkpoint(dir: &Path, r: &mut Report) -> Option<Header> {
     let path = dir.join(files::CHECKPOINT);
     if !path.exists() {
+        let snapshots = std::fs::read_dir(dir.join(files::PARTICLES))
+            .into_iter()
+            .flatten()
+            .flatten()
+            .filter(|e| part_index(&e.file_name().to_string_lossy()).is_some())
+            .count();
         r.add(
             path,
             Health::Note,
-            "none: the run was stopped before its first checkpoint (`cg run --resume` starts it again), \
-             or was written by something else and cannot be resumed",
+            if snapshots > 1 {
+                format!(
+                    "none, though the tables hold {snapshots} snapshots: the run can be read but not resumed \
+                     or extended"
+                )
+            } else {
+                "none: the run was stopped before its first checkpoint (`cg run --resume` starts it again)"
+                    .to_string()
+            },
         );
         return None;
     }
@@ -483,6 +492,27 @@ fn check_table(
             continue;
         };
         let s = check_part(p, &need, depth, r);
+        let recorded = header.and_then(|h| h.digests.get(table)?.get(k as usize));
+        // a part changed since it was written says so, whatever else
+        // is wrong with it: that is the cause
+        if let Some(want) = recorded
+            && let Ok(found) = PartDigest::of_file(p)
+            && found != *want
+        {
+            let state = r.files.last_mut().expect("check_part added it");
+            state.health = Health::Damaged;
+            state.what = if found.bytes != want.bytes {
+                format!(
+                    "is {} bytes, where the checkpoint recorded {} as written: changed since; restore it from \
+                         a copy, or run the run again",
+                    found.bytes, want.bytes
+                )
+            } else {
+                "its bytes differ from the checksum the checkpoint recorded as written (a flipped bit, an \
+                     edit): restore it from a copy, or run the run again"
+                        .into()
+            };
+        }
         if let (Some((first, _)), Some(before)) = (s, last)
             && first <= before
         {

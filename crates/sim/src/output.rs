@@ -8,6 +8,7 @@
 //! ever sees whole parts. pyarrow, polars and DuckDB open such a folder by
 //! its name (DuckDB with `'run.parquet/*.parquet'`).
 
+use std::collections::BTreeMap;
 use std::fs::{self, File};
 use std::path::{Path, PathBuf};
 
@@ -17,6 +18,7 @@ use parquet::basic::{Compression, ZstdLevel};
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
 use parquet::schema::types::ColumnPath;
+use serde::{Deserialize, Serialize};
 
 /// Columns constant within a part (one value per snapshot, or nearly so),
 /// which dictionary encoding shrinks to almost nothing.
@@ -50,6 +52,48 @@ pub fn part_index(name: &str) -> Option<u64> {
         .ok()
 }
 
+/// FNV-1a, 64 bits: the checksum of checkpoints and of the parts they
+/// count (a guard against damage, not against tampering).
+pub(crate) fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// A part's length and checksum as written, which the checkpoint records
+/// so that any later change to the part (truncation, a flipped bit, a copy
+/// of another) is found.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct PartDigest {
+    /// Length in bytes.
+    pub bytes: u64,
+    /// FNV-1a of the bytes.
+    pub fnv1a: u64,
+}
+
+impl PartDigest {
+    /// The digest of `bytes`.
+    pub fn of(bytes: &[u8]) -> Self {
+        Self {
+            bytes: bytes.len() as u64,
+            fnv1a: fnv1a(bytes),
+        }
+    }
+
+    /// The digest of the file at `path`.
+    pub fn of_file(path: &Path) -> Result<Self, SimError> {
+        Ok(Self::of(
+            &fs::read(path).map_err(|e| SimError::io(path, e))?,
+        ))
+    }
+}
+
+/// The digests of each table's parts, by table name, in part order.
+pub type Digests = BTreeMap<String, Vec<PartDigest>>;
+
 /// Writes the parts of one table.
 #[derive(Debug, Clone)]
 pub struct PartWriter {
@@ -80,9 +124,12 @@ impl PartWriter {
         &self.dir
     }
 
-    /// Write part `index` atomically: it appears whole or not at all.
-    pub fn write(&self, index: u64, batch: &RecordBatch) -> Result<(), SimError> {
-        write_file(&self.dir.join(part_name(index)), batch, &self.metadata)
+    /// Write part `index` atomically (it appears whole or not at all), and
+    /// give its digest.
+    pub fn write(&self, index: u64, batch: &RecordBatch) -> Result<PartDigest, SimError> {
+        let path = self.dir.join(part_name(index));
+        write_file(&path, batch, &self.metadata)?;
+        PartDigest::of_file(&path)
     }
 
     /// Delete parts with index `>= first` (work done after the checkpoint a

@@ -21,8 +21,10 @@
 
 use std::fs;
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
+use arrow_array::RecordBatch;
 use serde::{Deserialize, Serialize};
 
 use crate::checkpoint::{self, Header};
@@ -32,7 +34,7 @@ use crate::error::SimError;
 use crate::folder::files;
 use crate::integrate::{Stepper, Timers};
 use crate::observe::{EnergyAccount, Powers, SeriesRow};
-use crate::output::{BackgroundWriter, PartWriter, Task};
+use crate::output::{BackgroundWriter, Digests, PartWriter, Task};
 use crate::params::Params;
 use crate::prepare::{self, Protocol};
 use crate::schema;
@@ -225,9 +227,29 @@ pub fn start(
     }
     fs::create_dir_all(dir).map_err(|e| SimError::io(dir, e))?;
     let _lock = RunLock::acquire(dir)?;
-    // a folder without a checkpoint holds nothing to keep: a run killed
-    // during its preparation, or before its first checkpoint was written
-    for table in [files::PARTICLES, files::CONTACTS, files::SERIES] {
+    // a folder without a checkpoint holds nothing to keep when it was
+    // killed during its preparation or before its first checkpoint (part 0
+    // at most); more parts mean the checkpoint was lost, not never written
+    for table in files::TABLES {
+        let later = fs::read_dir(dir.join(table))
+            .into_iter()
+            .flatten()
+            .flatten()
+            .filter_map(|e| crate::output::part_index(&e.file_name().to_string_lossy()))
+            .filter(|&k| k > 0)
+            .count();
+        if later > 0 {
+            return Err(SimError::Output {
+                path: dir.to_path_buf(),
+                message: format!(
+                    "holds {} snapshots in {table} but no checkpoint.bin: the run can be read but not resumed or \
+                     started again here; give another --out, or delete the folder to run it again",
+                    later + 1
+                ),
+            });
+        }
+    }
+    for table in files::TABLES {
         let t = dir.join(table);
         if t.exists() {
             PartWriter::create(&t, Vec::new())?.truncate(0)?;
@@ -289,6 +311,7 @@ fn fresh<D: Drive>(
         0,
         0,
         EnergyAccount::default(),
+        Digests::new(),
     )?;
     runner.start_forces();
     runner.snapshot()?;
@@ -462,15 +485,16 @@ fn resumed<D: Drive>(
     state: State,
     monitor: &mut Monitor<'_>,
 ) -> Result<RunReport, SimError> {
-    // the parts the checkpoint counts on must all be there, whole and in
-    // order; the rest is rewritten (status, parts past the checkpoint) or
-    // was checked before (run.toml)
+    // the checkpoint must be this run's, and the parts it counts on all
+    // there, whole and in order; the rest is rewritten (status, parts past
+    // the checkpoint) or was checked before (run.toml)
     let check = crate::folder::check(dir, crate::folder::Depth::Quick)?;
     let kept = |p: &Path| {
-        files::TABLES.iter().any(|t| p.starts_with(dir.join(t)))
-            && p.file_name()
-                .and_then(|n| crate::output::part_index(&n.to_string_lossy()))
-                .is_none_or(|k| k < header.next_part)
+        p == dir.join(files::CHECKPOINT)
+            || files::TABLES.iter().any(|t| p.starts_with(dir.join(t)))
+                && p.file_name()
+                    .and_then(|n| crate::output::part_index(&n.to_string_lossy()))
+                    .is_none_or(|k| k < header.next_part)
     };
     if let Some(f) = check.damaged().find(|f| kept(&f.path)) {
         return Err(SimError::format(
@@ -492,6 +516,7 @@ fn resumed<D: Drive>(
         header.next_part,
         header.list_builds,
         header.energy,
+        header.digests,
     )?;
     for w in runner.writers() {
         w.truncate(header.next_part)?;
@@ -519,6 +544,10 @@ struct Runner<D: Drive> {
     cadence: Cadence,
     output: Duration,
     writer: BackgroundWriter,
+    /// The digests of the parts written so far, filled in by the writer
+    /// thread's part tasks and read by its checkpoint task, which runs
+    /// after them.
+    digests: Arc<Mutex<Digests>>,
     overlap_limit: f64,
     temperature_limit: f64,
     energy: EnergyAccount,
@@ -536,6 +565,7 @@ impl<D: Drive> Runner<D> {
         next_part: u64,
         builds: u64,
         energy: EnergyAccount,
+        mut digests: Digests,
     ) -> Result<Self, SimError> {
         let meta = |kind: &str| -> Vec<(String, String)> {
             vec![
@@ -575,6 +605,12 @@ impl<D: Drive> Runner<D> {
             pending: Vec::new(),
             output: Duration::ZERO,
             writer: BackgroundWriter::spawn(),
+            digests: {
+                for d in digests.values_mut() {
+                    d.truncate(next_part as usize);
+                }
+                Arc::new(Mutex::new(digests))
+            },
             overlap_limit,
             temperature_limit,
             energy,
@@ -636,22 +672,39 @@ impl<D: Drive> Runner<D> {
             energy: self.energy,
             next_part: self.next_part,
             list_builds: self.stepper.list.builds(),
+            digests: Digests::new(),
             n: self.state.particles.len(),
         };
-        let (pw, cw, sw) = (
-            self.particles.clone(),
-            self.contacts.clone(),
-            self.series.clone(),
-        );
         let state = self.state.clone();
         let (ckpt, dir) = (self.dir.join(files::CHECKPOINT), self.dir.clone());
         let status = self.status(Phase::Shearing, None);
-        let mut tasks: Vec<Task> = vec![Box::new(move || pw.write(part, &particles))];
+        let write = |w: &PartWriter, batch: RecordBatch| -> Task {
+            let (w, digests) = (w.clone(), Arc::clone(&self.digests));
+            Box::new(move || {
+                let d = w.write(part, &batch)?;
+                let table = w
+                    .dir()
+                    .file_name()
+                    .expect("a table folder")
+                    .to_string_lossy();
+                let mut all = digests.lock().expect("no writer panicked");
+                let list = all.entry(table.into_owned()).or_default();
+                list.truncate(part as usize);
+                list.push(d);
+                Ok(())
+            })
+        };
+        let mut tasks: Vec<Task> = vec![write(&self.particles, particles)];
         if let Some(batch) = contacts {
-            tasks.push(Box::new(move || cw.write(part, &batch)));
+            tasks.push(write(&self.contacts, batch));
         }
-        tasks.push(Box::new(move || sw.write(part, &series)));
-        tasks.push(Box::new(move || checkpoint::write(&ckpt, &header, &state)));
+        tasks.push(write(&self.series, series));
+        let digests = Arc::clone(&self.digests);
+        tasks.push(Box::new(move || {
+            let mut header = header;
+            header.digests = digests.lock().expect("no writer panicked").clone();
+            checkpoint::write(&ckpt, &header, &state)
+        }));
         tasks.push(Box::new(move || status.write(&dir)));
         self.writer.submit(tasks)?;
         self.output += t.elapsed();

@@ -571,7 +571,26 @@ fn a_run_killed_before_its_first_checkpoint_starts_again() {
     for table in ["run.parquet", "contacts.parquet", "series.parquet"] {
         assert_eq!(bytes_of(&whole, table), bytes_of(&dir, table), "{table}");
     }
+    // a finished run that lost its checkpoint is not such a folder: its
+    // snapshots are kept, and starting over there is refused
     std::fs::remove_file(dir.join("checkpoint.bin")).unwrap();
+    let e = run::start(&p, &dir, 1, &mut continue_always).unwrap_err();
+    assert!(e.to_string().contains("but no checkpoint.bin"), "{e}");
+    assert_eq!(
+        bytes_of(&whole, "run.parquet"),
+        bytes_of(&dir, "run.parquet")
+    );
+    // with part 0 at most, start reuses the folder as resume does
+    for table in ["run.parquet", "contacts.parquet", "series.parquet"] {
+        let mut parts: Vec<_> = std::fs::read_dir(dir.join(table))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        parts.sort();
+        for extra in &parts[1..] {
+            std::fs::remove_file(extra).unwrap();
+        }
+    }
     run_to_end(&p, &dir, 1);
     assert_eq!(
         bytes_of(&whole, "run.parquet"),
@@ -632,7 +651,7 @@ fn damaged_parts_are_named() {
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("part-000001.parquet") && e.contains("not a readable Parquet file"),
+        e.contains("part-000001.parquet") && e.contains("where the checkpoint recorded"),
         "{e}"
     );
     std::fs::write(part("run.parquet", 1), &bytes).unwrap();
