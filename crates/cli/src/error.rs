@@ -12,6 +12,9 @@ pub enum CliError {
     /// From the structure analysis.
     #[error(transparent)]
     Structure(#[from] cg_structure::StructureError),
+    /// From the steady-state analysis.
+    #[error(transparent)]
+    Analysis(#[from] cg_analysis::AnalysisError),
     /// A file the CLI itself reads or writes.
     #[error("{path}: {source}")]
     Io {
@@ -38,6 +41,7 @@ impl CliError {
         match self {
             CliError::Interrupted(_) => 130,
             CliError::Usage(_)
+            | CliError::Analysis(cg_analysis::AnalysisError::Request(_))
             | CliError::Sim(
                 cg_sim::SimError::InvalidParam { .. }
                 | cg_sim::SimError::Config(_)

@@ -2,7 +2,6 @@
 //! turn them into a validated configuration, call the library crates, report.
 //! One module per subcommand under `cmd/`.
 
-mod analysis;
 mod args;
 mod cmd;
 mod error;
@@ -10,7 +9,6 @@ mod plot;
 mod progress;
 mod signals;
 mod slurm;
-mod stats;
 mod sweep;
 
 use std::process::ExitCode;

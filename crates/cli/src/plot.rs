@@ -9,7 +9,6 @@ use std::sync::Once;
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::ValueFormatter;
 use plotters::prelude::*;
-use polars::prelude::*;
 
 use crate::error::CliError;
 
@@ -472,31 +471,6 @@ fn write_both(stem: &Path, c: &Chart<'_>) -> Result<Vec<PathBuf>, CliError> {
     Ok(vec![png, svg])
 }
 
-fn f64_col(df: &DataFrame, name: &str) -> Result<Vec<f64>, CliError> {
-    let c = df.column(name).map_err(|_| {
-        CliError::Usage(format!(
-            "the summary lacks column '{name}' (is it a cg sweep summary?)"
-        ))
-    })?;
-    let c = c.cast(&DataType::Float64).map_err(plot_err)?;
-    Ok(c.f64()
-        .map_err(plot_err)?
-        .iter()
-        .map(|v| v.unwrap_or(f64::NAN))
-        .collect())
-}
-
-fn bool_col(df: &DataFrame, name: &str) -> Result<Vec<bool>, CliError> {
-    let c = df
-        .column(name)
-        .map_err(|_| CliError::Usage(format!("the summary lacks column '{name}'")))?;
-    Ok(c.bool()
-        .map_err(plot_err)?
-        .iter()
-        .map(|v| v.unwrap_or(false))
-        .collect())
-}
-
 /// The dense-rheology curve across one volume fraction's runs: 60 points
 /// evenly spaced in log I, with p* interpolated (log-log) between the runs.
 fn model_curve(rows: &[usize], x: &[f64], p_star: &[f64]) -> Vec<(f64, f64)> {
@@ -536,65 +510,6 @@ fn model_curve(rows: &[usize], x: &[f64], p_star: &[f64]) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// The columns of a summary the flow curves draw.
-const FLOW_COLUMNS: [&str; 16] = [
-    "phi",
-    "shear_rate",
-    "eta",
-    "eta_err",
-    "mu",
-    "mu_err",
-    "I",
-    "T_star",
-    "T_star_err",
-    "p_star",
-    "layered",
-    "shear_band",
-    "steady",
-    "status",
-    "model",
-    "strain_total",
-];
-
-/// A summary's flow-curve columns. Summaries written before the `model`
-/// column name their model by `drive` (and the older rate drag,
-/// `background_damping`), which is what they ran.
-fn flow_columns(path: &Path) -> Result<DataFrame, CliError> {
-    let mut df = crate::analysis::read_summary(path)?;
-    if df.column("model").is_err() {
-        let drive = df
-            .column("drive")
-            .and_then(|c| c.str().cloned())
-            .map_err(|_| {
-                CliError::Usage(format!(
-                    "{}: not a sweep summary (no 'model' or 'drive' column)",
-                    path.display()
-                ))
-            })?;
-        let damping = f64_col(&df, "background_damping").unwrap_or_else(|_| vec![0.0; df.height()]);
-        let model: Vec<String> = drive
-            .iter()
-            .zip(&damping)
-            .map(|(d, &z)| {
-                let d = d.unwrap_or("boundary");
-                if z > 0.0 && d == "affine" {
-                    format!("{d}, rate drag {z}")
-                } else {
-                    d.to_string()
-                }
-            })
-            .collect();
-        df.with_column(Column::new("model".into(), model))
-            .map_err(plot_err)?;
-    }
-    df.select(FLOW_COLUMNS).map_err(|e| {
-        CliError::Usage(format!(
-            "{}: not a sweep summary ({e}); summarise it with this version of cg",
-            path.display()
-        ))
-    })
-}
-
 /// Figures 2, 4 and 5 of the paper from one or more sweeps'
 /// `summary.parquet` (their rows drawn together), into `out` (created).
 /// Colour is the volume fraction, line style the model (drive, dashpot,
@@ -605,40 +520,31 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
     let (first, rest) = summaries
         .split_first()
         .ok_or_else(|| CliError::Usage("no summary to plot".into()))?;
-    let mut df = flow_columns(first)?;
+    let mut rows = cg_analysis::table::read(first)?;
     for path in rest {
-        df.vstack_mut(&flow_columns(path)?).map_err(plot_err)?;
+        rows.extend(cg_analysis::table::read(path)?);
     }
     std::fs::create_dir_all(out).map_err(|e| CliError::io(out, e))?;
-    let phi = f64_col(&df, "phi")?;
-    let rate = f64_col(&df, "shear_rate")?;
-    let (eta, eta_err) = (f64_col(&df, "eta")?, f64_col(&df, "eta_err")?);
-    let (mu, mu_err) = (f64_col(&df, "mu")?, f64_col(&df, "mu_err")?);
-    let (inertial, t_star, t_err) = (
-        f64_col(&df, "I")?,
-        f64_col(&df, "T_star")?,
-        f64_col(&df, "T_star_err")?,
-    );
-    let p_star = f64_col(&df, "p_star")?;
-    let layered = bool_col(&df, "layered")?;
-    let banded = bool_col(&df, "shear_band")?;
-    let steady = bool_col(&df, "steady")?;
-    let text = |name: &str| -> Result<Vec<String>, CliError> {
-        Ok(df
-            .column(name)
-            .map_err(plot_err)?
-            .str()
-            .map_err(plot_err)?
-            .iter()
-            .map(|s| s.unwrap_or("").to_string())
-            .collect())
+    let col =
+        |get: fn(&cg_analysis::Summary) -> f64| -> Vec<f64> { rows.iter().map(get).collect() };
+    let phi = col(|r| r.phi);
+    let rate = col(|r| r.shear_rate);
+    let (eta, eta_err) = (col(|r| r.eta), col(|r| r.eta_err));
+    let (mu, mu_err) = (col(|r| r.mu), col(|r| r.mu_err));
+    let (inertial, t_star, t_err) = (col(|r| r.I), col(|r| r.T_star), col(|r| r.T_star_err));
+    let p_star = col(|r| r.p_star);
+    let layered: Vec<bool> = rows.iter().map(|r| r.layered.unwrap_or(false)).collect();
+    let banded: Vec<bool> = rows.iter().map(|r| r.shear_band.unwrap_or(false)).collect();
+    let steady: Vec<bool> = rows.iter().map(|r| r.steady).collect();
+    let text = |get: fn(&cg_analysis::Summary) -> &str| -> Vec<String> {
+        rows.iter().map(|r| get(r).to_string()).collect()
     };
-    let model = text("model")?;
+    let model = text(|r| &r.model);
     // only finished runs are points of a flow curve, and of several runs of
     // one point (a run repeated longer in another sweep) the longest, of
     // equals the first
-    let strain_total = f64_col(&df, "strain_total")?;
-    let status = text("status")?;
+    let strain_total = col(|r| r.strain_total);
+    let status = text(|r| &r.status);
     let finished: Vec<bool> = (0..phi.len())
         .map(|k| {
             status[k] == "finished"
@@ -1074,14 +980,11 @@ where
 /// velocity, stresses and temperature against height.
 pub fn profiles(file: &Path, out: &Path) -> Result<Vec<PathBuf>, CliError> {
     register_font();
-    let f = std::fs::File::open(file).map_err(|e| CliError::io(file, e))?;
-    let df = ParquetReader::new(f)
-        .finish()
-        .map_err(|e| CliError::Usage(format!("{}: {e}", file.display())))?;
-    let window = f64_col(&df, "window")?;
+    let table = cg_sim::read::read_table(file)?;
+    let window = table.numbers("window")?;
     let keep: Vec<usize> = (0..window.len()).filter(|&k| window[k] == 0.0).collect();
     let get = |n: &str| -> Result<Vec<f64>, CliError> {
-        let c = f64_col(&df, n)?;
+        let c = table.numbers(n)?;
         Ok(keep.iter().map(|&k| c[k]).collect())
     };
     let y = get("y")?;

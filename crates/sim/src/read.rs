@@ -187,6 +187,33 @@ impl Table {
         Ok(out)
     }
 
+    /// Any numeric column (Float64 or Int64) as floats, all batches
+    /// concatenated, missing values and NaN kept as NaN: for tables where
+    /// they mean "nothing measured here" (a profile bin without particles).
+    pub fn numbers(&self, name: &str) -> Result<Vec<f64>, SimError> {
+        let mut out = Vec::with_capacity(self.rows());
+        for b in &self.batches {
+            let col = b
+                .column_by_name(name)
+                .ok_or_else(|| SimError::format(&self.path, format!("missing column '{name}'")))?;
+            let any = col.as_any();
+            if let Some(c) = any.downcast_ref::<Float64Array>() {
+                out.extend(c.iter().map(|v| v.unwrap_or(f64::NAN)));
+            } else if let Some(c) = any.downcast_ref::<Int64Array>() {
+                out.extend(c.iter().map(|v| v.map_or(f64::NAN, |v| v as f64)));
+            } else {
+                return Err(SimError::format(
+                    &self.path,
+                    format!(
+                        "column '{name}' has type {}, expected a number",
+                        col.data_type()
+                    ),
+                ));
+            }
+        }
+        Ok(out)
+    }
+
     /// An i64 column, all batches concatenated.
     pub fn i64s(&self, name: &str) -> Result<Vec<i64>, SimError> {
         let mut out = Vec::with_capacity(self.rows());

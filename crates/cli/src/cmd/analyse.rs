@@ -1,8 +1,8 @@
 //! `cg analyse`: one run's steady state, as JSON or a table.
 
-use crate::analysis::analyse;
 use crate::args::AnalyseArgs;
 use crate::error::CliError;
+use cg_analysis::analyse;
 
 /// Analyse and print.
 pub fn run(a: AnalyseArgs) -> Result<(), CliError> {

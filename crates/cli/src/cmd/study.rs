@@ -8,7 +8,6 @@ use cg_sim::bench::{prepared, sheared_series};
 
 use crate::args::{TimestepArgs, WidthArgs};
 use crate::error::CliError;
-use crate::stats;
 
 /// One setting's outcome.
 #[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
@@ -102,9 +101,9 @@ pub fn timestep(a: TimestepArgs) -> Result<(), CliError> {
                 kept.iter().map(|r| f(r)).collect::<Vec<f64>>()
             };
             let (pe, te, ge) = (
-                stats::estimate(&series(&|r| r.pressure())),
-                stats::estimate(&series(&|r| r.shear_stress())),
-                stats::estimate(&series(&|r| r.temperature)),
+                cg_analysis::stats::estimate(&series(&|r| r.pressure())),
+                cg_analysis::stats::estimate(&series(&|r| r.shear_stress())),
+                cg_analysis::stats::estimate(&series(&|r| r.temperature)),
             );
             rows.push(Row {
                 steps_per_contact: spc,
@@ -275,15 +274,15 @@ pub fn width(a: WidthArgs) -> Result<(), CliError> {
         let ps: Vec<f64> = (0..n).map(|k| avg.pressure(k)).collect();
         let ts: Vec<f64> = (0..n).map(|k| avg.shear_stress(k)).collect();
         let spread = |v: &[f64]| {
-            let mean = stats::mean(v);
+            let mean = cg_analysis::stats::mean(v);
             (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
         };
         let row = (
             w,
             spec.kernel.cutoff,
-            stats::mean(&ps),
+            cg_analysis::stats::mean(&ps),
             spread(&ps),
-            stats::mean(&ts),
+            cg_analysis::stats::mean(&ts),
             spread(&ts),
         );
         let _ = writeln!(

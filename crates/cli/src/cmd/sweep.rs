@@ -15,10 +15,10 @@ use cg_sim::run::{self, Control, Phase, Status};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 
-use crate::analysis::{self, Summary};
 use crate::args::SweepArgs;
 use crate::error::CliError;
 use crate::sweep::{self, Manifest, Point};
+use cg_analysis::Summary;
 
 /// Marker a running task leaves in its run folder: `pid host [slurm-job]`,
 /// its time stamp refreshed every [`HEARTBEAT`] while the run goes on.
@@ -427,7 +427,8 @@ pub fn summarise(dir: &Path, m: &Manifest) -> Result<(), CliError> {
                 .exists()
         })
         .map(|p| {
-            analysis::analyse(&sweep::run_dir(dir, p), None, true).map_err(|e| (p.name.clone(), e))
+            cg_analysis::analyse(&sweep::run_dir(dir, p), None, true)
+                .map_err(|e| (p.name.clone(), CliError::from(e)))
         })
         .collect();
     let mut summaries = Vec::new();
@@ -444,7 +445,7 @@ pub fn summarise(dir: &Path, m: &Manifest) -> Result<(), CliError> {
         )));
     }
     let path = dir.join("summary.parquet");
-    analysis::write_summary(&path, &summaries)?;
+    cg_analysis::table::write(&path, &summaries)?;
     let figures = dir.join("figures");
     let written = crate::plot::flow_curves(std::slice::from_ref(&path), &figures)?;
     println!("{}: {} runs summarised", path.display(), summaries.len());

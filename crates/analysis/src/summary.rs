@@ -1,6 +1,6 @@
 //! One run's analysis: the steady state, its averages with error bars, the
 //! dimensionless numbers and the structure verdicts. This is `cg analyse`,
-//! and one row of a sweep's `summary.parquet`.
+//! and one row of a sweep's `summary.parquet` ([`crate::table`]).
 //!
 //! Steady state (docs/analysis.md): unless `--from-strain` is given, the
 //! transient is cut where MSER puts it for both pressure and temperature
@@ -10,17 +10,16 @@
 
 use std::path::Path;
 
-use cg_sim::read::RunPaths;
+use cg_sim::read::{RunPaths, Table};
 use cg_sim::run::{Phase, Status};
-use polars::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::error::CliError;
+use crate::error::AnalysisError;
 use crate::stats;
 
 /// The analysis of one run. Units: stress in the scaled units, eta in
 /// stress x time, temperatures as velocity squared.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 #[allow(non_snake_case)]
 pub struct Summary {
     /// Run folder name.
@@ -122,32 +121,6 @@ pub struct Summary {
     pub dir: String,
 }
 
-/// Read chosen float columns of the series with polars, rows in order.
-fn series_columns(path: &Path, names: &[&str]) -> Result<Vec<Vec<f64>>, CliError> {
-    let parts = cg_sim::output::check_parts(path)?;
-    let paths: Vec<PlRefPath> = parts
-        .iter()
-        .map(|p| PlRefPath::new(p.to_string_lossy().into_owned()))
-        .collect();
-    let polars_err = |e: PolarsError| CliError::Usage(format!("{}: {e}", path.display()));
-    let df = LazyFrame::scan_parquet_files(paths.into_iter().collect(), ScanArgsParquet::default())
-        .map_err(polars_err)?
-        .select(names.iter().map(|n| col(*n)).collect::<Vec<_>>())
-        .collect()
-        .map_err(polars_err)?;
-    names
-        .iter()
-        .map(|n| {
-            let c = df
-                .column(n)
-                .map_err(polars_err)?
-                .f64()
-                .map_err(polars_err)?;
-            Ok(c.iter().map(|v| v.unwrap_or(f64::NAN)).collect())
-        })
-        .collect()
-}
-
 /// The energy balance of a steady window.
 #[derive(Debug, Clone, Copy)]
 struct Balance {
@@ -157,18 +130,18 @@ struct Balance {
 
 /// The energy balance of the series from strain `from` to its end, if the
 /// series carries the energy account.
-fn energy_account(series: &Path, from: f64) -> Option<Balance> {
-    let c = series_columns(
-        series,
-        &[
-            "strain",
-            "kinetic_energy",
-            "elastic_energy",
-            "shear_work",
-            "contact_dissipation",
-            "drag_dissipation",
-        ],
-    )
+fn energy_account(series: &Table, from: f64) -> Option<Balance> {
+    let c: Vec<Vec<f64>> = [
+        "strain",
+        "kinetic_energy",
+        "elastic_energy",
+        "shear_work",
+        "contact_dissipation",
+        "drag_dissipation",
+    ]
+    .iter()
+    .map(|n| series.f64s(n))
+    .collect::<Result<_, _>>()
     .ok()?;
     let a = c[0].partition_point(|&x| x < from);
     let b = c[0].len().checked_sub(1)?;
@@ -185,18 +158,18 @@ pub fn analyse(
     path: &Path,
     from_strain: Option<f64>,
     with_structure: bool,
-) -> Result<Summary, CliError> {
+) -> Result<Summary, AnalysisError> {
     if let Some(s) = from_strain
         && !s.is_finite()
     {
-        return Err(CliError::Usage(format!(
+        return Err(AnalysisError::Request(format!(
             "--from-strain {s}: give a finite strain (where the steady window starts)"
         )));
     }
     let paths = RunPaths::open(path)?;
     for (table, p) in [("series", &paths.series)] {
         if !p.exists() {
-            return Err(CliError::Usage(format!(
+            return Err(AnalysisError::Request(format!(
                 "{}: the run has no {table} table ({}); was it started?",
                 paths.dir.display(),
                 p.display()
@@ -205,14 +178,15 @@ pub fn analyse(
     }
     let params = cg_sim::read::run_params(&paths.dir)?;
     let status = Status::read(&paths.dir).ok();
-    let cols = series_columns(
-        &paths.series,
-        &["strain", "p", "tau", "temperature", "coordination"],
-    )?;
+    let series = cg_sim::read::read_table(&paths.series)?;
+    let cols: Vec<Vec<f64>> = ["strain", "p", "tau", "temperature", "coordination"]
+        .iter()
+        .map(|n| series.f64s(n))
+        .collect::<Result<_, _>>()?;
     let (strain, p, tau, temp, coord) = (&cols[0], &cols[1], &cols[2], &cols[3], &cols[4]);
     let n = strain.len();
     if n < 8 {
-        return Err(CliError::Usage(format!(
+        return Err(AnalysisError::Request(format!(
             "{}: only {n} series rows; run longer before analysing",
             paths.dir.display()
         )));
@@ -222,7 +196,7 @@ pub fn analyse(
         Some(s) => {
             let k = strain.partition_point(|&x| x < s);
             if k + 8 > n {
-                return Err(CliError::Usage(format!(
+                return Err(AnalysisError::Request(format!(
                     "--from-strain {s} leaves fewer than 8 series rows: the run reaches strain {strain_total:.3}"
                 )));
             }
@@ -259,7 +233,7 @@ pub fn analyse(
                     .to_lowercase())
         ));
     }
-    let account = energy_account(&paths.series, strain[cut]);
+    let account = energy_account(&series, strain[cut]);
     let pe = stats::estimate(p_w);
     let te = stats::estimate(tau_w);
     let tge = stats::estimate(t_w);
@@ -349,118 +323,4 @@ pub fn analyse(
         }
     }
     Ok(s)
-}
-
-/// Summaries as a polars table, one row per run, columns in the order of
-/// [`Summary`]'s fields.
-pub fn summary_frame(rows: &[Summary]) -> Result<DataFrame, CliError> {
-    fn f(name: &str, rows: &[Summary], get: fn(&Summary) -> f64) -> Column {
-        Column::new(name.into(), rows.iter().map(get).collect::<Vec<f64>>())
-    }
-    fn i(name: &str, rows: &[Summary], get: fn(&Summary) -> i64) -> Column {
-        Column::new(name.into(), rows.iter().map(get).collect::<Vec<i64>>())
-    }
-    fn t(name: &str, rows: &[Summary], get: fn(&Summary) -> String) -> Column {
-        Column::new(name.into(), rows.iter().map(get).collect::<Vec<String>>())
-    }
-    fn of(name: &str, rows: &[Summary], get: fn(&Summary) -> Option<f64>) -> Column {
-        Column::new(
-            name.into(),
-            rows.iter().map(get).collect::<Vec<Option<f64>>>(),
-        )
-    }
-    fn ob(name: &str, rows: &[Summary], get: fn(&Summary) -> Option<bool>) -> Column {
-        Column::new(
-            name.into(),
-            rows.iter().map(get).collect::<Vec<Option<bool>>>(),
-        )
-    }
-    let columns = vec![
-        t("name", rows, |r| r.name.clone()),
-        f("phi", rows, |r| r.phi),
-        f("shear_rate", rows, |r| r.shear_rate),
-        i("n", rows, |r| r.n),
-        i("seed", rows, |r| r.seed),
-        t("drive", rows, |r| r.drive.clone()),
-        t("affine_dashpot", rows, |r| r.affine_dashpot.clone()),
-        f("background_drag", rows, |r| r.background_drag),
-        t("drag_law", rows, |r| r.drag_law.clone()),
-        t("model", rows, |r| r.model.clone()),
-        t("status", rows, |r| r.status.clone()),
-        f("strain_total", rows, |r| r.strain_total),
-        f("strain_discarded", rows, |r| r.strain_discarded),
-        Column::new(
-            "steady".into(),
-            rows.iter().map(|r| r.steady).collect::<Vec<bool>>(),
-        ),
-        t("steady_note", rows, |r| r.steady_note.clone()),
-        f("p", rows, |r| r.p),
-        f("p_err", rows, |r| r.p_err),
-        f("tau", rows, |r| r.tau),
-        f("tau_err", rows, |r| r.tau_err),
-        f("eta", rows, |r| r.eta),
-        f("eta_err", rows, |r| r.eta_err),
-        f("mu", rows, |r| r.mu),
-        f("mu_err", rows, |r| r.mu_err),
-        f("I", rows, |r| r.I),
-        f("I_err", rows, |r| r.I_err),
-        f("p_star", rows, |r| r.p_star),
-        f("temperature", rows, |r| r.temperature),
-        f("T_star", rows, |r| r.T_star),
-        f("T_star_err", rows, |r| r.T_star_err),
-        f("coordination", rows, |r| r.coordination),
-        of("energy_residual", rows, |r| r.energy_residual),
-        of("drag_share", rows, |r| r.drag_share),
-        i("block", rows, |r| r.block),
-        i("blocks", rows, |r| r.blocks),
-        Column::new(
-            "errors_reliable".into(),
-            rows.iter()
-                .map(|r| r.errors_reliable)
-                .collect::<Vec<bool>>(),
-        ),
-        ob("layered", rows, |r| r.layered),
-        Column::new(
-            "layer_count".into(),
-            rows.iter()
-                .map(|r| r.layer_count)
-                .collect::<Vec<Option<i64>>>(),
-        ),
-        of("layer_order", rows, |r| r.layer_order),
-        of("onset_strain", rows, |r| r.onset_strain),
-        ob("shear_band", rows, |r| r.shear_band),
-        of("localisation", rows, |r| r.localisation),
-        of("band_noise_floor", rows, |r| r.band_noise_floor),
-        t("dir", rows, |r| r.dir.clone()),
-    ];
-    DataFrame::new(rows.len(), columns).map_err(|e| CliError::Usage(format!("summary table: {e}")))
-}
-
-/// Write summaries to `path` as Parquet (atomically: a temporary file
-/// renamed into place).
-pub fn write_summary(path: &Path, rows: &[Summary]) -> Result<(), CliError> {
-    let mut df = summary_frame(rows)?;
-    let tmp = path.with_file_name(format!(
-        ".{}.tmp",
-        path.file_name()
-            .and_then(|n| n.to_str())
-            .unwrap_or("summary.parquet")
-    ));
-    let file = std::fs::File::create(&tmp).map_err(|e| CliError::io(&tmp, e))?;
-    ParquetWriter::new(file)
-        .with_compression(ParquetCompression::Zstd(None))
-        .finish(&mut df)
-        .map_err(|e| CliError::Usage(format!("{}: {e}", path.display())))?;
-    std::fs::rename(&tmp, path).map_err(|e| CliError::io(path, e))
-}
-
-/// Read a sweep's summary back (for plotting).
-pub fn read_summary(path: &Path) -> Result<DataFrame, CliError> {
-    let file = std::fs::File::open(path).map_err(|e| CliError::io(path, e))?;
-    ParquetReader::new(file).finish().map_err(|e| {
-        CliError::Usage(format!(
-            "{}: not a readable summary table ({e})",
-            path.display()
-        ))
-    })
 }

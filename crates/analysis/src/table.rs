@@ -1,0 +1,305 @@
+//! A sweep's summaries as one Parquet table (`summary.parquet`): one row
+//! per run, one column per field of [`Summary`], in the order of its
+//! fields. [`COLUMNS`] declares them once; writing, reading and the tests
+//! derive from it (a test holds it to the struct's fields).
+
+use std::path::Path;
+use std::sync::Arc;
+
+use arrow_array::{
+    Array, ArrayRef, BooleanArray, Float64Array, Int64Array, LargeStringArray, RecordBatch,
+    StringArray, StringViewArray,
+};
+use arrow_schema::{DataType, Field, Schema};
+
+use crate::error::AnalysisError;
+use crate::summary::Summary;
+
+/// How a column's values are read from and written to a [`Summary`].
+#[derive(Clone, Copy)]
+pub enum Value {
+    /// A number.
+    F(fn(&Summary) -> f64, fn(&mut Summary, f64)),
+    /// A number that may be missing.
+    OF(fn(&Summary) -> Option<f64>, fn(&mut Summary, Option<f64>)),
+    /// An integer.
+    I(fn(&Summary) -> i64, fn(&mut Summary, i64)),
+    /// An integer that may be missing.
+    OI(fn(&Summary) -> Option<i64>, fn(&mut Summary, Option<i64>)),
+    /// A flag.
+    B(fn(&Summary) -> bool, fn(&mut Summary, bool)),
+    /// A flag that may be missing.
+    OB(fn(&Summary) -> Option<bool>, fn(&mut Summary, Option<bool>)),
+    /// Text.
+    S(fn(&Summary) -> String, fn(&mut Summary, String)),
+}
+
+/// One column of the summary table.
+#[derive(Clone, Copy)]
+pub struct Column {
+    /// Its name: the field's.
+    pub name: &'static str,
+    /// Its values.
+    pub value: Value,
+}
+
+macro_rules! columns {
+    ($($field:ident: $kind:ident),* $(,)?) => {
+        /// Every column of the summary table, in order: one per field of
+        /// [`Summary`], whose docs give each one's meaning and unit.
+        pub const COLUMNS: &[Column] = &[$(Column {
+            name: stringify!($field),
+            value: columns!(@ $kind $field),
+        }),*];
+    };
+    (@ S $f:ident) => { Value::S(|r| r.$f.clone(), |r, v| r.$f = v) };
+    (@ $kind:ident $f:ident) => { Value::$kind(|r| r.$f, |r, v| r.$f = v) };
+}
+
+columns! {
+    name: S, phi: F, shear_rate: F, n: I, seed: I, drive: S, affine_dashpot: S,
+    background_drag: F, drag_law: S, model: S, status: S, strain_total: F,
+    strain_discarded: F, steady: B, steady_note: S, p: F, p_err: F, tau: F,
+    tau_err: F, eta: F, eta_err: F, mu: F, mu_err: F, I: F, I_err: F, p_star: F,
+    temperature: F, T_star: F, T_star_err: F, coordination: F,
+    energy_residual: OF, drag_share: OF, block: I, blocks: I, blocks_of: S,
+    errors_reliable: B, layered: OB, layer_count: OI, layer_order: OF,
+    onset_strain: OF, shear_band: OB, localisation: OF, band_noise_floor: OF,
+    dir: S,
+}
+
+/// The summaries as one record batch, columns in [`COLUMNS`] order.
+pub fn batch(rows: &[Summary]) -> RecordBatch {
+    let (fields, arrays): (Vec<Field>, Vec<ArrayRef>) = COLUMNS
+        .iter()
+        .map(|c| {
+            let (kind, nullable, array): (DataType, bool, ArrayRef) = match c.value {
+                Value::F(get, _) => (
+                    DataType::Float64,
+                    false,
+                    Arc::new(Float64Array::from_iter_values(rows.iter().map(get))),
+                ),
+                Value::OF(get, _) => (
+                    DataType::Float64,
+                    true,
+                    Arc::new(rows.iter().map(get).collect::<Float64Array>()),
+                ),
+                Value::I(get, _) => (
+                    DataType::Int64,
+                    false,
+                    Arc::new(Int64Array::from_iter_values(rows.iter().map(get))),
+                ),
+                Value::OI(get, _) => (
+                    DataType::Int64,
+                    true,
+                    Arc::new(rows.iter().map(get).collect::<Int64Array>()),
+                ),
+                Value::B(get, _) => (
+                    DataType::Boolean,
+                    false,
+                    Arc::new(rows.iter().map(|r| Some(get(r))).collect::<BooleanArray>()),
+                ),
+                Value::OB(get, _) => (
+                    DataType::Boolean,
+                    true,
+                    Arc::new(rows.iter().map(get).collect::<BooleanArray>()),
+                ),
+                Value::S(get, _) => (
+                    DataType::Utf8,
+                    false,
+                    Arc::new(StringArray::from_iter_values(rows.iter().map(get))),
+                ),
+            };
+            (Field::new(c.name, kind, nullable), array)
+        })
+        .unzip();
+    RecordBatch::try_new(Arc::new(Schema::new(fields)), arrays).expect("columns match the schema")
+}
+
+/// Write the summaries to `path` as Parquet, atomically.
+pub fn write(path: &Path, rows: &[Summary]) -> Result<(), AnalysisError> {
+    let meta = cg_sim::output::key_values(vec![
+        ("cg.kind".into(), "summary".into()),
+        ("cg.schema".into(), cg_sim::schema::SCHEMA_VERSION.into()),
+    ]);
+    cg_sim::output::write_file(path, &batch(rows), &meta)?;
+    Ok(())
+}
+
+/// Read a summary table back, one [`Summary`] per row. Tables written by
+/// earlier versions load too: a missing optional column reads as missing
+/// values, a missing `model` is named from the `drive` (and the old rate
+/// drag `background_damping`) the run was made with, a missing
+/// `blocks_of` is left empty.
+pub fn read(path: &Path) -> Result<Vec<Summary>, AnalysisError> {
+    let bad = |message: String| AnalysisError::Table {
+        path: path.display().to_string(),
+        message,
+    };
+    let table = cg_sim::read::read_table(path)?;
+    let mut out = Vec::new();
+    for b in &table.batches {
+        let mut rows = vec![Summary::default(); b.num_rows()];
+        for c in COLUMNS {
+            let Some(col) = b.column_by_name(c.name) else {
+                let optional = matches!(c.value, Value::OF(..) | Value::OI(..) | Value::OB(..))
+                    || matches!(c.name, "model" | "blocks_of");
+                if optional {
+                    continue;
+                }
+                return Err(bad(format!(
+                    "no column '{}': not a sweep summary, or one too old; summarise the sweep again \
+                     (`cg sweep DIR --summarise`)",
+                    c.name
+                )));
+            };
+            fill(&mut rows, col.as_ref(), c)
+                .map_err(|m| bad(format!("column '{}' {m}", c.name)))?;
+        }
+        if b.column_by_name("model").is_none() {
+            let damping = b
+                .column_by_name("background_damping")
+                .and_then(|c| c.as_any().downcast_ref::<Float64Array>().cloned());
+            for (k, r) in rows.iter_mut().enumerate() {
+                let z = damping.as_ref().map_or(0.0, |d| d.value(k));
+                r.model = if z > 0.0 && r.drive == "affine" {
+                    format!("{}, rate drag {z}", r.drive)
+                } else {
+                    r.drive.clone()
+                };
+            }
+        }
+        out.extend(rows);
+    }
+    Ok(out)
+}
+
+/// Set column `c` of every row from `col`.
+fn fill(rows: &mut [Summary], col: &dyn Array, c: &Column) -> Result<(), String> {
+    fn typed<'a, T: 'static>(col: &'a dyn Array, want: &str) -> Result<&'a T, String> {
+        col.as_any()
+            .downcast_ref::<T>()
+            .ok_or_else(|| format!("has type {}, expected {want}", col.data_type()))
+    }
+    let texts = |col: &dyn Array| -> Result<Vec<String>, String> {
+        let any = col.as_any();
+        let v: Vec<Option<&str>> = if let Some(a) = any.downcast_ref::<StringArray>() {
+            a.iter().collect()
+        } else if let Some(a) = any.downcast_ref::<LargeStringArray>() {
+            a.iter().collect()
+        } else if let Some(a) = any.downcast_ref::<StringViewArray>() {
+            a.iter().collect()
+        } else {
+            return Err(format!("has type {}, expected text", col.data_type()));
+        };
+        Ok(v.into_iter().map(|s| s.unwrap_or("").to_string()).collect())
+    };
+    let missing = |k: usize| format!("has a missing value at row {k}");
+    match c.value {
+        Value::F(_, set) => {
+            let a: &Float64Array = typed(col, "Float64")?;
+            for (k, r) in rows.iter_mut().enumerate() {
+                if a.is_null(k) {
+                    return Err(missing(k));
+                }
+                set(r, a.value(k));
+            }
+        }
+        Value::OF(_, set) => {
+            let a: &Float64Array = typed(col, "Float64")?;
+            for (k, r) in rows.iter_mut().enumerate() {
+                set(r, a.is_valid(k).then(|| a.value(k)));
+            }
+        }
+        Value::I(_, set) => {
+            let a: &Int64Array = typed(col, "Int64")?;
+            for (k, r) in rows.iter_mut().enumerate() {
+                if a.is_null(k) {
+                    return Err(missing(k));
+                }
+                set(r, a.value(k));
+            }
+        }
+        Value::OI(_, set) => {
+            let a: &Int64Array = typed(col, "Int64")?;
+            for (k, r) in rows.iter_mut().enumerate() {
+                set(r, a.is_valid(k).then(|| a.value(k)));
+            }
+        }
+        Value::B(_, set) => {
+            let a: &BooleanArray = typed(col, "Boolean")?;
+            for (k, r) in rows.iter_mut().enumerate() {
+                if a.is_null(k) {
+                    return Err(missing(k));
+                }
+                set(r, a.value(k));
+            }
+        }
+        Value::OB(_, set) => {
+            let a: &BooleanArray = typed(col, "Boolean")?;
+            for (k, r) in rows.iter_mut().enumerate() {
+                set(r, a.is_valid(k).then(|| a.value(k)));
+            }
+        }
+        Value::S(_, set) => {
+            for (r, v) in rows.iter_mut().zip(texts(col)?) {
+                set(r, v);
+            }
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(k: usize) -> Summary {
+        let x = k as f64;
+        Summary {
+            name: format!("run{k}"),
+            phi: 0.5 + 0.01 * x,
+            n: 100 + k as i64,
+            steady: k.is_multiple_of(2),
+            p: f64::NAN,
+            tau: -0.0,
+            energy_residual: (!k.is_multiple_of(3)).then_some(1e-3 * x),
+            layer_count: (k % 2 == 1).then_some(k as i64),
+            layered: (k % 3 == 1).then_some(k.is_multiple_of(2)),
+            blocks_of: "tau".into(),
+            dir: format!("/runs/run{k}"),
+            ..Summary::default()
+        }
+    }
+
+    /// The columns are the struct's fields, in order: serde's view of the
+    /// struct is an independent list of them.
+    #[test]
+    fn the_columns_are_the_fields() {
+        // serde writes the fields in declaration order; a default summary
+        // holds no commas or colons inside its values
+        let json = serde_json::to_string(&Summary::default()).unwrap();
+        let fields: Vec<&str> = json
+            .trim_matches(['{', '}'])
+            .split(',')
+            .map(|kv| kv.split(':').next().unwrap().trim_matches('"'))
+            .collect();
+        let names: Vec<&str> = COLUMNS.iter().map(|c| c.name).collect();
+        assert_eq!(fields, names);
+    }
+
+    /// Summaries come back bit for bit (NaN, -0.0 and missing values
+    /// included), for 0, 1 and several rows.
+    #[test]
+    fn a_table_reads_back_what_was_written() {
+        let dir = tempfile::tempdir().unwrap();
+        for count in [0, 1, 2, 7] {
+            let rows: Vec<Summary> = (0..count).map(row).collect();
+            let path = dir.path().join(format!("s{count}.parquet"));
+            write(&path, &rows).unwrap();
+            let back = read(&path).unwrap();
+            // Debug prints every double in full: equal text is equal bits
+            assert_eq!(format!("{back:?}"), format!("{rows:?}"));
+        }
+    }
+}
