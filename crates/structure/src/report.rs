@@ -15,7 +15,7 @@ use std::path::Path;
 
 use cg_fields::profile::{average, snapshot_profile};
 use cg_fields::{Fluctuation, Kernel, KernelKind, ProfileSpec};
-use cg_sim::read::{RunPaths, Snapshot, read_snapshots};
+use cg_sim::read::{RunPaths, Snapshot, Table, read_snapshots};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -116,8 +116,21 @@ pub struct StructureReport {
 pub fn analyse(path: &Path, opts: &Options) -> Result<StructureReport, StructureError> {
     let paths = RunPaths::open(path)?;
     let (snaps, table) = read_snapshots(&paths.particles)?;
-    let d = table.params().map_or(2.0, |p| p.system.mean_diameter);
-    analyse_snapshots(&snaps, d, opts)
+    analyse_snapshots(&snaps, mean_diameter(&table, &snaps), opts)
+}
+
+/// The mean diameter the structure measures scale with, in length units:
+/// the run's own (`system.mean_diameter`), or, for a table without cg
+/// metadata (written elsewhere), twice the mean radius of its first
+/// snapshot.
+pub fn mean_diameter(table: &Table, snaps: &[Snapshot]) -> f64 {
+    table.params().map_or_else(
+        || {
+            let r = &snaps[0].radius;
+            2.0 * r.iter().sum::<f64>() / r.len().max(1) as f64
+        },
+        |p| p.system.mean_diameter,
+    )
 }
 
 /// Analyse snapshots directly (mean diameter `d` in length units).
@@ -294,4 +307,35 @@ fn mode(values: impl Iterator<Item = usize>) -> usize {
         .into_iter()
         .max_by_key(|&(v, c)| (c, std::cmp::Reverse(v)))
         .map_or(1, |(v, _)| v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Without cg metadata the diameter comes from the data, never from an
+    /// assumed value; with it, from the run's parameters.
+    #[test]
+    fn the_mean_diameter_is_the_runs() {
+        let snap = Snapshot {
+            step: 0,
+            time: 0.0,
+            strain: 0.0,
+            sim_box: cg_sim::LeesEdwardsBox::cubic(10.0),
+            id: vec![0, 1, 2],
+            radius: vec![1.0, 1.2, 1.4],
+            pos: vec![glam::DVec3::ZERO; 3],
+            vel: vec![glam::DVec3::ZERO; 3],
+        };
+        let mut table = Table {
+            path: "t.parquet".into(),
+            batches: Vec::new(),
+            metadata: Default::default(),
+        };
+        assert!((mean_diameter(&table, std::slice::from_ref(&snap)) - 2.4).abs() < 1e-12);
+        let mut p = cg_sim::Params::default();
+        p.system.mean_diameter = 3.0;
+        table.metadata.insert("cg.config".into(), p.to_json());
+        assert_eq!(mean_diameter(&table, &[snap]), 3.0);
+    }
 }

@@ -27,7 +27,7 @@ fn snapshot_metrics(a: &LayersArgs, strain: f64) -> Result<(), CliError> {
     use cg_structure::{bond_order, layers};
     let paths = cg_sim::read::RunPaths::open(&a.run)?;
     let (snaps, table) = cg_sim::read::read_snapshots(&paths.particles)?;
-    let d = table.params().map_or(2.0, |p| p.system.mean_diameter);
+    let d = cg_structure::report::mean_diameter(&table, &snaps);
     let s = snaps
         .iter()
         .min_by(|x, y| {
