@@ -5,6 +5,7 @@
 mod args;
 mod cmd;
 mod error;
+mod liveness;
 mod plot;
 mod progress;
 mod signals;

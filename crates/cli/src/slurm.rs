@@ -12,8 +12,8 @@ use std::path::Path;
 use std::process::Command;
 
 use crate::args::SweepArgs;
-use crate::cmd::sweep::{State, state};
 use crate::error::CliError;
+use crate::liveness::{State, state};
 use crate::sweep::Manifest;
 
 /// Write the scripts into `DIR/slurm/` and, unless `--dry-run`, submit them.

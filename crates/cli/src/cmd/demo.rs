@@ -4,7 +4,7 @@
 
 use std::time::Instant;
 
-use crate::args::{DemoArgs, SweepArgs};
+use crate::args::DemoArgs;
 use crate::cmd::sweep;
 use crate::error::CliError;
 
@@ -27,31 +27,15 @@ pub fn run(a: DemoArgs) -> Result<(), CliError> {
         runs.display(),
         a.jobs.unwrap_or(cores)
     );
-    sweep::run(SweepArgs {
-        path: if runs.join(crate::sweep::MANIFEST).exists() {
-            runs.clone()
-        } else {
-            config.clone()
-        },
-        out: if runs.join(crate::sweep::MANIFEST).exists() {
-            None
-        } else {
-            Some(runs.clone())
-        },
-        jobs: a.jobs.unwrap_or(cores),
-        threads: Some(1),
-        status: false,
-        task: None,
-        summarise: false,
-        slurm: false,
-        partition: None,
-        time: None,
-        cpus_per_task: None,
-        requeue: false,
-        dry_run: false,
-    })?;
+    // a demo run again continues its sweep
+    let (runs, manifest) = if runs.join(crate::sweep::MANIFEST).exists() {
+        sweep::open_or_create(&runs, None)?
+    } else {
+        sweep::open_or_create(&config, Some(&runs))?
+    };
+    sweep::run_local(&runs, &manifest, a.jobs.unwrap_or(cores).max(1), Some(1))?;
+    sweep::summarise(&runs, &manifest)?;
     // the paper's Figure 3: the loosest packing at the slowest rate
-    let manifest = crate::sweep::open(&runs)?;
     let phi_min = manifest
         .points
         .iter()

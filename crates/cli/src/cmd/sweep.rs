@@ -11,50 +11,43 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use cg_sim::run::{self, Control, Phase, Status};
+use cg_sim::run::{self, Control};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 
 use crate::args::SweepArgs;
 use crate::error::CliError;
+use crate::liveness::{HEARTBEAT, Marker, RUNNING, State, heartbeat, state};
 use crate::sweep::{self, Manifest, Point};
 use cg_analysis::Summary;
 
-/// Marker a running task leaves in its run folder: `pid host [slurm-job]`,
-/// its time stamp refreshed every [`HEARTBEAT`] while the run goes on.
-const RUNNING: &str = "running.pid";
-
-/// How often a task refreshes its marker.
-const HEARTBEAT: Duration = Duration::from_secs(60);
-
-/// Age beyond which a marker left by another host no longer counts: its
-/// task would have refreshed it, so the node died or the task was killed.
-/// Ten heartbeats, so that a busy file system does not end a live run.
-const STALE: Duration = Duration::from_secs(600);
+/// The sweep at `path`: a sweep folder to continue, or a sweep file to
+/// start (or continue) in `out`.
+pub fn open_or_create(path: &Path, out: Option<&Path>) -> Result<(PathBuf, Manifest), CliError> {
+    if path.join(sweep::MANIFEST).exists() {
+        if out.is_some() {
+            return Err(CliError::Usage(format!(
+                "{} is already a sweep folder; drop --out to continue it",
+                path.display()
+            )));
+        }
+        Ok((path.to_path_buf(), sweep::open(path)?))
+    } else if path.is_file() {
+        let dir =
+            out.ok_or_else(|| CliError::Usage("a new sweep needs --out DIR for its runs".into()))?;
+        let m = sweep::create(path, dir)?;
+        Ok((dir.to_path_buf(), m))
+    } else {
+        Err(CliError::Usage(format!(
+            "{}: neither a sweep file nor a sweep folder",
+            path.display()
+        )))
+    }
+}
 
 /// Dispatch on the flags.
 pub fn run(a: SweepArgs) -> Result<(), CliError> {
-    let (dir, manifest) = if a.path.join(sweep::MANIFEST).exists() {
-        if a.out.is_some() {
-            return Err(CliError::Usage(format!(
-                "{} is already a sweep folder; drop --out to continue it",
-                a.path.display()
-            )));
-        }
-        (a.path.clone(), sweep::open(&a.path)?)
-    } else if a.path.is_file() {
-        let dir = a
-            .out
-            .clone()
-            .ok_or_else(|| CliError::Usage("a new sweep needs --out DIR for its runs".into()))?;
-        let m = sweep::create(&a.path, &dir)?;
-        (dir, m)
-    } else {
-        return Err(CliError::Usage(format!(
-            "{}: neither a sweep file nor a sweep folder",
-            a.path.display()
-        )));
-    };
+    let (dir, manifest) = open_or_create(&a.path, a.out.as_deref())?;
     if a.status {
         return print_status(&dir, &manifest);
     }
@@ -69,115 +62,6 @@ pub fn run(a: SweepArgs) -> Result<(), CliError> {
     }
     run_local(&dir, &manifest, a.jobs.max(1), a.threads)?;
     summarise(&dir, &manifest)
-}
-
-/// Where one point stands.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum State {
-    /// No folder yet.
-    NotStarted,
-    /// A live process is on it.
-    Running,
-    /// Stopped mid-way (killed, timed out): resumable.
-    Interrupted,
-    /// Done.
-    Finished,
-    /// Stopped by a guard or an error.
-    Failed,
-}
-
-/// Whether process `pid` is alive: present and neither a zombie nor dead
-/// (a run killed with its parent stays a zombie until init reaps it, and
-/// must count as interrupted then already).
-fn process_alive(pid: u32) -> bool {
-    std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|stat| {
-        // the state letter follows the command name, which is in parentheses
-        // and may itself hold spaces or parentheses
-        let state = stat
-            .rfind(')')
-            .and_then(|end| stat[end + 1..].split_whitespace().next());
-        !matches!(state, Some("Z" | "X" | "x") | None)
-    })
-}
-
-/// What a task's marker says: who runs the point, and how long ago it last
-/// said so.
-struct Marker {
-    pid: u32,
-    host: String,
-    job: Option<String>,
-    age: Duration,
-}
-
-impl Marker {
-    fn read(rd: &Path) -> Option<Self> {
-        let path = rd.join(RUNNING);
-        let text = std::fs::read_to_string(&path).ok()?;
-        let mut it = text.split_whitespace();
-        let pid = it.next()?.parse().ok()?;
-        let host = it.next().unwrap_or("").to_string();
-        let job = it.next().map(str::to_string);
-        let age = std::fs::metadata(&path)
-            .and_then(|m| m.modified())
-            .ok()
-            .and_then(|t| t.elapsed().ok())
-            .unwrap_or(Duration::ZERO);
-        Some(Self {
-            pid,
-            host,
-            job,
-            age,
-        })
-    }
-
-    /// The marker this process leaves.
-    fn text() -> String {
-        let job = slurm_job().map_or(String::new(), |j| format!(" {j}"));
-        format!("{} {}{job}", std::process::id(), run::hostname())
-    }
-
-    /// Whether the task that left it is still at work. On this host the
-    /// process is asked; from another host the heartbeat must be fresh,
-    /// unless the marker is this Slurm job's own, left by the incarnation
-    /// that was requeued (Slurm keeps the job id).
-    fn alive(&self) -> bool {
-        if self.host == run::hostname() {
-            process_alive(self.pid)
-        } else if self.job.is_some() && self.job == slurm_job() {
-            false
-        } else {
-            self.age < STALE
-        }
-    }
-
-    fn foreign(&self) -> bool {
-        self.host != run::hostname()
-    }
-}
-
-/// The Slurm job this process runs in, if any.
-fn slurm_job() -> Option<String> {
-    std::env::var("SLURM_JOB_ID").ok().filter(|j| !j.is_empty())
-}
-
-/// The state of a point, from its folder.
-pub fn state(dir: &Path, p: &Point) -> (State, Option<Status>) {
-    let rd = sweep::run_dir(dir, p);
-    let status = Status::read(&rd).ok();
-    let running = Marker::read(&rd).is_some_and(|m| m.alive());
-    let st = match (&status, running) {
-        (_, true) => State::Running,
-        (None, _) if !rd.exists() => State::NotStarted,
-        (None, _) => State::Interrupted,
-        (Some(s), _) => match s.phase {
-            // a sweep whose strain grew extends its finished runs
-            Phase::Finished if s.strain_total < p.params.shear.strain => State::Interrupted,
-            Phase::Finished => State::Finished,
-            Phase::Failed => State::Failed,
-            _ => State::Interrupted,
-        },
-    };
-    (st, status)
 }
 
 fn print_status(dir: &Path, m: &Manifest) -> Result<(), CliError> {
@@ -281,17 +165,7 @@ pub fn run_task(dir: &Path, m: &Manifest, k: usize, threads: usize) -> Result<()
 /// Refresh the marker's time stamp if `every` has passed since `beat`. Only
 /// the time stamp changes, so a reader never sees the marker half written;
 /// a failed refresh only risks the run being called stale later.
-fn heartbeat(marker: &Path, beat: &mut Instant, every: Duration) {
-    if beat.elapsed() >= every {
-        let _ = std::fs::File::options()
-            .write(true)
-            .open(marker)
-            .and_then(|f| f.set_modified(std::time::SystemTime::now()));
-        *beat = Instant::now();
-    }
-}
-
-fn run_local(
+pub fn run_local(
     dir: &Path,
     m: &Manifest,
     jobs: usize,
@@ -461,47 +335,4 @@ pub fn point_dir(dir: &Path, m: &Manifest, pred: impl Fn(&Point) -> bool) -> Opt
         .iter()
         .find(|p| pred(p))
         .map(|p| sweep::run_dir(dir, p))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_heartbeat_refreshes_the_marker_and_keeps_its_text() {
-        let tmp = tempfile::tempdir().unwrap();
-        let marker = tmp.path().join(RUNNING);
-        std::fs::write(&marker, "4242 here 77").unwrap();
-        let old = std::time::SystemTime::now() - Duration::from_secs(3600);
-        let age = || {
-            std::fs::metadata(&marker)
-                .unwrap()
-                .modified()
-                .unwrap()
-                .elapsed()
-                .unwrap_or_default()
-        };
-        let set_old = || {
-            std::fs::File::options()
-                .write(true)
-                .open(&marker)
-                .unwrap()
-                .set_modified(old)
-                .unwrap()
-        };
-        set_old();
-        // not yet due: untouched
-        let mut beat = Instant::now();
-        heartbeat(&marker, &mut beat, Duration::from_secs(60));
-        assert!(age() > Duration::from_secs(3000));
-        // due: the time stamp is now, the text as it was
-        heartbeat(&marker, &mut beat, Duration::ZERO);
-        assert!(age() < Duration::from_secs(60));
-        assert_eq!(std::fs::read_to_string(&marker).unwrap(), "4242 here 77");
-        // and the marker then reads as fresh
-        set_old();
-        assert!(Marker::read(tmp.path()).unwrap().age > STALE);
-        heartbeat(&marker, &mut beat, Duration::ZERO);
-        assert!(Marker::read(tmp.path()).unwrap().age < STALE);
-    }
 }
