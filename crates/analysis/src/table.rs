@@ -194,52 +194,70 @@ fn fill(rows: &mut [Summary], col: &dyn Array, c: &Column) -> Result<(), String>
         };
         Ok(v.into_iter().map(|s| s.unwrap_or("").to_string()).collect())
     };
-    let missing = |k: usize| format!("has a missing value at row {k}");
+    // every row's value (None where missing), handed to `set`; a missing
+    // value in a column that must have one is an error
+    fn each<T>(
+        rows: &mut [Summary],
+        col: &dyn Array,
+        value: impl Fn(usize) -> T,
+        required: bool,
+        mut set: impl FnMut(&mut Summary, Option<T>),
+    ) -> Result<(), String> {
+        for (k, r) in rows.iter_mut().enumerate() {
+            if required && col.is_null(k) {
+                return Err(format!("has a missing value at row {k}"));
+            }
+            set(r, col.is_valid(k).then(|| value(k)));
+        }
+        Ok(())
+    }
+    let (floats, ints, flags) = (
+        || typed::<Float64Array>(col, "Float64"),
+        || typed::<Int64Array>(col, "Int64"),
+        || typed::<BooleanArray>(col, "Boolean"),
+    );
     match c.value {
         Value::F(_, set) => {
-            let a: &Float64Array = typed(col, "Float64")?;
-            for (k, r) in rows.iter_mut().enumerate() {
-                if a.is_null(k) {
-                    return Err(missing(k));
-                }
-                set(r, a.value(k));
-            }
+            let a = floats()?;
+            each(
+                rows,
+                col,
+                |k| a.value(k),
+                true,
+                |r, v| set(r, v.unwrap_or_default()),
+            )?;
         }
         Value::OF(_, set) => {
-            let a: &Float64Array = typed(col, "Float64")?;
-            for (k, r) in rows.iter_mut().enumerate() {
-                set(r, a.is_valid(k).then(|| a.value(k)));
-            }
+            let a = floats()?;
+            each(rows, col, |k| a.value(k), false, set)?;
         }
         Value::I(_, set) => {
-            let a: &Int64Array = typed(col, "Int64")?;
-            for (k, r) in rows.iter_mut().enumerate() {
-                if a.is_null(k) {
-                    return Err(missing(k));
-                }
-                set(r, a.value(k));
-            }
+            let a = ints()?;
+            each(
+                rows,
+                col,
+                |k| a.value(k),
+                true,
+                |r, v| set(r, v.unwrap_or_default()),
+            )?;
         }
         Value::OI(_, set) => {
-            let a: &Int64Array = typed(col, "Int64")?;
-            for (k, r) in rows.iter_mut().enumerate() {
-                set(r, a.is_valid(k).then(|| a.value(k)));
-            }
+            let a = ints()?;
+            each(rows, col, |k| a.value(k), false, set)?;
         }
         Value::B(_, set) => {
-            let a: &BooleanArray = typed(col, "Boolean")?;
-            for (k, r) in rows.iter_mut().enumerate() {
-                if a.is_null(k) {
-                    return Err(missing(k));
-                }
-                set(r, a.value(k));
-            }
+            let a = flags()?;
+            each(
+                rows,
+                col,
+                |k| a.value(k),
+                true,
+                |r, v| set(r, v.unwrap_or_default()),
+            )?;
         }
         Value::OB(_, set) => {
-            let a: &BooleanArray = typed(col, "Boolean")?;
-            for (k, r) in rows.iter_mut().enumerate() {
-                set(r, a.is_valid(k).then(|| a.value(k)));
-            }
+            let a = flags()?;
+            each(rows, col, |k| a.value(k), false, set)?;
         }
         Value::S(_, set) => {
             for (r, v) in rows.iter_mut().zip(texts(col)?) {

@@ -545,6 +545,21 @@ fn a_run_folder_has_one_writer() {
 /// A run stopped before its first checkpoint (during its preparation) is
 /// no dead end: resuming starts it again, and so does `start` on its
 /// folder.
+/// Delete every part but part 0 of each table, as a kill before the first
+/// checkpoint leaves them.
+fn keep_only_the_first_parts(dir: &Path) {
+    for table in ["run.parquet", "contacts.parquet", "series.parquet"] {
+        let mut parts: Vec<_> = std::fs::read_dir(dir.join(table))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        parts.sort();
+        for extra in &parts[1..] {
+            std::fs::remove_file(extra).unwrap();
+        }
+    }
+}
+
 #[test]
 fn a_run_killed_before_its_first_checkpoint_starts_again() {
     let tmp = tempfile::tempdir().unwrap();
@@ -556,16 +571,7 @@ fn a_run_killed_before_its_first_checkpoint_starts_again() {
     // perhaps a first part without its checkpoint
     run_to_end(&p, &dir, 1);
     std::fs::remove_file(dir.join("checkpoint.bin")).unwrap();
-    for table in ["run.parquet", "contacts.parquet", "series.parquet"] {
-        let mut parts: Vec<_> = std::fs::read_dir(dir.join(table))
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .collect();
-        parts.sort();
-        for extra in &parts[1..] {
-            std::fs::remove_file(extra).unwrap();
-        }
-    }
+    keep_only_the_first_parts(&dir);
     let r = run::resume(&dir, 1, None, &mut continue_always).unwrap();
     assert!(r.finished && r.notes[0].contains("started again"), "{r:?}");
     for table in ["run.parquet", "contacts.parquet", "series.parquet"] {
@@ -581,16 +587,7 @@ fn a_run_killed_before_its_first_checkpoint_starts_again() {
         bytes_of(&dir, "run.parquet")
     );
     // with part 0 at most, start reuses the folder as resume does
-    for table in ["run.parquet", "contacts.parquet", "series.parquet"] {
-        let mut parts: Vec<_> = std::fs::read_dir(dir.join(table))
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .collect();
-        parts.sort();
-        for extra in &parts[1..] {
-            std::fs::remove_file(extra).unwrap();
-        }
-    }
+    keep_only_the_first_parts(&dir);
     run_to_end(&p, &dir, 1);
     assert_eq!(
         bytes_of(&whole, "run.parquet"),
