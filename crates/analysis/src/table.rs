@@ -126,11 +126,23 @@ pub fn write(path: &Path, rows: &[Summary]) -> Result<(), AnalysisError> {
     Ok(())
 }
 
+/// Sets a column a table was written without.
+type Older = fn(&mut Summary);
+
+/// Columns added after the first summaries were written, with what the
+/// runs of those summaries had (the `model` is named after reading, from
+/// the drive and the old rate drag `background_damping`).
+const ADDED_LATER: &[(&str, Older)] = &[
+    ("affine_dashpot", |r| r.affine_dashpot = "full".into()),
+    ("background_drag", |r| r.background_drag = 0.0),
+    ("drag_law", |r| r.drag_law = "uniform".into()),
+    ("model", |_| {}),
+    ("blocks_of", |r| r.blocks_of = String::new()),
+];
+
 /// Read a summary table back, one [`Summary`] per row. Tables written by
 /// earlier versions load too: a missing optional column reads as missing
-/// values, a missing `model` is named from the `drive` (and the old rate
-/// drag `background_damping`) the run was made with, a missing
-/// `blocks_of` is left empty.
+/// values, the columns [`ADDED_LATER`] as what those runs had.
 pub fn read(path: &Path) -> Result<Vec<Summary>, AnalysisError> {
     let bad = |message: String| AnalysisError::Table {
         path: path.display().to_string(),
@@ -142,9 +154,12 @@ pub fn read(path: &Path) -> Result<Vec<Summary>, AnalysisError> {
         let mut rows = vec![Summary::default(); b.num_rows()];
         for c in COLUMNS {
             let Some(col) = b.column_by_name(c.name) else {
-                let optional = matches!(c.value, Value::OF(..) | Value::OI(..) | Value::OB(..))
-                    || matches!(c.name, "model" | "blocks_of");
+                let optional = matches!(c.value, Value::OF(..) | Value::OI(..) | Value::OB(..));
                 if optional {
+                    continue;
+                }
+                if let Some((_, older)) = ADDED_LATER.iter().find(|(n, _)| *n == c.name) {
+                    rows.iter_mut().for_each(older);
                     continue;
                 }
                 return Err(bad(format!(
@@ -304,6 +319,27 @@ mod tests {
             .collect();
         let names: Vec<&str> = COLUMNS.iter().map(|c| c.name).collect();
         assert_eq!(fields, names);
+    }
+
+    /// Every summary shipped in data/, the oldest included, reads, and
+    /// names a model for each run.
+    #[test]
+    fn the_shipped_summaries_read() {
+        let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data");
+        let mut seen = 0;
+        for e in std::fs::read_dir(data).unwrap() {
+            let p = e.unwrap().path();
+            if p.to_string_lossy().ends_with("_summary.parquet") {
+                let rows = read(&p).unwrap_or_else(|e| panic!("{e}"));
+                assert!(
+                    !rows.is_empty() && rows.iter().all(|r| !r.model.is_empty()),
+                    "{}",
+                    p.display()
+                );
+                seen += 1;
+            }
+        }
+        assert!(seen >= 4, "{seen} summaries");
     }
 
     /// Summaries come back bit for bit (NaN, -0.0 and missing values

@@ -26,6 +26,10 @@ pub enum CliError {
     /// Flags that do not fit together or a value out of range.
     #[error("{0}")]
     Usage(String),
+    /// The work itself failed (drawing or writing a figure, say): not a
+    /// mistake in the request.
+    #[error("{0}")]
+    Failed(String),
     /// The request ran, and what it checked is not sound (`cg check`).
     #[error("{0}")]
     Unsound(String),

@@ -116,7 +116,7 @@ struct Chart<'a> {
 }
 
 fn plot_err(e: impl std::fmt::Display) -> CliError {
-    CliError::Usage(format!("plotting failed: {e}"))
+    CliError::Failed(format!("plotting failed: {e}"))
 }
 
 fn range_of(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {

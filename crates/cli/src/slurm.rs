@@ -77,12 +77,12 @@ pub fn submit(dir: &Path, m: &Manifest, a: &SweepArgs) -> Result<(), CliError> {
     }
     let sbatch = |args: &[&str]| -> Result<String, CliError> {
         let out = Command::new("sbatch").args(args).output().map_err(|e| {
-            CliError::Usage(format!(
+            CliError::Failed(format!(
                 "cannot run sbatch ({e}): is Slurm installed? --dry-run writes the scripts only"
             ))
         })?;
         if !out.status.success() {
-            return Err(CliError::Usage(format!(
+            return Err(CliError::Failed(format!(
                 "sbatch failed: {}",
                 String::from_utf8_lossy(&out.stderr).trim()
             )));

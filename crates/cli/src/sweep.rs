@@ -217,7 +217,7 @@ pub fn open(dir: &Path) -> Result<Manifest, CliError> {
         CliError::Usage(format!("{} is not a sweep folder (no {MANIFEST}); start one with `cg sweep CONFIG.toml --out DIR`", dir.display()))
     })?;
     serde_json::from_str(&text)
-        .map_err(|e| CliError::Usage(format!("{}: damaged manifest: {e}", path.display())))
+        .map_err(|e| CliError::Failed(format!("{}: damaged manifest: {e}", path.display())))
 }
 
 /// The folder of a point.

@@ -673,6 +673,8 @@ fn every_damaged_file_is_named() {
         let said = String::from_utf8_lossy(&check.stdout).into_owned();
         match d.file {
             Some(file) => {
+                // damage is work that failed, not a bad request
+                assert_eq!(check.status.code(), Some(1), "{}", d.name);
                 fails(check);
                 let line = said
                     .lines()
