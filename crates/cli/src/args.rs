@@ -175,7 +175,8 @@ impl ParamFlags {
                             path.display()
                         ))
                     } else {
-                        CliError::io(path, e)
+                        // a --config that cannot be read is a bad request
+                        CliError::Usage(format!("--config {}: {e}", path.display()))
                     }
                 })?;
                 Params::from_toml(&text)

@@ -42,15 +42,29 @@ impl CliError {
     /// 2 for mistakes in the request, 1 for failures while doing the work,
     /// 130 for work stopped by a signal (resumable), as shells report it.
     pub fn exit_code(&self) -> u8 {
+        use cg_analysis::AnalysisError as A;
+        // what the simulator's readers call a bad request, whichever crate
+        // passed it on
+        let bad = |e: &cg_sim::SimError| {
+            matches!(
+                e,
+                cg_sim::SimError::InvalidParam { .. }
+                    | cg_sim::SimError::Config(_)
+                    | cg_sim::SimError::Output { .. }
+            )
+        };
         match self {
             CliError::Interrupted(_) => 130,
-            CliError::Usage(_)
-            | CliError::Analysis(cg_analysis::AnalysisError::Request(_))
-            | CliError::Sim(
-                cg_sim::SimError::InvalidParam { .. }
-                | cg_sim::SimError::Config(_)
-                | cg_sim::SimError::Output { .. },
-            ) => 2,
+            CliError::Usage(_) | CliError::Analysis(A::Request(_)) => 2,
+            CliError::Sim(e)
+            | CliError::Analysis(A::Sim(e))
+            | CliError::Fields(cg_fields::FieldsError::Sim(e))
+            | CliError::Structure(cg_structure::StructureError::Sim(e))
+            | CliError::Analysis(A::Structure(cg_structure::StructureError::Sim(e)))
+                if bad(e) =>
+            {
+                2
+            }
             _ => 1,
         }
     }

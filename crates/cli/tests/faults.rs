@@ -719,6 +719,16 @@ fn every_damaged_file_is_named() {
                 .unwrap());
         } else {
             named(resume, "cg run --resume", d.resume_says.or(d.file).unwrap());
+            // nor may an extension build on it
+            let extend = cg()
+                .args(["run", "--resume", dir.to_str().unwrap(), "--strain", "2"])
+                .output()
+                .unwrap();
+            named(
+                extend,
+                "cg run --resume --strain",
+                d.resume_says.or(d.file).unwrap(),
+            );
             // a refused request leaves the folder as it was (the lock file
             // aside, which names its last holder)
             assert_eq!(files_of(&dir), before, "{}: cg changed the folder", d.name);
@@ -873,4 +883,37 @@ fn a_full_disk_fails_cleanly_and_resumes() {
         .output()
         .unwrap());
     assert_eq!(fingerprint(&whole), fingerprint(&dir));
+}
+
+/// Another command's output aimed at a run's own files (its checkpoint, a
+/// part, a table) is refused, and the run stays as it was.
+#[test]
+fn outputs_never_overwrite_a_runs_files() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("r");
+    ok(cg().args(base_case().args(&run)).output().unwrap());
+    let before = files_of(&run);
+    let r = run.to_str().unwrap();
+    for out in [
+        format!("{r}/checkpoint.bin"),
+        format!("{r}/status.json"),
+        format!("{r}/series.parquet"),
+        format!("{r}/run.parquet/part-000003.parquet"),
+        format!("{r}/run.parquet/part-000009.parquet"),
+    ] {
+        let o = cg().args(["profile", r, "--out", &out]).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{out}");
+        assert!(fails(o).contains("is one of the files of a run"), "{out}");
+    }
+    let o = cg()
+        .args(base_case().args(&run.join("contacts.parquet")))
+        .output()
+        .unwrap();
+    assert!(fails(o).contains("is one of the files of a run"));
+    assert_eq!(files_of(&run), before);
+    // beside them is fine
+    ok(cg()
+        .args(["profile", r, "--out", &format!("{r}/profile.parquet")])
+        .output()
+        .unwrap());
 }

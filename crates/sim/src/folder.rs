@@ -121,6 +121,32 @@ pub fn holds_a_run(dir: &Path) -> bool {
         .any(|f| dir.join(f).exists())
 }
 
+/// Refuse `path` as an output of another command where it is one of a
+/// run's own files (its checkpoint, a table, a part): writing there would
+/// destroy the run.
+pub fn refuse_run_file(path: &Path) -> Result<(), SimError> {
+    let name = |p: &Path| p.file_name().map(|n| n.to_string_lossy().into_owned());
+    let own = [files::CONFIG, files::CHECKPOINT, files::STATUS, files::LOCK];
+    let parent = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let in_run = name(path)
+        .is_some_and(|n| own.contains(&n.as_str()) || files::TABLES.contains(&n.as_str()))
+        && holds_a_run(parent);
+    let in_table = name(parent).is_some_and(|n| files::TABLES.contains(&n.as_str()))
+        && parent.parent().is_some_and(holds_a_run);
+    if in_run || in_table {
+        return Err(SimError::Output {
+            path: path.to_path_buf(),
+            message: "is one of the files of a run, which writing there would destroy: choose an output outside \
+                      the run's own files (beside them is fine)"
+                .into(),
+        });
+    }
+    Ok(())
+}
+
 /// The message of `e` without the path it starts with, when that path is
 /// `path` (the check lists the path beside it).
 fn reason(e: &SimError, path: &Path) -> String {
@@ -147,10 +173,12 @@ impl Report {
 /// folder holding a run; everything found inside is reported, not raised.
 pub fn check(dir: &Path, depth: Depth) -> Result<FolderCheck, SimError> {
     if !dir.is_dir() || !holds_a_run(dir) {
-        return Err(SimError::format(
-            dir,
-            "holds no run (no checkpoint.bin, run.toml, status.json or tables): give a folder made by `cg run`",
-        ));
+        return Err(SimError::Output {
+            path: dir.to_path_buf(),
+            message: "holds no run (no checkpoint.bin, run.toml, status.json or tables): give a folder made by \
+                      `cg run`"
+                .into(),
+        });
     }
     let mut r = Report { files: Vec::new() };
     let header = check_checkpoint(dir, &mut r);
@@ -492,6 +520,17 @@ fn check_table(
             continue;
         };
         let s = check_part(p, &need, depth, r);
+        if depth == Depth::Full
+            && r.files.last().is_some_and(|f| f.health == Health::Ok)
+            && let Err(e) = values_of(table, p, &need)
+        {
+            let state = r.files.last_mut().expect("check_part added it");
+            state.health = Health::Damaged;
+            state.what = format!(
+                "{}: restore it from a copy, or run the run again",
+                reason(&e, p)
+            );
+        }
         let recorded = header.and_then(|h| h.digests.get(table)?.get(k as usize));
         // a part changed since it was written says so, whatever else
         // is wrong with it: that is the cause
@@ -577,6 +616,21 @@ fn check_table(
 
 fn plural(n: i64) -> &'static str {
     if n == 1 { "" } else { "s" }
+}
+
+/// Read one part as the readers do, with their checks of the values
+/// (finite numbers, positions inside the box).
+fn values_of(table: &str, part: &Path, need: &[(String, DataType)]) -> Result<(), SimError> {
+    match table {
+        files::PARTICLES => crate::read::read_snapshots(part).map(drop),
+        files::CONTACTS => crate::read::read_contacts(part).map(drop),
+        _ => {
+            let t = crate::read::read_table(part)?;
+            need.iter()
+                .filter(|(_, k)| *k == DataType::Float64)
+                .try_for_each(|(n, _)| t.f64s(n).map(drop))
+        }
+    }
 }
 
 /// Check one part file: readable, with the columns a reader needs, its

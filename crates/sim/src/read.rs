@@ -34,10 +34,11 @@ impl RunPaths {
     /// (`DIR/run.parquet` is what users usually pass).
     pub fn resolve(path: &Path) -> Result<Self, SimError> {
         if !path.exists() {
-            return Err(SimError::io(
-                path,
-                std::io::Error::new(std::io::ErrorKind::NotFound, "no such run file or folder"),
-            ));
+            return Err(SimError::Output {
+                path: path.to_path_buf(),
+                message: "does not exist: give a run folder made by `cg run`, or its run.parquet"
+                    .into(),
+            });
         }
         // a folder is the run folder, even one without tables yet (the error
         // then names it, not its parent)
@@ -437,6 +438,31 @@ pub fn read_snapshots(path: &Path) -> Result<(Vec<Snapshot>, Table), SimError> {
                 path,
                 format!("snapshot at step {s} has a non-positive box side"),
             ));
+        }
+        // a run writes positions folded into the box; anything else is
+        // damage, which the neighbour search must never see
+        let sides = [sim_box.lx, sim_box.ly, sim_box.lz];
+        for k in r.clone() {
+            let p = [x[k], y[k], z[k]];
+            if let Some(a) =
+                (0..3).find(|&a| !(p[a] >= -1e-9 * sides[a] && p[a] <= sides[a] * (1.0 + 1e-9)))
+            {
+                return Err(SimError::format(
+                    path,
+                    format!(
+                        "snapshot at step {s}: particle {} has {} = {} outside the box [0, {}]: not a position a run \
+                         writes (damaged data)",
+                        id[k],
+                        ["x", "y", "z"][a],
+                        if p[a].abs() < 1e6 {
+                            format!("{}", p[a])
+                        } else {
+                            format!("{:e}", p[a])
+                        },
+                        sides[a]
+                    ),
+                ));
+            }
         }
         let snap = Snapshot {
             step: s,

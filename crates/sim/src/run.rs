@@ -225,6 +225,13 @@ pub fn start(
                     .into(),
         });
     }
+    if dir.exists() && !dir.is_dir() {
+        return Err(SimError::Output {
+            path: dir.to_path_buf(),
+            message: "is a file, not a folder: give --out a folder (new or empty) for the run"
+                .into(),
+        });
+    }
     fs::create_dir_all(dir).map_err(|e| SimError::io(dir, e))?;
     let _lock = RunLock::acquire(dir)?;
     // a folder without a checkpoint holds nothing to keep when it was
@@ -430,6 +437,7 @@ pub fn resume(
     let (mut header, state) = checkpoint::read(&path)?;
     crate::read::check_copy(dir, &header.params, &path)?;
     header.params.validate()?;
+    check_kept(dir, header.next_part)?;
     let mut notes = Vec::new();
     let pending = crate::read::pending_extension(dir, &header.params);
     if let (None, Some(s)) = (extend_to, pending) {
@@ -478,6 +486,31 @@ pub fn resume(
     Ok(report)
 }
 
+/// Refuse to resume the run in `dir` unless its checkpoint is its own and
+/// the `next_part` parts it counts on are all there, whole and in order;
+/// the rest is rewritten by the resume (status, parts past the checkpoint)
+/// or checked apart (run.toml). Nothing is changed before this passes.
+fn check_kept(dir: &Path, next_part: u64) -> Result<(), SimError> {
+    let check = crate::folder::check(dir, crate::folder::Depth::Quick)?;
+    let kept = |p: &Path| {
+        p == dir.join(files::CHECKPOINT)
+            || files::TABLES.iter().any(|t| p.starts_with(dir.join(t)))
+                && p.file_name()
+                    .and_then(|n| crate::output::part_index(&n.to_string_lossy()))
+                    .is_none_or(|k| k < next_part)
+    };
+    match check.damaged().find(|f| kept(&f.path)) {
+        Some(f) => Err(SimError::format(
+            &f.path,
+            format!(
+                "{}; resuming would build on it, so the run was left as it is",
+                f.what
+            ),
+        )),
+        None => Ok(()),
+    }
+}
+
 fn resumed<D: Drive>(
     header: Header,
     dir: &Path,
@@ -485,26 +518,6 @@ fn resumed<D: Drive>(
     state: State,
     monitor: &mut Monitor<'_>,
 ) -> Result<RunReport, SimError> {
-    // the checkpoint must be this run's, and the parts it counts on all
-    // there, whole and in order; the rest is rewritten (status, parts past
-    // the checkpoint) or was checked before (run.toml)
-    let check = crate::folder::check(dir, crate::folder::Depth::Quick)?;
-    let kept = |p: &Path| {
-        p == dir.join(files::CHECKPOINT)
-            || files::TABLES.iter().any(|t| p.starts_with(dir.join(t)))
-                && p.file_name()
-                    .and_then(|n| crate::output::part_index(&n.to_string_lossy()))
-                    .is_none_or(|k| k < header.next_part)
-    };
-    if let Some(f) = check.damaged().find(|f| kept(&f.path)) {
-        return Err(SimError::format(
-            &f.path,
-            format!(
-                "{}; resuming would build on it, so the run was left as it is",
-                f.what
-            ),
-        ));
-    }
     let model = header.params.contact_model();
     let mut runner = Runner::new(
         header.params,

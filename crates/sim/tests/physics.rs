@@ -665,4 +665,28 @@ fn damaged_parts_are_named() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("part-000002.parquet"), "{e}");
+
+    // a part rewritten whole, valid Parquet, with a position outside the
+    // box (what the checksums catch; without a checkpoint, the readers'
+    // own check of the values must): named, and never handed to the
+    // neighbour search
+    let p1 = part("run.parquet", 1);
+    let t = read_table(&p1).unwrap();
+    let b = &t.batches[0];
+    let k = b.schema().index_of("y").unwrap();
+    let mut y = t.f64s("y").unwrap();
+    y[7] = -50.0;
+    let mut cols = b.columns().to_vec();
+    cols[k] = std::sync::Arc::new(arrow_array::Float64Array::from(y));
+    let bad = arrow_array::RecordBatch::try_new(b.schema(), cols).unwrap();
+    let meta: Vec<(String, String)> = t.metadata.clone().into_iter().collect();
+    cg_sim::output::write_file(&p1, &bad, &cg_sim::output::key_values(meta)).unwrap();
+    std::fs::remove_file(dir.join("checkpoint.bin")).unwrap();
+    let e = read_snapshots(&dir.join("run.parquet"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("y = -50 outside the box"), "{e}");
+    let c = cg_sim::folder::check(&dir, cg_sim::folder::Depth::Full).unwrap();
+    let f = c.damaged().next().expect("found");
+    assert!(f.path == p1 && f.what.contains("outside the box"), "{f:?}");
 }

@@ -10,8 +10,15 @@ use crate::error::CliError;
 pub fn run(a: CheckArgs) -> Result<(), CliError> {
     let depth = if a.quick { Depth::Quick } else { Depth::Full };
     let mut checks = Vec::new();
+    let mut unusable = Vec::new();
     for dir in &a.runs {
-        checks.push(folder::check(dir, depth)?);
+        match folder::check(dir, depth) {
+            Ok(c) => checks.push(c),
+            Err(e) => {
+                eprintln!("error: {e}");
+                unusable.push(dir.display().to_string());
+            }
+        }
     }
     if a.json {
         println!(
@@ -49,8 +56,15 @@ pub fn run(a: CheckArgs) -> Result<(), CliError> {
         .filter(|c| c.damaged().next().is_some())
         .map(|c| c.dir.display().to_string())
         .collect();
-    if bad.is_empty() {
+    if bad.is_empty() && unusable.is_empty() {
         Ok(())
+    } else if bad.is_empty() {
+        Err(CliError::Usage(format!(
+            "{} of {} folders hold no run ({}); the others are sound",
+            unusable.len(),
+            a.runs.len(),
+            unusable.join(", ")
+        )))
     } else {
         Err(CliError::Unsound(format!(
             "damaged or lost files in {} of {} run folders ({}): see above",

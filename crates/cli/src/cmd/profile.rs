@@ -12,6 +12,7 @@ use crate::error::CliError;
 /// Read the run, coarse-grain the window, write the table.
 pub fn run(a: ProfileArgs) -> Result<(), CliError> {
     let kind: KernelKind = a.kernel.parse().map_err(CliError::Usage)?;
+    cg_sim::folder::refuse_run_file(&a.out)?;
     let t = Instant::now();
     let data = load_run(&a.run)?;
     let material = match (&data.params, a.density) {

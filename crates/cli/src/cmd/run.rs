@@ -41,6 +41,7 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
             .out
             .as_ref()
             .expect("clap requires --out without --resume");
+        cg_sim::folder::refuse_run_file(dir)?;
         let params = a.params.params()?;
         let mut bar = RunBar::new(&dir.display().to_string());
         let r = run::start(&params, dir, a.threads, &mut |p| {

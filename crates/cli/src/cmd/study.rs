@@ -80,6 +80,7 @@ pub fn timestep(a: TimestepArgs) -> Result<(), CliError> {
     base.system.phi = a.phi;
     base.shear.rate = a.rate;
     base.validate()?;
+    cg_sim::folder::refuse_run_file(&a.out)?;
     std::fs::create_dir_all(&a.out).map_err(|e| CliError::io(&a.out, e))?;
     eprintln!("preparing the packing (N = {}, phi = {})", a.n, a.phi);
     let start = prepared(&base)?;
@@ -254,6 +255,7 @@ pub fn width(a: WidthArgs) -> Result<(), CliError> {
     .into_iter()
     .cloned()
     .collect();
+    cg_sim::folder::refuse_run_file(&a.out)?;
     std::fs::create_dir_all(&a.out).map_err(|e| CliError::io(&a.out, e))?;
     let mut md = format!(
         "Width plateau: {} ({} snapshots from strain {:.2}), {kind:?} kernel, {} bins. Mean over y and spread (standard deviation over the bins) of the time-averaged p(y) and tau(y).\n\n| width w | cutoff c | mean p | spread of p(y) | mean tau | spread of tau(y) |\n|---|---|---|---|---|---|\n",
