@@ -110,11 +110,21 @@ fn the_shipped_configurations_are_valid() {
 fn bad_input_gets_one_readable_line() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("r");
+    let nope = tmp.path().join("nope");
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (
             vec!["run", "--out", out.to_str().unwrap(), "--phi", "0.95"],
             "system.phi",
         ),
+        (
+            vec!["run", "--out", out.to_str().unwrap(), "--rate", "1e-300"],
+            "which no run finishes",
+        ),
+        (
+            vec!["run", "--out", out.to_str().unwrap(), "--threads", "100000"],
+            "more than 16 times",
+        ),
+        (vec!["analyse", nope.to_str().unwrap()], "does not exist"),
         (
             vec!["run", "--out", out.to_str().unwrap(), "--phi", "NaN"],
             "system.phi",
@@ -183,7 +193,10 @@ fn bad_input_gets_one_readable_line() {
         ),
     ];
     for (args, needle) in cases {
-        let err = fails(cg().args(&args).output().unwrap());
+        let o = cg().args(&args).output().unwrap();
+        // every one is a mistake in the request
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        let err = fails(o);
         assert!(
             err.contains(needle),
             "{args:?}: expected '{needle}' in: {err}"

@@ -466,6 +466,34 @@ impl Params {
                 ),
             ));
         }
+        // Work no machine finishes is refused before it starts: 1e10 steps
+        // is ten times the paper's slowest runs (rate 1e-6 to strain 10) and
+        // about two weeks at 1e4 steps per second.
+        const MAX_STEPS: f64 = 1e10;
+        let shear_steps = self.shear.strain / strain_per_step;
+        if shear_steps > MAX_STEPS {
+            return Err(bad(
+                "shear.rate",
+                self.shear.rate,
+                &format!(
+                    "needs {shear_steps:.2e} time steps to reach shear.strain = {} (dt = {:.3e}): more than {MAX_STEPS:e}, \
+                     which no run finishes. Raise the rate, lower the strain or lower numerics.steps_per_contact",
+                    self.shear.strain, d.dt
+                ),
+            ));
+        }
+        let prepare_steps = self.prepare.relax_time / d.dt;
+        if prepare_steps > MAX_STEPS {
+            return Err(bad(
+                "numerics.steps_per_contact",
+                self.numerics.steps_per_contact,
+                &format!(
+                    "makes dt = {:.3e}, so the preparation's relax_time = {} alone needs {prepare_steps:.2e} steps: more \
+                     than {MAX_STEPS:e}, which no run finishes. Lower numerics.steps_per_contact",
+                    d.dt, self.prepare.relax_time
+                ),
+            ));
+        }
         // The drag is integrated with the dashpot's predictor, whose error
         // per step is (rate dt)^3 / 6 (docs/physics.md): a rate near 1/dt
         // would be neither accurate nor, from 2/dt, stable.
