@@ -400,6 +400,14 @@ fn check_status(dir: &Path, header: Option<&Header>, r: &mut Report) {
             }
             let health = match (s.phase, header) {
                 (crate::run::Phase::Failed, _) => Health::Note,
+                // the status is written after the checkpoint it reports
+                (_, Some(h)) if s.step > h.step => {
+                    what.push_str(&format!(
+                        "; but the checkpoint is at step {}: not what the run wrote; `cg run --resume` rewrites it",
+                        h.step
+                    ));
+                    Health::Damaged
+                }
                 (crate::run::Phase::Finished, Some(h)) if h.step < s.total_steps => {
                     what.push_str(&format!(
                         "; but the checkpoint is at step {}: `cg run --resume` completes it",
@@ -565,14 +573,18 @@ fn check_table(
         if let Some((_, end)) = s {
             last = Some(end);
         }
-        if expected.is_some_and(|n| k >= n)
-            && r.files.last().is_some_and(|f| f.health == Health::Ok)
-        {
+        if expected.is_some_and(|n| k >= n) {
             let state = r.files.last_mut().expect("just added");
-            state.health = Health::Note;
-            state.what.push_str(
-                ": written after the checkpoint (the run was stopped between the two); a resume rewrites it",
-            );
+            if state.health == Health::Ok {
+                state.health = Health::Note;
+                state.what.push_str(
+                    ": written after the checkpoint (the run was stopped between the two); a resume rewrites it",
+                );
+            } else {
+                state
+                    .what
+                    .push_str(" (it lies past the checkpoint: a resume deletes and rewrites it)");
+            }
         }
         steps.push(s);
     }
