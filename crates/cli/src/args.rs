@@ -298,7 +298,7 @@ pub struct BenchArgs {
     #[arg(long, value_delimiter = ',', default_value = "1")]
     pub threads: Vec<usize>,
     /// Repeat each timing this many times (the JSON holds every repeat).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = count_value)]
     pub repeat: usize,
     /// Print JSON (one object per timing, in an array).
     #[arg(long)]
@@ -325,7 +325,7 @@ pub struct ProfileArgs {
     #[arg(long, default_value_t = 200)]
     pub points: usize,
     /// First strain of the averaging window (default: all snapshots).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = strain_value)]
     pub from_strain: Option<f64>,
     /// Last strain of the averaging window.
     #[arg(long)]
@@ -341,7 +341,7 @@ pub struct ProfileArgs {
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
     /// Particle density for runs without metadata.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = positive_value)]
     pub density: Option<f64>,
 }
 
@@ -351,11 +351,11 @@ pub struct LayersArgs {
     /// The run: its folder or DIR/run.parquet.
     pub run: PathBuf,
     /// Start of the steady-state window (default: the second half of the run).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = strain_value)]
     pub from_strain: Option<f64>,
     /// Instead of the run's verdict, the order parameters of the one
     /// snapshot nearest this strain (q4, q6, the Fourier amplitudes, g(r)).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = strain_value)]
     pub at_strain: Option<f64>,
     /// Print JSON (with the order parameters of every snapshot).
     #[arg(long)]
@@ -368,7 +368,7 @@ pub struct AnalyseArgs {
     /// The run: its folder or DIR/run.parquet.
     pub run: PathBuf,
     /// Discard the strain before this instead of detecting the transient.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = strain_value)]
     pub from_strain: Option<f64>,
     /// Print JSON.
     #[arg(long)]
@@ -407,7 +407,7 @@ pub struct SweepArgs {
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Runs at a time.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = count_value)]
     pub jobs: usize,
     /// Threads per run (default: the cores divided among the jobs).
     #[arg(long)]
@@ -463,7 +463,7 @@ pub enum PlotCommand {
         /// The run: its folder or DIR/run.parquet.
         run: PathBuf,
         /// Strain of the second panel.
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true, value_parser = strain_value)]
         strain: Option<f64>,
         /// Output path without extension (PNG and SVG are written).
         #[arg(long, value_name = "FILE")]
@@ -502,7 +502,7 @@ pub struct DemoArgs {
     #[arg(long, value_name = "DIR", default_value = "demo")]
     pub out: PathBuf,
     /// Runs at a time (default: the number of cores).
-    #[arg(long)]
+    #[arg(long, value_parser = count_value)]
     pub jobs: Option<usize>,
 }
 
@@ -532,7 +532,7 @@ pub struct WidthArgs {
     #[arg(long, default_value_t = 200)]
     pub points: usize,
     /// First strain of the window (default: the second half of the run).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = strain_value)]
     pub from_strain: Option<f64>,
     /// Folder for the table and the chart.
     #[arg(long, value_name = "DIR", default_value = "study-width")]
@@ -577,6 +577,35 @@ pub struct TimestepArgs {
     /// Folder for the table and the chart.
     #[arg(long, value_name = "DIR", default_value = "study-timestep")]
     pub out: PathBuf,
+}
+
+/// A strain flag's value: a finite number, at least 0.
+fn strain_value(s: &str) -> Result<f64, String> {
+    let v: f64 = s.trim().parse().map_err(|e| format!("{e}"))?;
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("{v} is not a strain: give a finite number >= 0"))
+    }
+}
+
+/// A physical value that must be a finite number above 0.
+fn positive_value(s: &str) -> Result<f64, String> {
+    let v: f64 = s.trim().parse().map_err(|e| format!("{e}"))?;
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("{v}: give a finite number > 0"))
+    }
+}
+
+/// A count of things to do: at least 1.
+fn count_value(s: &str) -> Result<usize, String> {
+    match s.trim().parse::<usize>() {
+        Ok(0) => Err("0: give at least 1".into()),
+        Ok(v) => Ok(v),
+        Err(e) => Err(format!("{e}")),
+    }
 }
 
 #[cfg(test)]
