@@ -217,14 +217,10 @@ pub fn check(dir: &Path, depth: Depth) -> Result<FolderCheck, SimError> {
         let theirs = steps.keys().find_map(|table| {
             let last = dir.join(table).join(part_name(h.next_part - 1));
             let p = crate::read::part_params(&last).ok().flatten()?;
-            let diff = crate::read::differences(&p, &h.params);
+            let diff = crate::read::differences(&h.params, &p);
             (!diff.is_empty()).then_some((last, diff))
         });
         if let Some((last, diff)) = theirs {
-            let list: Vec<String> = diff
-                .iter()
-                .map(|(k, a, b)| format!("{k} = {b} here, {a} in the tables"))
-                .collect();
             let ckpt = dir.join(files::CHECKPOINT);
             let state = r
                 .files
@@ -235,7 +231,7 @@ pub fn check(dir: &Path, depth: Depth) -> Result<FolderCheck, SimError> {
             state.what = format!(
                 "belongs to another run: {} ({} was written with the others); restore the run's own \
                  checkpoint, or delete it to read the tables (the run then cannot be resumed)",
-                list.join("; "),
+                crate::read::listed(&diff, "the tables"),
                 last.strip_prefix(dir).unwrap_or(&last).display()
             );
         }
@@ -358,16 +354,12 @@ fn check_copy(dir: &Path, params: Option<&Params>, from_checkpoint: bool, r: &mu
             } else if diff.is_empty() {
                 r.add(path, Health::Ok, format!("agrees with {source}"));
             } else {
-                let list: Vec<String> = diff
-                    .iter()
-                    .map(|(k, a, b)| format!("{k} = {a} here, {b} in {source}"))
-                    .collect();
                 r.add(
                     path,
                     Health::Damaged,
                     format!(
                         "disagrees with the run's own record: {}; restore it, or delete it",
-                        list.join("; ")
+                        crate::read::listed(&diff, source)
                     ),
                 );
             }

@@ -278,6 +278,15 @@ pub fn pending_extension(dir: &Path, params: &Params) -> Option<f64> {
         .then_some(written.shear.strain)
 }
 
+/// [`differences`] said in words: `key = a here, b in ELSEWHERE; ...`.
+pub(crate) fn listed(diff: &[(String, String, String)], elsewhere: &str) -> String {
+    let list: Vec<String> = diff
+        .iter()
+        .map(|(k, a, b)| format!("{k} = {a} here, {b} in {elsewhere}"))
+        .collect();
+    list.join("; ")
+}
+
 /// Every `section.key = value` on which two parameter sets differ.
 pub fn differences(a: &Params, b: &Params) -> Vec<(String, String, String)> {
     fn flat(p: &Params) -> Vec<(String, String)> {
@@ -345,16 +354,12 @@ pub fn check_copy(dir: &Path, params: &Params, source: &Path) -> Result<(), SimE
     if diff.is_empty() || pending_extension(dir, params).is_some() {
         return Ok(());
     }
-    let list: Vec<String> = diff
-        .iter()
-        .map(|(k, a, b)| format!("{k} = {a} there, {b} in {}", source.display()))
-        .collect();
     Err(SimError::format(
         &copy,
         format!(
             "disagrees with the run's own record: {}. run.toml is only a copy: restore it, or delete it \
              (the run's files keep the parameters)",
-            list.join("; ")
+            listed(&diff, &source.display().to_string())
         ),
     ))
 }
