@@ -306,11 +306,23 @@ pub fn summarise(dir: &Path, m: &Manifest) -> Result<(), CliError> {
         })
         .collect();
     let mut summaries = Vec::new();
+    let mut failed = Vec::new();
     for r in rows {
         match r {
             Ok(s) => summaries.push(s),
-            Err((name, e)) => eprintln!("  {name}: not analysed: {e}"),
+            Err((name, e)) => {
+                eprintln!("  {name}: not analysed: {e}");
+                failed.push(name);
+            }
         }
+    }
+    if summaries.is_empty() && !failed.is_empty() {
+        return Err(CliError::Failed(format!(
+            "{}: none of the {} runs with data could be analysed ({}; see above)",
+            dir.display(),
+            failed.len(),
+            failed.join(", ")
+        )));
     }
     if summaries.is_empty() {
         return Err(CliError::Usage(format!(
