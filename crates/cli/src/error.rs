@@ -55,7 +55,13 @@ impl CliError {
         };
         match self {
             CliError::Interrupted(_) => 130,
-            CliError::Usage(_) | CliError::Analysis(A::Request(_)) => 2,
+            CliError::Usage(_)
+            | CliError::Analysis(A::Request(_))
+            | CliError::Fields(cg_fields::FieldsError::Invalid(_))
+            | CliError::Structure(
+                cg_structure::StructureError::Invalid(_)
+                | cg_structure::StructureError::Fields(cg_fields::FieldsError::Invalid(_)),
+            ) => 2,
             CliError::Sim(e)
             | CliError::Analysis(A::Sim(e))
             | CliError::Fields(cg_fields::FieldsError::Sim(e))

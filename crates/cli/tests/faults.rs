@@ -917,3 +917,27 @@ fn outputs_never_overwrite_a_runs_files() {
         .output()
         .unwrap());
 }
+
+/// Requests a sound run cannot answer are bad requests (exit 2, one line),
+/// whichever crate refuses them.
+#[test]
+fn requests_a_run_cannot_answer_exit_2() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("r");
+    ok(cg().args(base_case().args(&run)).output().unwrap());
+    let r = run.to_str().unwrap();
+    let p = tmp.path().join("p.parquet");
+    for args in [
+        vec!["profile", r, "--out", p.to_str().unwrap(), "--width", "0"],
+        vec!["layers", r, "--from-strain", "5"],
+        vec!["analyse", r, "--from-strain", "5"],
+        vec!["layers", r, "--at-strain", "inf"],
+    ] {
+        let o = cg().args(&args).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        let err = fails(o);
+        // one line of ours, or clap's error and its hint
+        let lines = err.trim().lines().filter(|l| !l.is_empty()).count();
+        assert!(lines <= 2, "{args:?}: {err}");
+    }
+}
