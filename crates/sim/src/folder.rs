@@ -167,6 +167,13 @@ impl Report {
             what: what.into(),
         });
     }
+
+    /// Call the file added last damaged, for `what`.
+    fn damage_last(&mut self, what: String) {
+        let state = self.files.last_mut().expect("a file was added");
+        state.health = Health::Damaged;
+        state.what = what;
+    }
 }
 
 /// Check every file of the run in `dir`. Fails only when `dir` is not a
@@ -519,64 +526,9 @@ fn check_table(
             steps.push(None);
             continue;
         };
-        let s = check_part(p, &need, depth, r);
-        if depth == Depth::Full
-            && r.files.last().is_some_and(|f| f.health == Health::Ok)
-            && let Err(e) = values_of(table, p, &need)
-        {
-            let state = r.files.last_mut().expect("check_part added it");
-            state.health = Health::Damaged;
-            state.what = format!(
-                "{}: restore it from a copy, or run the run again",
-                reason(&e, p)
-            );
-        }
-        let recorded = header.and_then(|h| h.digests.get(table)?.get(k as usize));
-        // a part changed since it was written says so, whatever else
-        // is wrong with it: that is the cause
-        if let Some(want) = recorded
-            && let Ok(found) = PartDigest::of_file(p)
-            && found != *want
-        {
-            let state = r.files.last_mut().expect("check_part added it");
-            state.health = Health::Damaged;
-            state.what = if found.bytes != want.bytes {
-                format!(
-                    "is {} bytes, where the checkpoint recorded {} as written: changed since; restore it from \
-                         a copy, or run the run again",
-                    found.bytes, want.bytes
-                )
-            } else {
-                "its bytes differ from the checksum the checkpoint recorded as written (a flipped bit, an \
-                     edit): restore it from a copy, or run the run again"
-                        .into()
-            };
-        }
-        if let (Some((first, _)), Some(before)) = (s, last)
-            && first <= before
-        {
-            let state = r.files.last_mut().expect("check_part added it");
-            state.health = Health::Damaged;
-            state.what = format!(
-                "starts at step {first}, not after step {before} where the part before it ends: a part of \
-                 another run, or a copy; restore the original"
-            );
-        }
+        let s = check_counted_part(table, k, p, &need, header, depth, last, r);
         if let Some((_, end)) = s {
             last = Some(end);
-        }
-        if expected.is_some_and(|n| k >= n) {
-            let state = r.files.last_mut().expect("just added");
-            if state.health == Health::Ok {
-                state.health = Health::Note;
-                state.what.push_str(
-                    ": written after the checkpoint (the run was stopped between the two); a resume rewrites it",
-                );
-            } else {
-                state
-                    .what
-                    .push_str(" (it lies past the checkpoint: a resume deletes and rewrites it)");
-            }
         }
         steps.push(s);
     }
@@ -635,6 +587,73 @@ fn values_of(table: &str, part: &Path, need: &[(String, DataType)]) -> Result<()
                 .try_for_each(|(n, _)| t.f64s(n).map(drop))
         }
     }
+}
+
+/// Check part `k` of `table` at `p`, and what only the run can say of it:
+/// its checksum as recorded, its steps after `before` (where the part
+/// before ends), whether it lies past the checkpoint.
+#[allow(clippy::too_many_arguments)]
+fn check_counted_part(
+    table: &str,
+    k: u64,
+    p: &Path,
+    need: &[(String, DataType)],
+    header: Option<&Header>,
+    depth: Depth,
+    before: Option<i64>,
+    r: &mut Report,
+) -> Option<(i64, i64)> {
+    let s = check_part(p, need, depth, r);
+    if depth == Depth::Full
+        && r.files.last().is_some_and(|f| f.health == Health::Ok)
+        && let Err(e) = values_of(table, p, need)
+    {
+        r.damage_last(format!(
+            "{}: restore it from a copy, or run the run again",
+            reason(&e, p)
+        ));
+    }
+    // a part changed since it was written says so, whatever else is wrong
+    // with it: that is the cause
+    let recorded = header.and_then(|h| h.digests.get(table)?.get(k as usize));
+    if let Some(want) = recorded
+        && let Ok(found) = PartDigest::of_file(p)
+        && found != *want
+    {
+        r.damage_last(if found.bytes != want.bytes {
+            format!(
+                "is {} bytes, where the checkpoint recorded {} as written: changed since; restore it from a \
+                 copy, or run the run again",
+                found.bytes, want.bytes
+            )
+        } else {
+            "its bytes differ from the checksum the checkpoint recorded as written (a flipped bit, an edit): \
+             restore it from a copy, or run the run again"
+                .into()
+        });
+    }
+    if let (Some((first, _)), Some(before)) = (s, before)
+        && first <= before
+    {
+        r.damage_last(format!(
+            "starts at step {first}, not after step {before} where the part before it ends: a part of another \
+             run, or a copy; restore the original"
+        ));
+    }
+    if header.is_some_and(|h| k >= h.next_part) {
+        let state = r.files.last_mut().expect("check_part added it");
+        if state.health == Health::Ok {
+            state.health = Health::Note;
+            state.what.push_str(
+                ": written after the checkpoint (the run was stopped between the two); a resume rewrites it",
+            );
+        } else {
+            state
+                .what
+                .push_str(" (it lies past the checkpoint: a resume deletes and rewrites it)");
+        }
+    }
+    s
 }
 
 /// Check one part file: readable, with the columns a reader needs, its
