@@ -123,13 +123,11 @@ pub fn snapshot_grid(
         .iter()
         .map(|&r| density * sphere_volume(r))
         .collect();
-    let image =
-        |p: DVec3, s: i32| p + DVec3::new(f64::from(s) * b.offset, f64::from(s) * b.ly, 0.0);
     let (mut m0, mut s1, mut s2) = (vec![0.0; cells], vec![0.0; cells], vec![0.0; cells]);
     let (mut t0, mut t1) = (vec![DVec3::ZERO; cells], vec![DVec3::ZERO; cells]);
     for i in 0..snap.pos.len() {
         for s in -reach..=reach {
-            let p = image(snap.pos[i], s);
+            let p = snap.pos[i] + b.image_shift(0, s, 0);
             let v = snap.vel[i] + DVec3::new(b.image_velocity(s), 0.0, 0.0);
             lay.near(p, |idx, d| {
                 let w = mass[i] * k.w3(d.length());
@@ -149,7 +147,7 @@ pub fn snapshot_grid(
     let mut kinetic = vec![[0.0; 6]; cells];
     for i in 0..snap.pos.len() {
         for s in -reach..=reach {
-            let p = image(snap.pos[i], s);
+            let p = snap.pos[i] + b.image_shift(0, s, 0);
             let v = snap.vel[i] + DVec3::new(b.image_velocity(s), 0.0, 0.0);
             lay.near(p, |idx, d| {
                 let (v0, g) = fit[idx];
@@ -183,7 +181,7 @@ pub fn snapshot_grid(
                     let point = snap.pos[si] - t * c.branch[q];
                     let weight = wq / panels as f64;
                     for s in -reach..=reach {
-                        lay.near(image(point, s), |idx, d| {
+                        lay.near(point + b.image_shift(0, s, 0), |idx, d| {
                             let w = weight * k.w3(d.length());
                             for r in 0..6 {
                                 contact[idx][r] += w * fb[r];

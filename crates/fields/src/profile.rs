@@ -223,7 +223,7 @@ fn for_each_particle_bin(
     let b = snap.sim_box;
     for i in 0..snap.pos.len() {
         for &s in images {
-            let y = snap.pos[i].y + f64::from(s) * b.ly;
+            let y = snap.pos[i].y + b.image_shift(0, s, 0).y;
             let v = snap.vel[i] + DVec3::new(b.image_velocity(s), 0.0, 0.0);
             for_each_bin(
                 kernel,
@@ -314,7 +314,7 @@ pub fn snapshot_profile(
             let top = snap.pos[si].y;
             let bottom = top - c.branch[q].y;
             for &s in &images {
-                let shift = f64::from(s) * b.ly;
+                let shift = b.image_shift(0, s, 0).y;
                 let (a, e) = (bottom + shift, top + shift);
                 for_each_bin(
                     k,

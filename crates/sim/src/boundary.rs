@@ -11,8 +11,9 @@
 //!
 //! Everything that needs a periodic image — the simulator's neighbour search
 //! and forces, the coarse-graining's kernel sums, the structure code's
-//! neighbour shells — calls [`LeesEdwardsBox::minimum_image`] and
-//! [`LeesEdwardsBox::image_velocity`], so the rule cannot drift between them.
+//! neighbour shells — calls [`LeesEdwardsBox::minimum_image`],
+//! [`LeesEdwardsBox::image_shift`] and [`LeesEdwardsBox::image_velocity`], so
+//! the rule cannot drift between them.
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
@@ -146,6 +147,18 @@ impl LeesEdwardsBox {
         (DVec3::new(x, y, z), crossed)
     }
 
+    /// Where the image `(sx, sy, sz)` of a point lies relative to the point:
+    /// `sy` copies up along y, each displaced by `offset` in x, plus `sx`
+    /// box sides along x and `sz` along z. Length units.
+    #[inline(always)]
+    pub fn image_shift(&self, sx: i32, sy: i32, sz: i32) -> DVec3 {
+        DVec3::new(
+            f64::from(sy) * self.offset + f64::from(sx) * self.lx,
+            f64::from(sy) * self.ly,
+            f64::from(sz) * self.lz,
+        )
+    }
+
     /// The smallest box side, length units.
     pub fn min_side(&self) -> f64 {
         self.lx.min(self.ly).min(self.lz)
@@ -255,6 +268,35 @@ mod tests {
                         "offset {offset}: {got} vs {best}"
                     );
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn image_shift_is_what_wrap_undoes_and_minimum_image_takes() {
+        // The image rule three ways: a point carried to its image (sx, sy,
+        // sz) wraps back to itself having crossed sy times, and the minimum
+        // image of a separation is the raw separation less the shift of the
+        // image it names. Round-off of a few box sides' ulps: 1e-12 lx.
+        let mut rng = Rng::new(23);
+        for &offset in &[0.0, 1.3, -4.9, 4.99] {
+            let b = sheared(offset);
+            for k in 0..500 {
+                let p = random_point(&mut rng, &b);
+                let (sx, sy, sz) = (k % 3 - 1, (k / 3) % 3 - 1, (k / 9) % 3 - 1);
+                let (back, crossed) = b.wrap(p + b.image_shift(sx, sy, sz));
+                assert_eq!(crossed, sy);
+                assert!(
+                    (back - p).abs().max_element() < 1e-12 * b.lx,
+                    "{p} came back as {back}"
+                );
+                let q = random_point(&mut rng, &b);
+                let raw = p - q;
+                let im = b.minimum_image(raw);
+                let kx = ((raw.x - im.d.x - f64::from(im.shift) * offset) / b.lx).round();
+                let kz = ((raw.z - im.d.z) / b.lz).round();
+                let shift = b.image_shift(kx as i32, im.shift, kz as i32);
+                assert!((raw - shift - im.d).abs().max_element() < 1e-12 * b.lx);
             }
         }
     }

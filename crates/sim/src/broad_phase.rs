@@ -306,16 +306,20 @@ impl NeighborList {
     /// The image shifts at `time` in box `b` (whose sides may have changed
     /// since the build, as under compression).
     pub fn images(&self, b: &LeesEdwardsBox, time: f64) -> Images {
-        let offset = self.built_offset + b.shear_rate * b.ly * (time - self.built_time);
+        // the offset carried on from the build, not folded: the listed
+        // image of a pair must not jump by lx while the list lives
+        let carried = LeesEdwardsBox {
+            offset: self.built_offset + b.shear_rate * b.ly * (time - self.built_time),
+            ..*b
+        };
         let mut shift = [DVec3::ZERO; 27];
         let mut sy = [0.0; 27];
-        for y in -1..=1i64 {
-            for x in -1..=1i64 {
-                for z in -1..=1i64 {
-                    let c = image_code(y, x, z) as usize;
-                    let (fy, fx, fz) = (y as f64, x as f64, z as f64);
-                    shift[c] = DVec3::new(fy * offset + fx * b.lx, fy * b.ly, fz * b.lz);
-                    sy[c] = fy;
+        for y in -1..=1i32 {
+            for x in -1..=1i32 {
+                for z in -1..=1i32 {
+                    let c = image_code(y.into(), x.into(), z.into()) as usize;
+                    shift[c] = carried.image_shift(x, y, z);
+                    sy[c] = f64::from(y);
                 }
             }
         }
@@ -615,8 +619,7 @@ impl Grid {
                         continue;
                     }
                     let (c0, c1) = (fold(first, nx).0, fold(last, nx).0);
-                    let shift =
-                        DVec3::new(so + kx as f64 * b.lx, sy as f64 * b.ly, kz as f64 * b.lz);
+                    let shift = b.image_shift(kx as i32, sy as i32, kz as i32);
                     let run =
                         self.cell_start[row + c0] as usize..self.cell_start[row + c1 + 1] as usize;
                     f(run, shift, image_code(sy, kx, kz));
@@ -804,12 +807,7 @@ mod tests {
                 for sy in -1..=1 {
                     for kx in -2..=2 {
                         for kz in -1..=1 {
-                            let image = p.pos[j]
-                                + DVec3::new(
-                                    f64::from(sy) * b.offset + f64::from(kx) * b.lx,
-                                    f64::from(sy) * b.ly,
-                                    f64::from(kz) * b.lz,
-                                );
+                            let image = p.pos[j] + b.image_shift(kx, sy, kz);
                             hit |= p.pos[i].distance_squared(image) < reach * reach;
                         }
                     }
