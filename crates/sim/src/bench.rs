@@ -8,6 +8,7 @@ use serde::Serialize;
 
 use crate::drive::{BoundaryDrive, Drive};
 use crate::error::SimError;
+use crate::guard::Guard;
 use crate::integrate::{Stepper, Timers};
 use crate::observe::{EnergyAccount, Powers, SeriesRow};
 use crate::params::{DriveKind, Params};
@@ -82,6 +83,14 @@ impl Bench {
     }
 }
 
+fn unstable(state: &State, reason: String) -> SimError {
+    SimError::Unstable {
+        step: state.step,
+        strain: state.strain(),
+        reason,
+    }
+}
+
 fn time_steps<D: Drive>(
     p: &Params,
     state: &mut State,
@@ -93,19 +102,15 @@ fn time_steps<D: Drive>(
     let model = p.contact_model();
     let builds = stepper.list.builds();
     stepper.timers = Timers::default();
+    let guard = Guard::new(p, state.sim_box.ly);
     let t = Instant::now();
-    let mut max_overlap = 0.0f64;
     for _ in 0..steps {
-        max_overlap = max_overlap.max(stepper.step(state, &model, drive, false).max_overlap);
+        let overlap = stepper.step(state, &model, drive, false).max_overlap;
+        guard
+            .check(overlap, None)
+            .map_err(|reason| unstable(state, reason))?;
     }
     let seconds = t.elapsed().as_secs_f64();
-    if !max_overlap.is_finite() || max_overlap > p.numerics.max_overlap * p.derived().r_min {
-        return Err(SimError::Unstable {
-            step: state.step,
-            strain: state.strain(),
-            reason: format!("benchmark left the valid range (largest overlap {max_overlap:.3})"),
-        });
-    }
     let n = state.particles.len();
     let sec = |d: Duration| d.as_secs_f64();
     Ok(BenchReport {
@@ -160,8 +165,8 @@ pub struct Sheared {
 
 /// Shear a copy of `start` (a state at step 0, as [`prepared`] gives) with
 /// the time step and skin of `params` to `strain`, recording a series row
-/// every `every` strain, on `threads` threads. Stops with a message naming
-/// the time step if the dynamics leave the valid range.
+/// every `every` strain, on `threads` threads. Stops where
+/// [`Guard`] says the dynamics left the valid range, as `cg run` would.
 pub fn sheared_series(
     params: &Params,
     start: &State,
@@ -186,7 +191,7 @@ fn shear_with<D: Drive>(
     let mut state = start.clone();
     state.dt = params.derived().dt;
     let model = params.contact_model();
-    let r_min = params.derived().r_min;
+    let guard = Guard::new(params, state.sim_box.ly);
     let strain_per_step = params.shear.rate * state.dt;
     let total = (strain / strain_per_step).round() as u64;
     let every = ((every / strain_per_step).round() as u64).max(1);
@@ -201,23 +206,9 @@ fn shear_with<D: Drive>(
         let f = stepper.step(&mut state, &model, drive, observe);
         energy.add(state.dt, Powers::of(&f, drive, params.shear.rate));
         let row = observe.then(|| SeriesRow::measure(&state, drive, &f, &energy));
-        let blown = row.as_ref().is_some_and(|r| !r.temperature.is_finite());
-        if f.max_overlap > params.numerics.max_overlap * r_min
-            || !f.max_overlap.is_finite()
-            || blown
-        {
-            return Err(SimError::Unstable {
-                step: state.step,
-                strain: state.strain(),
-                reason: format!(
-                    "largest overlap {:.3} ({:.0} % of the smallest radius) with dt = t_c / {}: the time step is too large to be \
-                     stable; raise numerics.steps_per_contact",
-                    f.max_overlap,
-                    100.0 * f.max_overlap / r_min,
-                    params.numerics.steps_per_contact
-                ),
-            });
-        }
+        guard
+            .check(f.max_overlap, row.as_ref())
+            .map_err(|reason| unstable(&state, reason))?;
         rows.extend(row);
     }
     Ok(Sheared {

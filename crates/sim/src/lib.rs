@@ -19,6 +19,7 @@ pub mod drive;
 pub mod error;
 pub mod fault;
 pub mod folder;
+pub mod guard;
 pub mod integrate;
 pub mod limits;
 pub mod narrow_phase;

@@ -32,6 +32,7 @@ use crate::contact::LinearSpringDashpot;
 use crate::drive::Drive;
 use crate::error::SimError;
 use crate::folder::files;
+use crate::guard::Guard;
 use crate::integrate::{Stepper, Timers};
 use crate::observe::{EnergyAccount, Powers, SeriesRow};
 use crate::output::{BackgroundWriter, Digests, PartWriter, Task};
@@ -561,8 +562,7 @@ struct Runner<D: Drive> {
     /// thread's part tasks and read by its checkpoint task, which runs
     /// after them.
     digests: Arc<Mutex<Digests>>,
-    overlap_limit: f64,
-    temperature_limit: f64,
+    guard: Guard,
     energy: EnergyAccount,
 }
 
@@ -595,12 +595,7 @@ impl<D: Drive> Runner<D> {
         let series = PartWriter::create(dir.join(files::SERIES), meta("series"))?;
         let mut stepper = Stepper::new(&mut state, params.numerics.skin);
         stepper.list.set_build_count(builds);
-        let d = params.derived();
-        let overlap_limit = params.numerics.max_overlap * d.r_min;
-        let wall_speed = params.shear.rate * state.sim_box.ly;
-        let temperature_limit = 100.0
-            * (wall_speed * wall_speed
-                + params.contact.stiffness * overlap_limit * overlap_limit / d.min_mass);
+        let guard = Guard::new(&params, state.sim_box.ly);
         Ok(Self {
             cadence: Cadence::of(&params),
             params,
@@ -624,8 +619,7 @@ impl<D: Drive> Runner<D> {
                 }
                 Arc::new(Mutex::new(digests))
             },
-            overlap_limit,
-            temperature_limit,
+            guard,
             energy,
         })
     }
@@ -760,40 +754,6 @@ impl<D: Drive> Runner<D> {
         e
     }
 
-    fn guard(&mut self, max_overlap: f64, row: Option<&SeriesRow>) -> Result<(), SimError> {
-        let p = &self.params;
-        if max_overlap.is_nan()
-            || row.is_some_and(|r| !(r.temperature.is_finite() && r.pressure().is_finite()))
-        {
-            return Err(self.fail(format!(
-                "non-finite forces or velocities: the time step is too large to be stable; raise \
-                 numerics.steps_per_contact (now {})",
-                p.numerics.steps_per_contact
-            )));
-        }
-        if max_overlap > self.overlap_limit {
-            return Err(self.fail(format!(
-                "an overlap reached {max_overlap:.4}, {:.0} % of the smallest radius, beyond numerics.max_overlap = {}: \
-                 shear rate {} is too fast for stiffness {} (soft-sphere regime left). Lower shear.rate, raise \
-                 contact.stiffness, or raise numerics.max_overlap to accept such overlaps",
-                100.0 * max_overlap / p.derived().r_min,
-                p.numerics.max_overlap,
-                p.shear.rate,
-                p.contact.stiffness
-            )));
-        }
-        if let Some(r) = row
-            && r.temperature > self.temperature_limit
-        {
-            return Err(self.fail(format!(
-                "granular temperature {:.3e} blew past {:.3e} (energy is not bounded): the time step is too large to be \
-                 stable; raise numerics.steps_per_contact (now {})",
-                r.temperature, self.temperature_limit, p.numerics.steps_per_contact
-            )));
-        }
-        Ok(())
-    }
-
     fn shear(&mut self, monitor: &mut Monitor<'_>) -> Result<RunReport, SimError> {
         let t0 = Instant::now();
         let first = self.state.step;
@@ -815,7 +775,9 @@ impl<D: Drive> Runner<D> {
                 self.stepper.timers.observe += t.elapsed();
                 r
             });
-            self.guard(s.max_overlap, row.as_ref())?;
+            self.guard
+                .check(s.max_overlap, row.as_ref())
+                .map_err(|reason| self.fail(reason))?;
             if let Some(r) = row {
                 self.pending.push(r);
             }

@@ -1,0 +1,134 @@
+//! The stability guard: the three ways a sheared packing leaves the range
+//! where the method is valid, judged one way for `cg run`, `cg bench` and
+//! the time-step study.
+//!
+//! - **Non-finite numbers**: a NaN overlap, temperature or pressure. The time
+//!   step was too large for the contact (or the input was broken).
+//! - **An overlap past `numerics.max_overlap`** (a fraction of the smallest
+//!   radius): the soft-sphere regime is left, because the shear is too fast
+//!   for the stiffness or the time step resolves the contact too coarsely.
+//! - **A granular temperature without bound**: a hundred times the energy
+//!   scale of the box (the image speed squared, plus the elastic energy per
+//!   unit mass of the largest allowed overlap). Energy that grows past it is
+//!   made by the integrator, not by the shear.
+
+use crate::observe::SeriesRow;
+use crate::params::Params;
+
+/// The limits of one run, computed once from its parameters and box.
+#[derive(Debug, Clone, Copy)]
+pub struct Guard {
+    /// Largest overlap allowed, length units.
+    overlap_limit: f64,
+    /// Largest granular temperature allowed, velocity^2 units.
+    temperature_limit: f64,
+    /// Smallest radius, length units (to quote an overlap as a fraction).
+    r_min: f64,
+    max_overlap: f64,
+    steps_per_contact: f64,
+    rate: f64,
+    stiffness: f64,
+}
+
+impl Guard {
+    /// The guard for `params` in a box of height `ly` (length units).
+    pub fn new(params: &Params, ly: f64) -> Self {
+        let d = params.derived();
+        let overlap_limit = params.numerics.max_overlap * d.r_min;
+        let wall_speed = params.shear.rate * ly;
+        Self {
+            overlap_limit,
+            temperature_limit: 100.0
+                * (wall_speed * wall_speed
+                    + params.contact.stiffness * overlap_limit * overlap_limit / d.min_mass),
+            r_min: d.r_min,
+            max_overlap: params.numerics.max_overlap,
+            steps_per_contact: params.numerics.steps_per_contact,
+            rate: params.shear.rate,
+            stiffness: params.contact.stiffness,
+        }
+    }
+
+    /// Judge a step by its largest overlap (length units) and, on steps that
+    /// measure one, its series row. The error says what happened and which
+    /// parameter to change.
+    pub fn check(&self, max_overlap: f64, row: Option<&SeriesRow>) -> Result<(), String> {
+        if !max_overlap.is_finite()
+            || row.is_some_and(|r| !(r.temperature.is_finite() && r.pressure().is_finite()))
+        {
+            return Err(format!(
+                "non-finite forces or velocities: the time step is too large to be stable; raise \
+                 numerics.steps_per_contact (now {})",
+                self.steps_per_contact
+            ));
+        }
+        if max_overlap > self.overlap_limit {
+            return Err(format!(
+                "an overlap reached {max_overlap:.4}, {:.0} % of the smallest radius, beyond numerics.max_overlap = {}: \
+                 shear rate {} is too fast for stiffness {} (soft-sphere regime left), or dt = t_c/{} resolves the \
+                 contact too coarsely. Lower shear.rate, raise contact.stiffness or numerics.steps_per_contact, or \
+                 raise numerics.max_overlap to accept such overlaps",
+                100.0 * max_overlap / self.r_min,
+                self.max_overlap,
+                self.rate,
+                self.stiffness,
+                self.steps_per_contact
+            ));
+        }
+        if let Some(r) = row
+            && r.temperature > self.temperature_limit
+        {
+            return Err(format!(
+                "granular temperature {:.3e} blew past {:.3e} (energy is not bounded): the time step is too large to be \
+                 stable; raise numerics.steps_per_contact (now {})",
+                r.temperature, self.temperature_limit, self.steps_per_contact
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(temperature: f64) -> SeriesRow {
+        SeriesRow {
+            temperature,
+            ..SeriesRow::default()
+        }
+    }
+
+    #[test]
+    fn each_breach_names_the_parameter_to_change() {
+        let p = Params::default();
+        let g = Guard::new(&p, 20.0);
+        let limit = p.numerics.max_overlap * p.derived().r_min;
+        assert!(g.check(0.0, None).is_ok());
+        assert!(g.check(0.999 * limit, Some(&row(1.0))).is_ok());
+        for (overlap, r, needle) in [
+            (f64::NAN, None, "non-finite"),
+            (f64::INFINITY, None, "non-finite"),
+            (0.0, Some(row(f64::NAN)), "non-finite"),
+            (1.001 * limit, None, "numerics.max_overlap"),
+            (0.0, Some(row(1e300)), "granular temperature"),
+        ] {
+            let e = g.check(overlap, r.as_ref()).unwrap_err();
+            assert!(e.contains(needle), "{overlap}: {e}");
+            assert!(e.contains("numerics."), "{e}");
+        }
+    }
+
+    #[test]
+    fn the_temperature_limit_grows_with_the_image_speed() {
+        // twice the box height at the same rate: four times the wall speed
+        // squared, so a temperature between the two limits is refused in
+        // the small box only
+        let mut p = Params::default();
+        p.shear.rate = 10.0;
+        let (small, large) = (Guard::new(&p, 10.0), Guard::new(&p, 20.0));
+        let t = 0.5 * (small.temperature_limit + large.temperature_limit);
+        assert!(small.check(0.0, Some(&row(t))).is_err());
+        assert!(large.check(0.0, Some(&row(t))).is_ok());
+    }
+}
