@@ -5,12 +5,9 @@
 mod args;
 mod cmd;
 mod error;
-mod liveness;
 mod plot;
 mod progress;
 mod signals;
-mod slurm;
-mod sweep;
 
 use std::process::ExitCode;
 

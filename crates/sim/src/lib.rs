@@ -32,6 +32,7 @@ pub mod rng;
 pub mod run;
 pub mod schema;
 pub mod state;
+pub mod sweep;
 pub mod threads;
 pub mod units;
 

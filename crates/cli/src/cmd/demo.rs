@@ -4,6 +4,8 @@
 
 use std::time::Instant;
 
+use cg_sim::sweep::{MANIFEST, open_or_create, run_dir};
+
 use crate::args::DemoArgs;
 use crate::cmd::sweep;
 use crate::error::CliError;
@@ -28,10 +30,10 @@ pub fn run(a: DemoArgs) -> Result<(), CliError> {
         a.jobs.unwrap_or(cores)
     );
     // a demo run again continues its sweep
-    let (runs, manifest) = if runs.join(crate::sweep::MANIFEST).exists() {
-        sweep::open_or_create(&runs, None)?
+    let (runs, manifest) = if runs.join(MANIFEST).exists() {
+        open_or_create(&runs, None)?
     } else {
-        sweep::open_or_create(&config, Some(&runs))?
+        open_or_create(&config, Some(&runs))?
     };
     sweep::run_local(&runs, &manifest, a.jobs.unwrap_or(cores).max(1), Some(1))?;
     sweep::summarise(&runs, &manifest)?;
@@ -46,10 +48,16 @@ pub fn run(a: DemoArgs) -> Result<(), CliError> {
         .iter()
         .map(|p| p.params.shear.rate)
         .fold(f64::INFINITY, f64::min);
-    if let Some(dir) = sweep::point_dir(&runs, &manifest, |p| {
-        p.params.system.phi == phi_min && p.params.shear.rate == rate_min
-    }) {
-        let files = crate::plot::snapshot(&dir, None, &runs.join("figures").join("snapshot"))?;
+    if let Some(p) = manifest
+        .points
+        .iter()
+        .find(|p| p.params.system.phi == phi_min && p.params.shear.rate == rate_min)
+    {
+        let files = crate::plot::snapshot(
+            &run_dir(&runs, p),
+            None,
+            &runs.join("figures").join("snapshot"),
+        )?;
         for f in files {
             println!("  {}", f.display());
         }

@@ -5,49 +5,27 @@
 //!
 //! Each point runs as its own process (`cg sweep DIR --task K`), locally or
 //! as an array task, so a crash stays with its run and the cluster and the
-//! laptop share one code path.
+//! laptop share one code path. The sweep model (points, manifest, liveness,
+//! the Slurm scripts) is `cg_sim::sweep`; this module runs processes,
+//! submits jobs and prints.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use cg_sim::run::{self, Control};
+use cg_analysis::Summary;
+use cg_sim::run::Control;
+use cg_sim::sweep::liveness::{Marker, State, state};
+use cg_sim::sweep::{self, Manifest, slurm};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 
 use crate::args::SweepArgs;
 use crate::error::CliError;
-use crate::liveness::{HEARTBEAT, Marker, RUNNING, State, heartbeat, state};
-use crate::sweep::{self, Manifest, Point};
-use cg_analysis::Summary;
-
-/// The sweep at `path`: a sweep folder to continue, or a sweep file to
-/// start (or continue) in `out`.
-pub fn open_or_create(path: &Path, out: Option<&Path>) -> Result<(PathBuf, Manifest), CliError> {
-    if path.join(sweep::MANIFEST).exists() {
-        if out.is_some() {
-            return Err(CliError::Usage(format!(
-                "{} is already a sweep folder; drop --out to continue it",
-                path.display()
-            )));
-        }
-        Ok((path.to_path_buf(), sweep::open(path)?))
-    } else if path.is_file() {
-        let dir =
-            out.ok_or_else(|| CliError::Usage("a new sweep needs --out DIR for its runs".into()))?;
-        let m = sweep::create(path, dir)?;
-        Ok((dir.to_path_buf(), m))
-    } else {
-        Err(CliError::Usage(format!(
-            "{}: neither a sweep file nor a sweep folder",
-            path.display()
-        )))
-    }
-}
 
 /// Dispatch on the flags.
 pub fn run(a: SweepArgs) -> Result<(), CliError> {
-    let (dir, manifest) = open_or_create(&a.path, a.out.as_deref())?;
+    let (dir, manifest) = sweep::open_or_create(&a.path, a.out.as_deref())?;
     if a.status {
         return print_status(&dir, &manifest);
     }
@@ -58,7 +36,7 @@ pub fn run(a: SweepArgs) -> Result<(), CliError> {
         return summarise(&dir, &manifest);
     }
     if a.slurm {
-        return crate::slurm::submit(&dir, &manifest, &a);
+        return submit(&dir, &manifest, &a);
     }
     run_local(&dir, &manifest, a.jobs.max(1), a.threads)?;
     summarise(&dir, &manifest)
@@ -111,60 +89,85 @@ fn print_status(dir: &Path, m: &Manifest) -> Result<(), CliError> {
     Ok(())
 }
 
-/// Run (or resume) point `k` in this process: what a local job or a Slurm
-/// array task does.
-pub fn run_task(dir: &Path, m: &Manifest, k: usize, threads: usize) -> Result<(), CliError> {
-    let p = m.points.get(k).ok_or_else(|| {
-        CliError::Usage(format!(
-            "task {k} does not exist: the sweep has {} points (0 to {})",
-            m.points.len(),
-            m.points.len().saturating_sub(1)
-        ))
-    })?;
-    let rd = sweep::run_dir(dir, p);
-    let (st, _) = state(dir, p);
-    match st {
-        State::Finished => return Ok(()),
-        State::Running => {
-            return Err(CliError::Usage(format!(
-                "{} is being run by another process",
-                rd.display()
+/// Run (or resume) point `k` in this process, stopping at its last
+/// checkpoint on SIGINT or SIGTERM.
+fn run_task(dir: &Path, m: &Manifest, k: usize, threads: usize) -> Result<(), CliError> {
+    crate::signals::catch()?;
+    let mut quiet = |p: &cg_sim::run::Progress| crate::signals::control(p, Control::Continue);
+    match sweep::run_point(dir, m, k, threads, &mut quiet)? {
+        Some(report) if !report.finished => Err(CliError::Interrupted(format!(
+            "{}: stopped by a signal; it resumes from its last checkpoint",
+            report.dir.display()
+        ))),
+        _ => Ok(()),
+    }
+}
+
+/// Write the Slurm scripts for the points neither finished nor running
+/// and, unless `--dry-run`, submit them.
+fn submit(dir: &Path, m: &Manifest, a: &SweepArgs) -> Result<(), CliError> {
+    let todo = sweep::points_in(
+        dir,
+        m,
+        &[State::NotStarted, State::Interrupted, State::Failed],
+    );
+    let exe = std::env::current_exe().map_err(|e| CliError::io("cg", e))?;
+    let abs = std::fs::canonicalize(dir).map_err(|e| CliError::io(dir, e))?;
+    let options = slurm::Options {
+        cpus_per_task: a.cpus_per_task,
+        partition: a.partition.clone(),
+        time: a.time.clone(),
+        requeue: a.requeue,
+    };
+    let (array, summary) = slurm::write(dir, &slurm::scripts(&exe, &abs, &todo, &options))?;
+    let Some(array) = array else {
+        println!(
+            "{}: every point is finished or running; nothing to submit",
+            dir.display()
+        );
+        return Ok(());
+    };
+    if a.dry_run {
+        println!(
+            "wrote {} ({} tasks) and {}; not submitted (--dry-run)",
+            array.display(),
+            todo.len(),
+            summary.display()
+        );
+        return Ok(());
+    }
+    let sbatch = |args: &[&str]| -> Result<String, CliError> {
+        let out = Command::new("sbatch").args(args).output().map_err(|e| {
+            CliError::Failed(format!(
+                "cannot run sbatch ({e}): is Slurm installed? --dry-run writes the scripts only"
+            ))
+        })?;
+        if !out.status.success() {
+            return Err(CliError::Failed(format!(
+                "sbatch failed: {}",
+                String::from_utf8_lossy(&out.stderr).trim()
             )));
         }
-        _ => {}
-    }
-    std::fs::create_dir_all(&rd).map_err(|e| CliError::io(&rd, e))?;
-    let marker = rd.join(RUNNING);
-    std::fs::write(&marker, Marker::text()).map_err(|e| CliError::io(&marker, e))?;
-    let mut beat = Instant::now();
-    crate::signals::catch()?;
-    let mut quiet = |p: &run::Progress| {
-        heartbeat(&marker, &mut beat, HEARTBEAT);
-        crate::signals::control(p, Control::Continue)
+        Ok(String::from_utf8_lossy(&out.stdout)
+            .trim()
+            .split(';')
+            .next()
+            .unwrap_or("")
+            .to_string())
     };
-    let result = if rd.join(cg_sim::folder::files::CHECKPOINT).exists() {
-        run::resume(&rd, threads, Some(p.params.shear.strain), &mut quiet)
-    } else {
-        // killed before its first checkpoint (during preparation): nothing
-        // in it can be used, so start it again
-        for f in [cg_sim::folder::files::CONFIG, cg_sim::folder::files::STATUS] {
-            let _ = std::fs::remove_file(rd.join(f));
-        }
-        run::start(&p.params, &rd, threads, &mut quiet)
-    };
-    let _ = std::fs::remove_file(&marker);
-    if !result?.finished {
-        return Err(CliError::Interrupted(format!(
-            "{}: stopped by a signal; it resumes from its last checkpoint",
-            rd.display()
-        )));
-    }
+    let job = sbatch(&["--parsable", &array.to_string_lossy()])?;
+    let dep = format!("--dependency=afterany:{job}");
+    let sjob = sbatch(&["--parsable", &dep, &summary.to_string_lossy()])?;
+    println!(
+        "submitted array job {job} ({} tasks) and summary job {sjob} (after it)",
+        todo.len()
+    );
     Ok(())
 }
 
-/// Refresh the marker's time stamp if `every` has passed since `beat`. Only
-/// the time stamp changes, so a reader never sees the marker half written;
-/// a failed refresh only risks the run being called stale later.
+/// Run the points neither finished nor running nor failed, `jobs` at a
+/// time, each as its own `cg sweep DIR --task K` process on `threads`
+/// threads (default: the cores shared among the jobs).
 pub fn run_local(
     dir: &Path,
     m: &Manifest,
@@ -339,12 +342,4 @@ pub fn summarise(dir: &Path, m: &Manifest) -> Result<(), CliError> {
         println!("  {}", f.display());
     }
     Ok(())
-}
-
-/// The folder of each point (for the demo's snapshot figure).
-pub fn point_dir(dir: &Path, m: &Manifest, pred: impl Fn(&Point) -> bool) -> Option<PathBuf> {
-    m.points
-        .iter()
-        .find(|p| pred(p))
-        .map(|p| sweep::run_dir(dir, p))
 }

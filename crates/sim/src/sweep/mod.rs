@@ -16,14 +16,25 @@
 //! strain = 10.0                 # optional (default: shear.strain)
 //! strain_by_rate = [[1.0, 15.0]]  # optional: from rate 1 on, 15 strain units
 //! ```
+//!
+//! The model lives here, beside the run folders it is made of: what a sweep
+//! is ([`parse`]), its folder ([`create`], [`open`]), where each point stands
+//! ([`liveness`]), what one task does ([`run_point`]) and the cluster's
+//! scripts ([`slurm`]). Running tasks as processes, progress and printing
+//! are the command line's.
+
+pub mod liveness;
+pub mod slurm;
 
 use std::path::{Path, PathBuf};
 
-use cg_sim::Params;
-use cg_sim::params::DriveKind;
 use serde::{Deserialize, Serialize};
 
-use crate::error::CliError;
+use crate::error::SimError;
+use crate::folder::files;
+use crate::params::{DriveKind, Params};
+use crate::run::{self, Monitor, RunReport};
+use liveness::{HEARTBEAT, Marker, RUNNING, State, heartbeat, state};
 
 /// The `[sweep]` section.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -73,8 +84,8 @@ pub struct Manifest {
 pub const MANIFEST: &str = "sweep.json";
 
 /// Parse a sweep file into its points.
-pub fn parse(text: &str, origin: &Path) -> Result<Vec<Point>, CliError> {
-    let bad = |m: String| CliError::Usage(format!("{}: {m}", origin.display()));
+pub fn parse(text: &str, origin: &Path) -> Result<Vec<Point>, SimError> {
+    let bad = |m: String| SimError::Config(format!("{}: {m}", origin.display()));
     let mut table: toml::Table = text
         .parse()
         .map_err(|e: toml::de::Error| bad(e.to_string()))?;
@@ -165,8 +176,10 @@ fn point_name(p: &Params, with_drive: bool, with_drag: bool) -> String {
 }
 
 /// Create (or reopen, if it holds the same sweep) the sweep folder `dir`.
-pub fn create(config: &Path, dir: &Path) -> Result<Manifest, CliError> {
-    let text = std::fs::read_to_string(config).map_err(|e| CliError::io(config, e))?;
+/// The same sweep file with some runs' strain raised reopens it too: those
+/// runs are extended.
+pub fn create(config: &Path, dir: &Path) -> Result<Manifest, SimError> {
+    let text = std::fs::read_to_string(config).map_err(|e| SimError::io(config, e))?;
     let points = parse(&text, config)?;
     let manifest = Manifest {
         config: text,
@@ -179,23 +192,23 @@ pub fn create(config: &Path, dir: &Path) -> Result<Manifest, CliError> {
             return Ok(old);
         }
         if !longer_runs_of(&old, &manifest) {
-            return Err(CliError::Usage(format!(
-                "{} already holds a different sweep; choose another --out, or rerun `cg sweep {}` to continue it \
-                 (a sweep file may only add strain to the runs of the sweep it started)",
-                dir.display(),
-                dir.display()
-            )));
+            return Err(SimError::Output {
+                path: dir.to_path_buf(),
+                message: format!(
+                    "already holds a different sweep; choose another --out, or rerun `cg sweep {}` to continue it \
+                     (a sweep file may only add strain to the runs of the sweep it started)",
+                    dir.display()
+                ),
+            });
         }
-        // the same points run longer: their runs are extended
     }
-    std::fs::create_dir_all(dir).map_err(|e| CliError::io(dir, e))?;
-    let tmp = dir.join(".sweep.json.tmp");
-    std::fs::write(
-        &tmp,
-        serde_json::to_string_pretty(&manifest).expect("serialises"),
-    )
-    .map_err(|e| CliError::io(&tmp, e))?;
-    std::fs::rename(&tmp, &path).map_err(|e| CliError::io(&path, e))?;
+    std::fs::create_dir_all(dir).map_err(|e| SimError::io(dir, e))?;
+    crate::atomic::write(
+        &path,
+        serde_json::to_string_pretty(&manifest)
+            .expect("serialises")
+            .as_bytes(),
+    )?;
     Ok(manifest)
 }
 
@@ -211,18 +224,108 @@ fn longer_runs_of(old: &Manifest, new: &Manifest) -> bool {
 }
 
 /// Open an existing sweep folder.
-pub fn open(dir: &Path) -> Result<Manifest, CliError> {
+pub fn open(dir: &Path) -> Result<Manifest, SimError> {
     let path = dir.join(MANIFEST);
-    let text = std::fs::read_to_string(&path).map_err(|_| {
-        CliError::Usage(format!("{} is not a sweep folder (no {MANIFEST}); start one with `cg sweep CONFIG.toml --out DIR`", dir.display()))
+    let text = std::fs::read_to_string(&path).map_err(|_| SimError::Output {
+        path: dir.to_path_buf(),
+        message: format!(
+            "not a sweep folder (no {MANIFEST}); start one with `cg sweep CONFIG.toml --out DIR`"
+        ),
     })?;
-    serde_json::from_str(&text)
-        .map_err(|e| CliError::Failed(format!("{}: damaged manifest: {e}", path.display())))
+    serde_json::from_str(&text).map_err(|e| SimError::Format {
+        path,
+        message: format!("damaged manifest: {e}"),
+    })
+}
+
+/// The sweep at `path`: a sweep folder to continue (`out` must then be
+/// `None`), or a sweep file to start, or continue, in the folder `out`.
+/// Returns the sweep folder and its manifest.
+pub fn open_or_create(path: &Path, out: Option<&Path>) -> Result<(PathBuf, Manifest), SimError> {
+    let refuse = |message: &str| SimError::Output {
+        path: path.to_path_buf(),
+        message: message.into(),
+    };
+    if path.join(MANIFEST).exists() {
+        if out.is_some() {
+            return Err(refuse(
+                "already a sweep folder; continue it without an output folder (drop --out)",
+            ));
+        }
+        Ok((path.to_path_buf(), open(path)?))
+    } else if path.is_file() {
+        let dir = out
+            .ok_or_else(|| refuse("a new sweep needs an output folder for its runs (--out DIR)"))?;
+        Ok((dir.to_path_buf(), create(path, dir)?))
+    } else {
+        Err(refuse("neither a sweep file nor a sweep folder"))
+    }
 }
 
 /// The folder of a point.
 pub fn run_dir(dir: &Path, point: &Point) -> PathBuf {
     dir.join(&point.name)
+}
+
+/// The points of `m` in state `which`, by index.
+pub fn points_in(dir: &Path, m: &Manifest, which: &[State]) -> Vec<usize> {
+    (0..m.points.len())
+        .filter(|&k| which.contains(&state(dir, &m.points[k]).0))
+        .collect()
+}
+
+/// Run (or resume) point `k` of the sweep in `dir` in this process, on
+/// `threads` threads: what a local job or a Slurm array task does. A
+/// finished point is left alone (`Ok(None)`); one that a live task is on is
+/// refused. While it runs the point carries this process's marker
+/// ([`liveness::RUNNING`]), its heartbeat refreshed from the progress
+/// reports that `monitor` also receives.
+pub fn run_point(
+    dir: &Path,
+    m: &Manifest,
+    k: usize,
+    threads: usize,
+    monitor: &mut Monitor<'_>,
+) -> Result<Option<RunReport>, SimError> {
+    let p = m.points.get(k).ok_or_else(|| SimError::Output {
+        path: dir.to_path_buf(),
+        message: format!(
+            "task {k} does not exist: the sweep has {} points (0 to {})",
+            m.points.len(),
+            m.points.len().saturating_sub(1)
+        ),
+    })?;
+    let rd = run_dir(dir, p);
+    match state(dir, p).0 {
+        State::Finished => return Ok(None),
+        State::Running => {
+            return Err(SimError::Output {
+                path: rd,
+                message: "is being run by another process".into(),
+            });
+        }
+        _ => {}
+    }
+    std::fs::create_dir_all(&rd).map_err(|e| SimError::io(&rd, e))?;
+    let marker = rd.join(RUNNING);
+    std::fs::write(&marker, Marker::text()).map_err(|e| SimError::io(&marker, e))?;
+    let mut beat = std::time::Instant::now();
+    let mut beating = |progress: &run::Progress| {
+        heartbeat(&marker, &mut beat, HEARTBEAT);
+        monitor(progress)
+    };
+    let result = if rd.join(files::CHECKPOINT).exists() {
+        run::resume(&rd, threads, Some(p.params.shear.strain), &mut beating)
+    } else {
+        // killed before its first checkpoint (during preparation): nothing
+        // in it can be used, so start it again
+        for f in [files::CONFIG, files::STATUS] {
+            let _ = std::fs::remove_file(rd.join(f));
+        }
+        run::start(&p.params, &rd, threads, &mut beating)
+    };
+    let _ = std::fs::remove_file(&marker);
+    result.map(Some)
 }
 
 #[cfg(test)]

@@ -6,9 +6,8 @@
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use cg_sim::run::{self, Phase, Status};
-
-use crate::sweep::{self, Point};
+use super::{Point, run_dir};
+use crate::run::{self, Phase, Status};
 
 /// Marker a running task leaves in its run folder: `pid host [slurm-job]`,
 /// its time stamp refreshed every [`HEARTBEAT`] while the run goes on.
@@ -65,6 +64,7 @@ pub struct Marker {
 }
 
 impl Marker {
+    /// The marker in run folder `rd`, if there is one.
     pub fn read(rd: &Path) -> Option<Self> {
         let path = rd.join(RUNNING);
         let text = std::fs::read_to_string(&path).ok()?;
@@ -105,6 +105,7 @@ impl Marker {
         }
     }
 
+    /// Whether another host left it.
     pub fn foreign(&self) -> bool {
         self.host != run::hostname()
     }
@@ -117,7 +118,7 @@ fn slurm_job() -> Option<String> {
 
 /// The state of a point, from its folder.
 pub fn state(dir: &Path, p: &Point) -> (State, Option<Status>) {
-    let rd = sweep::run_dir(dir, p);
+    let rd = run_dir(dir, p);
     let status = Status::read(&rd).ok();
     let running = Marker::read(&rd).is_some_and(|m| m.alive());
     let st = match (&status, running) {
