@@ -17,7 +17,7 @@ const N: usize = 4096;
 
 /// Loops per measured iteration: enough (about 0.1 s) that starting the two
 /// threads, and the scheduler moving one of them to the other core, do not
-/// count (with 1000 loops they added 20 % and varied from run to run).
+/// count; with far fewer loops they dominate and vary from run to run.
 const LOOPS: usize = 20_000;
 
 fn drift(particles: &mut [[f64; 12]]) {

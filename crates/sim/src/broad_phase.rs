@@ -34,9 +34,9 @@
 //! neighbours in space sit near each other in memory. Sorted, the search
 //! goes cell by cell: the particles of a cell's 27 neighbours are gathered
 //! once, at their images, into one buffer in slot order, and each particle
-//! of the cell scans the two parts of it that it owns (a quarter less time per
-//! build than the search particle by particle, which remains for unsorted
-//! slots and boxes under four cells a side).
+//! of the cell scans the two parts of it that it owns. That saves the
+//! per-particle bookkeeping of nine rows of cells; the search particle by
+//! particle remains for unsorted slots and boxes under four cells a side.
 
 use std::cell::RefCell;
 
@@ -112,10 +112,8 @@ pub struct Images {
 /// One parallel work item's share of a build: the partner count of each of
 /// its particles and their entries, in slot order. Kept in the list between
 /// builds, so that once grown a build allocates nothing in its parallel
-/// part: two threads growing vectors at once wait on each other in the
-/// allocator (on two threads, 13 futex calls a step at N = 4096, nearly all
-/// from here, and a broad phase that ran at 16 or 20 ns a particle-step
-/// from one run to the next; docs/benchmarks.md).
+/// part: two threads growing vectors at once contend for the allocator's
+/// lock and one of them sleeps in the kernel (docs/benchmarks.md).
 #[derive(Debug, Clone, Default)]
 struct Piece {
     counts: Vec<u32>,
@@ -430,23 +428,15 @@ impl NeighborList {
             }
             self.entries.extend_from_slice(&piece.list);
         }
-        // the reverse index, by counting sort on the partner
-        self.rev_starts.clear();
-        self.rev_starts.resize(n + 1, 0);
-        for &e in &self.entries {
-            self.rev_starts[decode(e).0 + 1] += 1;
-        }
-        for k in 0..n {
-            self.rev_starts[k + 1] += self.rev_starts[k];
-        }
-        let mut fill = self.rev_starts.clone();
-        self.rev.clear();
-        self.rev.resize(self.entries.len(), 0);
-        for (p, &e) in self.entries.iter().enumerate() {
-            let j = decode(e).0;
-            self.rev[fill[j] as usize] = p as u32;
-            fill[j] += 1;
-        }
+        // the reverse index: the entries sorted by partner
+        let entries = &self.entries;
+        counting_sort(
+            entries.len(),
+            |p| decode(entries[p]).0,
+            n,
+            &mut self.rev_starts,
+            &mut self.rev,
+        );
         self.disp.clear();
         self.disp.resize(n, DVec3::ZERO);
         self.affine_strain = 0.0;
@@ -454,6 +444,35 @@ impl NeighborList {
         self.built_time = state.time();
         self.builds += 1;
         order
+    }
+}
+
+/// Sort the items `0..len` by `key` (each below `buckets`), stably: `out`
+/// becomes the items in key order, ties in item order, and `starts` the
+/// `buckets + 1` bounds, bucket `k` holding `out[starts[k]..starts[k + 1]]`.
+/// Both buffers are cleared and refilled, keeping their storage.
+fn counting_sort(
+    len: usize,
+    key: impl Fn(usize) -> usize,
+    buckets: usize,
+    starts: &mut Vec<u32>,
+    out: &mut Vec<u32>,
+) {
+    starts.clear();
+    starts.resize(buckets + 1, 0);
+    for i in 0..len {
+        starts[key(i) + 1] += 1;
+    }
+    for k in 0..buckets {
+        starts[k + 1] += starts[k];
+    }
+    let mut fill = starts.clone();
+    out.clear();
+    out.resize(len, 0);
+    for i in 0..len {
+        let k = key(i);
+        out[fill[k] as usize] = i as u32;
+        fill[k] += 1;
     }
 }
 
@@ -504,20 +523,14 @@ impl Grid {
                 (c(0, p.x) + n[0] * (c(1, p.y) + n[1] * c(2, p.z))) as u32
             })
             .collect();
-        // counting sort, stable in slot order
-        let mut cell_start = vec![0u32; ncells + 1];
-        for &c in &cell_of {
-            cell_start[c as usize + 1] += 1;
-        }
-        for k in 0..ncells {
-            cell_start[k + 1] += cell_start[k];
-        }
-        let mut fill = cell_start.clone();
-        let mut members = vec![0u32; pos.len()];
-        for (i, &c) in cell_of.iter().enumerate() {
-            members[fill[c as usize] as usize] = i as u32;
-            fill[c as usize] += 1;
-        }
+        let (mut cell_start, mut members) = (Vec::new(), Vec::new());
+        counting_sort(
+            pos.len(),
+            |i| cell_of[i] as usize,
+            ncells,
+            &mut cell_start,
+            &mut members,
+        );
         Self {
             n,
             width,
@@ -643,9 +656,11 @@ impl Grid {
     ///
     /// Per cell, not per particle: the runs of the cell's 27 neighbours are
     /// found once, and their particles copied, at their images, into one
-    /// buffer in slot order; each particle of the cell then tests the
-    /// buffer's slots above its own in one straight loop. The search per
-    /// particle was mostly the bookkeeping of its nine rows.
+    /// buffer in slot order; each particle of the cell then tests the two
+    /// runs of the buffer whose pairs it owns ([`owns`]: the slots above its
+    /// own up to half the array, and those that follow it round the end),
+    /// each in one straight loop. Searching per particle spends most of its
+    /// time on the bookkeeping of nine rows of cells.
     #[allow(clippy::too_many_arguments)]
     fn pairs_by_cell(
         &self,
@@ -768,6 +783,31 @@ mod tests {
     use super::*;
     use crate::rng::Rng;
     use crate::state::Particles;
+
+    #[test]
+    fn counting_sort_is_a_stable_sort_with_its_bucket_bounds() {
+        // against the standard library's stable sort, at awkward sizes and
+        // with empty buckets (more buckets than items)
+        let mut rng = Rng::new(7);
+        let (mut starts, mut out) = (vec![9; 3], vec![9; 5]);
+        for len in [0, 1, 2, 3, 255, 256, 257] {
+            for buckets in [1, 2, 7, 300] {
+                let keys: Vec<usize> = (0..len)
+                    .map(|_| (rng.range(0.0, buckets as f64) as usize).min(buckets - 1))
+                    .collect();
+                counting_sort(len, |i| keys[i], buckets, &mut starts, &mut out);
+                let mut expect: Vec<u32> = (0..len as u32).collect();
+                expect.sort_by_key(|&i| keys[i as usize]);
+                assert_eq!(out, expect, "len {len}, {buckets} buckets");
+                assert_eq!(starts.len(), buckets + 1);
+                for k in 0..buckets {
+                    let bucket = &out[starts[k] as usize..starts[k + 1] as usize];
+                    assert!(bucket.iter().all(|&i| keys[i as usize] == k));
+                }
+                assert_eq!(starts[buckets] as usize, len);
+            }
+        }
+    }
 
     /// A random (overlapping) configuration of `n` particles in a box.
     fn random_state(n: usize, side: [f64; 3], offset: f64, seed: u64) -> State {

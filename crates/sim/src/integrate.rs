@@ -178,9 +178,9 @@ impl Stepper {
         // build folds them), and the non-affine displacement for the
         // rebuild criterion; each particle on the thread whose gather
         // wrote its acceleration and velocity (the closing half kick of the
-        // last step). The dashpot's predictor stays a loop of its own: done
-        // here, it made this loop 1.5 to 2.5 times slower on two threads
-        // (docs/benchmarks.md, "A fifth look")
+        // last step). The dashpot's predictor stays a loop of its own:
+        // fused in here it slows this loop on two threads more than it
+        // saves (docs/benchmarks.md, "Tried and not kept")
         let (first2, second2) = self.following.run_as(
             self.scratch.gather_balance(),
             p.len().div_ceil(GRANULE),

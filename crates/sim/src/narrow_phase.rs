@@ -392,9 +392,10 @@ fn pair_forces<C: ContactModel>(
         *r = r.sqrt();
         *inv_r = 1.0 / *r;
     }
-    // pass 2: the touching pairs' forces, one long loop; the lower
-    // particle's share is summed here, the partner's is left in the pair's
-    // slot for the gather
+    // pass 2: the touching pairs' forces, one long loop; the owner's share
+    // (the particle whose list holds the pair, see `broad_phase::owns`) is
+    // summed here, the force is left in the pair's slot and the partner's
+    // gather subtracts it
     own.iter_mut().for_each(|f| *f = DVec3::ZERO);
     for (k, &(i, p)) in pair[..m].iter().enumerate() {
         let (i, p) = (i as usize, p as usize);

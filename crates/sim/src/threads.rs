@@ -3,14 +3,14 @@
 //! their work and keep their partial sums; and the balance that gives each
 //! thread one run of granules, in the same place step after step.
 //!
-//! Why awake: a step has four parallel regions of 10 to 150 microseconds
-//! (drift, dashpot predictor, pair loop, gather with the closing kick).
-//! Rayon's idle workers go to sleep after a few rounds of looking for work,
-//! and waking a sleeping virtual CPU costs a good part of a region; a
-//! worker that polls instead takes its share at once. [`keep_busy`] keeps
-//! the other workers polling (and yielding to the operating system now and
-//! then, so that an oversubscribed machine still makes progress) while a
-//! run steps: 6 % of a two-thread step at N = 4096 (docs/benchmarks.md).
+//! Why awake: a step has four short parallel regions (drift, dashpot
+//! predictor, pair loop, gather with the closing kick). Rayon's idle
+//! workers go to sleep after a few rounds of looking for work, and waking
+//! a sleeping virtual CPU costs a good part of a region; a worker that
+//! polls instead takes its share at once. [`keep_busy`] keeps the other
+//! workers polling (and yielding to the operating system now and then, so
+//! that an oversubscribed machine still makes progress) while a run steps
+//! (docs/benchmarks.md has what it buys).
 //!
 //! Partial sums are kept per [`GRANULE`] and combined in granule order, so
 //! nothing a step computes depends on the number of threads.
@@ -144,8 +144,9 @@ impl<A: Cut, B: Cut, C: Cut> Cut for (A, B, C) {
 ///
 /// Why not rayon's stealing alone: a step's loops over the same particles
 /// run one after the other, and a particle whose data the last loop wrote
-/// on the other core brings its cache lines over (about 225 ns a line on
-/// the 2-core machines of docs/benchmarks.md). Split evenly, the loops
+/// on the other core brings its cache lines over, which costs far more
+/// than the arithmetic on them (docs/benchmarks.md, "Where two threads
+/// lose"). Split evenly, the loops
 /// differ in where their work lies (a slot's pairs against the pairs that
 /// name it), so stealing balanced each one differently and moved another
 /// set of particles each time. Cut where each thread gets through its
@@ -173,13 +174,14 @@ pub struct Balance {
 }
 
 /// Granules per leaf inside a piece of [`Balance::run`]: the most another
-/// thread can be kept waiting for, and the least it can steal. Leaves of 2
-/// and 4 granules ran within the noise of each other and of pieces not cut
-/// into leaves at all (docs/benchmarks.md).
+/// thread can be kept waiting for, and the least it can steal. The leaf
+/// size made no measurable difference on two threads; leaves exist so
+/// that a thread the machine takes away holds up one leaf, not its piece
+/// (docs/benchmarks.md).
 pub const LEAF: usize = 4;
 
-/// Granules per leaf in [`Balance::run_as`], whose loops (a few
-/// microseconds a step) cost less than a join per four granules.
+/// Granules per leaf in [`Balance::run_as`], whose loops (drift and
+/// predictor) do too little work a granule to pay for a join every four.
 pub const LEAF_FOLLOWING: usize = 16;
 
 /// How far a loop's shares move toward the balance of its last run: a
@@ -303,11 +305,11 @@ impl Balance {
 /// caller runs the first, the one other worker takes the second, loop
 /// after loop. On more, which worker takes a piece from a join changes from
 /// loop to loop, and the particles it holds would then bring their lines
-/// over from the core that last wrote them, at about three times the cost
-/// of streaming them from one's own caches on the 2-core machines
-/// (docs/benchmarks.md, "A sixth look"). A broadcast, though, ends only
-/// when every worker has run, and with more threads than cores that waits
-/// on the operating system each loop: there the join stays.
+/// over from the core that last wrote them, several times the cost of
+/// streaming them from one's own caches (docs/benchmarks.md, "Where two
+/// threads lose"). A broadcast, though, ends only when every worker has
+/// run, and with more threads than cores that waits on the operating
+/// system each loop: there the join stays.
 const JOIN_UP_TO: usize = 2;
 
 /// The cores this process may use (read once: it can read the cgroup's
