@@ -30,11 +30,18 @@ fn p6(x: f64) -> f64 {
     (231.0 * x2 * x2 * x2 - 315.0 * x2 * x2 + 105.0 * x2 - 5.0) / 16.0
 }
 
-/// Each particle's bond vectors (to its neighbours within `r_cut`).
-pub fn bonds(snap: &Snapshot, r_cut: f64) -> Vec<Vec<DVec3>> {
+/// The neighbour pairs `(i, j)`, `i < j`, of a snapshot: closer than
+/// `r_cut` (length units) in the minimum image. Found once per snapshot
+/// and shared by every bond measure.
+pub fn neighbour_pairs(snap: &Snapshot, r_cut: f64) -> Vec<(u32, u32)> {
+    pairs_within(&snap.sim_box, &snap.pos, r_cut)
+}
+
+/// Each particle's bond vectors (to its neighbours in `pairs`).
+pub fn bonds(snap: &Snapshot, pairs: &[(u32, u32)]) -> Vec<Vec<DVec3>> {
     let b = &snap.sim_box;
     let mut out = vec![Vec::new(); snap.pos.len()];
-    for (i, j) in pairs_within(b, &snap.pos, r_cut) {
+    for &(i, j) in pairs {
         let d = b
             .minimum_image(snap.pos[j as usize] - snap.pos[i as usize])
             .d;
@@ -68,9 +75,10 @@ pub fn steinhardt(bonds: &[Vec<DVec3>]) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// Mean of the per-particle `q4` and `q6` over particles with neighbours.
-pub fn mean_steinhardt(snap: &Snapshot, r_cut: f64) -> (f64, f64) {
-    let b = bonds(snap, r_cut);
+/// Mean of the per-particle `q4` and `q6` over particles with neighbours
+/// (the neighbours in `pairs`).
+pub fn mean_steinhardt(snap: &Snapshot, pairs: &[(u32, u32)]) -> (f64, f64) {
+    let b = bonds(snap, pairs);
     let q = steinhardt(&b);
     let with: Vec<&(f64, f64)> = q
         .iter()
@@ -89,12 +97,12 @@ pub fn mean_steinhardt(snap: &Snapshot, r_cut: f64) -> (f64, f64) {
 /// sum_j exp(6 i theta_ij)` over its neighbours in the same layer, `theta`
 /// the bond angle in the x-z plane; returns the mean of `|psi6_i|` over
 /// particles with in-layer neighbours (1 for a perfect triangular lattice,
-/// about `1/sqrt(n_i)` for random bonds).
-pub fn hexatic(snap: &Snapshot, layer_of: &[usize], r_cut: f64) -> f64 {
+/// about `1/sqrt(n_i)` for random bonds). Neighbours are those in `pairs`.
+pub fn hexatic(snap: &Snapshot, layer_of: &[usize], pairs: &[(u32, u32)]) -> f64 {
     let b = &snap.sim_box;
     let n = snap.pos.len();
     let mut sum = vec![(0.0f64, 0.0f64, 0usize); n];
-    for (i, j) in pairs_within(b, &snap.pos, r_cut) {
+    for &(i, j) in pairs {
         let (i, j) = (i as usize, j as usize);
         if layer_of[i] != layer_of[j] {
             continue;
@@ -197,14 +205,14 @@ mod tests {
     fn fcc_and_simple_cubic_have_their_textbook_q_values() {
         // fcc nearest neighbours at a / sqrt 2 = 2; simple cubic at a = 2.83
         let fcc = lattice_snapshot(true);
-        let (q4, q6) = mean_steinhardt(&fcc, 2.2);
+        let (q4, q6) = mean_steinhardt(&fcc, &neighbour_pairs(&fcc, 2.2));
         // Steinhardt et al. 1983: fcc q4 = 0.19094, q6 = 0.57452
         assert!(
             (q4 - 0.190_94).abs() < 1e-4 && (q6 - 0.574_52).abs() < 1e-4,
             "fcc {q4} {q6}"
         );
         let sc = lattice_snapshot(false);
-        let (q4, q6) = mean_steinhardt(&sc, 3.0);
+        let (q4, q6) = mean_steinhardt(&sc, &neighbour_pairs(&sc, 3.0));
         // simple cubic: q4 = 0.76376, q6 = 0.35355
         assert!(
             (q4 - 0.763_76).abs() < 1e-4 && (q6 - 0.353_55).abs() < 1e-4,
@@ -242,7 +250,7 @@ mod tests {
             vel: vec![DVec3::ZERO; n],
             pos,
         };
-        let psi = hexatic(&snap, &vec![0; n], 2.5);
+        let psi = hexatic(&snap, &vec![0; n], &neighbour_pairs(&snap, 2.5));
         assert!((psi - 1.0).abs() < 1e-12, "{psi}");
     }
 }

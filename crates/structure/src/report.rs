@@ -19,7 +19,7 @@ use cg_sim::read::{RunPaths, Snapshot, Table, read_snapshots};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::bond_order::{hexatic, mean_steinhardt};
+use crate::bond_order::{hexatic, mean_steinhardt, neighbour_pairs};
 use crate::error::StructureError;
 use crate::flow::{BAND_THRESHOLD, banding, clustering, secondary_flow};
 use crate::layers::{Layering, amplitude, assign, crossings_per_strain, layering, layering_at};
@@ -139,23 +139,105 @@ pub fn analyse_snapshots(
     d: f64,
     opts: &Options,
 ) -> Result<StructureReport, StructureError> {
+    let order = layer_evolution(snaps, d, opts.from_strain)?;
+    let window = &snaps[snaps.len() - order.window..];
+    let window: Vec<&Snapshot> = window.iter().collect();
+    let (n_win, last, dominant) = (window.len(), &snaps[snaps.len() - 1], order.dominant);
+    let ly = last.sim_box.ly;
+    // where in the height the layers are, averaged over the window
+    let mut slabs = [0.0; crate::layers::SLABS];
+    for w in &window {
+        for (acc, v) in slabs
+            .iter_mut()
+            .zip(crate::layers::slab_orders(w, dominant))
+        {
+            *acc += v / n_win as f64;
+        }
+    }
+    let layered_fraction =
+        slabs.iter().filter(|&&v| v > LAYER_THRESHOLD).count() as f64 / slabs.len() as f64;
+    let crossings = if order.layered {
+        crossings_per_strain(&window, &order.window_layers)
+    } else {
+        None
+    };
+    let crossings_before = order.onset_strain.and_then(|onset| {
+        let before: Vec<&Snapshot> = snaps.iter().filter(|s| s.strain < onset).collect();
+        let at: Vec<Layering> = before.iter().map(|s| layering_at(s, dominant)).collect();
+        crossings_per_strain(&before, &at)
+    });
+    let (q4, q6, psi6) = bond_order(&window, d, opts.r_cut.unwrap_or(1.4 * d), dominant, ly);
+    let band = velocity_banding(&window, d)?;
+    Ok(StructureReport {
+        layered: order.layered,
+        layered_fraction,
+        partially_layered: layered_fraction > 0.0 && layered_fraction < 1.0,
+        layer_count: dominant,
+        layer_order: order.layer_order,
+        layer_spacing: ly / dominant as f64,
+        layer_spacing_diameters: ly / dominant as f64 / d,
+        crossings_per_strain: crossings,
+        crossings_before_onset: crossings_before,
+        q4,
+        q6,
+        psi6,
+        shear_band: band.banded,
+        localisation: band.localisation,
+        band_noise_floor: band.noise_floor,
+        max_rate_ratio: band.max_rate_ratio,
+        secondary_flow: secondary_flow(&window, 8),
+        clustering: window.iter().map(|s| clustering(s, 3.0 * d)).sum::<f64>() / n_win as f64,
+        clustering_initial: clustering(&snaps[0], 3.0 * d),
+        onset_strain: order.onset_strain,
+        window: (window[0].strain, last.strain, n_win),
+        thresholds: (LAYER_THRESHOLD, BAND_THRESHOLD),
+        evolution: order.evolution,
+    })
+}
+
+/// How the layering of a run evolves: what [`layer_evolution`] finds.
+#[derive(Debug, Clone)]
+pub struct LayerEvolution {
+    /// Every snapshot's layer count and order, and its order at the
+    /// dominant count.
+    pub evolution: Vec<SnapshotOrder>,
+    /// The layer count that dominates the window.
+    pub dominant: usize,
+    /// Mean order at the dominant count over the window.
+    pub layer_order: f64,
+    /// Whether that exceeds [`LAYER_THRESHOLD`].
+    pub layered: bool,
+    /// Strain from which every later snapshot is layered (if layered).
+    pub onset_strain: Option<f64>,
+    /// Snapshots in the window: the last `window` of them.
+    pub window: usize,
+    /// The layering of each snapshot of the window.
+    pub window_layers: Vec<Layering>,
+}
+
+/// The layering of every snapshot, with the verdicts over the window
+/// from `from_strain` (default: the second half of the run). Only the
+/// layer measures: no bond order, no profiles.
+pub fn layer_evolution(
+    snaps: &[Snapshot],
+    d: f64,
+    from_strain: Option<f64>,
+) -> Result<LayerEvolution, StructureError> {
     let last = snaps
         .last()
         .ok_or_else(|| StructureError::Invalid("no snapshot to analyse".into()))?;
-    let from = opts.from_strain.unwrap_or(0.5 * last.strain);
-    let window: Vec<&Snapshot> = snaps.iter().filter(|s| s.strain >= from - 1e-9).collect();
-    if window.is_empty() {
+    let from = from_strain.unwrap_or(0.5 * last.strain);
+    let n_win = snaps.iter().filter(|s| s.strain >= from - 1e-9).count();
+    if n_win == 0 {
         return Err(StructureError::Invalid(format!(
             "no snapshot at strain >= {from}: the run ends at strain {:.4}",
             last.strain
         )));
     }
-    let r_cut = opts.r_cut.unwrap_or(1.4 * d);
-
     // layering of every snapshot, and the count that dominates the window
     let all: Vec<Layering> = snaps.par_iter().map(|s| layering(s, d)).collect();
-    let win_layers: Vec<Layering> = all[snaps.len() - window.len()..].to_vec();
-    let dominant = mode(win_layers.iter().map(|l| l.count));
+    let window_layers: Vec<Layering> = all[snaps.len() - n_win..].to_vec();
+    let dominant = mode(window_layers.iter().map(|l| l.count));
     let at = |s: &Snapshot, n: usize| {
         let y: Vec<f64> = s.pos.iter().map(|p| p.y).collect();
         let (re, im) = amplitude(&y, s.sim_box.ly, n);
@@ -171,7 +253,6 @@ pub fn analyse_snapshots(
             order_at_dominant: at(s, dominant),
         })
         .collect();
-    let n_win = window.len();
     let layer_order = evolution[snaps.len() - n_win..]
         .iter()
         .map(|e| e.order_at_dominant)
@@ -191,58 +272,53 @@ pub fn analyse_snapshots(
     } else {
         None
     };
-    let ly = last.sim_box.ly;
-    // where in the height the layers are, averaged over the window
-    let mut slabs = [0.0; crate::layers::SLABS];
-    for w in &window {
-        for (acc, v) in slabs
-            .iter_mut()
-            .zip(crate::layers::slab_orders(w, dominant))
-        {
-            *acc += v / n_win as f64;
-        }
-    }
-    let layered_fraction =
-        slabs.iter().filter(|&&v| v > LAYER_THRESHOLD).count() as f64 / slabs.len() as f64;
-    let crossings = if layered {
-        crossings_per_strain(&window, &win_layers)
-    } else {
-        None
-    };
-    let crossings_before = onset_strain.and_then(|onset| {
-        let before: Vec<&Snapshot> = snaps.iter().filter(|s| s.strain < onset).collect();
-        let at: Vec<Layering> = before.iter().map(|s| layering_at(s, dominant)).collect();
-        crossings_per_strain(&before, &at)
-    });
+    Ok(LayerEvolution {
+        evolution,
+        dominant,
+        layer_order,
+        layered,
+        onset_strain,
+        window: n_win,
+        window_layers,
+    })
+}
 
-    // bond order on a few snapshots spread over the window
-    let stride = n_win.div_ceil(BOND_SNAPSHOTS).max(1);
+/// Mean `q4`, `q6` and in-layer `psi6` (`dominant` layers across the
+/// height `ly`) over a few snapshots spread over the window, neighbours
+/// within `r_cut`: one pair search per snapshot serves all three.
+fn bond_order(
+    window: &[&Snapshot],
+    d: f64,
+    r_cut: f64,
+    dominant: usize,
+    ly: f64,
+) -> (f64, f64, f64) {
+    let stride = window.len().div_ceil(BOND_SNAPSHOTS).max(1);
     let sample: Vec<&Snapshot> = window.iter().step_by(stride).copied().collect();
     let bond: Vec<(f64, f64, f64)> = sample
         .par_iter()
         .map(|s| {
-            let (q4, q6) = mean_steinhardt(s, r_cut);
+            let pairs = neighbour_pairs(s, r_cut);
+            let (q4, q6) = mean_steinhardt(s, &pairs);
             let l = layering(s, d);
-            let psi6 = hexatic(
-                s,
-                &assign(
-                    s,
-                    &Layering {
-                        count: dominant,
-                        spacing: ly / dominant as f64,
-                        ..l
-                    },
-                ),
-                r_cut,
-            );
-            (q4, q6, psi6)
+            let layers = Layering {
+                count: dominant,
+                spacing: ly / dominant as f64,
+                ..l
+            };
+            (q4, q6, hexatic(s, &assign(s, &layers), &pairs))
         })
         .collect();
     let m = bond.len() as f64;
     let mean = |f: fn(&(f64, f64, f64)) -> f64| bond.iter().map(f).sum::<f64>() / m;
+    (mean(|b| b.0), mean(|b| b.1), mean(|b| b.2))
+}
 
-    // the velocity profile of the window: Lucy kernel of width d/2 (cutoff
-    // one diameter), bins of half a diameter
+/// The shear-band verdict of the window's velocity profile: Lucy kernel
+/// of width d/2 (cutoff one diameter), bins of half a diameter.
+fn velocity_banding(window: &[&Snapshot], d: f64) -> Result<crate::flow::Banding, StructureError> {
+    let last = window[window.len() - 1];
+    let ly = last.sim_box.ly;
     let spec = ProfileSpec {
         kernel: Kernel::new(KernelKind::Lucy, 0.5 * d),
         points: ((ly / (0.5 * d)).round() as usize).max(4),
@@ -269,33 +345,11 @@ pub fn analyse_snapshots(
                 .collect()
         })
         .collect();
-    let band = banding(&profile.shear_rate, &samples, last.sim_box.shear_rate);
-
-    Ok(StructureReport {
-        layered,
-        layered_fraction,
-        partially_layered: layered_fraction > 0.0 && layered_fraction < 1.0,
-        layer_count: dominant,
-        layer_order,
-        layer_spacing: ly / dominant as f64,
-        layer_spacing_diameters: ly / dominant as f64 / d,
-        crossings_per_strain: crossings,
-        crossings_before_onset: crossings_before,
-        q4: mean(|b| b.0),
-        q6: mean(|b| b.1),
-        psi6: mean(|b| b.2),
-        shear_band: band.banded,
-        localisation: band.localisation,
-        band_noise_floor: band.noise_floor,
-        max_rate_ratio: band.max_rate_ratio,
-        secondary_flow: secondary_flow(&window, 8),
-        clustering: window.iter().map(|s| clustering(s, 3.0 * d)).sum::<f64>() / n_win as f64,
-        clustering_initial: clustering(&snaps[0], 3.0 * d),
-        onset_strain,
-        window: (window[0].strain, last.strain, n_win),
-        thresholds: (LAYER_THRESHOLD, BAND_THRESHOLD),
-        evolution,
-    })
+    Ok(banding(
+        &profile.shear_rate,
+        &samples,
+        last.sim_box.shear_rate,
+    ))
 }
 
 fn mode(values: impl Iterator<Item = usize>) -> usize {

@@ -37,7 +37,7 @@ fn snapshot_metrics(a: &LayersArgs, strain: f64) -> Result<(), CliError> {
         })
         .expect("non-empty");
     let r_cut = 1.4 * d;
-    let (q4, q6) = bond_order::mean_steinhardt(s, r_cut);
+    let (q4, q6) = bond_order::mean_steinhardt(s, &bond_order::neighbour_pairs(s, r_cut));
     let l = layers::layering(s, d);
     let y: Vec<f64> = s.pos.iter().map(|p| p.y).collect();
     let amplitudes = (1..=layers::max_layers(s.sim_box.ly, d))

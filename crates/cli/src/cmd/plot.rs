@@ -32,15 +32,12 @@ pub fn run(c: PlotCommand) -> Result<(), CliError> {
             let mut curves = Vec::new();
             let mut n = 0;
             for r in &runs {
-                let rep = cg_structure::analyse(
-                    r,
-                    &cg_structure::Options {
-                        from_strain: None,
-                        r_cut: None,
-                    },
-                )?;
+                // the layer measures only: no bond order, no profiles
                 let paths = cg_sim::read::RunPaths::open(r)?;
-                let params = cg_sim::read::read_table(&paths.series)?.params();
+                let (snaps, table) = cg_sim::read::read_snapshots(&paths.particles)?;
+                let d = cg_structure::report::mean_diameter(&table, &snaps);
+                let rep = cg_structure::report::layer_evolution(&snaps, d, None)?;
+                let params = table.params();
                 let label = params.as_ref().map_or_else(
                     || r.display().to_string(),
                     // short enough for the legend column: the model is the
