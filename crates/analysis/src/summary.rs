@@ -167,72 +167,14 @@ pub fn analyse(
         )));
     }
     let paths = RunPaths::open(path)?;
-    for (table, p) in [("series", &paths.series)] {
-        if !p.exists() {
-            return Err(AnalysisError::Request(format!(
-                "{}: the run has no {table} table ({}); was it started?",
-                paths.dir.display(),
-                p.display()
-            )));
-        }
-    }
+    let (series, cols) = read_series(&paths)?;
     let params = cg_sim::read::run_params(&paths.dir)?;
     let status = Status::read(&paths.dir).ok();
-    let series = cg_sim::read::read_table(&paths.series)?;
-    let cols: Vec<Vec<f64>> = ["strain", "p", "tau", "temperature", "coordination"]
-        .iter()
-        .map(|n| series.f64s(n))
-        .collect::<Result<_, _>>()?;
     let (strain, p, tau, temp, coord) = (&cols[0], &cols[1], &cols[2], &cols[3], &cols[4]);
-    let n = strain.len();
-    if n < 8 {
-        return Err(AnalysisError::Request(format!(
-            "{}: only {n} series rows; run longer before analysing",
-            paths.dir.display()
-        )));
-    }
     let strain_total = *strain.last().expect("rows");
-    let cut = match from_strain {
-        Some(s) => {
-            let k = strain.partition_point(|&x| x < s);
-            if k + 8 > n {
-                return Err(AnalysisError::Request(format!(
-                    "--from-strain {s} leaves fewer than 8 series rows: the run reaches strain {strain_total:.3}"
-                )));
-            }
-            k
-        }
-        None => stats::mser(p).max(stats::mser(temp)),
-    };
+    let cut = window_start(strain, p, temp, from_strain)?;
     let (p_w, tau_w, t_w) = (&p[cut..], &tau[cut..], &temp[cut..]);
-    let mut notes = Vec::new();
-    if strain_total - strain[cut] < 1.0 {
-        notes.push(format!(
-            "only {:.2} strain units after the transient",
-            strain_total - strain[cut]
-        ));
-    }
-    for (name, x) in [("p", p_w), ("T_g", t_w)] {
-        let h = x.len() / 2;
-        let (a, b) = (stats::estimate(&x[..h]), stats::estimate(&x[h..]));
-        let spread = (a.err.powi(2) + b.err.powi(2)).sqrt();
-        if !(spread.is_finite() && (a.mean - b.mean).abs() <= 3.0 * spread) {
-            notes.push(format!(
-                "{name} drifts: {:.4e} in the first half of the window, {:.4e} in the second",
-                a.mean, b.mean
-            ));
-        }
-    }
-    let finished = status.as_ref().is_some_and(|s| s.phase == Phase::Finished);
-    if !finished {
-        notes.push(format!(
-            "run not finished ({})",
-            status
-                .as_ref()
-                .map_or("no status".to_string(), |s| format!("{:?}", s.phase)
-                    .to_lowercase())
-        ));
-    }
+    let notes = unsteadiness(strain, cut, p_w, t_w, status.as_ref());
     let account = energy_account(&series, strain[cut]);
     let pe = stats::estimate(p_w);
     let te = stats::estimate(tau_w);
@@ -300,27 +242,119 @@ pub fn analyse(
         dir: paths.dir.display().to_string(),
     };
     if with_structure && paths.particles.exists() {
-        // a window without snapshots simply has no verdict; a damaged or
-        // unreadable particle table is an error, never a silent "no verdict"
-        match cg_structure::analyse(
-            &paths.particles,
-            &cg_structure::Options {
-                from_strain: Some(s.strain_discarded),
-                r_cut: None,
-            },
-        ) {
-            Ok(r) => {
-                s.layered = Some(r.layered);
-                s.layer_count = Some(r.layer_count as i64);
-                s.layer_order = Some(r.layer_order);
-                s.onset_strain = r.onset_strain;
-                s.shear_band = Some(r.shear_band);
-                s.localisation = Some(r.localisation);
-                s.band_noise_floor = r.band_noise_floor;
-            }
-            Err(cg_structure::StructureError::Invalid(_)) => {}
-            Err(e) => return Err(e.into()),
-        }
+        add_structure(&mut s, &paths.particles)?;
     }
     Ok(s)
+}
+
+/// The run's series table, and its columns strain, p, tau, temperature
+/// and coordination; refused when it has fewer than 8 rows.
+fn read_series(paths: &RunPaths) -> Result<(Table, Vec<Vec<f64>>), AnalysisError> {
+    if !paths.series.exists() {
+        return Err(AnalysisError::Request(format!(
+            "{}: the run has no series table ({}); was it started?",
+            paths.dir.display(),
+            paths.series.display()
+        )));
+    }
+    let series = cg_sim::read::read_table(&paths.series)?;
+    let cols: Vec<Vec<f64>> = ["strain", "p", "tau", "temperature", "coordination"]
+        .iter()
+        .map(|n| series.f64s(n))
+        .collect::<Result<_, _>>()?;
+    let n = cols[0].len();
+    if n < 8 {
+        return Err(AnalysisError::Request(format!(
+            "{}: only {n} series rows; run longer before analysing",
+            paths.dir.display()
+        )));
+    }
+    Ok((series, cols))
+}
+
+/// The first series row of the steady window: the one at `from_strain`
+/// if given (at least 8 rows must follow), else where MSER finds the
+/// transient of p and of T_g over.
+fn window_start(
+    strain: &[f64],
+    p: &[f64],
+    temp: &[f64],
+    from_strain: Option<f64>,
+) -> Result<usize, AnalysisError> {
+    let Some(s) = from_strain else {
+        return Ok(stats::mser(p).max(stats::mser(temp)));
+    };
+    let k = strain.partition_point(|&x| x < s);
+    if k + 8 > strain.len() {
+        return Err(AnalysisError::Request(format!(
+            "--from-strain {s} leaves fewer than 8 series rows: the run reaches strain {:.3}",
+            strain.last().copied().unwrap_or(0.0)
+        )));
+    }
+    Ok(k)
+}
+
+/// Why the window from row `cut` is not a steady state, if it is not:
+/// under a strain unit long, p or T_g drifting between its halves by more
+/// than three standard errors, or the run not finished. Empty when steady.
+fn unsteadiness(
+    strain: &[f64],
+    cut: usize,
+    p_w: &[f64],
+    t_w: &[f64],
+    status: Option<&Status>,
+) -> Vec<String> {
+    let strain_total = *strain.last().expect("rows");
+    let mut notes = Vec::new();
+    if strain_total - strain[cut] < 1.0 {
+        notes.push(format!(
+            "only {:.2} strain units after the transient",
+            strain_total - strain[cut]
+        ));
+    }
+    for (name, x) in [("p", p_w), ("T_g", t_w)] {
+        let h = x.len() / 2;
+        let (a, b) = (stats::estimate(&x[..h]), stats::estimate(&x[h..]));
+        let spread = (a.err.powi(2) + b.err.powi(2)).sqrt();
+        if !(spread.is_finite() && (a.mean - b.mean).abs() <= 3.0 * spread) {
+            notes.push(format!(
+                "{name} drifts: {:.4e} in the first half of the window, {:.4e} in the second",
+                a.mean, b.mean
+            ));
+        }
+    }
+    if status.is_none_or(|s| s.phase != Phase::Finished) {
+        notes.push(format!(
+            "run not finished ({})",
+            status.map_or("no status".to_string(), |s| format!("{:?}", s.phase)
+                .to_lowercase())
+        ));
+    }
+    notes
+}
+
+/// The structure verdicts of the snapshots in `s`'s steady window. A
+/// window without snapshots simply has no verdict; a damaged or unreadable
+/// particle table is an error, never a silent "no verdict".
+fn add_structure(s: &mut Summary, particles: &Path) -> Result<(), AnalysisError> {
+    match cg_structure::analyse(
+        particles,
+        &cg_structure::Options {
+            from_strain: Some(s.strain_discarded),
+            r_cut: None,
+        },
+    ) {
+        Ok(r) => {
+            s.layered = Some(r.layered);
+            s.layer_count = Some(r.layer_count as i64);
+            s.layer_order = Some(r.layer_order);
+            s.onset_strain = r.onset_strain;
+            s.shear_band = Some(r.shear_band);
+            s.localisation = Some(r.localisation);
+            s.band_noise_floor = r.band_noise_floor;
+            Ok(())
+        }
+        Err(cg_structure::StructureError::Invalid(_)) => Ok(()),
+        Err(e) => Err(e.into()),
+    }
 }

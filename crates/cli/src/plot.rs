@@ -152,6 +152,55 @@ where
     let (w, _) = root.dim_in_pixel();
     let root = root.titled(c.title, ("sans-serif", 26)).map_err(plot_err)?;
     let (plot_area, legend_area) = root.split_horizontally(w as i32 - 190);
+    let ((x0, x1), (y0, y1)) = extent(c);
+    let mut builder = ChartBuilder::on(&plot_area);
+    builder
+        .margin(18)
+        .margin_top(8)
+        .x_label_area_size(60)
+        .y_label_area_size(90);
+    // one coordinate type per choice of axes
+    match (c.log_x, c.log_y) {
+        (true, true) => draw_plot(
+            &mut builder
+                .build_cartesian_2d(log_axis(x0, x1), log_axis(y0, y1))
+                .map_err(plot_err)?,
+            c,
+            (x0, x1),
+        )?,
+        (true, false) => draw_plot(
+            &mut builder
+                .build_cartesian_2d(log_axis(x0, x1), y0..y1)
+                .map_err(plot_err)?,
+            c,
+            (x0, x1),
+        )?,
+        (false, true) => draw_plot(
+            &mut builder
+                .build_cartesian_2d(x0..x1, log_axis(y0, y1))
+                .map_err(plot_err)?,
+            c,
+            (x0, x1),
+        )?,
+        (false, false) => draw_plot(
+            &mut builder
+                .build_cartesian_2d(x0..x1, y0..y1)
+                .map_err(plot_err)?,
+            c,
+            (x0, x1),
+        )?,
+    }
+    draw_legend(&legend_area, c)?;
+    root.present().map_err(plot_err)?;
+    Ok(())
+}
+
+/// Marker radius, pixels.
+const R: i32 = 6;
+
+/// The x and y ranges that show every point, error bar, model curve and
+/// level of `c`.
+fn extent(c: &Chart<'_>) -> ((f64, f64), (f64, f64)) {
     let xs = c.series.iter().flat_map(|s| {
         s.points
             .iter()
@@ -168,139 +217,143 @@ where
                 .chain(s.model.iter().map(|m| m.1))
         })
         .chain(c.levels.iter().copied());
-    let (x0, x1) = range_of(xs, c.log_x);
-    let (y0, y1) = range_of(ys, c.log_y);
-    let mut builder = ChartBuilder::on(&plot_area);
-    builder
-        .margin(18)
-        .margin_top(8)
-        .x_label_area_size(60)
-        .y_label_area_size(90);
-    const R: i32 = 6;
-    macro_rules! body {
-        ($chart:ident) => {{
-            $chart
-                .configure_mesh()
-                .x_desc(c.x_label)
-                .y_desc(c.y_label)
-                .label_style(("sans-serif", 17))
-                .axis_desc_style(("sans-serif", 20))
-                .light_line_style(RGBColor(235, 235, 235))
-                .x_labels(8)
-                .y_labels(8)
-                .x_label_formatter(&|v| format_tick(*v))
-                .y_label_formatter(&|v| format_tick(*v))
-                .draw()
-                .map_err(plot_err)?;
-            for &level in c.levels {
-                $chart
-                    .draw_series(DashedLineSeries::new(
-                        [(x0, level), (x1, level)],
-                        6,
-                        6,
-                        RGBColor(120, 120, 120).stroke_width(2),
-                    ))
-                    .map_err(plot_err)?;
-            }
-            for s in &c.series {
-                let col = PALETTE[s.colour % PALETTE.len()];
-                let mut pts = s.points.clone();
-                pts.sort_by(|a, b| a.x.total_cmp(&b.x));
-                let line = pts.iter().map(|p| (p.x, p.y));
-                match STYLES[s.style % STYLES.len()] {
-                    (0, _) => $chart
-                        .draw_series(LineSeries::new(line, col.stroke_width(2)))
-                        .map_err(plot_err)?,
-                    (on, off) => $chart
-                        .draw_series(DashedLineSeries::new(line, on, off, col.stroke_width(2)))
-                        .map_err(plot_err)?,
-                };
-                if !s.model.is_empty() {
-                    $chart
-                        .draw_series(DashedLineSeries::new(
-                            s.model.iter().copied(),
-                            8,
-                            6,
-                            col.stroke_width(2),
-                        ))
-                        .map_err(plot_err)?;
-                }
-                for p in &pts {
-                    // error bars only where they reach beyond the marker
-                    let (_, yp) = $chart.backend_coord(&(p.x, p.y));
-                    let (_, yt) = $chart.backend_coord(&(p.x, p.y + p.err));
-                    if p.err.is_finite() && (yp - yt).abs() > R {
-                        $chart
-                            .draw_series(std::iter::once(ErrorBar::new_vertical(
-                                p.x,
-                                p.y - p.err,
-                                p.y,
-                                p.y + p.err,
-                                col.stroke_width(2),
-                                10,
-                            )))
-                            .map_err(plot_err)?;
-                    }
-                }
-                // open circles after the filled ones, so that a neighbour
-                // drawn later does not cover them
-                $chart
-                    .draw_series(
-                        pts.iter()
-                            .filter(|p| p.mark == Mark::Filled)
-                            .map(|p| Circle::new((p.x, p.y), R, col.filled())),
-                    )
-                    .map_err(plot_err)?;
-                $chart
-                    .draw_series(
-                        pts.iter()
-                            .filter(|p| p.mark == Mark::Open)
-                            .map(|p| Circle::new((p.x, p.y), R, ShapeStyle::from(&WHITE).filled())),
-                    )
-                    .map_err(plot_err)?;
-                $chart
-                    .draw_series(
-                        pts.iter()
-                            .filter(|p| p.mark == Mark::Open)
-                            .map(|p| Circle::new((p.x, p.y), R, col.stroke_width(2))),
-                    )
-                    .map_err(plot_err)?;
-                $chart
-                    .draw_series(
-                        pts.iter()
-                            .filter(|p| p.mark == Mark::Cross)
-                            .map(|p| Cross::new((p.x, p.y), R, col.stroke_width(2))),
-                    )
-                    .map_err(plot_err)?;
-            }
-        }};
+    (range_of(xs, c.log_x), range_of(ys, c.log_y))
+}
+
+/// The axes, the levels (across `x0..x1`) and every series of `c` on
+/// `chart`.
+fn draw_plot<DB, X, Y>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<X, Y>>,
+    c: &Chart<'_>,
+    (x0, x1): (f64, f64),
+) -> Result<(), CliError>
+where
+    DB: DrawingBackend,
+    DB::ErrorType: 'static,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    chart
+        .configure_mesh()
+        .x_desc(c.x_label)
+        .y_desc(c.y_label)
+        .label_style(("sans-serif", 17))
+        .axis_desc_style(("sans-serif", 20))
+        .light_line_style(RGBColor(235, 235, 235))
+        .x_labels(8)
+        .y_labels(8)
+        .x_label_formatter(&|v| format_tick(*v))
+        .y_label_formatter(&|v| format_tick(*v))
+        .draw()
+        .map_err(plot_err)?;
+    for &level in c.levels {
+        chart
+            .draw_series(DashedLineSeries::new(
+                [(x0, level), (x1, level)],
+                6,
+                6,
+                RGBColor(120, 120, 120).stroke_width(2),
+            ))
+            .map_err(plot_err)?;
     }
-    match (c.log_x, c.log_y) {
-        (true, true) => {
-            let mut chart = builder
-                .build_cartesian_2d(log_axis(x0, x1), log_axis(y0, y1))
+    for s in &c.series {
+        draw_series(chart, s)?;
+    }
+    Ok(())
+}
+
+/// One series: its line, its model curve, its error bars and markers.
+fn draw_series<DB, X, Y>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<X, Y>>,
+    s: &Series,
+) -> Result<(), CliError>
+where
+    DB: DrawingBackend,
+    DB::ErrorType: 'static,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let col = PALETTE[s.colour % PALETTE.len()];
+    let mut pts = s.points.clone();
+    pts.sort_by(|a, b| a.x.total_cmp(&b.x));
+    let line = pts.iter().map(|p| (p.x, p.y));
+    match STYLES[s.style % STYLES.len()] {
+        (0, _) => chart
+            .draw_series(LineSeries::new(line, col.stroke_width(2)))
+            .map_err(plot_err)?,
+        (on, off) => chart
+            .draw_series(DashedLineSeries::new(line, on, off, col.stroke_width(2)))
+            .map_err(plot_err)?,
+    };
+    if !s.model.is_empty() {
+        chart
+            .draw_series(DashedLineSeries::new(
+                s.model.iter().copied(),
+                8,
+                6,
+                col.stroke_width(2),
+            ))
+            .map_err(plot_err)?;
+    }
+    for p in &pts {
+        // error bars only where they reach beyond the marker
+        let (_, yp) = chart.backend_coord(&(p.x, p.y));
+        let (_, yt) = chart.backend_coord(&(p.x, p.y + p.err));
+        if p.err.is_finite() && (yp - yt).abs() > R {
+            chart
+                .draw_series(std::iter::once(ErrorBar::new_vertical(
+                    p.x,
+                    p.y - p.err,
+                    p.y,
+                    p.y + p.err,
+                    col.stroke_width(2),
+                    10,
+                )))
                 .map_err(plot_err)?;
-            body!(chart);
-        }
-        (true, false) => {
-            let mut chart = builder
-                .build_cartesian_2d(log_axis(x0, x1), y0..y1)
-                .map_err(plot_err)?;
-            body!(chart);
-        }
-        (false, true) => {
-            let mut chart = builder
-                .build_cartesian_2d(x0..x1, log_axis(y0, y1))
-                .map_err(plot_err)?;
-            body!(chart);
-        }
-        (false, false) => {
-            let mut chart = builder
-                .build_cartesian_2d(x0..x1, y0..y1)
-                .map_err(plot_err)?;
-            body!(chart);
         }
     }
+    // open circles after the filled ones, so that a neighbour
+    // drawn later does not cover them
+    chart
+        .draw_series(
+            pts.iter()
+                .filter(|p| p.mark == Mark::Filled)
+                .map(|p| Circle::new((p.x, p.y), R, col.filled())),
+        )
+        .map_err(plot_err)?;
+    chart
+        .draw_series(
+            pts.iter()
+                .filter(|p| p.mark == Mark::Open)
+                .map(|p| Circle::new((p.x, p.y), R, ShapeStyle::from(&WHITE).filled())),
+        )
+        .map_err(plot_err)?;
+    chart
+        .draw_series(
+            pts.iter()
+                .filter(|p| p.mark == Mark::Open)
+                .map(|p| Circle::new((p.x, p.y), R, col.stroke_width(2))),
+        )
+        .map_err(plot_err)?;
+    chart
+        .draw_series(
+            pts.iter()
+                .filter(|p| p.mark == Mark::Cross)
+                .map(|p| Cross::new((p.x, p.y), R, col.stroke_width(2))),
+        )
+        .map_err(plot_err)?;
+    Ok(())
+}
+
+/// The legend beside the plot, where it hides no data: a marker per
+/// colour, a line per style, the open and crossed markers, the note.
+fn draw_legend<DB: DrawingBackend>(
+    legend_area: &DrawingArea<DB, Shift>,
+    c: &Chart<'_>,
+) -> Result<(), CliError>
+where
+    DB::ErrorType: 'static,
+{
     // the legend beside the plot, where it hides no data
     let text = |s: &str, at: (i32, i32), size: u32| {
         Text::new(s.to_string(), at, ("sans-serif", size).into_font())
@@ -389,7 +442,6 @@ where
             y += 20;
         }
     }
-    root.present().map_err(plot_err)?;
     Ok(())
 }
 
@@ -525,59 +577,167 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
         rows.extend(cg_analysis::table::read(path)?);
     }
     std::fs::create_dir_all(out).map_err(|e| CliError::io(out, e))?;
-    let col =
-        |get: fn(&cg_analysis::Summary) -> f64| -> Vec<f64> { rows.iter().map(get).collect() };
-    let phi = col(|r| r.phi);
-    let rate = col(|r| r.shear_rate);
-    let (eta, eta_err) = (col(|r| r.eta), col(|r| r.eta_err));
-    let (mu, mu_err) = (col(|r| r.mu), col(|r| r.mu_err));
-    let (inertial, t_star, t_err) = (col(|r| r.I), col(|r| r.T_star), col(|r| r.T_star_err));
-    let p_star = col(|r| r.p_star);
-    let layered: Vec<bool> = rows.iter().map(|r| r.layered.unwrap_or(false)).collect();
-    let banded: Vec<bool> = rows.iter().map(|r| r.shear_band.unwrap_or(false)).collect();
-    let steady: Vec<bool> = rows.iter().map(|r| r.steady).collect();
-    let text = |get: fn(&cg_analysis::Summary) -> &str| -> Vec<String> {
-        rows.iter().map(|r| get(r).to_string()).collect()
+    let t = FlowTable::of(&rows);
+    let dense_note = if t.models.len() > 1 {
+        "dashed: μ(I, p*),\nShi et al. 2020,\nat the p* of the\nsolid-line runs"
+    } else {
+        "dashed: μ(I, p*),\nShi et al. 2020,\nat the runs' p*"
     };
-    let model = text(|r| &r.model);
-    // only finished runs are points of a flow curve, and of several runs of
-    // one point (a run repeated longer in another sweep) the longest, of
-    // equals the first
-    let strain_total = col(|r| r.strain_total);
-    let status = text(|r| &r.status);
-    let finished: Vec<bool> = (0..phi.len())
-        .map(|k| {
-            status[k] == "finished"
-                && !(0..phi.len()).any(|j| {
-                    j != k
-                        && status[j] == "finished"
-                        && model[j] == model[k]
-                        && phi[j] == phi[k]
-                        && rate[j] == rate[k]
-                        && (strain_total[j] > strain_total[k]
-                            || (strain_total[j] == strain_total[k] && j < k))
-                })
-        })
-        .collect();
-    let mut models: Vec<String> = Vec::new();
-    for m in &model {
-        if !models.contains(m) {
-            models.push(m.clone());
+    let no_error = vec![f64::NAN; rows.len()];
+    let charts = [
+        (
+            "viscosity",
+            "Apparent viscosity against shear rate",
+            "shear rate dγ/dt  (1/t_u)",
+            "viscosity η = τ / (dγ/dt)  (m_u / (x_u t_u))",
+            true,
+            t.series(&t.eta, &t.eta_err, &t.rate, false),
+            "",
+        ),
+        (
+            "friction",
+            "Bulk friction against inertial number",
+            "inertial number I = (dγ/dt) d / √(p/ρ)",
+            "bulk friction μ = τ / p",
+            false,
+            t.series(&t.mu, &t.mu_err, &t.inertial, true),
+            dense_note,
+        ),
+        (
+            "temperature",
+            "Granular temperature against inertial number",
+            "inertial number I",
+            "T* = T ρ d / k",
+            true,
+            t.series(&t.t_star, &t.t_err, &t.inertial, false),
+            "",
+        ),
+        (
+            "softness",
+            "Softness against shear rate",
+            "shear rate dγ/dt  (1/t_u)",
+            "p* = p d / k",
+            true,
+            t.series(&t.p_star, &no_error, &t.rate, false),
+            "",
+        ),
+    ];
+    let mut files = Vec::new();
+    for (name, title, x_label, y_label, log_y, series, note) in charts {
+        files.extend(write_both(
+            &out.join(name),
+            &Chart {
+                title,
+                x_label,
+                y_label,
+                log_x: true,
+                log_y,
+                series,
+                note,
+                levels: &[],
+                styles: &t.models,
+                open: &["layered or", "banded"],
+            },
+        )?);
+    }
+    Ok(files)
+}
+
+/// The columns of the sweep summaries that the flow curves draw, with
+/// which rows are points of a curve.
+struct FlowTable {
+    phi: Vec<f64>,
+    rate: Vec<f64>,
+    eta: Vec<f64>,
+    eta_err: Vec<f64>,
+    mu: Vec<f64>,
+    mu_err: Vec<f64>,
+    inertial: Vec<f64>,
+    t_star: Vec<f64>,
+    t_err: Vec<f64>,
+    p_star: Vec<f64>,
+    /// Layered or banded: drawn open.
+    structured: Vec<bool>,
+    steady: Vec<bool>,
+    model: Vec<String>,
+    /// Whether the row is a point of a flow curve (see [`Self::of`]).
+    finished: Vec<bool>,
+    /// The models, in order of first appearance: one line style each.
+    models: Vec<String>,
+    /// The volume fractions, sorted: one colour each.
+    phis: Vec<f64>,
+}
+
+impl FlowTable {
+    fn of(rows: &[cg_analysis::Summary]) -> Self {
+        let col =
+            |get: fn(&cg_analysis::Summary) -> f64| -> Vec<f64> { rows.iter().map(get).collect() };
+        let (phi, rate) = (col(|r| r.phi), col(|r| r.shear_rate));
+        let model: Vec<String> = rows.iter().map(|r| r.model.clone()).collect();
+        // only finished runs are points of a flow curve, and of several runs
+        // of one point (a run repeated longer in another sweep) the longest,
+        // of equals the first
+        let strain_total = col(|r| r.strain_total);
+        let status: Vec<&str> = rows.iter().map(|r| r.status.as_str()).collect();
+        let finished: Vec<bool> = (0..phi.len())
+            .map(|k| {
+                status[k] == "finished"
+                    && !(0..phi.len()).any(|j| {
+                        j != k
+                            && status[j] == "finished"
+                            && model[j] == model[k]
+                            && phi[j] == phi[k]
+                            && rate[j] == rate[k]
+                            && (strain_total[j] > strain_total[k]
+                                || (strain_total[j] == strain_total[k] && j < k))
+                    })
+            })
+            .collect();
+        let mut models: Vec<String> = Vec::new();
+        for m in &model {
+            if !models.contains(m) {
+                models.push(m.clone());
+            }
+        }
+        let mut phis: Vec<f64> = phi.clone();
+        phis.sort_by(f64::total_cmp);
+        phis.dedup();
+        Self {
+            eta: col(|r| r.eta),
+            eta_err: col(|r| r.eta_err),
+            mu: col(|r| r.mu),
+            mu_err: col(|r| r.mu_err),
+            inertial: col(|r| r.I),
+            t_star: col(|r| r.T_star),
+            t_err: col(|r| r.T_star_err),
+            p_star: col(|r| r.p_star),
+            structured: rows
+                .iter()
+                .map(|r| r.layered.unwrap_or(false) || r.shear_band.unwrap_or(false))
+                .collect(),
+            steady: rows.iter().map(|r| r.steady).collect(),
+            phi,
+            rate,
+            model,
+            finished,
+            models,
+            phis,
         }
     }
-    let mut phis: Vec<f64> = phi.clone();
-    phis.sort_by(f64::total_cmp);
-    phis.dedup();
-    // the dense-rheology curves follow the first model's runs only
-    let series = |y: &[f64], e: &[f64], x: &[f64], dense: bool| -> Vec<Series> {
+
+    /// One series per model and volume fraction of `y` (error `e`)
+    /// against `x`, over the rows that are points of a curve with both
+    /// positive. With `dense`, the first model's series carry the
+    /// dense-rheology curve at their p*.
+    fn series(&self, y: &[f64], e: &[f64], x: &[f64], dense: bool) -> Vec<Series> {
         let mut out = Vec::new();
-        for (style, m) in models.iter().enumerate() {
-            for (colour, &f) in phis.iter().enumerate() {
-                let rows: Vec<usize> = (0..phi.len())
+        for (style, m) in self.models.iter().enumerate() {
+            for (colour, &f) in self.phis.iter().enumerate() {
+                let rows: Vec<usize> = (0..self.phi.len())
                     .filter(|&k| {
-                        finished[k]
-                            && model[k] == *m
-                            && phi[k] == f
+                        self.finished[k]
+                            && self.model[k] == *m
+                            && self.phi[k] == f
                             && y[k].is_finite()
                             && y[k] > 0.0
                             && x[k] > 0.0
@@ -588,24 +748,9 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
                 }
                 out.push(Series {
                     label: format!("φ = {f:.2}"),
-                    points: rows
-                        .iter()
-                        .map(|&k| Pt {
-                            x: x[k],
-                            y: y[k],
-                            // the error of a mean that drifts means nothing
-                            err: if steady[k] { e[k] } else { f64::NAN },
-                            mark: if !steady[k] {
-                                Mark::Cross
-                            } else if layered[k] || banded[k] {
-                                Mark::Open
-                            } else {
-                                Mark::Filled
-                            },
-                        })
-                        .collect(),
+                    points: rows.iter().map(|&k| self.point(k, x, y, e)).collect(),
                     model: if dense && style == 0 {
-                        model_curve(&rows, x, &p_star)
+                        model_curve(&rows, x, &self.p_star)
                     } else {
                         Vec::new()
                     },
@@ -615,74 +760,24 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
             }
         }
         out
-    };
-    let note = "";
-    let dense_note = if models.len() > 1 {
-        "dashed: μ(I, p*),\nShi et al. 2020,\nat the p* of the\nsolid-line runs"
-    } else {
-        "dashed: μ(I, p*),\nShi et al. 2020,\nat the runs' p*"
-    };
-    let mut files = write_both(
-        &out.join("viscosity"),
-        &Chart {
-            title: "Apparent viscosity against shear rate",
-            x_label: "shear rate dγ/dt  (1/t_u)",
-            y_label: "viscosity η = τ / (dγ/dt)  (m_u / (x_u t_u))",
-            log_x: true,
-            log_y: true,
-            series: series(&eta, &eta_err, &rate, false),
-            note,
-            levels: &[],
-            styles: &models,
-            open: &["layered or", "banded"],
-        },
-    )?;
-    files.extend(write_both(
-        &out.join("friction"),
-        &Chart {
-            title: "Bulk friction against inertial number",
-            x_label: "inertial number I = (dγ/dt) d / √(p/ρ)",
-            y_label: "bulk friction μ = τ / p",
-            log_x: true,
-            log_y: false,
-            series: series(&mu, &mu_err, &inertial, true),
-            note: dense_note,
-            levels: &[],
-            styles: &models,
-            open: &["layered or", "banded"],
-        },
-    )?);
-    files.extend(write_both(
-        &out.join("temperature"),
-        &Chart {
-            title: "Granular temperature against inertial number",
-            x_label: "inertial number I",
-            y_label: "T* = T ρ d / k",
-            log_x: true,
-            log_y: true,
-            series: series(&t_star, &t_err, &inertial, false),
-            note,
-            levels: &[],
-            styles: &models,
-            open: &["layered or", "banded"],
-        },
-    )?);
-    files.extend(write_both(
-        &out.join("softness"),
-        &Chart {
-            title: "Softness against shear rate",
-            x_label: "shear rate dγ/dt  (1/t_u)",
-            y_label: "p* = p d / k",
-            log_x: true,
-            log_y: true,
-            series: series(&p_star, &vec![f64::NAN; p_star.len()], &rate, false),
-            note,
-            levels: &[],
-            styles: &models,
-            open: &["layered or", "banded"],
-        },
-    )?);
-    Ok(files)
+    }
+
+    /// Row `k` as a point, marked by its state.
+    fn point(&self, k: usize, x: &[f64], y: &[f64], e: &[f64]) -> Pt {
+        Pt {
+            x: x[k],
+            y: y[k],
+            // the error of a mean that drifts means nothing
+            err: if self.steady[k] { e[k] } else { f64::NAN },
+            mark: if !self.steady[k] {
+                Mark::Cross
+            } else if self.structured[k] {
+                Mark::Open
+            } else {
+                Mark::Filled
+            },
+        }
+    }
 }
 
 /// The speed-accuracy chart of `cg study timestep`: for each setting, its

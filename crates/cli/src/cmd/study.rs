@@ -96,34 +96,7 @@ pub fn timestep(a: TimestepArgs) -> Result<(), CliError> {
             let p = with(spc, skin);
             p.validate()?;
             eprintln!("dt = t_c/{spc}, skin {skin}");
-            let s = sheared_series(&p, &start, a.strain, 0.01, a.threads)?;
-            let kept: Vec<_> = s.rows.iter().filter(|r| r.strain >= a.discard).collect();
-            let series = |f: &dyn Fn(&cg_sim::observe::SeriesRow) -> f64| {
-                kept.iter().map(|r| f(r)).collect::<Vec<f64>>()
-            };
-            let (pe, te, ge) = (
-                cg_analysis::stats::estimate(&series(&|r| r.pressure())),
-                cg_analysis::stats::estimate(&series(&|r| r.shear_stress())),
-                cg_analysis::stats::estimate(&series(&|r| r.temperature)),
-            );
-            rows.push(Row {
-                steps_per_contact: spc,
-                dt: p.derived().dt,
-                skin,
-                seconds: s.seconds,
-                ns_per_particle_step: 1e9 * s.seconds / (s.steps as f64 * a.n as f64),
-                seconds_per_strain: s.seconds / a.strain,
-                list_builds: s.builds,
-                p: pe.mean,
-                p_err: pe.err,
-                tau: te.mean,
-                tau_err: te.err,
-                temperature: ge.mean,
-                temperature_err: ge.err,
-                p_rel_error: f64::NAN,
-                tau_rel_error: f64::NAN,
-                temperature_rel_error: f64::NAN,
-            });
+            rows.push(measure(&p, &start, &a)?);
         }
     }
     // the reference: the finest step at the first skin
@@ -138,26 +111,104 @@ pub fn timestep(a: TimestepArgs) -> Result<(), CliError> {
         r.tau_rel_error = (r.tau / reference.tau - 1.0).abs();
         r.temperature_rel_error = (r.temperature / reference.temperature - 1.0).abs();
     }
-    // where it breaks
-    let mut stable = None;
-    let mut broke = None;
-    // below MIN_STEPS_PER_CONTACT `cg run` refuses the time step; the study
-    // runs it anyway to show where the method really breaks
-    let mut refusal = None;
+    let st = stability(&a, &start, |spc| with(spc, a.skins[0]));
+    let md = report(&a, &rows, finest, &st);
+    print!("{md}");
+    let table = a.out.join("timestep.md");
+    std::fs::write(&table, &md).map_err(|e| CliError::io(&table, e))?;
+    let json = a.out.join("timestep.json");
+    std::fs::write(
+        &json,
+        serde_json::to_string_pretty(&rows).expect("serialises"),
+    )
+    .map_err(|e| CliError::io(&json, e))?;
+    let files = crate::plot::cost_accuracy(
+        &cost_points(&rows, finest, a.skins[0]),
+        &a.out.join("timestep"),
+    )?;
+    for f in files.iter().chain([&table, &json]) {
+        println!("{}", f.display());
+    }
+    Ok(())
+}
+
+/// Shear `start` with the time step and skin of `p` and measure its cost
+/// and its block-averaged p, tau and T_g past `--discard` (relative errors
+/// left for the caller, who knows the reference).
+fn measure(p: &Params, start: &cg_sim::state::State, a: &TimestepArgs) -> Result<Row, CliError> {
+    let s = sheared_series(p, start, a.strain, 0.01, a.threads)?;
+    let kept: Vec<_> = s.rows.iter().filter(|r| r.strain >= a.discard).collect();
+    let series = |f: &dyn Fn(&cg_sim::observe::SeriesRow) -> f64| {
+        kept.iter().map(|r| f(r)).collect::<Vec<f64>>()
+    };
+    let (pe, te, ge) = (
+        cg_analysis::stats::estimate(&series(&|r| r.pressure())),
+        cg_analysis::stats::estimate(&series(&|r| r.shear_stress())),
+        cg_analysis::stats::estimate(&series(&|r| r.temperature)),
+    );
+    Ok(Row {
+        steps_per_contact: p.numerics.steps_per_contact,
+        dt: p.derived().dt,
+        skin: p.numerics.skin,
+        seconds: s.seconds,
+        ns_per_particle_step: 1e9 * s.seconds / (s.steps as f64 * a.n as f64),
+        seconds_per_strain: s.seconds / a.strain,
+        list_builds: s.builds,
+        p: pe.mean,
+        p_err: pe.err,
+        tau: te.mean,
+        tau_err: te.err,
+        temperature: ge.mean,
+        temperature_err: ge.err,
+        p_rel_error: f64::NAN,
+        tau_rel_error: f64::NAN,
+        temperature_rel_error: f64::NAN,
+    })
+}
+
+/// Where the time step breaks, from the `--stability` scan.
+struct Stability {
+    /// The coarsest step that stayed stable (steps per contact).
+    stable: Option<f64>,
+    /// The first that did not, and the guard's message.
+    broke: Option<(f64, String)>,
+    /// The first that `cg run` refuses, and its message.
+    refusal: Option<(f64, String)>,
+}
+
+/// Shear a unit of strain at each `--stability` step (`with(spc)` gives
+/// its parameters) until one breaks. Below MIN_STEPS_PER_CONTACT `cg run`
+/// refuses the time step; the study runs it anyway to show where the
+/// method really breaks.
+fn stability(
+    a: &TimestepArgs,
+    start: &cg_sim::state::State,
+    with: impl Fn(f64) -> Params,
+) -> Stability {
+    let mut st = Stability {
+        stable: None,
+        broke: None,
+        refusal: None,
+    };
     for &spc in &a.stability {
-        let p = with(spc, a.skins[0]);
-        if let (Err(e), None) = (p.validate(), &refusal) {
-            refusal = Some((spc, e.to_string()));
+        let p = with(spc);
+        if let (Err(e), None) = (p.validate(), &st.refusal) {
+            st.refusal = Some((spc, e.to_string()));
         }
         eprintln!("stability: dt = t_c/{spc}");
-        match sheared_series(&p, &start, 1.0, 0.05, a.threads) {
-            Ok(_) => stable = Some(spc),
+        match sheared_series(&p, start, 1.0, 0.05, a.threads) {
+            Ok(_) => st.stable = Some(spc),
             Err(e) => {
-                broke = Some((spc, e.to_string()));
+                st.broke = Some((spc, e.to_string()));
                 break;
             }
         }
     }
+    st
+}
+
+/// The study as Markdown: the table of settings and where it breaks.
+fn report(a: &TimestepArgs, rows: &[Row], finest: f64, st: &Stability) -> String {
     let mut md = String::new();
     let _ = writeln!(
         md,
@@ -174,7 +225,7 @@ pub fn timestep(a: TimestepArgs) -> Result<(), CliError> {
         "| dt | skin | ns/particle-step | s per strain | list builds | p | rel. err. p | tau | rel. err. tau | T_g | rel. err. T_g |"
     );
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
-    for r in &rows {
+    for r in rows {
         let _ = writeln!(
             md,
             "| t_c/{} | {} | {:.1} | {:.2} | {} | {:.2} +- {:.2} | {:.1e} | {:.2} +- {:.2} | {:.1e} | {:.4e} +- {:.1e} | {:.1e} |",
@@ -195,7 +246,7 @@ pub fn timestep(a: TimestepArgs) -> Result<(), CliError> {
         );
     }
     let _ = writeln!(md);
-    match (stable, &broke) {
+    match (st.stable, &st.broke) {
         (Some(s), Some((b, msg))) => {
             let _ = writeln!(
                 md,
@@ -210,26 +261,10 @@ pub fn timestep(a: TimestepArgs) -> Result<(), CliError> {
         }
         (None, None) => {}
     }
-    if let Some((spc, msg)) = refusal {
+    if let Some((spc, msg)) = &st.refusal {
         let _ = writeln!(md, "\n`cg run` refuses dt = t_c/{spc} and beyond: `{msg}`");
     }
-    print!("{md}");
-    let table = a.out.join("timestep.md");
-    std::fs::write(&table, &md).map_err(|e| CliError::io(&table, e))?;
-    let json = a.out.join("timestep.json");
-    std::fs::write(
-        &json,
-        serde_json::to_string_pretty(&rows).expect("serialises"),
-    )
-    .map_err(|e| CliError::io(&json, e))?;
-    let files = crate::plot::cost_accuracy(
-        &cost_points(&rows, finest, a.skins[0]),
-        &a.out.join("timestep"),
-    )?;
-    for f in files.iter().chain([&table, &json]) {
-        println!("{}", f.display());
-    }
-    Ok(())
+    md
 }
 
 /// The width plateau of `cg study width`.
