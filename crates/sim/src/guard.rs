@@ -1,6 +1,6 @@
-//! The stability guard: the three ways a sheared packing leaves the range
-//! where the method is valid, judged one way for `cg run`, `cg bench` and
-//! the time-step study.
+//! The stability guard: the three ways a packing leaves the range where
+//! the method is valid, judged one way for `cg run`, `cg bench`, the
+//! time-step study and the preparation (which words its own remedy).
 //!
 //! - **Non-finite numbers**: a NaN overlap, temperature or pressure. The time
 //!   step was too large for the contact (or the input was broken).
@@ -50,42 +50,59 @@ impl Guard {
     }
 
     /// Judge a step by its largest overlap (length units) and, on steps that
-    /// measure one, its series row. The error says what happened and which
-    /// parameter to change.
-    pub fn check(&self, max_overlap: f64, row: Option<&SeriesRow>) -> Result<(), String> {
+    /// measure one, its series row: which limit it broke, if any.
+    pub fn breach(&self, max_overlap: f64, row: Option<&SeriesRow>) -> Option<Breach> {
         if !max_overlap.is_finite()
             || row.is_some_and(|r| !(r.temperature.is_finite() && r.pressure().is_finite()))
         {
-            return Err(format!(
+            Some(Breach::NonFinite)
+        } else if max_overlap > self.overlap_limit {
+            Some(Breach::Overlap(max_overlap))
+        } else {
+            row.filter(|r| r.temperature > self.temperature_limit)
+                .map(|r| Breach::Temperature(r.temperature))
+        }
+    }
+
+    /// [`Self::breach`] for a sheared packing, as an error that says what
+    /// happened and which parameter to change.
+    pub fn check(&self, max_overlap: f64, row: Option<&SeriesRow>) -> Result<(), String> {
+        match self.breach(max_overlap, row) {
+            None => Ok(()),
+            Some(Breach::NonFinite) => Err(format!(
                 "non-finite forces or velocities: the time step is too large to be stable; raise \
                  numerics.steps_per_contact (now {})",
                 self.steps_per_contact
-            ));
-        }
-        if max_overlap > self.overlap_limit {
-            return Err(format!(
-                "an overlap reached {max_overlap:.4}, {:.0} % of the smallest radius, beyond numerics.max_overlap = {}: \
+            )),
+            Some(Breach::Overlap(overlap)) => Err(format!(
+                "an overlap reached {overlap:.4}, {:.0} % of the smallest radius, beyond numerics.max_overlap = {}: \
                  shear rate {} is too fast for stiffness {} (soft-sphere regime left), or dt = t_c/{} resolves the \
                  contact too coarsely. Lower shear.rate, raise contact.stiffness or numerics.steps_per_contact, or \
                  raise numerics.max_overlap to accept such overlaps",
-                100.0 * max_overlap / self.r_min,
+                100.0 * overlap / self.r_min,
                 self.max_overlap,
                 self.rate,
                 self.stiffness,
                 self.steps_per_contact
-            ));
-        }
-        if let Some(r) = row
-            && r.temperature > self.temperature_limit
-        {
-            return Err(format!(
-                "granular temperature {:.3e} blew past {:.3e} (energy is not bounded): the time step is too large to be \
+            )),
+            Some(Breach::Temperature(t)) => Err(format!(
+                "granular temperature {t:.3e} blew past {:.3e} (energy is not bounded): the time step is too large to be \
                  stable; raise numerics.steps_per_contact (now {})",
-                r.temperature, self.temperature_limit, self.steps_per_contact
-            ));
+                self.temperature_limit, self.steps_per_contact
+            )),
         }
-        Ok(())
     }
+}
+
+/// Which limit of the [`Guard`] a step broke.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Breach {
+    /// A NaN or infinite overlap, temperature or pressure.
+    NonFinite,
+    /// The largest overlap, length units, past `numerics.max_overlap`.
+    Overlap(f64),
+    /// The granular temperature, velocity^2, past the energy bound.
+    Temperature(f64),
 }
 
 #[cfg(test)]
@@ -117,6 +134,27 @@ mod tests {
             assert!(e.contains(needle), "{overlap}: {e}");
             assert!(e.contains("numerics."), "{e}");
         }
+    }
+
+    #[test]
+    fn a_breach_is_named_by_the_first_limit_broken() {
+        let p = Params::default();
+        let g = Guard::new(&p, 20.0);
+        let limit = p.numerics.max_overlap * p.derived().r_min;
+        assert_eq!(g.breach(0.5 * limit, None), None);
+        assert_eq!(
+            g.breach(2.0 * limit, None),
+            Some(Breach::Overlap(2.0 * limit))
+        );
+        // non-finite numbers come first: they make every other test moot
+        assert_eq!(
+            g.breach(2.0 * limit, Some(&row(f64::NAN))),
+            Some(Breach::NonFinite)
+        );
+        assert_eq!(
+            g.breach(0.0, Some(&row(1e300))),
+            Some(Breach::Temperature(1e300))
+        );
     }
 
     #[test]

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 use crate::boundary::LeesEdwardsBox;
 use crate::drive::{AffineDrive, Drag};
 use crate::error::SimError;
+use crate::guard::Guard;
 use crate::integrate::Stepper;
 use crate::params::{AffineDashpot, Params};
 use crate::rng::Rng;
@@ -150,7 +151,7 @@ pub fn prepare(
     let compress_steps = ((side / insert_side).ln() / factor.ln()).ceil().max(0.0) as u64;
     let relax_steps = (params.prepare.relax_time / d.dt).ceil() as u64;
     let total = (compress_steps + relax_steps).max(1) as f64;
-    let limit = params.numerics.max_overlap * d.r_min;
+    let g = Guard::new(params, side);
     let mut current = insert_side;
     for k in 0..compress_steps {
         let next = if k + 1 == compress_steps {
@@ -166,7 +167,7 @@ pub fn prepare(
         state.sim_box = LeesEdwardsBox::cubic(current);
         stepper.list.add_affine_strain(1.0 - f);
         let s = stepper.step(&mut state, &model, &drive, false);
-        guard(s.max_overlap, limit, "compression", params)?;
+        guard(&g, s.max_overlap, "compression", params)?;
         if k % 1000 == 0 {
             progress(k as f64 / total);
         }
@@ -185,7 +186,7 @@ pub fn prepare(
     let mut residual = f64::INFINITY;
     for k in 0..relax_steps {
         let s = stepper.step(&mut state, &model, &free, false);
-        guard(s.max_overlap, limit, "relaxation", params)?;
+        guard(&g, s.max_overlap, "relaxation", params)?;
         relaxed_steps = k + 1;
         residual = fire.update(&mut state.particles, &mut state.dt);
         if residual < force_tol {
@@ -231,8 +232,10 @@ pub fn prepare(
     Ok((state, protocol))
 }
 
-fn guard(max_overlap: f64, limit: f64, stage: &str, params: &Params) -> Result<(), SimError> {
-    if max_overlap > limit || max_overlap.is_nan() {
+/// Stop the preparation where the [`Guard`] sees a breach: the packing is
+/// too dense for the stiffness at this compression rate.
+fn guard(g: &Guard, max_overlap: f64, stage: &str, params: &Params) -> Result<(), SimError> {
+    if g.breach(max_overlap, None).is_some() {
         return Err(SimError::Preparation(format!(
             "overlap {max_overlap:.4} exceeded numerics.max_overlap ({} of the smallest radius) during {stage}: \
              phi = {} may be too dense for this stiffness; lower prepare.compress_rate or system.phi",
