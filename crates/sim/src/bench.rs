@@ -6,12 +6,12 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
-use crate::drive::{BoundaryDrive, Drive};
+use crate::drive::Drive;
 use crate::error::SimError;
 use crate::guard::Guard;
 use crate::integrate::{Stepper, Timers};
 use crate::observe::{EnergyAccount, Powers, SeriesRow};
-use crate::params::{DriveKind, Params};
+use crate::params::{Params, Valid};
 use crate::prepare;
 use crate::run::bytes_per_particle;
 use crate::state::State;
@@ -56,7 +56,7 @@ pub struct BenchReport {
 impl Bench {
     /// Prepare the packing of `params` and shear it for `warmup` steps.
     pub fn new(params: &Params, warmup: u64) -> Result<Self, SimError> {
-        let mut state = prepared(params)?;
+        let mut state = prepared(&params.validate()?)?;
         let mut stepper = Stepper::new(&mut state, params.numerics.skin);
         let model = params.contact_model();
         crate::with_drive!(params, |drive| stepper
@@ -102,7 +102,7 @@ fn time_steps<D: Drive>(
     let model = p.contact_model();
     let builds = stepper.list.builds();
     stepper.timers = Timers::default();
-    let guard = Guard::new(p, state.sim_box.ly);
+    let guard = Guard::new(p, &p.derived(), state.sim_box.ly);
     let t = Instant::now();
     for _ in 0..steps {
         let overlap = stepper.step(state, &model, drive, false).max_overlap;
@@ -133,20 +133,12 @@ fn time_steps<D: Drive>(
     })
 }
 
-/// The prepared packing of `params`, at rest in time (step 0) with its
-/// particles on the shear profile of the drive.
-pub fn prepared(params: &Params) -> Result<State, SimError> {
+/// The packing where a run of `params` starts shearing
+/// ([`prepare::ready_to_shear`]).
+pub fn prepared(params: &Valid) -> Result<State, SimError> {
     // on a pool of its own, workers kept busy: from outside a pool each
     // parallel region of the compression waits for a sleeping worker
-    let (mut state, _) = on_threads(0, || prepare::prepare(params, |_| {}))?;
-    state.sim_box.shear_rate = params.shear.rate;
-    if params.shear.drive == DriveKind::Boundary {
-        let b = state.sim_box;
-        for k in 0..state.particles.len() {
-            state.particles.vel[k] =
-                BoundaryDrive::default().on_profile(&b, state.particles.pos[k].y);
-        }
-    }
+    let (state, _) = on_threads(0, || prepare::ready_to_shear(params, |_| {}))?;
     Ok(state)
 }
 
@@ -188,10 +180,11 @@ fn shear_with<D: Drive>(
     every: f64,
     drive: &D,
 ) -> Result<Sheared, SimError> {
+    let d = params.derived();
     let mut state = start.clone();
-    state.dt = params.derived().dt;
+    state.dt = d.dt;
     let model = params.contact_model();
-    let guard = Guard::new(params, state.sim_box.ly);
+    let guard = Guard::new(params, &d, state.sim_box.ly);
     let strain_per_step = params.shear.rate * state.dt;
     let total = (strain / strain_per_step).round() as u64;
     let every = ((every / strain_per_step).round() as u64).max(1);

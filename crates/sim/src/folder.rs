@@ -294,7 +294,17 @@ fn check_checkpoint(dir: &Path, r: &mut Report) -> Option<Header> {
     }
     match checkpoint::read(&path) {
         Ok((h, state)) => {
-            let total = Cadence::of(&h.params).total;
+            let total = match h.params.validate() {
+                Ok(v) => Cadence::of(&v).total,
+                Err(e) => {
+                    r.add(
+                        path,
+                        Health::Damaged,
+                        format!("its parameters are refused ({e}): it cannot be resumed"),
+                    );
+                    return Some(h);
+                }
+            };
             r.add(
                 path,
                 Health::Ok,

@@ -13,7 +13,7 @@
 //!   made by the integrator, not by the shear.
 
 use crate::observe::SeriesRow;
-use crate::params::Params;
+use crate::params::{Derived, Params};
 
 /// The limits of one run, computed once from its parameters and box.
 #[derive(Debug, Clone, Copy)]
@@ -31,9 +31,9 @@ pub struct Guard {
 }
 
 impl Guard {
-    /// The guard for `params` in a box of height `ly` (length units).
-    pub fn new(params: &Params, ly: f64) -> Self {
-        let d = params.derived();
+    /// The guard for `params` (whose derived quantities are `d`) in a box
+    /// of height `ly` (length units).
+    pub fn new(params: &Params, d: &Derived, ly: f64) -> Self {
         let overlap_limit = params.numerics.max_overlap * d.r_min;
         let wall_speed = params.shear.rate * ly;
         Self {
@@ -119,7 +119,7 @@ mod tests {
     #[test]
     fn each_breach_names_the_parameter_to_change() {
         let p = Params::default();
-        let g = Guard::new(&p, 20.0);
+        let g = Guard::new(&p, &p.derived(), 20.0);
         let limit = p.numerics.max_overlap * p.derived().r_min;
         assert!(g.check(0.0, None).is_ok());
         assert!(g.check(0.999 * limit, Some(&row(1.0))).is_ok());
@@ -139,7 +139,7 @@ mod tests {
     #[test]
     fn a_breach_is_named_by_the_first_limit_broken() {
         let p = Params::default();
-        let g = Guard::new(&p, 20.0);
+        let g = Guard::new(&p, &p.derived(), 20.0);
         let limit = p.numerics.max_overlap * p.derived().r_min;
         assert_eq!(g.breach(0.5 * limit, None), None);
         assert_eq!(
@@ -164,7 +164,10 @@ mod tests {
         // the small box only
         let mut p = Params::default();
         p.shear.rate = 10.0;
-        let (small, large) = (Guard::new(&p, 10.0), Guard::new(&p, 20.0));
+        let (small, large) = (
+            Guard::new(&p, &p.derived(), 10.0),
+            Guard::new(&p, &p.derived(), 20.0),
+        );
         let t = 0.5 * (small.temperature_limit + large.temperature_limit);
         assert!(small.check(0.0, Some(&row(t))).is_err());
         assert!(large.check(0.0, Some(&row(t))).is_ok());

@@ -291,6 +291,35 @@ pub struct Derived {
     pub dt: f64,
 }
 
+/// Parameters that passed [`Params::validate`], with the quantities derived
+/// from them; read the parameters through it (it dereferences to
+/// [`Params`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Valid {
+    params: Params,
+    derived: Derived,
+}
+
+impl Valid {
+    /// The derived quantities: radii, masses, damping, time step.
+    pub fn derived(&self) -> &Derived {
+        &self.derived
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+}
+
+impl std::ops::Deref for Valid {
+    type Target = Params;
+
+    fn deref(&self) -> &Params {
+        &self.params
+    }
+}
+
 impl Params {
     /// Parse a TOML configuration; missing keys take the defaults, unknown
     /// keys are an error (a typo must not silently fall back to a default).
@@ -373,8 +402,24 @@ impl Params {
         }
     }
 
-    /// Check every parameter; the error names the key to change.
-    pub fn validate(&self) -> Result<(), SimError> {
+    /// Check every parameter; the error names the key to change. The
+    /// parameters that pass come back with their derived quantities.
+    pub fn validate(&self) -> Result<Valid, SimError> {
+        self.check_system()?;
+        self.check_contact_and_shear()?;
+        self.check_numerics()?;
+        self.check_preparation_and_output()?;
+        let derived = self.derived();
+        self.check_cost(&derived)?;
+        self.check_box(&derived)?;
+        Ok(Valid {
+            params: self.clone(),
+            derived,
+        })
+    }
+
+    /// `[system]`: a count, sizes and a volume fraction a packing can have.
+    fn check_system(&self) -> Result<(), SimError> {
         let s = &self.system;
         if s.n == 0 {
             return Err(bad("system.n", s.n, "must be at least 1 (set it with --n)"));
@@ -405,6 +450,11 @@ impl Params {
                 ),
             ));
         }
+        Ok(())
+    }
+
+    /// `[contact]` and `[shear]`: each value in its range.
+    fn check_contact_and_shear(&self) -> Result<(), SimError> {
         positive("contact.stiffness", self.contact.stiffness)?;
         let e = self.contact.restitution;
         if !(e > 0.0 && e <= 1.0) {
@@ -413,6 +463,12 @@ impl Params {
         positive("shear.rate", self.shear.rate)?;
         nonnegative("shear.strain", self.shear.strain)?;
         nonnegative("shear.background_drag", self.shear.background_drag)?;
+        Ok(())
+    }
+
+    /// `[numerics]`: a time step that can be stable, a skin and an overlap
+    /// limit.
+    fn check_numerics(&self) -> Result<(), SimError> {
         let n = &self.numerics;
         if !(n.steps_per_contact >= MIN_STEPS_PER_CONTACT && n.steps_per_contact.is_finite()) {
             return Err(bad(
@@ -432,6 +488,11 @@ impl Params {
                 "must be a positive fraction of the smallest radius",
             ));
         }
+        Ok(())
+    }
+
+    /// `[prepare]` and `[output]`.
+    fn check_preparation_and_output(&self) -> Result<(), SimError> {
         let p = &self.prepare;
         if !(p.insert_phi > 0.0 && p.insert_phi <= 0.35) {
             return Err(bad(
@@ -453,7 +514,12 @@ impl Params {
                 "must not exceed output.snapshot_every (series rows are flushed with each snapshot)",
             ));
         }
-        let d = self.derived();
+        Ok(())
+    }
+
+    /// The work the time step implies: at least one shear step, no run a
+    /// machine cannot finish, a drag the time step can follow.
+    fn check_cost(&self, d: &Derived) -> Result<(), SimError> {
         let strain_per_step = self.shear.rate * d.dt;
         if self.shear.strain > 0.0 && (self.shear.strain / strain_per_step).round() < 1.0 {
             return Err(bad(
@@ -509,8 +575,14 @@ impl Params {
                 ),
             ));
         }
+        Ok(())
+    }
+
+    /// A box wide enough for the neighbour search.
+    fn check_box(&self, d: &Derived) -> Result<(), SimError> {
         // The neighbour search needs the box to be wider than twice the
         // largest list cutoff, so that a pair has at most one image in range.
+        let (s, n) = (&self.system, &self.numerics);
         let side = self.box_side();
         let cutoff = 2.0 * d.r_max + n.skin;
         if side < 2.0 * cutoff {

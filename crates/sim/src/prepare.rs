@@ -6,11 +6,11 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use crate::boundary::LeesEdwardsBox;
-use crate::drive::{AffineDrive, Drag};
+use crate::drive::{AffineDrive, Drag, Drive};
 use crate::error::SimError;
 use crate::guard::Guard;
 use crate::integrate::Stepper;
-use crate::params::{AffineDashpot, Params};
+use crate::params::{AffineDashpot, Params, Valid};
 use crate::rng::Rng;
 use crate::state::{Particles, State, sphere_volume};
 
@@ -103,20 +103,19 @@ pub struct Protocol {
 }
 
 /// Draw the radii: uniform in `[r_min, r_max]`.
-pub fn radii(params: &Params, rng: &mut Rng) -> Vec<f64> {
+pub fn radii(params: &Valid, rng: &mut Rng) -> Vec<f64> {
     let d = params.derived();
     (0..params.system.n)
         .map(|_| rng.range(d.r_min, d.r_max))
         .collect()
 }
 
-/// Make the packing the parameters ask for, at rest, ready to shear. Calls
+/// Make the packing the parameters ask for, at rest. Calls
 /// `progress(fraction_done)` now and then.
 pub fn prepare(
-    params: &Params,
+    params: &Valid,
     mut progress: impl FnMut(f64),
 ) -> Result<(State, Protocol), SimError> {
-    params.validate()?;
     let d = params.derived();
     let mut rng = Rng::new(params.system.seed);
     let radius = radii(params, &mut rng);
@@ -151,7 +150,7 @@ pub fn prepare(
     let compress_steps = ((side / insert_side).ln() / factor.ln()).ceil().max(0.0) as u64;
     let relax_steps = (params.prepare.relax_time / d.dt).ceil() as u64;
     let total = (compress_steps + relax_steps).max(1) as f64;
-    let g = Guard::new(params, side);
+    let g = Guard::new(params, d, side);
     let mut current = insert_side;
     for k in 0..compress_steps {
         let next = if k + 1 == compress_steps {
@@ -229,6 +228,26 @@ pub fn prepare(
             params.system.n, params.prepare.compress_rate, params.prepare.damping
         ),
     };
+    Ok((state, protocol))
+}
+
+/// The prepared packing where every shear starts, a run's and a
+/// benchmark's alike: at step 0, its box shearing at `shear.rate` with no
+/// offset yet, every particle on the drive's profile.
+pub fn ready_to_shear(
+    params: &Valid,
+    progress: impl FnMut(f64),
+) -> Result<(State, Protocol), SimError> {
+    let (mut state, protocol) = prepare(params, progress)?;
+    state.sim_box.shear_rate = params.shear.rate;
+    state.sim_box.offset = 0.0;
+    let b = state.sim_box;
+    let p = &mut state.particles;
+    crate::with_drive!(params, |drive| {
+        for (v, r) in p.vel.iter_mut().zip(&p.pos) {
+            *v = drive.on_profile(&b, r.y);
+        }
+    });
     Ok((state, protocol))
 }
 

@@ -36,7 +36,7 @@ use crate::guard::Guard;
 use crate::integrate::{Stepper, Timers};
 use crate::observe::{EnergyAccount, Powers, SeriesRow};
 use crate::output::{BackgroundWriter, Digests, PartWriter, Task};
-use crate::params::Params;
+use crate::params::{Params, Valid};
 use crate::prepare::{self, Protocol};
 use crate::schema;
 use crate::state::State;
@@ -165,7 +165,7 @@ fn on_grid(k: u64, every: f64) -> bool {
 
 impl Cadence {
     /// The cadence the parameters ask for (intervals of at least one step).
-    pub fn of(params: &Params) -> Self {
+    pub fn of(params: &Valid) -> Self {
         let strain_per_step = params.shear.rate * params.derived().dt;
         let steps = |strain: f64| (strain / strain_per_step).max(1.0);
         Self {
@@ -212,7 +212,7 @@ pub fn start(
     threads: usize,
     monitor: &mut Monitor<'_>,
 ) -> Result<RunReport, SimError> {
-    params.validate()?;
+    let params = &params.validate()?;
     crate::limits::check_memory(
         params.system.n as f64 * crate::limits::RUN_BYTES_PER_PARTICLE,
         "system.n",
@@ -275,7 +275,7 @@ pub fn start(
             message: None,
         }
         .write(dir)?;
-        let (mut state, protocol) = prepare::prepare(params, |f| {
+        let (state, protocol) = prepare::ready_to_shear(params, |f| {
             crate::fault::point("prepare", || format!("{:.0} % prepared", 100.0 * f));
             // the packing is not saved until it is done: a stop waits
             let _ = monitor(&Progress {
@@ -286,41 +286,29 @@ pub fn start(
                 steps_per_second: 0.0,
             });
         })?;
-        state.sim_box.shear_rate = params.shear.rate;
-        state.sim_box.offset = 0.0;
         let prepare_wall = t.elapsed();
-        let mut report = crate::with_drive!(params, |drive| fresh(
-            params, protocol, dir, drive, state, monitor
-        ))?;
+        let origin = Origin {
+            params: params.clone(),
+            protocol,
+            state,
+            next_part: 0,
+            list_builds: 0,
+            energy: EnergyAccount::default(),
+            digests: Digests::new(),
+        };
+        let mut report = crate::with_drive!(params, |drive| fresh(origin, dir, drive, monitor))?;
         report.prepare_wall = prepare_wall;
         Ok(report)
     })
 }
 
 fn fresh<D: Drive>(
-    params: &Params,
-    protocol: Protocol,
+    origin: Origin,
     dir: &Path,
     drive: D,
-    mut state: State,
     monitor: &mut Monitor<'_>,
 ) -> Result<RunReport, SimError> {
-    let b = state.sim_box;
-    for (v, p) in state.particles.vel.iter_mut().zip(&state.particles.pos) {
-        *v = drive.on_profile(&b, p.y);
-    }
-    let mut runner = Runner::new(
-        params.clone(),
-        protocol,
-        dir,
-        drive,
-        params.contact_model(),
-        state,
-        0,
-        0,
-        EnergyAccount::default(),
-        Digests::new(),
-    )?;
+    let mut runner = Runner::new(origin, dir, drive)?;
     runner.start_forces();
     runner.snapshot()?;
     runner.shear(monitor)
@@ -437,7 +425,7 @@ pub fn resume(
     let _lock = RunLock::acquire(dir)?;
     let (mut header, state) = checkpoint::read(&path)?;
     crate::read::check_copy(dir, &header.params, &path)?;
-    header.params.validate()?;
+    let mut params = header.params.validate()?;
     check_kept(dir, header.next_part)?;
     let mut notes = Vec::new();
     let pending = crate::read::pending_extension(dir, &header.params);
@@ -449,7 +437,7 @@ pub fn resume(
     let extend_to = extend_to.or(pending);
     if let Some(strain) = extend_to.filter(|&s| s != header.params.shear.strain) {
         let reached = state.strain();
-        let old_end = Cadence::of(&header.params).total;
+        let old_end = Cadence::of(&params).total;
         if !(strain.is_finite() && strain >= header.params.shear.strain.min(reached)) {
             return Err(SimError::InvalidParam {
                 key: "shear.strain".into(),
@@ -462,8 +450,8 @@ pub fn resume(
             });
         }
         header.params.shear.strain = strain;
-        header.params.validate()?;
-        let cadence = Cadence::of(&header.params);
+        params = header.params.validate()?;
+        let cadence = Cadence::of(&params);
         if state.step == old_end && state.step < cadence.total && !cadence.is_snapshot(state.step) {
             notes.push(format!(
                 "the old end (strain {reached:.4}) is not on the snapshot grid of output.snapshot_every = {}: \
@@ -474,14 +462,17 @@ pub fn resume(
         }
         crate::atomic::write(&dir.join(files::CONFIG), header.params.to_toml().as_bytes())?;
     }
+    let origin = Origin {
+        params,
+        protocol: header.protocol,
+        state,
+        next_part: header.next_part,
+        list_builds: header.list_builds,
+        energy: header.energy,
+        digests: header.digests,
+    };
     let mut report = on_threads(threads, || {
-        crate::with_drive!(&header.params, |drive| resumed(
-            header.clone(),
-            dir,
-            drive,
-            state,
-            monitor
-        ))
+        crate::with_drive!(&origin.params, |drive| resumed(origin, dir, drive, monitor))
     })?;
     report.notes.splice(0..0, notes);
     Ok(report)
@@ -513,27 +504,15 @@ fn check_kept(dir: &Path, next_part: u64) -> Result<(), SimError> {
 }
 
 fn resumed<D: Drive>(
-    header: Header,
+    origin: Origin,
     dir: &Path,
     drive: D,
-    state: State,
     monitor: &mut Monitor<'_>,
 ) -> Result<RunReport, SimError> {
-    let model = header.params.contact_model();
-    let mut runner = Runner::new(
-        header.params,
-        header.protocol,
-        dir,
-        drive,
-        model,
-        state,
-        header.next_part,
-        header.list_builds,
-        header.energy,
-        header.digests,
-    )?;
+    let next_part = origin.next_part;
+    let mut runner = Runner::new(origin, dir, drive)?;
     for w in runner.writers() {
-        w.truncate(header.next_part)?;
+        w.truncate(next_part)?;
     }
     if runner.state.step < runner.cadence.total {
         runner.status(Phase::Shearing, None).write(dir)?;
@@ -541,8 +520,24 @@ fn resumed<D: Drive>(
     runner.shear(monitor)
 }
 
+/// Where a run's shear starts from, fresh or resumed: the same start-up
+/// for both.
+struct Origin {
+    params: Valid,
+    protocol: Protocol,
+    /// The packing: the prepared one at step 0, or the checkpoint's.
+    state: State,
+    /// Parts each table holds already.
+    next_part: u64,
+    /// Neighbour-list builds so far (the count goes on across a resume).
+    list_builds: u64,
+    energy: EnergyAccount,
+    /// The digests of the parts written so far.
+    digests: Digests,
+}
+
 struct Runner<D: Drive> {
-    params: Params,
+    params: Valid,
     protocol: Protocol,
     dir: PathBuf,
     drive: D,
@@ -567,19 +562,17 @@ struct Runner<D: Drive> {
 }
 
 impl<D: Drive> Runner<D> {
-    #[allow(clippy::too_many_arguments)]
-    fn new(
-        params: Params,
-        protocol: Protocol,
-        dir: &Path,
-        drive: D,
-        model: LinearSpringDashpot,
-        mut state: State,
-        next_part: u64,
-        builds: u64,
-        energy: EnergyAccount,
-        mut digests: Digests,
-    ) -> Result<Self, SimError> {
+    fn new(origin: Origin, dir: &Path, drive: D) -> Result<Self, SimError> {
+        let Origin {
+            params,
+            protocol,
+            mut state,
+            next_part,
+            list_builds: builds,
+            energy,
+            mut digests,
+        } = origin;
+        let model = params.contact_model();
         let meta = |kind: &str| -> Vec<(String, String)> {
             vec![
                 ("cg.schema".into(), schema::SCHEMA_VERSION.into()),
@@ -595,7 +588,7 @@ impl<D: Drive> Runner<D> {
         let series = PartWriter::create(dir.join(files::SERIES), meta("series"))?;
         let mut stepper = Stepper::new(&mut state, params.numerics.skin);
         stepper.list.set_build_count(builds);
-        let guard = Guard::new(&params, state.sim_box.ly);
+        let guard = Guard::new(&params, params.derived(), state.sim_box.ly);
         Ok(Self {
             cadence: Cadence::of(&params),
             params,
@@ -670,7 +663,7 @@ impl<D: Drive> Runner<D> {
         self.pending.clear();
         self.next_part += 1;
         let header = Header {
-            params: self.params.clone(),
+            params: self.params.params().clone(),
             protocol: self.protocol.clone(),
             step: self.state.step,
             dt: self.state.dt,
@@ -860,7 +853,7 @@ mod tests {
         p.shear.rate = 0.2;
         p.shear.strain = 1.0;
         p.output.snapshot_every = 0.25;
-        let c = Cadence::of(&p);
+        let c = Cadence::of(&p.validate().unwrap());
         let snaps: Vec<u64> = (1..=c.total).filter(|&k| c.is_snapshot(k)).collect();
         assert_eq!(snaps.len(), 4, "{snaps:?} of {c:?}");
         assert_eq!(*snaps.last().unwrap(), c.total);

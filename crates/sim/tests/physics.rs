@@ -33,7 +33,7 @@ fn momentum_is_conserved_in_shear() {
     for kind in [DriveKind::Boundary, DriveKind::Affine] {
         let mut p = small(400, 0.6, 0.5);
         p.shear.drive = kind;
-        let (mut state, _) = prepare::prepare(&p, |_| {}).unwrap();
+        let (mut state, _) = prepare::prepare(&p.validate().unwrap(), |_| {}).unwrap();
         state.sim_box.shear_rate = p.shear.rate;
         let model = p.contact_model();
         let check = |state: &mut State, drive: &dyn Fn(&mut Stepper, &mut State)| {
@@ -102,7 +102,7 @@ fn elastic_energy_error_is_second_order() {
     let mut errors = Vec::new();
     let mut p = small(300, 0.45, 0.1);
     p.contact.restitution = 1.0;
-    let (base, _) = prepare::prepare(&p, |_| {}).unwrap();
+    let (base, _) = prepare::prepare(&p.validate().unwrap(), |_| {}).unwrap();
     for spc in [20.0, 40.0, 80.0] {
         p.numerics.steps_per_contact = spc;
         let mut state = base.clone();

@@ -79,11 +79,11 @@ pub fn timestep(a: TimestepArgs) -> Result<(), CliError> {
     base.system.n = a.n;
     base.system.phi = a.phi;
     base.shear.rate = a.rate;
-    base.validate()?;
+    let valid = base.validate()?;
     cg_sim::folder::refuse_run_file(&a.out)?;
     std::fs::create_dir_all(&a.out).map_err(|e| CliError::io(&a.out, e))?;
     eprintln!("preparing the packing (N = {}, phi = {})", a.n, a.phi);
-    let start = prepared(&base)?;
+    let start = prepared(&valid)?;
     let with = |spc: f64, skin: f64| {
         let mut p = base.clone();
         p.numerics.steps_per_contact = spc;
