@@ -53,13 +53,82 @@ pub struct Grid {
     pub contact: Vec<Sym>,
 }
 
+/// The grid of one snapshot: points, spacing, the kernel and its cutoff,
+/// and how many y images of the box the cutoff reaches.
 struct Layout {
     n: [usize; 3],
     h: [f64; 3],
     c: f64,
+    kernel: Kernel,
+    reach: i32,
+    sim_box: cg_sim::LeesEdwardsBox,
 }
 
 impl Layout {
+    /// Every particle image within the cutoff of a grid point: calls
+    /// `f(index, d, w, v)` with `d` from the image to the point, `w` the
+    /// image's kernel-weighted mass and `v` its velocity (the image's own,
+    /// the Lees-Edwards image velocity added).
+    fn particles(
+        &self,
+        snap: &Snapshot,
+        mass: &[f64],
+        mut f: impl FnMut(usize, DVec3, f64, DVec3),
+    ) {
+        let b = &self.sim_box;
+        for i in 0..snap.pos.len() {
+            for s in -self.reach..=self.reach {
+                let p = snap.pos[i] + b.image_shift(0, s, 0);
+                let v = snap.vel[i] + DVec3::new(b.image_velocity(s), 0.0, 0.0);
+                self.near(p, |idx, d| {
+                    f(idx, d, mass[i] * self.kernel.w3(d.length()), v)
+                });
+            }
+        }
+    }
+
+    /// The contact stress on the grid: each contact's `f (x) b` spread
+    /// along its branch by Gauss-Legendre quadrature, on panels no longer
+    /// than a quarter of the cutoff.
+    fn contact_stress(
+        &self,
+        snap: &Snapshot,
+        c: &ContactSnapshot,
+    ) -> Result<Vec<Sym>, FieldsError> {
+        let (b, k) = (&self.sim_box, &self.kernel);
+        let mut contact = vec![[0.0; 6]; self.n[0] * self.n[1] * self.n[2]];
+        let mut slot = std::collections::HashMap::with_capacity(snap.id.len());
+        for (k, &id) in snap.id.iter().enumerate() {
+            slot.insert(id, k);
+        }
+        for q in 0..c.i.len() {
+            let si = *slot.get(&c.i[q]).ok_or_else(|| {
+                FieldsError::Mismatch(format!(
+                    "contact of particle {} at step {}, which the snapshot lacks",
+                    c.i[q], c.step
+                ))
+            })?;
+            let fb = outer(c.force[q], c.branch[q]);
+            let panels = ((4.0 * c.branch[q].length() / k.cutoff).ceil() as usize).max(1);
+            for pan in 0..panels {
+                for (x, wq) in GL4 {
+                    let t = (pan as f64 + x) / panels as f64;
+                    let point = snap.pos[si] - t * c.branch[q];
+                    let weight = wq / panels as f64;
+                    for s in -self.reach..=self.reach {
+                        self.near(point + b.image_shift(0, s, 0), |idx, d| {
+                            let w = weight * k.w3(d.length());
+                            for r in 0..6 {
+                                contact[idx][r] += w * fb[r];
+                            }
+                        });
+                    }
+                }
+            }
+        }
+        Ok(contact)
+    }
+
     /// Grid points within the cutoff of `p` (x and z periodic, y not: the
     /// caller passes each y image): calls `f(index, distance_vector)`.
     fn near(&self, p: DVec3, mut f: impl FnMut(usize, DVec3)) {
@@ -117,6 +186,9 @@ pub fn snapshot_grid(
         n,
         h: [b.lx / n[0] as f64, b.ly / n[1] as f64, b.lz / n[2] as f64],
         c: k.cutoff,
+        kernel: *k,
+        reach,
+        sim_box: b,
     };
     let mass: Vec<f64> = snap
         .radius
@@ -125,73 +197,31 @@ pub fn snapshot_grid(
         .collect();
     let (mut m0, mut s1, mut s2) = (vec![0.0; cells], vec![0.0; cells], vec![0.0; cells]);
     let (mut t0, mut t1) = (vec![DVec3::ZERO; cells], vec![DVec3::ZERO; cells]);
-    for i in 0..snap.pos.len() {
-        for s in -reach..=reach {
-            let p = snap.pos[i] + b.image_shift(0, s, 0);
-            let v = snap.vel[i] + DVec3::new(b.image_velocity(s), 0.0, 0.0);
-            lay.near(p, |idx, d| {
-                let w = mass[i] * k.w3(d.length());
-                // d points from the particle to the grid point: the
-                // particle sits at -d.y relative to the point
-                m0[idx] += w;
-                s1[idx] -= w * d.y;
-                s2[idx] += w * d.y * d.y;
-                t0[idx] += w * v;
-                t1[idx] -= w * d.y * v;
-            });
-        }
-    }
+    lay.particles(snap, &mass, |idx, d, w, v| {
+        // d points from the particle to the grid point: the particle sits
+        // at -d.y relative to the point
+        m0[idx] += w;
+        s1[idx] -= w * d.y;
+        s2[idx] += w * d.y * d.y;
+        t0[idx] += w * v;
+        t1[idx] -= w * d.y * v;
+    });
     let fit: Vec<(DVec3, DVec3)> = (0..cells)
         .map(|c| linear_fit(m0[c], s1[c], s2[c], t0[c], t1[c]))
         .collect();
     let mut kinetic = vec![[0.0; 6]; cells];
-    for i in 0..snap.pos.len() {
-        for s in -reach..=reach {
-            let p = snap.pos[i] + b.image_shift(0, s, 0);
-            let v = snap.vel[i] + DVec3::new(b.image_velocity(s), 0.0, 0.0);
-            lay.near(p, |idx, d| {
-                let (v0, g) = fit[idx];
-                let c = v - v0 + g * d.y;
-                let w = mass[i] * k.w3(d.length());
-                let o = outer(c, c);
-                for q in 0..6 {
-                    kinetic[idx][q] += w * o[q];
-                }
-            });
+    lay.particles(snap, &mass, |idx, d, w, v| {
+        let (v0, g) = fit[idx];
+        let c = v - v0 + g * d.y;
+        let o = outer(c, c);
+        for q in 0..6 {
+            kinetic[idx][q] += w * o[q];
         }
-    }
-    let mut contact = vec![[0.0; 6]; cells];
-    if let Some(c) = contacts {
-        let mut slot = std::collections::HashMap::with_capacity(snap.id.len());
-        for (k, &id) in snap.id.iter().enumerate() {
-            slot.insert(id, k);
-        }
-        for q in 0..c.i.len() {
-            let si = *slot.get(&c.i[q]).ok_or_else(|| {
-                FieldsError::Mismatch(format!(
-                    "contact of particle {} at step {}, which the snapshot lacks",
-                    c.i[q], c.step
-                ))
-            })?;
-            let fb = outer(c.force[q], c.branch[q]);
-            let panels = ((4.0 * c.branch[q].length() / k.cutoff).ceil() as usize).max(1);
-            for pan in 0..panels {
-                for (x, wq) in GL4 {
-                    let t = (pan as f64 + x) / panels as f64;
-                    let point = snap.pos[si] - t * c.branch[q];
-                    let weight = wq / panels as f64;
-                    for s in -reach..=reach {
-                        lay.near(point + b.image_shift(0, s, 0), |idx, d| {
-                            let w = weight * k.w3(d.length());
-                            for r in 0..6 {
-                                contact[idx][r] += w * fb[r];
-                            }
-                        });
-                    }
-                }
-            }
-        }
-    }
+    });
+    let contact = match contacts {
+        Some(c) => lay.contact_stress(snap, c)?,
+        None => vec![[0.0; 6]; cells],
+    };
     Ok(Grid {
         n,
         spacing: lay.h,

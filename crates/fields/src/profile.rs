@@ -295,40 +295,8 @@ pub fn snapshot_profile(
         };
         add_scaled(&mut acc.kinetic[bin], &outer(c, c), mass[i] * w);
     });
-    // contacts: the line integral of the kernel along each branch vector
     if let Some(c) = contacts {
-        let mut slot =
-            vec![usize::MAX; snap.id.iter().copied().max().map_or(0, |m| m as usize + 1)];
-        for (k, &id) in snap.id.iter().enumerate() {
-            slot[id as usize] = k;
-        }
-        for q in 0..c.i.len() {
-            let si = *slot.get(c.i[q] as usize).unwrap_or(&usize::MAX);
-            if si == usize::MAX {
-                return Err(FieldsError::Mismatch(format!(
-                    "contact of particle {} at step {}, which the snapshot lacks",
-                    c.i[q], c.step
-                )));
-            }
-            let fb = outer(c.force[q], c.branch[q]);
-            let top = snap.pos[si].y;
-            let bottom = top - c.branch[q].y;
-            for &s in &images {
-                let shift = b.image_shift(0, s, 0).y;
-                let (a, e) = (bottom + shift, top + shift);
-                for_each_bin(
-                    k,
-                    n,
-                    dy,
-                    a.min(e),
-                    a.max(e),
-                    |lo, hi| k.bin_average_segment(a, e, lo, hi),
-                    |bin, w| {
-                        add_scaled(&mut acc.contact[bin], &fb, w);
-                    },
-                );
-            }
-        }
+        add_contacts(&mut acc.contact, k, snap, c, &images, dy)?;
     }
     let inv_vol = 1.0 / area;
     Ok(Profile {
@@ -344,6 +312,53 @@ pub fn snapshot_profile(
         kinetic: acc.kinetic.iter().map(|s| s.map(|x| x * inv_vol)).collect(),
         contact: acc.contact.iter().map(|s| s.map(|x| x * inv_vol)).collect(),
     })
+}
+
+/// The contact stress of `c` into `contact` (one entry a bin of height
+/// `dy`): the line integral of the kernel along each branch vector, at
+/// each y image in `images`.
+fn add_contacts(
+    contact: &mut [Sym],
+    k: &Kernel,
+    snap: &Snapshot,
+    c: &ContactSnapshot,
+    images: &[i32],
+    dy: f64,
+) -> Result<(), FieldsError> {
+    let b = snap.sim_box;
+    let n = contact.len();
+    let mut slot = vec![usize::MAX; snap.id.iter().copied().max().map_or(0, |m| m as usize + 1)];
+    for (k, &id) in snap.id.iter().enumerate() {
+        slot[id as usize] = k;
+    }
+    for q in 0..c.i.len() {
+        let si = *slot.get(c.i[q] as usize).unwrap_or(&usize::MAX);
+        if si == usize::MAX {
+            return Err(FieldsError::Mismatch(format!(
+                "contact of particle {} at step {}, which the snapshot lacks",
+                c.i[q], c.step
+            )));
+        }
+        let fb = outer(c.force[q], c.branch[q]);
+        let top = snap.pos[si].y;
+        let bottom = top - c.branch[q].y;
+        for &s in images {
+            let shift = b.image_shift(0, s, 0).y;
+            let (a, e) = (bottom + shift, top + shift);
+            for_each_bin(
+                k,
+                n,
+                dy,
+                a.min(e),
+                a.max(e),
+                |lo, hi| k.bin_average_segment(a, e, lo, hi),
+                |bin, w| {
+                    add_scaled(&mut contact[bin], &fb, w);
+                },
+            );
+        }
+    }
+    Ok(())
 }
 
 fn check(spec: &ProfileSpec, ly: f64) -> Result<(), FieldsError> {

@@ -416,6 +416,21 @@ impl NeighborList {
                     piece.counts.push((piece.list.len() - before) as u32);
                 }
             });
+        self.assemble(n);
+        self.disp.clear();
+        self.disp.resize(n, DVec3::ZERO);
+        self.affine_strain = 0.0;
+        self.built_offset = state.sim_box.offset;
+        self.built_time = state.time();
+        self.builds += 1;
+        order
+    }
+}
+
+impl NeighborList {
+    /// Join the work items' pieces into the list of `n` particles, in slot
+    /// order, and index it by partner.
+    fn assemble(&mut self, n: usize) {
         self.starts.clear();
         self.starts.reserve(n + 1);
         self.starts.push(0);
@@ -437,13 +452,6 @@ impl NeighborList {
             &mut self.rev_starts,
             &mut self.rev,
         );
-        self.disp.clear();
-        self.disp.resize(n, DVec3::ZERO);
-        self.affine_strain = 0.0;
-        self.built_offset = state.sim_box.offset;
-        self.built_time = state.time();
-        self.builds += 1;
-        order
     }
 }
 

@@ -496,29 +496,9 @@ fn check_table(
         let s = check_part(&path, &need, depth, r);
         return vec![s];
     }
-    let entries = match std::fs::read_dir(&path) {
-        Ok(e) => e,
-        Err(e) => {
-            r.add(path, Health::Damaged, format!("cannot be listed: {e}"));
-            return Vec::new();
-        }
+    let Some((parts, extra)) = list_parts(&path, r) else {
+        return Vec::new();
     };
-    let mut parts = BTreeMap::new();
-    let mut extra = Vec::new();
-    for entry in entries.flatten() {
-        let name = entry.file_name().to_string_lossy().into_owned();
-        if let Some(k) = part_index(&name) {
-            parts.insert(k, entry.path());
-        } else if name.starts_with('.') && name.ends_with(".tmp") {
-            r.add(
-                entry.path(),
-                Health::Note,
-                "a temporary left by a process stopped while writing it; the next resume removes it",
-            );
-        } else if name.ends_with(".parquet") && !name.starts_with(['.', '_']) {
-            extra.push(entry.path());
-        }
-    }
     let count = parts.keys().next_back().map_or(0, |k| k + 1);
     let mut steps = Vec::new();
     let mut last: Option<i64> = None;
@@ -578,6 +558,40 @@ fn check_table(
         r.add(path, Health::Note, "holds no parts yet");
     }
     steps
+}
+
+/// The parts of the table folder `path` by number, and the other Parquet
+/// files in it; leftover temporaries are noted in `r`. `None` (noted as
+/// damage) when the folder cannot be listed.
+fn list_parts(path: &Path, r: &mut Report) -> Option<(BTreeMap<u64, PathBuf>, Vec<PathBuf>)> {
+    let entries = match std::fs::read_dir(path) {
+        Ok(e) => e,
+        Err(e) => {
+            r.add(
+                path.to_path_buf(),
+                Health::Damaged,
+                format!("cannot be listed: {e}"),
+            );
+            return None;
+        }
+    };
+    let mut parts = BTreeMap::new();
+    let mut extra = Vec::new();
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if let Some(k) = part_index(&name) {
+            parts.insert(k, entry.path());
+        } else if name.starts_with('.') && name.ends_with(".tmp") {
+            r.add(
+                entry.path(),
+                Health::Note,
+                "a temporary left by a process stopped while writing it; the next resume removes it",
+            );
+        } else if name.ends_with(".parquet") && !name.starts_with(['.', '_']) {
+            extra.push(entry.path());
+        }
+    }
+    Some((parts, extra))
 }
 
 fn plural(n: i64) -> &'static str {

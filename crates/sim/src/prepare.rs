@@ -171,43 +171,20 @@ pub fn prepare(
             progress(k as f64 / total);
         }
     }
-    // Relaxation by FIRE (Bitzek et al., PRL 97, 170201, 2006) at fixed
-    // time step: plain damped dynamics relaxes a packing near jamming very
-    // slowly, and overdamped compression alone leaves it stuck in a stressed
-    // state well below random close packing.
     let free = AffineDrive {
         dashpot: AffineDashpot::Full,
         drag: Drag::None,
     };
-    let force_tol = FORCE_TOL * params.contact.stiffness * params.system.mean_diameter;
-    let mut fire = Fire::new(d.dt);
-    let mut relaxed_steps = 0;
-    let mut residual = f64::INFINITY;
-    for k in 0..relax_steps {
-        let s = stepper.step(&mut state, &model, &free, false);
-        guard(&g, s.max_overlap, "relaxation", params)?;
-        relaxed_steps = k + 1;
-        residual = fire.update(&mut state.particles, &mut state.dt);
-        if residual < force_tol {
-            break;
-        }
-        if k % 1000 == 0 {
-            progress((compress_steps + k) as f64 / total);
-        }
-    }
+    let (relaxed_steps, residual) =
+        relax(params, &mut state, &mut stepper, &g, relax_steps, |k| {
+            progress((compress_steps + k) as f64 / total)
+        })?;
     state.dt = d.dt;
     stepper.rebuild(&mut state, &free);
     // report the relaxed packing, then start the clock at rest
     stepper.step(&mut state, &model, &drive, true);
     let contacts = stepper.last.contacts;
-    for v in &mut state.particles.vel {
-        *v = DVec3::ZERO;
-    }
-    for a in &mut state.particles.acc {
-        *a = DVec3::ZERO;
-    }
-    state.step = 0;
-    state.crossing_momentum = 0.0;
+    come_to_rest(&mut state);
     let phi = state.phi();
     progress(1.0);
     let protocol = Protocol {
@@ -229,6 +206,58 @@ pub fn prepare(
         ),
     };
     Ok((state, protocol))
+}
+
+/// Relax the compressed packing by FIRE (Bitzek et al., PRL 97, 170201,
+/// 2006) at fixed time step, for at most `steps` steps or until the largest
+/// force falls below the tolerance: plain damped dynamics relaxes a packing
+/// near jamming very slowly, and overdamped compression alone leaves it
+/// stuck in a stressed state well below random close packing. Calls
+/// `progress(k)` every 1000 steps; returns the steps taken and the largest
+/// force left.
+fn relax(
+    params: &Valid,
+    state: &mut State,
+    stepper: &mut Stepper,
+    g: &Guard,
+    steps: u64,
+    mut progress: impl FnMut(u64),
+) -> Result<(u64, f64), SimError> {
+    let model = params.contact_model();
+    let free = AffineDrive {
+        dashpot: AffineDashpot::Full,
+        drag: Drag::None,
+    };
+    let force_tol = FORCE_TOL * params.contact.stiffness * params.system.mean_diameter;
+    let mut fire = Fire::new(params.derived().dt);
+    let mut relaxed_steps = 0;
+    let mut residual = f64::INFINITY;
+    for k in 0..steps {
+        let s = stepper.step(state, &model, &free, false);
+        guard(g, s.max_overlap, "relaxation", params)?;
+        relaxed_steps = k + 1;
+        residual = fire.update(&mut state.particles, &mut state.dt);
+        if residual < force_tol {
+            break;
+        }
+        if k % 1000 == 0 {
+            progress(k);
+        }
+    }
+    Ok((relaxed_steps, residual))
+}
+
+/// Stop every particle and start the clock: step 0, nothing handed out
+/// across the boundary yet.
+fn come_to_rest(state: &mut State) {
+    for v in &mut state.particles.vel {
+        *v = DVec3::ZERO;
+    }
+    for a in &mut state.particles.acc {
+        *a = DVec3::ZERO;
+    }
+    state.step = 0;
+    state.crossing_momentum = 0.0;
 }
 
 /// The prepared packing where every shear starts, a run's and a
