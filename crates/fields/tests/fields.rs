@@ -37,16 +37,7 @@ fn random_snapshot(n: usize, b: LeesEdwardsBox, noise: f64, seed: u64) -> Snapsh
                 + noise * DVec3::new(rng.normal(), rng.normal(), rng.normal())
         })
         .collect();
-    Snapshot {
-        step: 0,
-        time: 0.0,
-        strain: 0.0,
-        sim_box: b,
-        id: (0..n as u32).collect(),
-        radius: (0..n).map(|_| rng.range(0.8, 1.2)).collect(),
-        pos,
-        vel,
-    }
+    Snapshot::new(b, (0..n).map(|_| rng.range(0.8, 1.2)).collect(), pos, vel)
 }
 
 fn spec(kind: KernelKind, width: f64, points: usize) -> ProfileSpec {
@@ -105,16 +96,12 @@ fn a_uniform_lattice_gives_a_uniform_density() {
         }
     }
     let n = pos.len();
-    let snap = Snapshot {
-        step: 0,
-        time: 0.0,
-        strain: 0.0,
-        sim_box: sheared_box([12.0, 15.0, 9.0], 0.0, 0.0),
-        id: (0..n as u32).collect(),
-        radius: vec![0.5; n],
-        vel: vec![DVec3::ZERO; n],
+    let snap = Snapshot::new(
+        sheared_box([12.0, 15.0, 9.0], 0.0, 0.0),
+        vec![0.5; n],
         pos,
-    };
+        vec![DVec3::ZERO; n],
+    );
     let mean = mass_of(&snap) / snap.sim_box.volume();
     for kind in KINDS {
         let mut ripple = Vec::new();
@@ -276,16 +263,12 @@ fn contacts_average_to_the_virial_on_the_3d_grid() {
     // a point grid (spacing a quarter of the cutoff; the Lucy kernel is C2,
     // so the lattice sum converges fast).
     let b = sheared_box([10.0, 10.0, 10.0], 2.0, 0.1);
-    let snap = Snapshot {
-        step: 0,
-        time: 0.0,
-        strain: 0.0,
-        sim_box: b,
-        id: vec![0, 1],
-        radius: vec![1.0, 1.0],
-        pos: vec![DVec3::new(5.0, 0.5, 5.0), DVec3::new(4.2, 9.3, 5.0)],
-        vel: vec![DVec3::ZERO; 2],
-    };
+    let snap = Snapshot::new(
+        b,
+        vec![1.0, 1.0],
+        vec![DVec3::new(5.0, 0.5, 5.0), DVec3::new(4.2, 9.3, 5.0)],
+        vec![DVec3::ZERO; 2],
+    );
     let branch = b.minimum_image(snap.pos[0] - snap.pos[1]).d;
     let contacts = ContactSnapshot {
         step: 0,

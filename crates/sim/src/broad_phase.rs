@@ -790,7 +790,6 @@ fn fold(raw: i64, n: usize) -> (usize, i64) {
 mod tests {
     use super::*;
     use crate::rng::Rng;
-    use crate::state::Particles;
 
     #[test]
     fn counting_sort_is_a_stable_sort_with_its_bucket_bounds() {
@@ -819,24 +818,7 @@ mod tests {
 
     /// A random (overlapping) configuration of `n` particles in a box.
     fn random_state(n: usize, side: [f64; 3], offset: f64, seed: u64) -> State {
-        let mut rng = Rng::new(seed);
-        let radius: Vec<f64> = (0..n).map(|_| rng.range(0.8, 1.2)).collect();
-        let pos = (0..n)
-            .map(|_| rng.point(DVec3::ZERO, DVec3::from_array(side)))
-            .collect();
-        State {
-            particles: Particles::new(radius, 1.0, pos),
-            sim_box: LeesEdwardsBox {
-                lx: side[0],
-                ly: side[1],
-                lz: side[2],
-                offset,
-                shear_rate: 0.1,
-            },
-            step: 0,
-            dt: 0.01,
-            crossing_momentum: 0.0,
-        }
+        crate::test_support::random_state(&mut Rng::new(seed), n, side, offset)
     }
 
     /// Every pair within reach, by brute force over explicit image copies

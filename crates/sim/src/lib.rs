@@ -33,6 +33,8 @@ pub mod run;
 pub mod schema;
 pub mod state;
 pub mod sweep;
+#[cfg(test)]
+mod test_support;
 pub mod threads;
 pub mod units;
 

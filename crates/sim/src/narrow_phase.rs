@@ -455,10 +455,9 @@ pub fn contacts<C: ContactModel>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::boundary::LeesEdwardsBox;
     use crate::contact::LinearSpringDashpot;
     use crate::rng::Rng;
-    use crate::state::{Particles, State};
+    use crate::state::State;
     use crate::threads::on_threads;
 
     /// `n` overlapping particles at random in a sheared box about 40 %
@@ -467,20 +466,7 @@ mod tests {
         let mut rng = Rng::new(seed);
         // at least 4 cells of 2.7 a side, so that the cell-by-cell search runs
         let side = (n as f64 * 4.19 / 0.4).cbrt().max(11.0);
-        let radius = (0..n).map(|_| rng.range(0.8, 1.2)).collect();
-        let pos = (0..n)
-            .map(|_| rng.point(DVec3::ZERO, DVec3::splat(side)))
-            .collect();
-        let mut b = LeesEdwardsBox::cubic(side);
-        b.shear_rate = 0.1;
-        b.offset = 0.3 * side;
-        let mut state = State {
-            particles: Particles::new(radius, 1.0, pos),
-            sim_box: b,
-            step: 0,
-            dt: 0.01,
-            crossing_momentum: 0.0,
-        };
+        let mut state = crate::test_support::random_state(&mut rng, n, [side; 3], 0.3 * side);
         let mut list = NeighborList::new(0.3);
         let _ = list.build(&mut state);
         let vel = (0..n)

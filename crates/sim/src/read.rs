@@ -400,6 +400,31 @@ pub struct Snapshot {
     pub vel: Vec<DVec3>,
 }
 
+impl Snapshot {
+    /// A snapshot at the start of the shear (step, time and strain 0) of
+    /// the particles with radii `radius`, positions `pos` and lab-frame
+    /// velocities `vel` in `sim_box`, numbered 0 to n-1: for configurations
+    /// made elsewhere, by hand or in a test. Set `step`, `time` and
+    /// `strain` for a later instant.
+    pub fn new(
+        sim_box: LeesEdwardsBox,
+        radius: Vec<f64>,
+        pos: Vec<DVec3>,
+        vel: Vec<DVec3>,
+    ) -> Self {
+        Self {
+            step: 0,
+            time: 0.0,
+            strain: 0.0,
+            sim_box,
+            id: (0..pos.len() as u32).collect(),
+            radius,
+            pos,
+            vel,
+        }
+    }
+}
+
 /// Read all particle snapshots of a run (`run.parquet`, a folder or file).
 pub fn read_snapshots(path: &Path) -> Result<(Vec<Snapshot>, Table), SimError> {
     let t = read_table(path)?;

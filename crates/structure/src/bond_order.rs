@@ -189,16 +189,12 @@ mod tests {
             }
         }
         let n = pos.len();
-        Snapshot {
-            step: 0,
-            time: 0.0,
-            strain: 0.0,
-            sim_box: LeesEdwardsBox::cubic(6.0 * a),
-            id: (0..n as u32).collect(),
-            radius: vec![1.0; n],
-            vel: vec![DVec3::ZERO; n],
+        Snapshot::new(
+            LeesEdwardsBox::cubic(6.0 * a),
+            vec![1.0; n],
             pos,
-        }
+            vec![DVec3::ZERO; n],
+        )
     }
 
     #[test]

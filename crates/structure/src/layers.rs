@@ -179,16 +179,12 @@ mod tests {
 
     fn snapshot(pos: Vec<DVec3>, side: f64) -> Snapshot {
         let n = pos.len();
-        Snapshot {
-            step: 0,
-            time: 0.0,
-            strain: 0.0,
-            sim_box: LeesEdwardsBox::cubic(side),
-            id: (0..n as u32).collect(),
-            radius: vec![1.0; n],
-            vel: vec![DVec3::ZERO; n],
+        Snapshot::new(
+            LeesEdwardsBox::cubic(side),
+            vec![1.0; n],
             pos,
-        }
+            vec![DVec3::ZERO; n],
+        )
     }
 
     #[test]

@@ -371,16 +371,12 @@ mod tests {
     /// assumed value; with it, from the run's parameters.
     #[test]
     fn the_mean_diameter_is_the_runs() {
-        let snap = Snapshot {
-            step: 0,
-            time: 0.0,
-            strain: 0.0,
-            sim_box: cg_sim::LeesEdwardsBox::cubic(10.0),
-            id: vec![0, 1, 2],
-            radius: vec![1.0, 1.2, 1.4],
-            pos: vec![glam::DVec3::ZERO; 3],
-            vel: vec![glam::DVec3::ZERO; 3],
-        };
+        let snap = Snapshot::new(
+            cg_sim::LeesEdwardsBox::cubic(10.0),
+            vec![1.0, 1.2, 1.4],
+            vec![glam::DVec3::ZERO; 3],
+            vec![glam::DVec3::ZERO; 3],
+        );
         let mut table = Table {
             path: "t.parquet".into(),
             batches: Vec::new(),

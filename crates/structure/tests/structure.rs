@@ -10,22 +10,15 @@ use glam::DVec3;
 const SIDE: f64 = 30.0;
 
 fn snapshot(pos: Vec<DVec3>, vel: Vec<DVec3>, strain: f64) -> Snapshot {
-    let n = pos.len();
+    let b = LeesEdwardsBox {
+        shear_rate: 1.0,
+        ..LeesEdwardsBox::cubic(SIDE)
+    };
     Snapshot {
         step: (strain * 1000.0) as i64,
         time: strain,
         strain,
-        sim_box: LeesEdwardsBox {
-            lx: SIDE,
-            ly: SIDE,
-            lz: SIDE,
-            offset: 0.0,
-            shear_rate: 1.0,
-        },
-        id: (0..n as u32).collect(),
-        radius: vec![1.0; n],
-        vel,
-        pos,
+        ..Snapshot::new(b, vec![1.0; pos.len()], pos, vel)
     }
 }
 
