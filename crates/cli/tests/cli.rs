@@ -454,27 +454,14 @@ fn a_tiny_sweep_ends_in_a_summary_and_figures() {
     let summary = out.join("summary.parquet");
     let t = cg_sim::read::read_table(&summary).unwrap();
     assert_eq!(t.rows(), 2);
-    for col in [
-        "phi",
-        "shear_rate",
-        "strain_total",
-        "strain_discarded",
-        "p",
-        "p_err",
-        "tau",
-        "tau_err",
-        "eta",
-        "eta_err",
-        "mu",
-        "mu_err",
-        "I",
-        "p_star",
-        "T_star",
-        "T_star_err",
-        "coordination",
-    ] {
-        let v = t.f64s(col).unwrap_or_else(|e| panic!("{col}: {e}"));
-        assert!(v.iter().all(|x| x.is_finite()), "{col}: {v:?}");
+    // every number column the summary declares, finite in a finished run
+    for col in cg_analysis::table::COLUMNS {
+        if let cg_analysis::table::Value::F(..) = col.value {
+            let v = t
+                .f64s(col.name)
+                .unwrap_or_else(|e| panic!("{}: {e}", col.name));
+            assert!(v.iter().all(|x| x.is_finite()), "{}: {v:?}", col.name);
+        }
     }
     for name in ["viscosity", "friction", "temperature"] {
         let png = std::fs::read(out.join("figures").join(format!("{name}.png"))).unwrap();
@@ -508,33 +495,10 @@ fn a_tiny_sweep_ends_in_a_summary_and_figures() {
         .output()
         .unwrap());
     let v: serde_json::Value = serde_json::from_str(&json).unwrap();
-    for key in [
-        "phi",
-        "shear_rate",
-        "n",
-        "strain_total",
-        "strain_discarded",
-        "steady",
-        "p",
-        "p_err",
-        "tau",
-        "tau_err",
-        "eta",
-        "eta_err",
-        "mu",
-        "mu_err",
-        "I",
-        "p_star",
-        "T_star",
-        "T_star_err",
-        "coordination",
-        "layered",
-        "layer_order",
-        "shear_band",
-        "band_noise_floor",
-    ] {
-        assert!(v.get(key).is_some(), "{key} missing");
-    }
+    let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+    let columns: Vec<&str> = cg_analysis::table::COLUMNS.iter().map(|c| c.name).collect();
+    assert_eq!(keys.len(), columns.len(), "{keys:?}");
+    assert!(columns.iter().all(|c| keys.contains(c)), "{keys:?}");
     // two sweeps drawn together; a table that is not a summary is refused
     let both = tmp.path().join("both");
     ok(cg()
