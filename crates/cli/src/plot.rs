@@ -837,47 +837,32 @@ pub struct CostPoint {
     pub errors: [f64; 3],
 }
 
+/// One kernel width of `cg study width`: `(width, cutoff, mean p, spread
+/// of p(y), mean tau, spread of tau(y))`, lengths and stresses in the
+/// project's units.
+pub type WidthRow = (f64, f64, f64, f64, f64, f64);
+
 /// The width plateau chart: y-means of p and tau (flat) and their spread
 /// over y (falling) against the kernel width.
-pub fn width_plateau(
-    rows: &[(f64, f64, f64, f64, f64, f64)],
-    stem: &Path,
-) -> Result<Vec<PathBuf>, CliError> {
+pub fn width_plateau(rows: &[WidthRow], stem: &Path) -> Result<Vec<PathBuf>, CliError> {
     let pt = |x: f64, y: f64| Pt {
         x,
         y,
         err: 0.0,
         mark: Mark::Filled,
     };
+    let column = |colour: usize, label: &str, y: fn(&WidthRow) -> f64| Series {
+        label: label.into(),
+        points: rows.iter().map(|r| pt(r.0, y(r))).collect(),
+        model: Vec::new(),
+        colour,
+        style: 0,
+    };
     let series = vec![
-        Series {
-            label: "mean p".into(),
-            points: rows.iter().map(|r| pt(r.0, r.2)).collect(),
-            model: Vec::new(),
-            colour: 0,
-            style: 0,
-        },
-        Series {
-            label: "mean τ".into(),
-            points: rows.iter().map(|r| pt(r.0, r.4)).collect(),
-            model: Vec::new(),
-            colour: 1,
-            style: 0,
-        },
-        Series {
-            label: "spread p(y)".into(),
-            points: rows.iter().map(|r| pt(r.0, r.3)).collect(),
-            model: Vec::new(),
-            colour: 2,
-            style: 0,
-        },
-        Series {
-            label: "spread τ(y)".into(),
-            points: rows.iter().map(|r| pt(r.0, r.5)).collect(),
-            model: Vec::new(),
-            colour: 3,
-            style: 0,
-        },
+        column(0, "mean p", |r| r.2),
+        column(1, "mean τ", |r| r.4),
+        column(2, "spread p(y)", |r| r.3),
+        column(3, "spread τ(y)", |r| r.5),
     ];
     write_both(
         stem,
