@@ -383,25 +383,6 @@ fn bench_reports_json() {
     assert!(r["ns_per_particle_step"].as_f64().unwrap() > 0.0, "{r}");
 }
 
-/// Whether python3 can import `modules`, for the tests that compare with
-/// Python readers; where CG_REQUIRE_PYTHON is set (CI) they must be there.
-fn python_has(modules: &[&str]) -> bool {
-    let have = Command::new("python3")
-        .args(["-c", &format!("import {}", modules.join(", "))])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !have {
-        assert!(
-            std::env::var_os("CG_REQUIRE_PYTHON").is_none(),
-            "CG_REQUIRE_PYTHON is set but python3 lacks one of {modules:?}"
-        );
-        eprintln!(
-            "skipped: python3 cannot import {modules:?} (pip install -r tests/python/requirements.txt)"
-        );
-    }
-    have
-}
-
 /// Python readers (pyarrow, polars) open the files and find the documented
 /// columns. Runs when python3 with pyarrow and polars is available, and is
 /// required to run where CG_REQUIRE_PYTHON is set (CI).

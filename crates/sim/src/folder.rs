@@ -244,7 +244,12 @@ pub fn check(dir: &Path, depth: Depth) -> Result<FolderCheck, SimError> {
         }
     }
     // a snapshot's particle and contact parts are taken at the same step
-    if let (Some(a), Some(b)) = (steps.get(files::PARTICLES), steps.get(files::CONTACTS)) {
+    // (a run's parts, that is: another tool splits each table where it likes)
+    if let (Some(a), Some(b), Some(_)) = (
+        steps.get(files::PARTICLES),
+        steps.get(files::CONTACTS),
+        &header,
+    ) {
         for (k, (x, y)) in a.iter().zip(b).enumerate() {
             if let (Some(x), Some(y)) = (x, y)
                 && x.0 != y.0
@@ -493,7 +498,7 @@ fn check_table(
     }
     let need = required(table);
     if path.is_file() {
-        let s = check_part(&path, &need, depth, r);
+        let s = check_part(&path, &need, depth, false, r);
         return vec![s];
     }
     let Some((parts, extra)) = list_parts(&path, r) else {
@@ -627,7 +632,10 @@ fn check_counted_part(
     before: Option<i64>,
     r: &mut Report,
 ) -> Option<(i64, i64)> {
-    let s = check_part(p, need, depth, r);
+    // without a checkpoint the parts may be another tool's, which splits a
+    // table where it likes and need not keep the steps in order (the
+    // readers sort them); a run's parts follow one another
+    let s = check_part(p, need, depth, header.is_some(), r);
     if depth == Depth::Full
         && r.files.last().is_some_and(|f| f.health == Health::Ok)
         && let Err(e) = values_of(table, p, need)
@@ -656,7 +664,7 @@ fn check_counted_part(
                 .into()
         });
     }
-    if let (Some((first, _)), Some(before)) = (s, before)
+    if let (Some((first, _)), Some(before), Some(_)) = (s, before, header)
         && first <= before
     {
         r.damage_last(format!(
@@ -680,12 +688,16 @@ fn check_counted_part(
     s
 }
 
-/// Check one part file: readable, with the columns a reader needs, its
-/// steps in order; with [`Depth::Full`], every column decoded.
+/// Check one Parquet file of a table: readable, with the columns `need`
+/// of the types a run writes, and (at `Depth::Full`) its data decoding.
+/// A part a run wrote must hold its steps in order (`in_order`); a table
+/// written elsewhere may not, and its readers sort it. Returns the span of
+/// steps it holds.
 fn check_part(
     path: &Path,
     need: &[(String, DataType)],
     depth: Depth,
+    in_order: bool,
     r: &mut Report,
 ) -> Option<(i64, i64)> {
     let mut damaged = |what: String| {
@@ -750,16 +762,26 @@ fn check_part(
         }
         Err(e) => return damaged(format!("its data cannot be read: {e}")),
     }
-    if steps.windows(2).any(|w| w[1] < w[0]) {
+    let sorted = steps.is_sorted();
+    if in_order && !sorted {
         return damaged("its steps go backwards: not written by a cg run".into());
     }
-    let span = steps.first().zip(steps.last()).map(|(a, b)| (*a, *b));
+    let span = steps
+        .iter()
+        .min()
+        .zip(steps.iter().max())
+        .map(|(a, b)| (*a, *b));
+    let order = if sorted {
+        ""
+    } else {
+        " (rows not in step order: the readers sort them)"
+    };
     r.files.push(FileState {
         path: path.to_path_buf(),
         health: Health::Ok,
         what: match span {
-            Some((a, b)) if a == b => format!("{rows} row{} at step {a}", plural(rows)),
-            Some((a, b)) => format!("{rows} row{}, steps {a} to {b}", plural(rows)),
+            Some((a, b)) if a == b => format!("{rows} row{} at step {a}{order}", plural(rows)),
+            Some((a, b)) => format!("{rows} row{}, steps {a} to {b}{order}", plural(rows)),
             None => "no rows".into(),
         },
     });

@@ -11,6 +11,7 @@
 use std::collections::BTreeMap;
 use std::fs::{self, File};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use arrow_array::RecordBatch;
 use parquet::arrow::ArrowWriter;
@@ -170,10 +171,27 @@ pub fn write_file(dest: &Path, batch: &RecordBatch, metadata: &[KeyValue]) -> Re
         props = props.set_column_dictionary_enabled(ColumnPath::from(*name), true);
     }
     let props = props.build();
+    // the metadata on the Arrow schema too: pyarrow and pandas take a file's
+    // metadata from its embedded Arrow schema, and so keep it when they
+    // read a table and write it back
+    let schema = Arc::new(
+        batch.schema().as_ref().clone().with_metadata(
+            metadata
+                .iter()
+                .map(|kv| (kv.key.clone(), kv.value.clone().unwrap_or_default()))
+                .collect::<std::collections::HashMap<_, _>>(),
+        ),
+    );
+    let batch = batch
+        .clone()
+        .with_schema(Arc::clone(&schema))
+        .expect("only the metadata differs");
     crate::atomic::write_with(dest, |file, tmp| {
-        let mut writer = ArrowWriter::try_new(file, batch.schema(), Some(props))
+        let mut writer = ArrowWriter::try_new(file, schema, Some(props))
             .map_err(|e| SimError::parquet(tmp, e))?;
-        writer.write(batch).map_err(|e| SimError::parquet(tmp, e))?;
+        writer
+            .write(&batch)
+            .map_err(|e| SimError::parquet(tmp, e))?;
         writer.into_inner().map_err(|e| SimError::parquet(tmp, e))
     })
 }

@@ -123,10 +123,37 @@ pub fn read_table(path: &Path) -> Result<Table, SimError> {
             batches.push(batch.map_err(|e| SimError::format(part, format!("corrupt data: {e}")))?);
         }
     }
-    Ok(Table {
+    in_step_order(Table {
         path: path.to_path_buf(),
         batches,
         metadata,
+    })
+}
+
+/// The table with its rows in step order, each step's rows as they came: a
+/// run writes them so, but another tool's rewrite (a parallel DuckDB copy,
+/// a sort by id) may not, and the readers take a step's rows as one
+/// snapshot.
+fn in_step_order(t: Table) -> Result<Table, SimError> {
+    let Ok(step) = t.i64s("step") else {
+        return Ok(t);
+    };
+    if step.is_sorted() {
+        return Ok(t);
+    }
+    let mut order: Vec<u32> = (0..step.len() as u32).collect();
+    order.sort_by_key(|&k| step[k as usize]);
+    let mixed = |e: arrow_schema::ArrowError| {
+        SimError::format(&t.path, format!("its parts do not share one schema: {e}"))
+    };
+    let whole =
+        arrow_select::concat::concat_batches(&t.batches[0].schema(), &t.batches).map_err(mixed)?;
+    let sorted =
+        arrow_select::take::take_record_batch(&whole, &arrow_array::UInt32Array::from(order))
+            .map_err(mixed)?;
+    Ok(Table {
+        batches: vec![sorted],
+        ..t
     })
 }
 

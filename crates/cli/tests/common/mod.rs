@@ -71,3 +71,22 @@ pub fn copy_dir(from: &Path, to: &Path) {
         }
     }
 }
+
+/// Whether python3 can import `modules`; where CG_REQUIRE_PYTHON is set (CI)
+/// it must. A test that needs them returns early without them, saying so.
+pub fn python_has(modules: &[&str]) -> bool {
+    let have = Command::new("python3")
+        .args(["-c", &format!("import {}", modules.join(", "))])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !have {
+        assert!(
+            std::env::var_os("CG_REQUIRE_PYTHON").is_none(),
+            "CG_REQUIRE_PYTHON is set but python3 lacks one of {modules:?}"
+        );
+        eprintln!(
+            "skipped: python3 cannot import {modules:?} (pip install -r tests/python/requirements.txt)"
+        );
+    }
+    have
+}

@@ -1,0 +1,135 @@
+//! Runs whose tables another tool rewrote read as the run itself: every
+//! compression and encoding pyarrow, polars and DuckDB write, single files
+//! in place of folders of parts, another writer's folder of parts, columns
+//! reordered, rows reordered, an extra column.
+
+mod common;
+
+use std::path::Path;
+use std::process::Command;
+
+use common::*;
+
+/// Every Float64 column of the profile tables `a` and `b`, paired.
+fn profile_columns(a: &Path, b: &Path) -> Vec<(String, Vec<f64>, Vec<f64>)> {
+    let (ta, tb) = (
+        cg_sim::read::read_table(a).unwrap(),
+        cg_sim::read::read_table(b).unwrap(),
+    );
+    let schema = ta.batches[0].schema();
+    schema
+        .fields()
+        .iter()
+        .filter(|f| f.data_type().to_string() == "Float64")
+        .map(|f| {
+            let name = f.name().clone();
+            (
+                name.clone(),
+                ta.f64s(&name).unwrap(),
+                tb.f64s(&name).unwrap(),
+            )
+        })
+        .collect()
+}
+
+/// Equal to round-off: the rewritten tables hold the same numbers, and the
+/// only arithmetic that can differ is the order of the sums over the
+/// particles of a snapshot (rows reordered), a few ulps of each term.
+fn close(a: f64, b: f64) -> bool {
+    a == b || (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1e-300)
+}
+
+#[test]
+fn tables_rewritten_by_pyarrow_polars_and_duckdb_read_the_same() {
+    if !python_has(&["pyarrow", "polars", "duckdb"]) {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("r");
+    ok(cg()
+        .args(["run", "--out", run.to_str().unwrap()])
+        .args([
+            "--n", "200", "--phi", "0.6", "--rate", "0.1", "--strain", "1.5",
+        ])
+        .args(["--snapshot-every", "0.25"])
+        .output()
+        .unwrap());
+    let density =
+        cg_sim::Params::from_toml(&std::fs::read_to_string(run.join("run.toml")).unwrap())
+            .unwrap()
+            .system
+            .density
+            .to_string();
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../../tests/python/rewrite.py");
+    let out = Command::new("python3")
+        .args([
+            script,
+            run.to_str().unwrap(),
+            tmp.path().join("rw").to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let folders = ok(out);
+    let folders: Vec<&str> = folders.lines().collect();
+    assert!(folders.len() >= 24, "{folders:?}");
+    let reference: serde_json::Value = serde_json::from_str(&ok(cg()
+        .args(["analyse", run.to_str().unwrap(), "--json"])
+        .output()
+        .unwrap()))
+    .unwrap();
+    let ref_profile = tmp.path().join("ref.parquet");
+    ok(cg()
+        .args([
+            "profile",
+            run.to_str().unwrap(),
+            "--out",
+            ref_profile.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap());
+    // what describes the folder, not the data: a rewritten folder has no
+    // status.json, so it is not known to have finished
+    let about = ["name", "dir", "status", "steady", "steady_note"];
+    for folder in folders {
+        let label = Path::new(folder).file_name().unwrap().to_string_lossy();
+        let profile = tmp.path().join(format!("{label}.parquet"));
+        ok(cg()
+            .args(["profile", folder, "--out", profile.to_str().unwrap()])
+            .args(["--density", &density])
+            .output()
+            .unwrap());
+        for (name, a, b) in profile_columns(&ref_profile, &profile) {
+            assert_eq!(a.len(), b.len(), "{label}: {name}");
+            for (x, y) in a.iter().zip(&b) {
+                assert!(
+                    close(*x, *y),
+                    "{label}: profile column {name}: {x} against {y}"
+                );
+            }
+        }
+        ok(cg().args(["layers", folder]).output().unwrap());
+        if label.starts_with("pyarrow") {
+            // pyarrow keeps the run's metadata: the whole analysis reads
+            let got: serde_json::Value = serde_json::from_str(&ok(cg()
+                .args(["analyse", folder, "--json"])
+                .output()
+                .unwrap()))
+            .unwrap();
+            for (key, want) in reference.as_object().unwrap() {
+                if about.contains(&key.as_str()) {
+                    continue;
+                }
+                let have = &got[key];
+                let same = match (want.as_f64(), have.as_f64()) {
+                    (Some(x), Some(y)) => close(x, y),
+                    _ => want == have,
+                };
+                assert!(same, "{label}: {key}: {want} against {have}");
+            }
+        } else {
+            // polars and DuckDB drop it: the analysis says what is missing
+            let err = fails(cg().args(["analyse", folder]).output().unwrap());
+            assert!(err.contains("cg.config"), "{label}: {err}");
+        }
+    }
+}
