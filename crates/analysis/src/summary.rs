@@ -167,9 +167,16 @@ pub fn analyse(
         )));
     }
     let paths = RunPaths::open(path)?;
-    let (series, cols) = read_series(&paths)?;
+    if !paths.series.exists() {
+        return Err(AnalysisError::Request(format!(
+            "{}: the run has no series table ({}); was it started?",
+            paths.dir.display(),
+            paths.series.display()
+        )));
+    }
     let params = cg_sim::read::run_params(&paths.dir)?;
     let status = Status::read(&paths.dir).ok();
+    let (series, cols) = read_series(&paths)?;
     let (strain, p, tau, temp, coord) = (&cols[0], &cols[1], &cols[2], &cols[3], &cols[4]);
     let strain_total = *strain.last().expect("rows");
     let cut = window_start(strain, p, temp, from_strain)?;
@@ -250,13 +257,6 @@ pub fn analyse(
 /// The run's series table, and its columns strain, p, tau, temperature
 /// and coordination; refused when it has fewer than 8 rows.
 fn read_series(paths: &RunPaths) -> Result<(Table, Vec<Vec<f64>>), AnalysisError> {
-    if !paths.series.exists() {
-        return Err(AnalysisError::Request(format!(
-            "{}: the run has no series table ({}); was it started?",
-            paths.dir.display(),
-            paths.series.display()
-        )));
-    }
     let series = cg_sim::read::read_table(&paths.series)?;
     let cols: Vec<Vec<f64>> = ["strain", "p", "tau", "temperature", "coordination"]
         .iter()

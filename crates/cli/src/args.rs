@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use cg_sim::Params;
-use cg_sim::params::{AffineDashpot, DragLaw, DriveKind};
+use cg_sim::params::{AffineDashpot, DragLaw, DriveKind, Valid};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use crate::error::CliError;
@@ -165,7 +165,7 @@ impl ParamFlags {
     }
 
     /// The configuration these flags describe, validated.
-    pub fn params(&self) -> Result<Params, CliError> {
+    pub fn params(&self) -> Result<Valid, CliError> {
         let mut p = match &self.config {
             Some(path) => {
                 let text = std::fs::read_to_string(path).map_err(|e| {
@@ -232,8 +232,7 @@ impl ParamFlags {
         if let Some(v) = self.skin {
             p.numerics.skin = v;
         }
-        p.validate()?;
-        Ok(p)
+        Ok(p.validate()?)
     }
 }
 

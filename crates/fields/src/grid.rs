@@ -58,7 +58,6 @@ pub struct Grid {
 struct Layout {
     n: [usize; 3],
     h: [f64; 3],
-    c: f64,
     kernel: Kernel,
     reach: i32,
     sim_box: cg_sim::LeesEdwardsBox,
@@ -134,9 +133,9 @@ impl Layout {
     fn near(&self, p: DVec3, mut f: impl FnMut(usize, DVec3)) {
         let [nx, ny, nz] = self.n;
         let [hx, hy, hz] = self.h;
-        let range = |v: f64, h: f64| {
-            ((v - self.c) / h - 0.5).ceil() as i64..=((v + self.c) / h - 0.5).floor() as i64
-        };
+        let c = self.kernel.cutoff;
+        let range =
+            |v: f64, h: f64| ((v - c) / h - 0.5).ceil() as i64..=((v + c) / h - 0.5).floor() as i64;
         for iy in range(p.y, hy) {
             if iy < 0 || iy >= ny as i64 {
                 continue;
@@ -147,7 +146,7 @@ impl Layout {
                 for ix in range(p.x, hx) {
                     let gx = (ix as f64 + 0.5) * hx;
                     let d = DVec3::new(gx, gy, gz) - p;
-                    if d.length_squared() < self.c * self.c {
+                    if d.length_squared() < c * c {
                         let idx = ix.rem_euclid(nx as i64) as usize
                             + nx * (iy as usize + ny * iz.rem_euclid(nz as i64) as usize);
                         f(idx, d);
@@ -185,7 +184,6 @@ pub fn snapshot_grid(
     let lay = Layout {
         n,
         h: [b.lx / n[0] as f64, b.ly / n[1] as f64, b.lz / n[2] as f64],
-        c: k.cutoff,
         kernel: *k,
         reach,
         sim_box: b,

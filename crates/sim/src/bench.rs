@@ -102,7 +102,7 @@ fn time_steps<D: Drive>(
     let model = p.contact_model();
     let builds = stepper.list.builds();
     stepper.timers = Timers::default();
-    let guard = Guard::new(p, &p.derived(), state.sim_box.ly);
+    let guard = Guard::unvalidated(p, state.sim_box.ly);
     let t = Instant::now();
     for _ in 0..steps {
         let overlap = stepper.step(state, &model, drive, false).max_overlap;
@@ -159,6 +159,8 @@ pub struct Sheared {
 /// the time step and skin of `params` to `strain`, recording a series row
 /// every `every` strain, on `threads` threads. Stops where
 /// [`Guard`] says the dynamics left the valid range, as `cg run` would.
+/// `params` are not validated: the time-step study shears below the stable
+/// time step on purpose, to find where the method breaks.
 pub fn sheared_series(
     params: &Params,
     start: &State,
@@ -184,7 +186,7 @@ fn shear_with<D: Drive>(
     let mut state = start.clone();
     state.dt = d.dt;
     let model = params.contact_model();
-    let guard = Guard::new(params, &d, state.sim_box.ly);
+    let guard = Guard::unvalidated(params, state.sim_box.ly);
     let strain_per_step = params.shear.rate * state.dt;
     let total = (strain / strain_per_step).round() as u64;
     let every = ((every / strain_per_step).round() as u64).max(1);

@@ -425,9 +425,7 @@ impl NeighborList {
         self.builds += 1;
         order
     }
-}
 
-impl NeighborList {
     /// Join the work items' pieces into the list of `n` particles, in slot
     /// order, and index it by partner.
     fn assemble(&mut self, n: usize) {

@@ -9,7 +9,7 @@
 //! | point | where |
 //! |---|---|
 //! | `prepare` | each progress report of the packing's preparation |
-//! | `write` | a file's temporary written in full, not yet renamed into place (every file of a run: parts, checkpoint, status, run.toml) |
+//! | `write` | a file's temporary written in full, not yet renamed into place (every file written through [`crate::atomic`]: a run's parts, checkpoint, status and run.toml, a sweep's manifest and Slurm scripts) |
 
 use std::sync::OnceLock;
 use std::sync::atomic::{AtomicU64, Ordering};

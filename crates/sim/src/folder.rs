@@ -304,8 +304,12 @@ fn check_checkpoint(dir: &Path, r: &mut Report) -> Option<Header> {
                 Err(e) => {
                     r.add(
                         path,
-                        Health::Damaged,
-                        format!("its parameters are refused ({e}): it cannot be resumed"),
+                        Health::Note,
+                        format!(
+                            "step {}, {} parts per table; its parameters are refused now ({e}), so it cannot \
+                             be resumed as it is",
+                            h.step, h.next_part
+                        ),
                     );
                     return Some(h);
                 }

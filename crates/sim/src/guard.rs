@@ -2,7 +2,8 @@
 //! the method is valid, judged one way for `cg run`, `cg bench`, the
 //! time-step study and the preparation (which words its own remedy).
 //!
-//! - **Non-finite numbers**: a NaN overlap, temperature or pressure. The time
+//! - **Non-finite numbers**: a NaN or infinite overlap, temperature or
+//!   pressure. The time
 //!   step was too large for the contact (or the input was broken).
 //! - **An overlap past `numerics.max_overlap`** (a fraction of the smallest
 //!   radius): the soft-sphere regime is left, because the shear is too fast
@@ -13,7 +14,7 @@
 //!   made by the integrator, not by the shear.
 
 use crate::observe::SeriesRow;
-use crate::params::{Derived, Params};
+use crate::params::{Derived, Params, Valid};
 
 /// The limits of one run, computed once from its parameters and box.
 #[derive(Debug, Clone, Copy)]
@@ -24,16 +25,31 @@ pub struct Guard {
     temperature_limit: f64,
     /// Smallest radius, length units (to quote an overlap as a fraction).
     r_min: f64,
-    max_overlap: f64,
+    /// `numerics.max_overlap`: the limit as a fraction of `r_min`.
+    max_overlap_fraction: f64,
+    /// `numerics.steps_per_contact`, for the messages.
     steps_per_contact: f64,
+    /// `shear.rate`, 1/time units, for the messages.
     rate: f64,
+    /// `contact.stiffness`, mass/time^2, for the messages.
     stiffness: f64,
 }
 
 impl Guard {
-    /// The guard for `params` (whose derived quantities are `d`) in a box
-    /// of height `ly` (length units).
-    pub fn new(params: &Params, d: &Derived, ly: f64) -> Self {
+    /// The guard for the run of `params` in a box of height `ly` (length
+    /// units).
+    pub fn new(params: &Valid, ly: f64) -> Self {
+        Self::with(params, params.derived(), ly)
+    }
+
+    /// The guard for parameters that need not pass [`Params::validate`]:
+    /// for the time-step study, which shears below the stable time step on
+    /// purpose to find where the method breaks.
+    pub fn unvalidated(params: &Params, ly: f64) -> Self {
+        Self::with(params, &params.derived(), ly)
+    }
+
+    fn with(params: &Params, d: &Derived, ly: f64) -> Self {
         let overlap_limit = params.numerics.max_overlap * d.r_min;
         let wall_speed = params.shear.rate * ly;
         Self {
@@ -42,7 +58,7 @@ impl Guard {
                 * (wall_speed * wall_speed
                     + params.contact.stiffness * overlap_limit * overlap_limit / d.min_mass),
             r_min: d.r_min,
-            max_overlap: params.numerics.max_overlap,
+            max_overlap_fraction: params.numerics.max_overlap,
             steps_per_contact: params.numerics.steps_per_contact,
             rate: params.shear.rate,
             stiffness: params.contact.stiffness,
@@ -80,7 +96,7 @@ impl Guard {
                  contact too coarsely. Lower shear.rate, raise contact.stiffness or numerics.steps_per_contact, or \
                  raise numerics.max_overlap to accept such overlaps",
                 100.0 * overlap / self.r_min,
-                self.max_overlap,
+                self.max_overlap_fraction,
                 self.rate,
                 self.stiffness,
                 self.steps_per_contact
@@ -109,17 +125,27 @@ pub enum Breach {
 mod tests {
     use super::*;
 
+    /// A series row at rest but for its temperature.
     fn row(temperature: f64) -> SeriesRow {
         SeriesRow {
+            step: 0,
+            time: 0.0,
+            strain: 0.0,
+            kinetic: [0.0; 6],
+            contact: [0.0; 6],
             temperature,
-            ..SeriesRow::default()
+            coordination: 0.0,
+            kinetic_energy: 0.0,
+            elastic_energy: 0.0,
+            max_overlap: 0.0,
+            energy: Default::default(),
         }
     }
 
     #[test]
     fn each_breach_names_the_parameter_to_change() {
         let p = Params::default();
-        let g = Guard::new(&p, &p.derived(), 20.0);
+        let g = Guard::unvalidated(&p, 20.0);
         let limit = p.numerics.max_overlap * p.derived().r_min;
         assert!(g.check(0.0, None).is_ok());
         assert!(g.check(0.999 * limit, Some(&row(1.0))).is_ok());
@@ -139,7 +165,7 @@ mod tests {
     #[test]
     fn a_breach_is_named_by_the_first_limit_broken() {
         let p = Params::default();
-        let g = Guard::new(&p, &p.derived(), 20.0);
+        let g = Guard::unvalidated(&p, 20.0);
         let limit = p.numerics.max_overlap * p.derived().r_min;
         assert_eq!(g.breach(0.5 * limit, None), None);
         assert_eq!(
@@ -164,10 +190,7 @@ mod tests {
         // the small box only
         let mut p = Params::default();
         p.shear.rate = 10.0;
-        let (small, large) = (
-            Guard::new(&p, &p.derived(), 10.0),
-            Guard::new(&p, &p.derived(), 20.0),
-        );
+        let (small, large) = (Guard::unvalidated(&p, 10.0), Guard::unvalidated(&p, 20.0));
         let t = 0.5 * (small.temperature_limit + large.temperature_limit);
         assert!(small.check(0.0, Some(&row(t))).is_err());
         assert!(large.check(0.0, Some(&row(t))).is_ok());

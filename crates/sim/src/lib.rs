@@ -5,8 +5,11 @@
 //! [`integrate`] advances it (drift, [`broad_phase`], [`narrow_phase`],
 //! kick) under a [`drive`] on a pool of [`threads`], [`observe`] measures the global time series,
 //! [`output`] writes Parquet and [`run`] strings it together with
-//! checkpoints and guards. [`units`] states the unit system; [`boundary`]
-//! owns the Lees-Edwards image rule that every crate of the workspace uses.
+//! checkpoints and the stability [`guard`]. [`units`] states the unit
+//! system; [`boundary`] owns the Lees-Edwards image rule that every crate of
+//! the workspace uses. Around the runs: [`folder`] names a run folder's
+//! files and checks them, [`read`] reads them back (and Parquet other tools
+//! wrote), [`sweep`] is a set of runs over volume fractions and rates.
 
 pub mod atomic;
 pub mod bench;

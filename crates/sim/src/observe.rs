@@ -27,7 +27,7 @@ const CHUNK: usize = 512;
 pub type Sym = [f64; 6];
 
 /// One row of the global time series.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SeriesRow {
     /// Step since the shear started.
     pub step: i64,

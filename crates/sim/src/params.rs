@@ -161,8 +161,9 @@ pub struct NumericsParams {
     pub steps_per_contact: f64,
     /// Verlet skin, length units: pairs closer than `r_i + r_j + skin` are
     /// listed, and the list is rebuilt when particles could have closed that
-    /// gap. Default 0.5 (a quarter diameter; measured fastest at phi = 0.62,
-    /// rate 0.1, docs/benchmarks.md).
+    /// gap. Default 0.5 (a quarter diameter): at phi = 0.62, rate 0.1 it is
+    /// faster than 0.3 or 0.4 and as fast as 0.6 or 0.7
+    /// (docs/benchmarks.md).
     pub skin: f64,
     /// Stop the run when an overlap exceeds this fraction of the smallest
     /// radius. Default 1: beyond it a small sphere's centre can sit inside
@@ -375,8 +376,9 @@ impl Params {
         }
     }
 
-    /// Derived quantities. Meaningful only for validated parameters.
-    pub fn derived(&self) -> Derived {
+    /// Derived quantities. Meaningful only for validated parameters: from
+    /// outside the crate, [`Valid::derived`] is the way to them.
+    pub(crate) fn derived(&self) -> Derived {
         let s = &self.system;
         let w = s.polydispersity;
         let r_min = s.mean_diameter / (1.0 + w);

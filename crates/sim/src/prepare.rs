@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use crate::boundary::LeesEdwardsBox;
 use crate::drive::{AffineDrive, Drag, Drive};
 use crate::error::SimError;
-use crate::guard::Guard;
+use crate::guard::{Breach, Guard};
 use crate::integrate::Stepper;
 use crate::params::{AffineDashpot, Params, Valid};
 use crate::rng::Rng;
@@ -150,7 +150,7 @@ pub fn prepare(
     let compress_steps = ((side / insert_side).ln() / factor.ln()).ceil().max(0.0) as u64;
     let relax_steps = (params.prepare.relax_time / d.dt).ceil() as u64;
     let total = (compress_steps + relax_steps).max(1) as f64;
-    let g = Guard::new(params, d, side);
+    let g = Guard::new(params, side);
     let mut current = insert_side;
     for k in 0..compress_steps {
         let next = if k + 1 == compress_steps {
@@ -283,14 +283,19 @@ pub fn ready_to_shear(
 /// Stop the preparation where the [`Guard`] sees a breach: the packing is
 /// too dense for the stiffness at this compression rate.
 fn guard(g: &Guard, max_overlap: f64, stage: &str, params: &Params) -> Result<(), SimError> {
-    if g.breach(max_overlap, None).is_some() {
-        return Err(SimError::Preparation(format!(
+    match g.breach(max_overlap, None) {
+        None => Ok(()),
+        Some(Breach::Overlap(_) | Breach::Temperature(_)) => Err(SimError::Preparation(format!(
             "overlap {max_overlap:.4} exceeded numerics.max_overlap ({} of the smallest radius) during {stage}: \
              phi = {} may be too dense for this stiffness; lower prepare.compress_rate or system.phi",
             params.numerics.max_overlap, params.system.phi
-        )));
+        ))),
+        Some(Breach::NonFinite) => Err(SimError::Preparation(format!(
+            "non-finite forces during {stage}: the time step is too large to be stable; raise \
+             numerics.steps_per_contact (now {})",
+            params.numerics.steps_per_contact
+        ))),
     }
-    Ok(())
 }
 
 /// Random sequential insertion, largest first, without overlaps, in a

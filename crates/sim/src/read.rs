@@ -432,13 +432,21 @@ impl Snapshot {
     /// the particles with radii `radius`, positions `pos` and lab-frame
     /// velocities `vel` in `sim_box`, numbered 0 to n-1: for configurations
     /// made elsewhere, by hand or in a test. Set `step`, `time` and
-    /// `strain` for a later instant.
+    /// `strain` for a later instant. Panics unless the three lists are as
+    /// long as each other.
     pub fn new(
         sim_box: LeesEdwardsBox,
         radius: Vec<f64>,
         pos: Vec<DVec3>,
         vel: Vec<DVec3>,
     ) -> Self {
+        assert!(
+            radius.len() == pos.len() && vel.len() == pos.len() && pos.len() <= u32::MAX as usize,
+            "a snapshot needs a radius, a position and a velocity per particle ({}, {}, {} given)",
+            radius.len(),
+            pos.len(),
+            vel.len()
+        );
         Self {
             step: 0,
             time: 0.0,

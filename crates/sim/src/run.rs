@@ -588,7 +588,7 @@ impl<D: Drive> Runner<D> {
         let series = PartWriter::create(dir.join(files::SERIES), meta("series"))?;
         let mut stepper = Stepper::new(&mut state, params.numerics.skin);
         stepper.list.set_build_count(builds);
-        let guard = Guard::new(&params, params.derived(), state.sim_box.ly);
+        let guard = Guard::new(&params, state.sim_box.ly);
         Ok(Self {
             cadence: Cadence::of(&params),
             params,

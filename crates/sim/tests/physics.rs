@@ -106,7 +106,7 @@ fn elastic_energy_error_is_second_order() {
     for spc in [20.0, 40.0, 80.0] {
         p.numerics.steps_per_contact = spc;
         let mut state = base.clone();
-        state.dt = p.derived().dt;
+        state.dt = p.validate().unwrap().derived().dt;
         state.sim_box.shear_rate = 0.0;
         let mut rng = Rng::new(4);
         // thermal velocities of 0.05: collisions overlap by ~1 % of a radius

@@ -230,22 +230,14 @@ mod tests {
             }
         }
         let n = pos.len();
-        let snap = Snapshot {
-            step: 0,
-            time: 0.0,
-            strain: 0.0,
-            sim_box: LeesEdwardsBox {
-                lx,
-                ly: 20.0,
-                lz,
-                offset: 0.0,
-                shear_rate: 0.0,
-            },
-            id: (0..n as u32).collect(),
-            radius: vec![1.0; n],
-            vel: vec![DVec3::ZERO; n],
-            pos,
+        let sim_box = LeesEdwardsBox {
+            lx,
+            ly: 20.0,
+            lz,
+            offset: 0.0,
+            shear_rate: 0.0,
         };
+        let snap = Snapshot::new(sim_box, vec![1.0; n], pos, vec![DVec3::ZERO; n]);
         let psi = hexatic(&snap, &vec![0; n], &neighbour_pairs(&snap, 2.5));
         assert!((psi - 1.0).abs() < 1e-12, "{psi}");
     }

@@ -166,7 +166,7 @@ pub fn analyse_snapshots(
         let at: Vec<Layering> = before.iter().map(|s| layering_at(s, dominant)).collect();
         crossings_per_strain(&before, &at)
     });
-    let (q4, q6, psi6) = bond_order(&window, d, opts.r_cut.unwrap_or(1.4 * d), dominant, ly);
+    let (q4, q6, psi6) = mean_bond_order(&window, d, opts.r_cut.unwrap_or(1.4 * d), dominant, ly);
     let band = velocity_banding(&window, d)?;
     Ok(StructureReport {
         layered: order.layered,
@@ -286,7 +286,7 @@ pub fn layer_evolution(
 /// Mean `q4`, `q6` and in-layer `psi6` (`dominant` layers across the
 /// height `ly`) over a few snapshots spread over the window, neighbours
 /// within `r_cut`: one pair search per snapshot serves all three.
-fn bond_order(
+fn mean_bond_order(
     window: &[&Snapshot],
     d: f64,
     r_cut: f64,

@@ -5,6 +5,7 @@ use std::fmt::Write as _;
 
 use cg_sim::Params;
 use cg_sim::bench::{prepared, sheared_series};
+use cg_sim::params::Valid;
 
 use crate::args::{TimestepArgs, WidthArgs};
 use crate::error::CliError;
@@ -93,8 +94,7 @@ pub fn timestep(a: TimestepArgs) -> Result<(), CliError> {
     let mut rows = Vec::new();
     for &skin in &a.skins {
         for &spc in &a.steps_per_contact {
-            let p = with(spc, skin);
-            p.validate()?;
+            let p = with(spc, skin).validate()?;
             eprintln!("dt = t_c/{spc}, skin {skin}");
             rows.push(measure(&p, &start, &a)?);
         }
@@ -135,7 +135,7 @@ pub fn timestep(a: TimestepArgs) -> Result<(), CliError> {
 /// Shear `start` with the time step and skin of `p` and measure its cost
 /// and its block-averaged p, tau and T_g past `--discard` (relative errors
 /// left for the caller, who knows the reference).
-fn measure(p: &Params, start: &cg_sim::state::State, a: &TimestepArgs) -> Result<Row, CliError> {
+fn measure(p: &Valid, start: &cg_sim::state::State, a: &TimestepArgs) -> Result<Row, CliError> {
     let s = sheared_series(p, start, a.strain, 0.01, a.threads)?;
     let kept: Vec<_> = s.rows.iter().filter(|r| r.strain >= a.discard).collect();
     let series = |f: &dyn Fn(&cg_sim::observe::SeriesRow) -> f64| {
@@ -168,7 +168,9 @@ fn measure(p: &Params, start: &cg_sim::state::State, a: &TimestepArgs) -> Result
 
 /// Where the time step breaks, from the `--stability` scan.
 struct Stability {
-    /// The coarsest step that stayed stable (steps per contact).
+    /// The last step of the scan that stayed stable (steps per contact;
+    /// the coarsest when the scan runs from fine to coarse, as its
+    /// default does).
     stable: Option<f64>,
     /// The first that did not, and the guard's message.
     broke: Option<(f64, String)>,

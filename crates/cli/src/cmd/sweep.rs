@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 
 use cg_analysis::Summary;
 use cg_sim::run::Control;
-use cg_sim::sweep::liveness::{Marker, State, state};
+use cg_sim::sweep::liveness::{Marker, PointState, state};
 use cg_sim::sweep::{self, Manifest, slurm};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
@@ -55,14 +55,14 @@ fn print_status(dir: &Path, m: &Manifest) -> Result<(), CliError> {
             .as_ref()
             .map_or((0.0, p.params.shear.strain), |s| (s.strain, s.strain_total));
         let label = match st {
-            State::NotStarted => "not started",
-            State::Running => "running",
-            State::Interrupted => "interrupted",
-            State::Finished => "finished",
-            State::Failed => "failed",
+            PointState::NotStarted => "not started",
+            PointState::Running => "running",
+            PointState::Interrupted => "interrupted",
+            PointState::Finished => "finished",
+            PointState::Failed => "failed",
         };
         println!("{:<40} {:<12} {:>10.3} {:>10.3}", p.name, label, s, of);
-        if st == State::Running
+        if st == PointState::Running
             && let Some(m) = Marker::read(&sweep::run_dir(dir, p)).filter(Marker::foreign)
         {
             println!(
@@ -71,7 +71,7 @@ fn print_status(dir: &Path, m: &Manifest) -> Result<(), CliError> {
                 m.age.as_secs_f64()
             );
         }
-        if st == State::Failed
+        if st == PointState::Failed
             && let Some(msg) = status.and_then(|s| s.message)
         {
             println!("    {msg}");
@@ -80,11 +80,11 @@ fn print_status(dir: &Path, m: &Manifest) -> Result<(), CliError> {
     println!(
         "{} runs: {} finished, {} running, {} interrupted, {} failed, {} not started",
         m.points.len(),
-        counts[State::Finished as usize],
-        counts[State::Running as usize],
-        counts[State::Interrupted as usize],
-        counts[State::Failed as usize],
-        counts[State::NotStarted as usize]
+        counts[PointState::Finished as usize],
+        counts[PointState::Running as usize],
+        counts[PointState::Interrupted as usize],
+        counts[PointState::Failed as usize],
+        counts[PointState::NotStarted as usize]
     );
     Ok(())
 }
@@ -106,11 +106,9 @@ fn run_task(dir: &Path, m: &Manifest, k: usize, threads: usize) -> Result<(), Cl
 /// Write the Slurm scripts for the points neither finished nor running
 /// and, unless `--dry-run`, submit them.
 fn submit(dir: &Path, m: &Manifest, a: &SweepArgs) -> Result<(), CliError> {
-    let todo = sweep::points_in(
-        dir,
-        m,
-        &[State::NotStarted, State::Interrupted, State::Failed],
-    );
+    let todo = sweep::points_where(dir, m, |s| {
+        !matches!(s, PointState::Finished | PointState::Running)
+    });
     let exe = std::env::current_exe().map_err(|e| CliError::io("cg", e))?;
     let abs = std::fs::canonicalize(dir).map_err(|e| CliError::io(dir, e))?;
     let options = slurm::Options {
@@ -177,16 +175,16 @@ pub fn run_local(
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let threads = threads.unwrap_or((cores / jobs).max(1));
     let exe = std::env::current_exe().map_err(|e| CliError::io("cg", e))?;
-    let states: Vec<State> = m.points.iter().map(|p| state(dir, p).0).collect();
+    let states: Vec<PointState> = m.points.iter().map(|p| state(dir, p).0).collect();
     let todo: Vec<usize> = (0..m.points.len())
-        .filter(|&k| matches!(states[k], State::NotStarted | State::Interrupted))
+        .filter(|&k| matches!(states[k], PointState::NotStarted | PointState::Interrupted))
         .collect();
     let skipped = m.points.len() - todo.len();
-    let count = |which: State| states.iter().filter(|&&s| s == which).count();
+    let count = |which: PointState| states.iter().filter(|&&s| s == which).count();
     let (finished, elsewhere, failed_before) = (
-        count(State::Finished),
-        count(State::Running),
-        count(State::Failed),
+        count(PointState::Finished),
+        count(PointState::Running),
+        count(PointState::Failed),
     );
     let total_strain: f64 = m.points.iter().map(|p| p.params.shear.strain).sum();
     let bar = ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::stderr());

@@ -23,7 +23,7 @@ const STALE: Duration = Duration::from_secs(600);
 
 /// Where one point stands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum State {
+pub enum PointState {
     /// No folder yet.
     NotStarted,
     /// A live process is on it.
@@ -117,20 +117,20 @@ fn slurm_job() -> Option<String> {
 }
 
 /// The state of a point, from its folder.
-pub fn state(dir: &Path, p: &Point) -> (State, Option<Status>) {
+pub fn state(dir: &Path, p: &Point) -> (PointState, Option<Status>) {
     let rd = run_dir(dir, p);
     let status = Status::read(&rd).ok();
     let running = Marker::read(&rd).is_some_and(|m| m.alive());
     let st = match (&status, running) {
-        (_, true) => State::Running,
-        (None, _) if !rd.exists() => State::NotStarted,
-        (None, _) => State::Interrupted,
+        (_, true) => PointState::Running,
+        (None, _) if !rd.exists() => PointState::NotStarted,
+        (None, _) => PointState::Interrupted,
         (Some(s), _) => match s.phase {
             // a sweep whose strain grew extends its finished runs
-            Phase::Finished if s.strain_total < p.params.shear.strain => State::Interrupted,
-            Phase::Finished => State::Finished,
-            Phase::Failed => State::Failed,
-            _ => State::Interrupted,
+            Phase::Finished if s.strain_total < p.params.shear.strain => PointState::Interrupted,
+            Phase::Finished => PointState::Finished,
+            Phase::Failed => PointState::Failed,
+            _ => PointState::Interrupted,
         },
     };
     (st, status)

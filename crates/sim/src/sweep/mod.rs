@@ -34,7 +34,7 @@ use crate::error::SimError;
 use crate::folder::files;
 use crate::params::{DriveKind, Params};
 use crate::run::{self, Monitor, RunReport};
-use liveness::{HEARTBEAT, Marker, RUNNING, State, heartbeat, state};
+use liveness::{HEARTBEAT, Marker, PointState, RUNNING, heartbeat, state};
 
 /// The `[sweep]` section.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -95,8 +95,13 @@ pub fn parse(text: &str, origin: &Path) -> Result<Vec<Point>, SimError> {
     let spec: SweepSpec = sweep
         .try_into()
         .map_err(|e: toml::de::Error| bad(format!("[sweep]: {e}")))?;
-    let base = Params::from_toml(&toml::to_string(&table).expect("a table serialises"))
-        .map_err(|e| bad(e.to_string()))?;
+    let base =
+        Params::from_toml(&toml::to_string(&table).expect("a table serialises")).map_err(|e| {
+            match e {
+                SimError::Config(what) => bad(what),
+                other => bad(other.to_string()),
+            }
+        })?;
     for (key, empty) in [("phi", spec.phi.is_empty()), ("rate", spec.rate.is_empty())] {
         if empty {
             return Err(bad(format!(
@@ -267,10 +272,10 @@ pub fn run_dir(dir: &Path, point: &Point) -> PathBuf {
     dir.join(&point.name)
 }
 
-/// The points of `m` in state `which`, by index.
-pub fn points_in(dir: &Path, m: &Manifest, which: &[State]) -> Vec<usize> {
+/// The points of `m` whose state satisfies `which`, by index.
+pub fn points_where(dir: &Path, m: &Manifest, which: impl Fn(PointState) -> bool) -> Vec<usize> {
     (0..m.points.len())
-        .filter(|&k| which.contains(&state(dir, &m.points[k]).0))
+        .filter(|&k| which(state(dir, &m.points[k]).0))
         .collect()
 }
 
@@ -279,7 +284,9 @@ pub fn points_in(dir: &Path, m: &Manifest, which: &[State]) -> Vec<usize> {
 /// finished point is left alone (`Ok(None)`); one that a live task is on is
 /// refused. While it runs the point carries this process's marker
 /// ([`liveness::RUNNING`]), its heartbeat refreshed from the progress
-/// reports that `monitor` also receives.
+/// reports that `monitor` also receives. A run that `monitor` stopped
+/// comes back as `Some` report with `finished == false`: it resumes from
+/// its last checkpoint next time.
 pub fn run_point(
     dir: &Path,
     m: &Manifest,
@@ -297,8 +304,8 @@ pub fn run_point(
     })?;
     let rd = run_dir(dir, p);
     match state(dir, p).0 {
-        State::Finished => return Ok(None),
-        State::Running => {
+        PointState::Finished => return Ok(None),
+        PointState::Running => {
             return Err(SimError::Output {
                 path: rd,
                 message: "is being run by another process".into(),
