@@ -47,6 +47,9 @@ pub enum Command {
     /// Run a sweep over volume fractions and shear rates (locally or on
     /// Slurm), report where it stands, or summarise it.
     Sweep(SweepArgs),
+    /// Write a run's snapshots for a particle viewer or another code:
+    /// extended XYZ (OVITO, ASE) or a LAMMPS text dump, in the sheared cell.
+    Export(ExportArgs),
     /// Draw figures: flow curves of a sweep, a snapshot, profiles.
     #[command(subcommand)]
     Plot(PlotCommand),
@@ -359,6 +362,31 @@ pub struct LayersArgs {
     /// Print JSON (with the order parameters of every snapshot).
     #[arg(long)]
     pub json: bool,
+}
+
+/// The formats of `cg export`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ExportFormat {
+    /// Extended XYZ: the Lattice, radius, velocity and y-layer index.
+    Xyz,
+    /// LAMMPS text dump with a triclinic box (xy tilt = the offset).
+    Lammps,
+}
+
+/// `cg export`.
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    /// The run: its folder or DIR/run.parquet.
+    pub run: PathBuf,
+    /// Format to write.
+    #[arg(long, value_enum)]
+    pub format: ExportFormat,
+    /// Write every K-th snapshot (the first and then each K-th).
+    #[arg(long, value_name = "K", default_value_t = 1, value_parser = count_value)]
+    pub every: usize,
+    /// Output file (all frames in one file).
+    #[arg(long, value_name = "FILE")]
+    pub out: PathBuf,
 }
 
 /// `cg analyse`.

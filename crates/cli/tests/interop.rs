@@ -133,3 +133,83 @@ fn tables_rewritten_by_pyarrow_polars_and_duckdb_read_the_same() {
         }
     }
 }
+
+/// `cg export` as ASE reads it: the sheared cell, radii, velocities and
+/// positions of every snapshot (the same points of the periodic system,
+/// inside the cell), the layer index, and the LAMMPS dump's frames on the
+/// same cell and positions.
+#[test]
+fn exports_read_in_ase_as_the_run() {
+    if !python_has(&["ase", "numpy"]) {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("r");
+    ok(cg()
+        .args(["run", "--out", run.to_str().unwrap()])
+        .args([
+            "--n", "150", "--phi", "0.55", "--rate", "0.1", "--strain", "1.2",
+        ])
+        .args(["--snapshot-every", "0.3"])
+        .output()
+        .unwrap());
+    let (xyz, dump) = (tmp.path().join("r.xyz"), tmp.path().join("r.dump"));
+    ok(cg()
+        .args(["export", run.to_str().unwrap(), "--format", "xyz", "--out"])
+        .arg(&xyz)
+        .output()
+        .unwrap());
+    ok(cg()
+        .args([
+            "export",
+            run.to_str().unwrap(),
+            "--format",
+            "lammps",
+            "--every",
+            "2",
+            "--out",
+        ])
+        .arg(&dump)
+        .output()
+        .unwrap());
+    let (snaps, _) = cg_sim::read::read_snapshots(&run.join("run.parquet")).unwrap();
+    assert!(
+        snaps.iter().any(|s| s.sim_box.offset.abs() > 0.1),
+        "no sheared cell to test"
+    );
+    let frames: Vec<serde_json::Value> = snaps
+        .iter()
+        .map(|s| {
+            let b = s.sim_box;
+            serde_json::json!({
+                "cell": [b.lx, b.offset, b.ly, b.lz],
+                "radius": s.radius,
+                "pos": s.pos.iter().map(|p| [p.x, p.y, p.z]).collect::<Vec<_>>(),
+                "vel": s.vel.iter().map(|v| [v.x, v.y, v.z]).collect::<Vec<_>>(),
+            })
+        })
+        .collect();
+    let expected = tmp.path().join("expected.json");
+    std::fs::write(
+        &expected,
+        serde_json::json!({"frames": frames, "dump_every": 2}).to_string(),
+    )
+    .unwrap();
+    let script = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../tests/python/check_export.py"
+    );
+    ok(Command::new("python3")
+        .arg(script)
+        .args([&expected, &xyz, &dump])
+        .output()
+        .unwrap());
+    // a run's own files are never an export's target
+    let err = fails(
+        cg().args(["export", run.to_str().unwrap(), "--format", "xyz", "--out"])
+            .arg(run.join("run.toml"))
+            .output()
+            .unwrap(),
+    );
+    assert!(err.contains("run.toml"), "{err}");
+}

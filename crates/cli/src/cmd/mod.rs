@@ -5,6 +5,7 @@ pub mod bench;
 pub mod check;
 pub mod contact;
 pub mod demo;
+pub mod export;
 pub mod layers;
 pub mod plot;
 pub mod profile;

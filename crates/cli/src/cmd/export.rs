@@ -1,0 +1,40 @@
+//! `cg export`: a run's snapshots as extended XYZ or a LAMMPS text dump
+//! (`cg_sim::export`), each particle's y-layer index in the XYZ.
+
+use std::io::{BufWriter, Write};
+
+use cg_sim::export::{write_lammps, write_xyz};
+use cg_structure::layers::{assign, layering};
+
+use crate::args::{ExportArgs, ExportFormat};
+use crate::error::CliError;
+
+/// Write every `--every`-th snapshot of the run into `--out`, atomically.
+pub fn run(a: ExportArgs) -> Result<(), CliError> {
+    cg_sim::folder::refuse_run_file(&a.out)?;
+    let paths = cg_sim::read::RunPaths::open(&a.run)?;
+    let (snaps, table) = cg_sim::read::read_snapshots(&paths.particles)?;
+    let d = cg_structure::report::mean_diameter(&table, &snaps);
+    let frames: Vec<_> = snaps.iter().step_by(a.every).collect();
+    cg_sim::atomic::write_with(&a.out, |file, tmp| {
+        let io = |e| cg_sim::SimError::io(tmp, e);
+        let mut w = BufWriter::new(file);
+        for s in &frames {
+            match a.format {
+                ExportFormat::Xyz => write_xyz(&mut w, s, Some(&assign(s, &layering(s, d)))),
+                ExportFormat::Lammps => write_lammps(&mut w, s),
+            }
+            .map_err(io)?;
+        }
+        w.flush().map_err(io)?;
+        w.into_inner().map_err(|e| io(e.into_error()))
+    })?;
+    println!(
+        "{}: {} of {} snapshots, {} particles each",
+        a.out.display(),
+        frames.len(),
+        snaps.len(),
+        snaps[0].pos.len()
+    );
+    Ok(())
+}
