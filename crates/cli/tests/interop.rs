@@ -213,3 +213,80 @@ fn exports_read_in_ase_as_the_run() {
     );
     assert!(err.contains("run.toml"), "{err}");
 }
+
+/// OVITO imports both exports (the sheared cell, every particle, the
+/// radii to its single precision) and renders a frame headless with its
+/// Tachyon renderer: a picture of many colours, not a blank one. Rendering
+/// needs a Vulkan driver (Debian's mesa-vulkan-drivers, which `tests/run`
+/// installs where it can); it must render where CG_REQUIRE_RENDER is set.
+#[test]
+fn ovito_imports_and_renders_the_exports() {
+    if !python_has(&["ovito", "PIL"]) {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("r");
+    ok(cg()
+        .args(["run", "--out", run.to_str().unwrap()])
+        .args([
+            "--n", "300", "--phi", "0.55", "--rate", "0.1", "--strain", "0.9",
+        ])
+        .args(["--snapshot-every", "0.3"])
+        .output()
+        .unwrap());
+    let (snaps, _) = cg_sim::read::read_snapshots(&run.join("run.parquet")).unwrap();
+    let last = snaps.last().unwrap();
+    let script = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../tests/python/render_ovito.py"
+    );
+    for format in ["xyz", "lammps"] {
+        let file = tmp.path().join(format!("r.{format}"));
+        ok(cg()
+            .args(["export", run.to_str().unwrap(), "--format", format, "--out"])
+            .arg(&file)
+            .output()
+            .unwrap());
+        let png = tmp.path().join(format!("{format}.png"));
+        let out = Command::new("python3")
+            .arg(script)
+            .args([&file, &png])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        if !out.status.success() && err.contains("Vulkan") {
+            assert!(
+                std::env::var_os("CG_REQUIRE_RENDER").is_none(),
+                "CG_REQUIRE_RENDER is set but OVITO found no Vulkan driver: {err}"
+            );
+            eprintln!("skipped: OVITO cannot render without a Vulkan driver (mesa-vulkan-drivers)");
+            return;
+        }
+        let seen: serde_json::Value = serde_json::from_str(&ok(out)).unwrap();
+        assert_eq!(seen["frames"], snaps.len(), "{format}");
+        assert_eq!(seen["particles"], last.pos.len(), "{format}");
+        let b = last.sim_box;
+        let cell = [[b.lx, b.offset, 0.0], [0.0, b.ly, 0.0], [0.0, 0.0, b.lz]];
+        for (r, row) in cell.iter().enumerate() {
+            for (c, want) in row.iter().enumerate() {
+                let got = seen["cell"][r][c].as_f64().unwrap();
+                assert!(
+                    (got - want).abs() < 1e-9 * b.lx,
+                    "{format}: cell[{r}][{c}] {got} against {want}"
+                );
+            }
+        }
+        if format == "xyz" {
+            // OVITO keeps radii in single precision: 6e-8 relative
+            for (got, want) in seen["radius"].as_array().unwrap().iter().zip(&last.radius) {
+                assert!(
+                    (got.as_f64().unwrap() / want - 1.0).abs() < 1e-6,
+                    "{format}: radius"
+                );
+            }
+        }
+        assert!(png.exists(), "{format}: no picture");
+        assert!(seen["drawn"].as_f64().unwrap() > 0.2, "{format}: {seen}");
+        assert!(seen["colours"].as_u64().unwrap() > 100, "{format}: {seen}");
+    }
+}
