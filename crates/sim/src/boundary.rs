@@ -191,7 +191,7 @@ fn wrap_into(x: f64, l: f64) -> f64 {
 }
 
 /// Fold `x` into `[-l/2, l/2)`.
-fn wrap_centered(x: f64, l: f64) -> f64 {
+pub(crate) fn wrap_centered(x: f64, l: f64) -> f64 {
     let r = x - l * (x / l + 0.5).floor();
     if r >= 0.5 * l { r - l } else { r }
 }

@@ -41,7 +41,6 @@ use crate::prepare::{self, Protocol};
 use crate::schema;
 use crate::state::State;
 use crate::threads::on_threads;
-use crate::units;
 
 /// What stage a run is in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -573,16 +572,7 @@ impl<D: Drive> Runner<D> {
             mut digests,
         } = origin;
         let model = params.contact_model();
-        let meta = |kind: &str| -> Vec<(String, String)> {
-            vec![
-                ("cg.schema".into(), schema::SCHEMA_VERSION.into()),
-                ("cg.kind".into(), kind.into()),
-                ("cg.config".into(), params.to_json()),
-                ("cg.protocol".into(), serde_json::to_string(&protocol).expect("serialises")),
-                ("cg.units".into(), serde_json::to_string(&units::COLUMN_UNITS.iter().copied().collect::<std::collections::BTreeMap<_, _>>()).expect("serialises")),
-                ("cg.conventions".into(), "stress compression positive; tau = -sigma_xy > 0 for shear_rate > 0; velocities in the lab frame; the image above is shifted by +le_offset in x".into()),
-            ]
-        };
+        let meta = |kind: &str| schema::metadata(kind, &params, &protocol);
         let particles = PartWriter::create(dir.join(files::PARTICLES), meta("particles"))?;
         let contacts = PartWriter::create(dir.join(files::CONTACTS), meta("contacts"))?;
         let series = PartWriter::create(dir.join(files::SERIES), meta("series"))?;

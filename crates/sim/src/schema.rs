@@ -11,6 +11,8 @@ use arrow_schema::{DataType, Field, Schema, SchemaRef};
 use crate::drive::Drive;
 use crate::narrow_phase::PairContact;
 use crate::observe::SeriesRow;
+use crate::params::Params;
+use crate::prepare::Protocol;
 use crate::state::State;
 
 /// Version of the file layout, stored as `cg.schema` in every file.
@@ -97,6 +99,34 @@ fn schema_of(columns: &[(&str, DataType)]) -> SchemaRef {
 
 fn f64s(v: Vec<f64>) -> ArrayRef {
     Arc::new(Float64Array::from(v))
+}
+
+/// The key-value metadata of every part of a table of `kind` (particles,
+/// contacts, series): the schema version, the parameters, the protocol,
+/// the units and the conventions (docs/schema.md).
+pub(crate) fn metadata(kind: &str, params: &Params, protocol: &Protocol) -> Vec<(String, String)> {
+    vec![
+        ("cg.schema".into(), SCHEMA_VERSION.into()),
+        ("cg.kind".into(), kind.into()),
+        ("cg.config".into(), params.to_json()),
+        ("cg.protocol".into(), serde_json::to_string(protocol).expect("serialises")),
+        (
+            "cg.units".into(),
+            serde_json::to_string(
+                &crate::units::COLUMN_UNITS
+                    .iter()
+                    .copied()
+                    .collect::<std::collections::BTreeMap<_, _>>(),
+            )
+            .expect("serialises"),
+        ),
+        (
+            "cg.conventions".into(),
+            "stress compression positive; tau = -sigma_xy > 0 for shear_rate > 0; velocities in the lab frame; \
+             the image above is shifted by +le_offset in x"
+                .into(),
+        ),
+    ]
 }
 
 /// The particle snapshot of `state`, rows in id order, velocities in the lab
