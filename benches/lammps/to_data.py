@@ -1,11 +1,13 @@
 """Turn the first snapshot of a cg run into a LAMMPS data file.
 
-Usage: python3 to_data.py RUN_DIR OUT.data
+Usage: python3 to_data.py RUN_DIR OUT.data [centre|lower RATE]
 
 Positions, diameters, density and lab-frame velocities of the snapshot at
 step 0 (the prepared packing, velocities on the linear profile), in the same
 scaled units (LAMMPS `units si` is only a label here: every number is passed
-through unchanged).
+through unchanged). The velocities are cg's, the box centre at rest; with
+`lower RATE` they are shifted by RATE * ly / 2 in x, to the frame LAMMPS's
+`compute temp/deform` assumes (the lower boundary at rest).
 """
 import json
 import math
@@ -22,6 +24,7 @@ meta = pq.read_metadata(ds.dataset(f"{run}/run.parquet", format="parquet").files
 cfg = json.loads(meta[b"cg.config"])
 rho = cfg["system"]["density"]
 lx, ly, lz = df["box_x"][0], df["box_y"][0], df["box_z"][0]
+shift = 0.5 * float(sys.argv[4]) * ly if len(sys.argv) > 4 and sys.argv[3] == "lower" else 0.0
 with open(out, "w") as f:
     f.write("cg snapshot at step 0\n\n")
     f.write(f"{df.height} atoms\n1 atom types\n\n")
@@ -31,4 +34,4 @@ with open(out, "w") as f:
         f.write(f"{k + 1} 1 {2 * row['radius']!r} {rho!r} {row['x']!r} {row['y']!r} {row['z']!r}\n")
     f.write("\nVelocities\n\n")
     for k, row in enumerate(df.iter_rows(named=True)):
-        f.write(f"{k + 1} {row['vx']!r} {row['vy']!r} {row['vz']!r} 0 0 0\n")
+        f.write(f"{k + 1} {row['vx'] + shift!r} {row['vy']!r} {row['vz']!r} 0 0 0\n")

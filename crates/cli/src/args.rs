@@ -50,6 +50,10 @@ pub enum Command {
     /// Write a run's snapshots for a particle viewer or another code:
     /// extended XYZ (OVITO, ASE) or a LAMMPS text dump, in the sheared cell.
     Export(ExportArgs),
+    /// Make a run folder from another code's output, for cg analyse,
+    /// profile, layers, plot and export.
+    #[command(subcommand)]
+    Import(ImportCommand),
     /// Draw figures: flow curves of a sweep, a snapshot, profiles.
     #[command(subcommand)]
     Plot(PlotCommand),
@@ -362,6 +366,48 @@ pub struct LayersArgs {
     /// Print JSON (with the order parameters of every snapshot).
     #[arg(long)]
     pub json: bool,
+}
+
+/// `cg import`'s sources.
+#[derive(Debug, Subcommand)]
+pub enum ImportCommand {
+    /// A LAMMPS text dump (`dump custom` with id, radius or diameter, x y
+    /// z, vx vy vz, any order) of a packing sheared by `fix deform xy`.
+    /// Contacts and stresses are rebuilt from the positions, the
+    /// velocities and the contact law given (--config and flags, as for
+    /// cg run); n and phi come from the dump.
+    #[command(allow_negative_numbers = true)]
+    Lammps(ImportLammpsArgs),
+}
+
+/// The velocity frame flag's values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FrameFlag {
+    /// The lower boundary at rest: LAMMPS under `fix deform ... remap v`,
+    /// started from rest or from `velocity ... ramp` (default).
+    Lower,
+    /// The box centre at rest, as cg writes them.
+    Centre,
+}
+
+/// `cg import lammps`.
+#[derive(Debug, Args)]
+pub struct ImportLammpsArgs {
+    /// The dump file.
+    pub dump: PathBuf,
+    /// New folder for the run.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// The LAMMPS run's time step, time units (default: the
+    /// configuration's, t_c / numerics.steps_per_contact).
+    #[arg(long, value_parser = positive_value)]
+    pub dt: Option<f64>,
+    /// Which frame the dump's velocities are in.
+    #[arg(long, value_enum, default_value_t = FrameFlag::Lower)]
+    pub frame: FrameFlag,
+    /// The parameters: contact law, density, shear rate, ...
+    #[command(flatten)]
+    pub params: ParamFlags,
 }
 
 /// The formats of `cg export`.

@@ -290,3 +290,105 @@ fn ovito_imports_and_renders_the_exports() {
         assert!(seen["colours"].as_u64().unwrap() > 100, "{format}: {seen}");
     }
 }
+
+/// A run exported as a LAMMPS dump and imported back is the same run: the
+/// same box and Lees-Edwards offset, the same particles at the same points
+/// with the same velocities (`--frame centre`: cg's own frame), the same
+/// touching pairs; and what cg analyse, profile and layers need reads.
+#[test]
+fn a_lammps_dump_imports_as_the_run_it_came_from() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("r");
+    ok(cg()
+        .args(["run", "--out", run.to_str().unwrap()])
+        .args([
+            "--n", "300", "--phi", "0.6", "--rate", "0.1", "--strain", "1.0",
+        ])
+        .args(["--snapshot-every", "0.1"])
+        .output()
+        .unwrap());
+    let dump = tmp.path().join("r.dump");
+    ok(cg()
+        .args([
+            "export",
+            run.to_str().unwrap(),
+            "--format",
+            "lammps",
+            "--out",
+        ])
+        .arg(&dump)
+        .output()
+        .unwrap());
+    let imported = tmp.path().join("imported");
+    ok(cg()
+        .args(["import", "lammps"])
+        .arg(&dump)
+        .args([
+            "--out",
+            imported.to_str().unwrap(),
+            "--frame",
+            "centre",
+            "--rate",
+            "0.1",
+        ])
+        .output()
+        .unwrap());
+    let (a, _) = cg_sim::read::read_snapshots(&run.join("run.parquet")).unwrap();
+    let (b, _) = cg_sim::read::read_snapshots(&imported.join("run.parquet")).unwrap();
+    assert_eq!(a.len(), b.len());
+    for (s, t) in a.iter().zip(&b) {
+        assert_eq!(s.step, t.step);
+        // the dump's text holds every digit (Display of f64 round-trips);
+        // the offset and positions pass through a fold: a few ulps of lx
+        let tol = 1e-12 * s.sim_box.lx;
+        assert!((s.sim_box.offset - t.sim_box.offset).abs() < tol, "offset");
+        assert!(
+            (s.strain - t.strain).abs() < 1e-12,
+            "{} {}",
+            s.strain,
+            t.strain
+        );
+        for k in 0..s.pos.len() {
+            let d = s.sim_box.minimum_image(s.pos[k] - t.pos[k]).d;
+            assert!(
+                d.length() < tol,
+                "particle {k}: {} against {}",
+                s.pos[k],
+                t.pos[k]
+            );
+            assert_eq!(s.vel[k], t.vel[k]);
+            assert_eq!(s.radius[k], t.radius[k]);
+        }
+    }
+    let pairs = |dir: &Path| {
+        let t = cg_sim::read::read_table(&dir.join("contacts.parquet")).unwrap();
+        let (step, i, j) = (
+            t.i64s("step").unwrap(),
+            t.u32s("i").unwrap(),
+            t.u32s("j").unwrap(),
+        );
+        let mut p: Vec<(i64, u32, u32)> = (0..step.len())
+            .map(|k| (step[k], i[k].min(j[k]), i[k].max(j[k])))
+            .collect();
+        p.sort_unstable();
+        p
+    };
+    assert_eq!(pairs(&run), pairs(&imported));
+    ok(cg()
+        .args(["analyse", imported.to_str().unwrap()])
+        .output()
+        .unwrap());
+    ok(cg()
+        .args(["layers", imported.to_str().unwrap()])
+        .output()
+        .unwrap());
+    // a dump is never written over a run
+    let err = fails(
+        cg().args(["import", "lammps"])
+            .arg(&dump)
+            .args(["--out", run.to_str().unwrap()])
+            .output()
+            .unwrap(),
+    );
+    assert!(err.contains("already holds a run"), "{err}");
+}

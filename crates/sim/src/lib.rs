@@ -24,6 +24,7 @@ pub mod export;
 pub mod fault;
 pub mod folder;
 pub mod guard;
+pub mod import;
 pub mod integrate;
 pub mod limits;
 pub mod narrow_phase;

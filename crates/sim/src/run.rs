@@ -96,7 +96,7 @@ impl Status {
         serde_json::from_str(&text).map_err(|e| SimError::format(&path, e.to_string()))
     }
 
-    fn write(&self, dir: &Path) -> Result<(), SimError> {
+    pub(crate) fn write(&self, dir: &Path) -> Result<(), SimError> {
         crate::atomic::write(
             &dir.join(files::STATUS),
             serde_json::to_string_pretty(self)

@@ -1,0 +1,78 @@
+#!/usr/bin/env bash
+# cg import lammps against a real LAMMPS run of the paper's system (N =
+# 4096, phi = 0.62, shear rate 0.1, dt = t_c/50, frictionless linear
+# spring-dashpot; the same packing, cg's). LAMMPS shears it to strain
+# STRAIN, printing its pressure tensor with the streaming motion removed and
+# dumping the particles every EVERY steps; `cg import lammps` makes a run
+# folder of the dump and `cg analyse` must find p and tau within 1 % of
+# LAMMPS's own over the same instants (strain 1 on); `cg profile` must
+# recover the imposed linear velocity profile (slope within 5 %).
+#
+# Needs Debian's lammps (installed here when missing and we are root),
+# python3 with polars and pyarrow, and a cg binary.
+# Usage: tests/lammps/validate.sh PATH_TO_CG [STRAIN] [EVERY] [STEPS_PER_CONTACT]
+set -euo pipefail
+cg=$(realpath "$1")
+strain=${2:-4}
+every=${3:-100}
+spc=${4:-50}
+here=$(cd "$(dirname "$0")" && pwd)
+root=$(cd "$here/../.." && pwd)
+say() { echo "lammps validation: $*"; }
+if ! command -v lmp >/dev/null; then
+    if [ "$(id -u)" = 0 ] && command -v apt-get >/dev/null; then
+        say "installing Debian's lammps"
+        apt-get install -y -q lammps >/dev/null
+    else
+        say "no lmp on PATH and cannot install it: FAILED"; exit 1
+    fi
+fi
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+
+"$cg" run --out "$work/run" --n 4096 --phi 0.62 --rate 0.1 --strain 0.001 > /dev/null
+python3 "$root/benches/lammps/to_data.py" "$work/run" "$work/packing.data" lower 0.1
+read -r dt gamma < <("$cg" contact --steps-per-contact "$spc" --json | python3 -c 'import json,sys; c=json.load(sys.stdin); print(c["dt"], c["gamma_n"])')
+steps=$(python3 -c "print(round($strain / (0.1 * $dt)))")
+say "LAMMPS: $steps steps of dt = $dt (strain $strain), dump and pressure every $every"
+(cd "$work" && lmp -nocite -log log.lammps -screen none -var data packing.data -var steps "$steps" \
+    -var every "$every" -var dt "$dt" -var kn 1e5 -var gamma "$gamma" -var rate 0.1 \
+    -var dump dump.txt -in "$here/in.validate")
+"$cg" import lammps "$work/dump.txt" --out "$work/imported" --dt "$dt" --rate 0.1
+"$cg" analyse "$work/imported" --from-strain 1 --json > "$work/analyse.json"
+"$cg" profile "$work/imported" --from-strain 1 --out "$work/profile.parquet" > /dev/null
+python3 - "$work" "$dt" <<'PY'
+import json, sys
+import polars as pl
+work, dt = sys.argv[1], float(sys.argv[2])
+rows, on = [], False
+for line in open(f"{work}/log.lammps"):
+    w = line.split()
+    if w[:1] == ["Step"]:
+        on = True
+        continue
+    if on and w[:1] == ["Loop"]:
+        break
+    if on and len(w) == 5:
+        rows.append([float(x) for x in w])
+lmp = [r for r in rows if r[0] * dt * 0.1 >= 1.0 - 1e-9]
+p_l = sum((r[1] + r[2] + r[3]) / 3 for r in lmp) / len(lmp)
+tau_l = sum(-r[4] for r in lmp) / len(lmp)
+cg = json.load(open(f"{work}/analyse.json"))
+prof = pl.read_parquet(f"{work}/profile.parquet")
+y, vx = prof["y"].to_list(), prof["vx"].to_list()
+n = len(y)
+my, mv = sum(y) / n, sum(vx) / n
+slope = sum((a - my) * (b - mv) for a, b in zip(y, vx)) / sum((a - my) ** 2 for a in y)
+print(f"lammps validation: {len(lmp)} instants from strain 1")
+print(f"  p    LAMMPS {p_l:.6g}  cg {cg['p']:.6g}  ratio {cg['p'] / p_l:.5f}")
+print(f"  tau  LAMMPS {tau_l:.6g}  cg {cg['tau']:.6g}  ratio {cg['tau'] / tau_l:.5f}")
+print(f"  velocity profile slope {slope:.5g} (imposed 0.1), mean {mv:.3g}")
+bad = []
+if abs(cg["p"] / p_l - 1) > 0.01: bad.append("p")
+if abs(cg["tau"] / tau_l - 1) > 0.01: bad.append("tau")
+if abs(slope / 0.1 - 1) > 0.05: bad.append("profile slope")
+if bad:
+    sys.exit("lammps validation: FAILED: " + ", ".join(bad))
+print("lammps validation: passed")
+PY
