@@ -2,15 +2,24 @@
 # cg import lammps against a real LAMMPS run of the paper's system (N =
 # 4096, phi = 0.62, shear rate 0.1, dt = t_c/50, frictionless linear
 # spring-dashpot; the same packing, cg's). LAMMPS shears it to strain
-# STRAIN, printing its pressure tensor with the streaming motion removed and
-# dumping the particles every EVERY steps; `cg import lammps` makes a run
-# folder of the dump and `cg analyse` must find p and tau within 1 % of
-# LAMMPS's own over the same instants (strain 1 on); `cg profile` must
-# recover the imposed linear velocity profile (slope within 5 %).
+# STRAIN, dumping the particles every EVERY steps; LAMMPS's `rerun` then
+# computes its own pressure tensor (streaming motion removed, compute
+# temp/deform) at every dumped frame, from the frame's box, positions and
+# velocities. `cg import lammps` makes a run folder of the dump, and `cg
+# analyse` must find p and tau within 1 % of LAMMPS's over the same instants
+# (strain 1 on); `cg profile` must recover the imposed linear velocity
+# profile (slope within 5 %).
+#
+# The pressure LAMMPS prints during the run is printed too, and is not the
+# reference: it comes from forces computed before fix deform tilts the box
+# at the end of the step, so with the box of the step before, one step's
+# tilt (shear_rate ly dt) behind the dumped positions. Its tau is 2.2 % below
+# the dumped states' at t_c/50, 1.1 % at t_c/100 (docs/validation.md).
 #
 # Needs Debian's lammps (installed here when missing and we are root),
 # python3 with polars and pyarrow, and a cg binary.
 # Usage: tests/lammps/validate.sh PATH_TO_CG [STRAIN] [EVERY] [STEPS_PER_CONTACT]
+# (defaults 4, 100, 50: the paper's time step)
 set -euo pipefail
 cg=$(realpath "$1")
 strain=${2:-4}
@@ -28,7 +37,7 @@ if ! command -v lmp >/dev/null; then
     fi
 fi
 work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
+trap '[ -n "${CG_KEEP:-}" ] || rm -rf "$work"' EXIT
 
 "$cg" run --out "$work/run" --n 4096 --phi 0.62 --rate 0.1 --strain 0.001 > /dev/null
 python3 "$root/benches/lammps/to_data.py" "$work/run" "$work/packing.data" lower 0.1
@@ -38,6 +47,8 @@ say "LAMMPS: $steps steps of dt = $dt (strain $strain), dump and pressure every 
 (cd "$work" && lmp -nocite -log log.lammps -screen none -var data packing.data -var steps "$steps" \
     -var every "$every" -var dt "$dt" -var kn 1e5 -var gamma "$gamma" -var rate 0.1 \
     -var dump dump.txt -in "$here/in.validate")
+(cd "$work" && lmp -nocite -log rerun.log -screen none -var data packing.data -var dt "$dt" -var kn 1e5 \
+    -var gamma "$gamma" -var rate 0.1 -var dump dump.txt -in "$here/in.rerun")
 "$cg" import lammps "$work/dump.txt" --out "$work/imported" --dt "$dt" --rate 0.1
 "$cg" analyse "$work/imported" --from-strain 1 --json > "$work/analyse.json"
 "$cg" profile "$work/imported" --from-strain 1 --out "$work/profile.parquet" > /dev/null
@@ -45,28 +56,42 @@ python3 - "$work" "$dt" <<'PY'
 import json, sys
 import polars as pl
 work, dt = sys.argv[1], float(sys.argv[2])
-rows, on = [], False
-for line in open(f"{work}/log.lammps"):
-    w = line.split()
-    if w[:1] == ["Step"]:
-        on = True
-        continue
-    if on and w[:1] == ["Loop"]:
-        break
-    if on and len(w) == 5:
-        rows.append([float(x) for x in w])
-lmp = [r for r in rows if r[0] * dt * 0.1 >= 1.0 - 1e-9]
-p_l = sum((r[1] + r[2] + r[3]) / 3 for r in lmp) / len(lmp)
-tau_l = sum(-r[4] for r in lmp) / len(lmp)
+def rows(log):
+    """The thermo rows (step and the pressure tensor) of a LAMMPS log."""
+    out, on = {}, False
+    for line in open(log):
+        w = line.split()
+        if w[:1] == ["Step"]:
+            on = True
+            continue
+        if on and w[:1] == ["Loop"]:
+            on = False
+        elif on and len(w) == 5:
+            out[int(w[0])] = [float(x) for x in w[1:]]
+    return out
+
+
+def mean(table):
+    kept = [v for step, v in table.items() if step * dt * 0.1 >= 1.0 - 1e-9]
+    return (
+        len(kept),
+        sum((v[0] + v[1] + v[2]) / 3 for v in kept) / len(kept),
+        sum(-v[3] for v in kept) / len(kept),
+    )
+
+
+instants, p_l, tau_l = mean(rows(f"{work}/rerun.log"))
+_, p_run, tau_run = mean(rows(f"{work}/log.lammps"))
 cg = json.load(open(f"{work}/analyse.json"))
 prof = pl.read_parquet(f"{work}/profile.parquet")
 y, vx = prof["y"].to_list(), prof["vx"].to_list()
 n = len(y)
 my, mv = sum(y) / n, sum(vx) / n
 slope = sum((a - my) * (b - mv) for a, b in zip(y, vx)) / sum((a - my) ** 2 for a in y)
-print(f"lammps validation: {len(lmp)} instants from strain 1")
-print(f"  p    LAMMPS {p_l:.6g}  cg {cg['p']:.6g}  ratio {cg['p'] / p_l:.5f}")
-print(f"  tau  LAMMPS {tau_l:.6g}  cg {cg['tau']:.6g}  ratio {cg['tau'] / tau_l:.5f}")
+print(f"lammps validation: {instants} instants from strain 1")
+print(f"  p    LAMMPS {p_l:.8g}  cg {cg['p']:.8g}  ratio {cg['p'] / p_l:.7f}")
+print(f"  tau  LAMMPS {tau_l:.8g}  cg {cg['tau']:.8g}  ratio {cg['tau'] / tau_l:.7f}")
+print(f"  (printed during the LAMMPS run, one step's tilt behind: p {p_run:.6g}, tau {tau_run:.6g})")
 print(f"  velocity profile slope {slope:.5g} (imposed 0.1), mean {mv:.3g}")
 bad = []
 if abs(cg["p"] / p_l - 1) > 0.01: bad.append("p")
