@@ -382,6 +382,25 @@ fn a_lammps_dump_imports_as_the_run_it_came_from() {
         .args(["layers", imported.to_str().unwrap()])
         .output()
         .unwrap());
+    // frames out of order are refused, and nothing is left behind
+    let twice = tmp.path().join("twice.dump");
+    let text = std::fs::read_to_string(&dump).unwrap();
+    std::fs::write(&twice, format!("{text}{text}")).unwrap();
+    let refused = tmp.path().join("refused");
+    let err = fails(
+        cg().args(["import", "lammps"])
+            .arg(&twice)
+            .args(["--out", refused.to_str().unwrap()])
+            .output()
+            .unwrap(),
+    );
+    assert!(err.contains("step order"), "{err}");
+    let left: Vec<_> = std::fs::read_dir(tmp.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains("refused"))
+        .collect();
+    assert!(left.is_empty(), "left behind: {left:?}");
     // a dump is never written over a run
     let err = fails(
         cg().args(["import", "lammps"])

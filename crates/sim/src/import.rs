@@ -344,6 +344,12 @@ pub fn lammps(
             message: "already holds a run: import into a new folder".into(),
         });
     }
+    if std::fs::read_dir(dir).is_ok_and(|mut d| d.next().is_some()) {
+        return Err(SimError::Output {
+            path: dir.to_path_buf(),
+            message: "exists and is not empty: import into a new folder".into(),
+        });
+    }
     let n = frames[0].id.len();
     if let Some(f) = frames.iter().find(|f| f.id.len() != n) {
         return Err(SimError::format(
@@ -383,8 +389,43 @@ pub fn lammps(
             }
         ),
     };
-    std::fs::create_dir_all(dir).map_err(|e| SimError::io(dir, e))?;
-    let last_strain = write_tables(frames, &p, &protocol, dt, frame, source, dir)?;
+    // the folder appears whole or not at all: written under a hidden name,
+    // renamed into place once complete
+    let name = dir
+        .file_name()
+        .map_or("import".into(), |n| n.to_string_lossy().into_owned());
+    let work = dir.with_file_name(format!(".{name}.importing"));
+    let _ = std::fs::remove_dir_all(&work);
+    std::fs::create_dir_all(&work).map_err(|e| SimError::io(&work, e))?;
+    let written = write_run(frames, &p, &protocol, dt, frame, source, &work);
+    if written.is_err() {
+        let _ = std::fs::remove_dir_all(&work);
+    }
+    let last_strain = written?;
+    std::fs::rename(&work, dir).map_err(|e| {
+        let _ = std::fs::remove_dir_all(&work);
+        SimError::io(dir, e)
+    })?;
+    Ok(Imported {
+        frames: frames.len(),
+        n,
+        phi: first.phi(),
+        strain: last_strain,
+    })
+}
+
+/// The run folder of `frames` in `dir`: its tables, run.toml and a
+/// finished status. Returns the strain of the last frame.
+fn write_run(
+    frames: &[DumpFrame],
+    p: &crate::params::Valid,
+    protocol: &Protocol,
+    dt: f64,
+    frame: Frame,
+    source: &Path,
+    dir: &Path,
+) -> Result<f64, SimError> {
+    let last_strain = write_tables(frames, p, protocol, dt, frame, source, dir)?;
     crate::atomic::write(&dir.join(files::CONFIG), p.to_toml().as_bytes())?;
     Status {
         phase: Phase::Finished,
@@ -395,12 +436,7 @@ pub fn lammps(
         message: Some(format!("imported from {}", source.display())),
     }
     .write(dir)?;
-    Ok(Imported {
-        frames: frames.len(),
-        n,
-        phi: first.phi(),
-        strain: last_strain,
-    })
+    Ok(last_strain)
 }
 
 /// The particle, contact and series tables of `frames` in `dir`, a part a

@@ -12,6 +12,14 @@ use crate::error::CliError;
 /// Write every `--every`-th snapshot of the run into `--out`, atomically.
 pub fn run(a: ExportArgs) -> Result<(), CliError> {
     cg_sim::folder::refuse_run_file(&a.out)?;
+    if let Some(parent) = a.out.parent().filter(|p| !p.as_os_str().is_empty())
+        && !parent.is_dir()
+    {
+        return Err(CliError::Usage(format!(
+            "{}: the folder of --out does not exist; create it first",
+            parent.display()
+        )));
+    }
     let paths = cg_sim::read::RunPaths::open(&a.run)?;
     let (snaps, table) = cg_sim::read::read_snapshots(&paths.particles)?;
     let d = cg_structure::report::mean_diameter(&table, &snaps);
