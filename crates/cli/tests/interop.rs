@@ -10,6 +10,22 @@ use std::process::Command;
 
 use common::*;
 
+/// A run of `n` particles at `phi`, shear rate 0.1, to `strain`, a
+/// snapshot every `every` strain, in `dir`.
+fn small_run(dir: &Path, n: usize, phi: f64, strain: f64, every: f64) {
+    ok(cg()
+        .args(["run", "--out", dir.to_str().unwrap(), "--rate", "0.1"])
+        .args(["--n", &n.to_string(), "--phi", &phi.to_string()])
+        .args([
+            "--strain",
+            &strain.to_string(),
+            "--snapshot-every",
+            &every.to_string(),
+        ])
+        .output()
+        .unwrap());
+}
+
 /// Every Float64 column of the profile tables `a` and `b`, paired.
 fn profile_columns(a: &Path, b: &Path) -> Vec<(String, Vec<f64>, Vec<f64>)> {
     let (ta, tb) = (
@@ -46,14 +62,7 @@ fn tables_rewritten_by_pyarrow_polars_and_duckdb_read_the_same() {
     }
     let tmp = tempfile::tempdir().unwrap();
     let run = tmp.path().join("r");
-    ok(cg()
-        .args(["run", "--out", run.to_str().unwrap()])
-        .args([
-            "--n", "200", "--phi", "0.6", "--rate", "0.1", "--strain", "1.5",
-        ])
-        .args(["--snapshot-every", "0.25"])
-        .output()
-        .unwrap());
+    small_run(&run, 200, 0.6, 1.5, 0.25);
     let density =
         cg_sim::Params::from_toml(&std::fs::read_to_string(run.join("run.toml")).unwrap())
             .unwrap()
@@ -145,14 +154,7 @@ fn exports_read_in_ase_as_the_run() {
     }
     let tmp = tempfile::tempdir().unwrap();
     let run = tmp.path().join("r");
-    ok(cg()
-        .args(["run", "--out", run.to_str().unwrap()])
-        .args([
-            "--n", "150", "--phi", "0.55", "--rate", "0.1", "--strain", "1.2",
-        ])
-        .args(["--snapshot-every", "0.3"])
-        .output()
-        .unwrap());
+    small_run(&run, 150, 0.55, 1.2, 0.3);
     let (xyz, dump) = (tmp.path().join("r.xyz"), tmp.path().join("r.dump"));
     ok(cg()
         .args(["export", run.to_str().unwrap(), "--format", "xyz", "--out"])
@@ -226,14 +228,7 @@ fn ovito_imports_and_renders_the_exports() {
     }
     let tmp = tempfile::tempdir().unwrap();
     let run = tmp.path().join("r");
-    ok(cg()
-        .args(["run", "--out", run.to_str().unwrap()])
-        .args([
-            "--n", "300", "--phi", "0.55", "--rate", "0.1", "--strain", "0.9",
-        ])
-        .args(["--snapshot-every", "0.3"])
-        .output()
-        .unwrap());
+    small_run(&run, 300, 0.55, 0.9, 0.3);
     let (snaps, _) = cg_sim::read::read_snapshots(&run.join("run.parquet")).unwrap();
     let last = snaps.last().unwrap();
     let script = concat!(
@@ -299,14 +294,7 @@ fn ovito_imports_and_renders_the_exports() {
 fn a_lammps_dump_imports_as_the_run_it_came_from() {
     let tmp = tempfile::tempdir().unwrap();
     let run = tmp.path().join("r");
-    ok(cg()
-        .args(["run", "--out", run.to_str().unwrap()])
-        .args([
-            "--n", "300", "--phi", "0.6", "--rate", "0.1", "--strain", "1.0",
-        ])
-        .args(["--snapshot-every", "0.1"])
-        .output()
-        .unwrap());
+    small_run(&run, 300, 0.6, 1.0, 0.1);
     let dump = tmp.path().join("r.dump");
     ok(cg()
         .args([

@@ -414,35 +414,11 @@ pub fn lammps(
     })
 }
 
-/// The run folder of `frames` in `dir`: its tables, run.toml and a
-/// finished status. Returns the strain of the last frame.
+/// The run folder of `frames` in `dir`: the particle, contact and series
+/// tables (a part a frame, the contacts and the series row rebuilt with the
+/// contact law of `p`), run.toml and a finished status. Returns the strain
+/// of the last frame.
 fn write_run(
-    frames: &[DumpFrame],
-    p: &crate::params::Valid,
-    protocol: &Protocol,
-    dt: f64,
-    frame: Frame,
-    source: &Path,
-    dir: &Path,
-) -> Result<f64, SimError> {
-    let last_strain = write_tables(frames, p, protocol, dt, frame, source, dir)?;
-    crate::atomic::write(&dir.join(files::CONFIG), p.to_toml().as_bytes())?;
-    Status {
-        phase: Phase::Finished,
-        step: frames.last().map_or(0, |f| f.step),
-        total_steps: frames.last().map_or(0, |f| f.step),
-        strain: last_strain,
-        strain_total: last_strain,
-        message: Some(format!("imported from {}", source.display())),
-    }
-    .write(dir)?;
-    Ok(last_strain)
-}
-
-/// The particle, contact and series tables of `frames` in `dir`, a part a
-/// frame, the contacts and the series row rebuilt with the contact law of
-/// `p`. Returns the strain of the last frame.
-fn write_tables(
     frames: &[DumpFrame],
     p: &crate::params::Valid,
     protocol: &Protocol,
@@ -480,6 +456,16 @@ fn write_tables(
             Ok::<(), SimError>(())
         })?;
     }
+    crate::atomic::write(&dir.join(files::CONFIG), p.to_toml().as_bytes())?;
+    Status {
+        phase: Phase::Finished,
+        step: frames.last().map_or(0, |f| f.step),
+        total_steps: frames.last().map_or(0, |f| f.step),
+        strain: last_strain,
+        strain_total: last_strain,
+        message: Some(format!("imported from {}", source.display())),
+    }
+    .write(dir)?;
     Ok(last_strain)
 }
 
