@@ -48,7 +48,8 @@ pub enum Command {
     /// Slurm), report where it stands, or summarise it.
     Sweep(SweepArgs),
     /// Write a run's snapshots for a particle viewer or another code:
-    /// extended XYZ (OVITO, ASE) or a LAMMPS text dump, in the sheared cell.
+    /// extended XYZ (OVITO, ASE), a LAMMPS text dump or HOOMD's GSD, in the
+    /// sheared cell.
     Export(ExportArgs),
     /// Make a run folder from another code's output, for cg analyse,
     /// profile, layers, plot and export.
@@ -417,6 +418,9 @@ pub enum ExportFormat {
     Xyz,
     /// LAMMPS text dump with a triclinic box (xy tilt = the offset).
     Lammps,
+    /// HOOMD's GSD (single precision): box with tilt factor, diameter,
+    /// velocity, y-layer index.
+    Gsd,
 }
 
 /// `cg export`.

@@ -143,19 +143,29 @@ fn tables_rewritten_by_pyarrow_polars_and_duckdb_read_the_same() {
     }
 }
 
-/// `cg export` as ASE reads it: the sheared cell, radii, velocities and
-/// positions of every snapshot (the same points of the periodic system,
-/// inside the cell), the layer index, and the LAMMPS dump's frames on the
-/// same cell and positions.
+/// `cg export` as ASE and the gsd package read it: the sheared cell, radii,
+/// velocities and positions of every snapshot (the same points of the
+/// periodic system, inside the cell), the layer index, the LAMMPS dump's
+/// frames on the same cell and positions, and the GSD's the same in single
+/// precision.
 #[test]
 fn exports_read_in_ase_as_the_run() {
-    if !python_has(&["ase", "numpy"]) {
+    if !python_has(&["ase", "gsd", "numpy"]) {
         return;
     }
     let tmp = tempfile::tempdir().unwrap();
     let run = tmp.path().join("r");
     small_run(&run, 150, 0.55, 1.2, 0.3);
-    let (xyz, dump) = (tmp.path().join("r.xyz"), tmp.path().join("r.dump"));
+    let (xyz, dump, gsd) = (
+        tmp.path().join("r.xyz"),
+        tmp.path().join("r.dump"),
+        tmp.path().join("r.gsd"),
+    );
+    ok(cg()
+        .args(["export", run.to_str().unwrap(), "--format", "gsd", "--out"])
+        .arg(&gsd)
+        .output()
+        .unwrap());
     ok(cg()
         .args(["export", run.to_str().unwrap(), "--format", "xyz", "--out"])
         .arg(&xyz)
@@ -203,7 +213,7 @@ fn exports_read_in_ase_as_the_run() {
     );
     ok(Command::new("python3")
         .arg(script)
-        .args([&expected, &xyz, &dump])
+        .args([&expected, &xyz, &dump, &gsd])
         .output()
         .unwrap());
     // a run's own files are never an export's target
@@ -235,7 +245,7 @@ fn ovito_imports_and_renders_the_exports() {
         env!("CARGO_MANIFEST_DIR"),
         "/../../tests/python/render_ovito.py"
     );
-    for format in ["xyz", "lammps"] {
+    for format in ["xyz", "lammps", "gsd"] {
         let file = tmp.path().join(format!("r.{format}"));
         ok(cg()
             .args(["export", run.to_str().unwrap(), "--format", format, "--out"])
@@ -262,17 +272,20 @@ fn ovito_imports_and_renders_the_exports() {
         assert_eq!(seen["particles"], last.pos.len(), "{format}");
         let b = last.sim_box;
         let cell = [[b.lx, b.offset, 0.0], [0.0, b.ly, 0.0], [0.0, 0.0, b.lz]];
+        // the text formats carry every digit; GSD is single precision
+        let tol = if format == "gsd" { 1e-6 } else { 1e-9 } * b.lx;
         for (r, row) in cell.iter().enumerate() {
             for (c, want) in row.iter().enumerate() {
                 let got = seen["cell"][r][c].as_f64().unwrap();
                 assert!(
-                    (got - want).abs() < 1e-9 * b.lx,
+                    (got - want).abs() < tol,
                     "{format}: cell[{r}][{c}] {got} against {want}"
                 );
             }
         }
-        if format == "xyz" {
-            // OVITO keeps radii in single precision: 6e-8 relative
+        if format != "lammps" {
+            // OVITO keeps radii in single precision (and GSD stores them
+            // so): 6e-8 relative
             for (got, want) in seen["radius"].as_array().unwrap().iter().zip(&last.radius) {
                 assert!(
                     (got.as_f64().unwrap() / want - 1.0).abs() < 1e-6,

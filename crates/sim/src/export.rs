@@ -1,6 +1,7 @@
-//! Snapshots in the text formats particle viewers and other codes read:
-//! extended XYZ (OVITO, ASE, VMD) and the LAMMPS text dump (OVITO,
-//! LAMMPS's `read_dump`, ASE).
+//! Snapshots in the formats particle viewers and other codes read:
+//! extended XYZ (OVITO, ASE, VMD), the LAMMPS text dump (OVITO, LAMMPS's
+//! `read_dump`, ASE) and HOOMD's GSD (OVITO, the `gsd` Python package,
+//! freud, HOOMD-blue).
 //!
 //! Both carry the sheared cell rather than the orthogonal box: the cell
 //! vectors are `a = (lx, 0, 0)`, `b = (offset, ly, 0)`, `c = (0, 0, lz)`, the
@@ -84,6 +85,153 @@ pub fn write_lammps(w: &mut impl Write, snap: &Snapshot) -> io::Result<()> {
     Ok(())
 }
 
+/// The GSD file (format 2.1, HOOMD schema 1.4) of `frames`, each a
+/// snapshot and, where given, its particles' y-layer indices (chunk
+/// `log/particles/layer`). HOOMD's box is centred on the origin with tilt
+/// factor `xy = offset / ly`, and holds single-precision positions,
+/// velocities and diameters: positions are mapped into the sheared cell,
+/// then shifted by its centre.
+pub fn gsd(frames: &[(&Snapshot, Option<&[usize]>)]) -> Vec<u8> {
+    const HEADER: usize = 256;
+    let mut names: Vec<&str> = Vec::new();
+    let mut index: Vec<[u8; 32]> = Vec::new();
+    let mut out = vec![0u8; HEADER];
+    let mut chunk = |out: &mut Vec<u8>,
+                     frame: usize,
+                     name: &'static str,
+                     n: usize,
+                     m: u32,
+                     kind: u8,
+                     data: Vec<u8>| {
+        let id = names.iter().position(|&x| x == name).unwrap_or_else(|| {
+            names.push(name);
+            names.len() - 1
+        });
+        let mut e = [0u8; 32];
+        e[0..8].copy_from_slice(&(frame as u64).to_le_bytes());
+        e[8..16].copy_from_slice(&(n as u64).to_le_bytes());
+        e[16..24].copy_from_slice(&(out.len() as i64).to_le_bytes());
+        e[24..28].copy_from_slice(&m.to_le_bytes());
+        e[28..30].copy_from_slice(&(id as u16).to_le_bytes());
+        e[30] = kind;
+        index.push(e);
+        out.extend(data);
+    };
+    let f32s = |v: &mut dyn Iterator<Item = f64>| -> Vec<u8> {
+        v.flat_map(|x| (x as f32).to_le_bytes()).collect()
+    };
+    // GSD's type codes
+    const U8: u8 = 1;
+    const U32: u8 = 3;
+    const U64: u8 = 4;
+    const F32: u8 = 9;
+    const I8: u8 = 5;
+    for (k, (snap, layer)) in frames.iter().enumerate() {
+        let b = &snap.sim_box;
+        let n = snap.pos.len();
+        let centre = 0.5 * DVec3::new(b.lx + b.offset, b.ly, b.lz);
+        chunk(
+            &mut out,
+            k,
+            "configuration/step",
+            1,
+            1,
+            U64,
+            snap.step.to_le_bytes().to_vec(),
+        );
+        chunk(&mut out, k, "configuration/dimensions", 1, 1, U8, vec![3]);
+        let tilted = [b.lx, b.ly, b.lz, b.offset / b.ly, 0.0, 0.0];
+        chunk(
+            &mut out,
+            k,
+            "configuration/box",
+            6,
+            1,
+            F32,
+            f32s(&mut tilted.into_iter()),
+        );
+        chunk(
+            &mut out,
+            k,
+            "particles/N",
+            1,
+            1,
+            U32,
+            (n as u32).to_le_bytes().to_vec(),
+        );
+        chunk(&mut out, k, "particles/types", 1, 2, I8, b"P\0".to_vec());
+        chunk(&mut out, k, "particles/typeid", n, 1, U32, vec![0; 4 * n]);
+        let pos = snap
+            .pos
+            .iter()
+            .flat_map(|&p| (in_cell(snap, p) - centre).to_array());
+        chunk(
+            &mut out,
+            k,
+            "particles/position",
+            n,
+            3,
+            F32,
+            f32s(&mut pos.into_iter()),
+        );
+        let vel = snap.vel.iter().flat_map(|v| v.to_array());
+        chunk(
+            &mut out,
+            k,
+            "particles/velocity",
+            n,
+            3,
+            F32,
+            f32s(&mut vel.into_iter()),
+        );
+        let diameter = snap.radius.iter().map(|r| 2.0 * r);
+        chunk(
+            &mut out,
+            k,
+            "particles/diameter",
+            n,
+            1,
+            F32,
+            f32s(&mut diameter.into_iter()),
+        );
+        if let Some(l) = layer {
+            let data = l.iter().flat_map(|&x| (x as u32).to_le_bytes()).collect();
+            chunk(&mut out, k, "log/particles/layer", n, 1, U32, data);
+        }
+    }
+    // the index: at least as many entries as frames, a zero location ends it
+    let index_location = out.len();
+    let allocated = index.len().max(frames.len()) + 1;
+    for e in &index {
+        out.extend_from_slice(e);
+    }
+    out.resize(index_location + 32 * allocated, 0);
+    // the names, each ended by a zero, then an empty one, in 64-byte blocks
+    let namelist_location = out.len();
+    for name in &names {
+        out.extend_from_slice(name.as_bytes());
+        out.push(0);
+    }
+    let blocks = (out.len() - namelist_location + 1).div_ceil(64);
+    out.resize(namelist_location + 64 * blocks, 0);
+    let mut h = Vec::with_capacity(HEADER);
+    h.extend_from_slice(&0x65DF_65DF_65DF_65DFu64.to_le_bytes());
+    h.extend_from_slice(&(index_location as u64).to_le_bytes());
+    h.extend_from_slice(&(allocated as u64).to_le_bytes());
+    h.extend_from_slice(&(namelist_location as u64).to_le_bytes());
+    h.extend_from_slice(&(blocks as u64).to_le_bytes());
+    h.extend_from_slice(&((1u32 << 16) | 4).to_le_bytes());
+    h.extend_from_slice(&((2u32 << 16) | 1).to_le_bytes());
+    for text in ["cg", "hoomd"] {
+        let mut field = [0u8; 64];
+        field[..text.len()].copy_from_slice(text.as_bytes());
+        h.extend_from_slice(&field);
+    }
+    h.resize(HEADER, 0);
+    out[..HEADER].copy_from_slice(&h);
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -120,6 +268,43 @@ mod tests {
                 assert!((k - k.round()).abs() < 1e-12 && q.y == p.y && q.z == p.z);
             }
         }
+    }
+
+    #[test]
+    fn a_gsd_file_indexes_every_chunk_of_every_frame() {
+        let (a, b) = (sheared(2.5), sheared(-1.0));
+        let bytes = gsd(&[(&a, None), (&b, Some(&vec![1; b.pos.len()]))]);
+        let u64_at = |k: usize| u64::from_le_bytes(bytes[k..k + 8].try_into().unwrap());
+        assert_eq!(u64_at(0), 0x65DF_65DF_65DF_65DF);
+        let (index, entries, names, blocks) = (u64_at(8), u64_at(16), u64_at(24), u64_at(32));
+        assert_eq!(names + 64 * blocks, bytes.len() as u64);
+        assert_eq!(bytes[bytes.len() - 1], 0, "the name list ends with a zero");
+        let names: Vec<&str> = std::str::from_utf8(&bytes[names as usize..])
+            .unwrap()
+            .split('\0')
+            .take_while(|n| !n.is_empty())
+            .collect();
+        // nine chunks a frame, the layer in the second only
+        let used: Vec<usize> = (0..entries as usize)
+            .map(|e| index as usize + 32 * e)
+            .take_while(|&e| u64_at(e + 16) != 0)
+            .collect();
+        assert_eq!(used.len(), 9 + 10);
+        assert_eq!(names.len(), 10);
+        assert!(names.contains(&"particles/position") && names.contains(&"log/particles/layer"));
+        // frame 1's box: the tilt factor offset / ly
+        let e = used
+            .iter()
+            .find(|&&e| {
+                u64_at(e) == 1
+                    && names[u16::from_le_bytes([bytes[e + 28], bytes[e + 29]]) as usize]
+                        == "configuration/box"
+            })
+            .unwrap();
+        let at = u64_at(e + 16) as usize;
+        let f =
+            |k: usize| f32::from_le_bytes(bytes[at + 4 * k..at + 4 * k + 4].try_into().unwrap());
+        assert_eq!((f(0), f(1), f(3)), (10.0, 10.0, -0.1));
     }
 
     #[test]

@@ -1,9 +1,10 @@
-//! `cg export`: a run's snapshots as extended XYZ or a LAMMPS text dump
-//! (`cg_sim::export`), each particle's y-layer index in the XYZ.
+//! `cg export`: a run's snapshots as extended XYZ, a LAMMPS text dump or
+//! GSD (`cg_sim::export`), each particle's y-layer index in the XYZ and the
+//! GSD.
 
 use std::io::{BufWriter, Write};
 
-use cg_sim::export::{write_lammps, write_xyz};
+use cg_sim::export::{gsd, write_lammps, write_xyz};
 use cg_structure::layers::{assign, layering};
 
 use crate::args::{ExportArgs, ExportFormat};
@@ -24,19 +25,30 @@ pub fn run(a: ExportArgs) -> Result<(), CliError> {
     let (snaps, table) = cg_sim::read::read_snapshots(&paths.particles)?;
     let d = cg_structure::report::mean_diameter(&table, &snaps);
     let frames: Vec<_> = snaps.iter().step_by(a.every).collect();
-    cg_sim::atomic::write_with(&a.out, |file, tmp| {
-        let io = |e| cg_sim::SimError::io(tmp, e);
-        let mut w = BufWriter::new(file);
-        for s in &frames {
-            match a.format {
-                ExportFormat::Xyz => write_xyz(&mut w, s, Some(&assign(s, &layering(s, d)))),
-                ExportFormat::Lammps => write_lammps(&mut w, s),
+    let layers = |s: &cg_sim::read::Snapshot| assign(s, &layering(s, d));
+    if a.format == ExportFormat::Gsd {
+        let layer: Vec<Vec<usize>> = frames.iter().map(|s| layers(s)).collect();
+        let with: Vec<_> = frames
+            .iter()
+            .zip(&layer)
+            .map(|(s, l)| (*s, Some(&l[..])))
+            .collect();
+        cg_sim::atomic::write(&a.out, &gsd(&with))?;
+    } else {
+        cg_sim::atomic::write_with(&a.out, |file, tmp| {
+            let io = |e| cg_sim::SimError::io(tmp, e);
+            let mut w = BufWriter::new(file);
+            for s in &frames {
+                match a.format {
+                    ExportFormat::Xyz => write_xyz(&mut w, s, Some(&layers(s))),
+                    _ => write_lammps(&mut w, s),
+                }
+                .map_err(io)?;
             }
-            .map_err(io)?;
-        }
-        w.flush().map_err(io)?;
-        w.into_inner().map_err(|e| io(e.into_error()))
-    })?;
+            w.flush().map_err(io)?;
+            w.into_inner().map_err(|e| io(e.into_error()))
+        })?;
+    }
     println!(
         "{}: {} of {} snapshots, {} particles each",
         a.out.display(),
