@@ -379,6 +379,33 @@ pub enum ImportCommand {
     /// cg run); n and phi come from the dump.
     #[command(allow_negative_numbers = true)]
     Lammps(ImportLammpsArgs),
+    /// A MercuryDPM `.data` file (the documented 3D layout). It holds no
+    /// Lees-Edwards shift: the shift is taken as rate * ly * time (a shear
+    /// from time 0). Contacts and stresses are rebuilt from the contact
+    /// law given; the `.fstat` and `.restart` files are not read.
+    #[command(allow_negative_numbers = true)]
+    Mercury(ImportMercuryArgs),
+}
+
+/// `cg import mercury`.
+#[derive(Debug, Args)]
+pub struct ImportMercuryArgs {
+    /// The `.data` file (or NAME, for NAME.data).
+    pub data: PathBuf,
+    /// New folder for the run.
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// The MercuryDPM run's time step, time units (default: the
+    /// configuration's, t_c / numerics.steps_per_contact); steps are
+    /// time / dt.
+    #[arg(long, value_parser = positive_value)]
+    pub dt: Option<f64>,
+    /// Which frame the file's velocities are in.
+    #[arg(long, value_enum, default_value_t = FrameFlag::Centre)]
+    pub frame: FrameFlag,
+    /// The parameters: contact law, density, shear rate, ...
+    #[command(flatten)]
+    pub params: ParamFlags,
 }
 
 /// The velocity frame flag's values.
@@ -387,7 +414,8 @@ pub enum FrameFlag {
     /// The lower boundary at rest: LAMMPS under `fix deform ... remap v`,
     /// started from rest or from `velocity ... ramp` (default).
     Lower,
-    /// The box centre at rest, as cg writes them.
+    /// The box centre at rest, as cg writes them (the default for
+    /// MercuryDPM files).
     Centre,
 }
 

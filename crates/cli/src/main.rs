@@ -56,6 +56,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Sweep(a) => cmd::sweep::run(a),
         Command::Export(a) => cmd::export::run(a),
         Command::Import(args::ImportCommand::Lammps(a)) => cmd::import::lammps(a),
+        Command::Import(args::ImportCommand::Mercury(a)) => cmd::import::mercury(a),
         Command::Plot(a) => cmd::plot::run(a),
         Command::Demo(a) => cmd::demo::run(a),
         Command::Study(args::StudyCommand::Timestep(a)) => cmd::study::timestep(a),

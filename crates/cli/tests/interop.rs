@@ -412,3 +412,74 @@ fn a_lammps_dump_imports_as_the_run_it_came_from() {
     );
     assert!(err.contains("already holds a run"), "{err}");
 }
+
+/// A run written out in MercuryDPM's documented 3D `.data` layout (here by
+/// the test: no MercuryDPM can be built in CI) and imported back is the
+/// same run: the Lees-Edwards offset recovered from the time and the rate,
+/// the same particles, velocities and touching pairs.
+#[test]
+fn a_mercury_data_file_imports_as_the_run_it_came_from() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("r");
+    small_run(&run, 300, 0.6, 1.0, 0.25);
+    let (snaps, _) = cg_sim::read::read_snapshots(&run.join("run.parquet")).unwrap();
+    let mut text = String::new();
+    for s in &snaps {
+        let b = s.sim_box;
+        text.push_str(&format!(
+            "{} {} 0 0 0 {} {} {}\n",
+            s.pos.len(),
+            s.time,
+            b.lx,
+            b.ly,
+            b.lz
+        ));
+        for k in 0..s.pos.len() {
+            let (p, v) = (s.pos[k], s.vel[k]);
+            text.push_str(&format!(
+                "{} {} {} {} {} {} {} 0 0 0 0 0 0 0\n",
+                p.x, p.y, p.z, v.x, v.y, v.z, s.radius[k]
+            ));
+        }
+    }
+    let data = tmp.path().join("shear.data");
+    std::fs::write(&data, text).unwrap();
+    let dt = (snaps[1].time / snaps[1].step as f64).to_string();
+    let imported = tmp.path().join("imported");
+    ok(cg()
+        .args(["import", "mercury"])
+        .arg(tmp.path().join("shear"))
+        .args([
+            "--out",
+            imported.to_str().unwrap(),
+            "--rate",
+            "0.1",
+            "--dt",
+            &dt,
+        ])
+        .output()
+        .unwrap());
+    let (back, _) = cg_sim::read::read_snapshots(&imported.join("run.parquet")).unwrap();
+    assert_eq!(back.len(), snaps.len());
+    for (s, t) in snaps.iter().zip(&back) {
+        assert_eq!(s.step, t.step);
+        // the offset from rate, height and time: round-off of a few ulps
+        let tol = 1e-12 * s.sim_box.lx;
+        assert!(
+            (s.sim_box.offset - t.sim_box.offset).abs() < tol,
+            "{} {}",
+            s.sim_box.offset,
+            t.sim_box.offset
+        );
+        for k in 0..s.pos.len() {
+            assert!(s.sim_box.minimum_image(s.pos[k] - t.pos[k]).d.length() < tol);
+            assert_eq!((s.vel[k], s.radius[k]), (t.vel[k], t.radius[k]));
+        }
+    }
+    let pairs = |dir: &Path| {
+        cg_sim::read::read_table(&dir.join("contacts.parquet"))
+            .unwrap()
+            .rows()
+    };
+    assert_eq!(pairs(&run), pairs(&imported));
+}

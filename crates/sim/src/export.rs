@@ -92,46 +92,21 @@ pub fn write_lammps(w: &mut impl Write, snap: &Snapshot) -> io::Result<()> {
 /// velocities and diameters: positions are mapped into the sheared cell,
 /// then shifted by its centre.
 pub fn gsd(frames: &[(&Snapshot, Option<&[usize]>)]) -> Vec<u8> {
-    const HEADER: usize = 256;
-    let mut names: Vec<&str> = Vec::new();
-    let mut index: Vec<[u8; 32]> = Vec::new();
-    let mut out = vec![0u8; HEADER];
-    let mut chunk = |out: &mut Vec<u8>,
-                     frame: usize,
-                     name: &'static str,
-                     n: usize,
-                     m: u32,
-                     kind: u8,
-                     data: Vec<u8>| {
-        let id = names.iter().position(|&x| x == name).unwrap_or_else(|| {
-            names.push(name);
-            names.len() - 1
-        });
-        let mut e = [0u8; 32];
-        e[0..8].copy_from_slice(&(frame as u64).to_le_bytes());
-        e[8..16].copy_from_slice(&(n as u64).to_le_bytes());
-        e[16..24].copy_from_slice(&(out.len() as i64).to_le_bytes());
-        e[24..28].copy_from_slice(&m.to_le_bytes());
-        e[28..30].copy_from_slice(&(id as u16).to_le_bytes());
-        e[30] = kind;
-        index.push(e);
-        out.extend(data);
-    };
-    let f32s = |v: &mut dyn Iterator<Item = f64>| -> Vec<u8> {
-        v.flat_map(|x| (x as f32).to_le_bytes()).collect()
-    };
     // GSD's type codes
     const U8: u8 = 1;
     const U32: u8 = 3;
     const U64: u8 = 4;
-    const F32: u8 = 9;
     const I8: u8 = 5;
+    const F32: u8 = 9;
+    let f32s = |v: &mut dyn Iterator<Item = f64>| -> Vec<u8> {
+        v.flat_map(|x| (x as f32).to_le_bytes()).collect()
+    };
+    let mut g = Gsd::default();
     for (k, (snap, layer)) in frames.iter().enumerate() {
         let b = &snap.sim_box;
         let n = snap.pos.len();
         let centre = 0.5 * DVec3::new(b.lx + b.offset, b.ly, b.lz);
-        chunk(
-            &mut out,
+        g.chunk(
             k,
             "configuration/step",
             1,
@@ -139,10 +114,9 @@ pub fn gsd(frames: &[(&Snapshot, Option<&[usize]>)]) -> Vec<u8> {
             U64,
             snap.step.to_le_bytes().to_vec(),
         );
-        chunk(&mut out, k, "configuration/dimensions", 1, 1, U8, vec![3]);
+        g.chunk(k, "configuration/dimensions", 1, 1, U8, vec![3]);
         let tilted = [b.lx, b.ly, b.lz, b.offset / b.ly, 0.0, 0.0];
-        chunk(
-            &mut out,
+        g.chunk(
             k,
             "configuration/box",
             6,
@@ -150,8 +124,7 @@ pub fn gsd(frames: &[(&Snapshot, Option<&[usize]>)]) -> Vec<u8> {
             F32,
             f32s(&mut tilted.into_iter()),
         );
-        chunk(
-            &mut out,
+        g.chunk(
             k,
             "particles/N",
             1,
@@ -159,77 +132,111 @@ pub fn gsd(frames: &[(&Snapshot, Option<&[usize]>)]) -> Vec<u8> {
             U32,
             (n as u32).to_le_bytes().to_vec(),
         );
-        chunk(&mut out, k, "particles/types", 1, 2, I8, b"P\0".to_vec());
-        chunk(&mut out, k, "particles/typeid", n, 1, U32, vec![0; 4 * n]);
-        let pos = snap
+        g.chunk(k, "particles/types", 1, 2, I8, b"P\0".to_vec());
+        g.chunk(k, "particles/typeid", n, 1, U32, vec![0; 4 * n]);
+        let mut pos = snap
             .pos
             .iter()
             .flat_map(|&p| (in_cell(snap, p) - centre).to_array());
-        chunk(
-            &mut out,
-            k,
-            "particles/position",
-            n,
-            3,
-            F32,
-            f32s(&mut pos.into_iter()),
-        );
-        let vel = snap.vel.iter().flat_map(|v| v.to_array());
-        chunk(
-            &mut out,
-            k,
-            "particles/velocity",
-            n,
-            3,
-            F32,
-            f32s(&mut vel.into_iter()),
-        );
-        let diameter = snap.radius.iter().map(|r| 2.0 * r);
-        chunk(
-            &mut out,
-            k,
-            "particles/diameter",
-            n,
-            1,
-            F32,
-            f32s(&mut diameter.into_iter()),
-        );
+        g.chunk(k, "particles/position", n, 3, F32, f32s(&mut pos));
+        let mut vel = snap.vel.iter().flat_map(|v| v.to_array());
+        g.chunk(k, "particles/velocity", n, 3, F32, f32s(&mut vel));
+        let mut diameter = snap.radius.iter().map(|r| 2.0 * r);
+        g.chunk(k, "particles/diameter", n, 1, F32, f32s(&mut diameter));
         if let Some(l) = layer {
             let data = l.iter().flat_map(|&x| (x as u32).to_le_bytes()).collect();
-            chunk(&mut out, k, "log/particles/layer", n, 1, U32, data);
+            g.chunk(k, "log/particles/layer", n, 1, U32, data);
         }
     }
-    // the index: at least as many entries as frames, a zero location ends it
-    let index_location = out.len();
-    let allocated = index.len().max(frames.len()) + 1;
-    for e in &index {
-        out.extend_from_slice(e);
+    g.finish(frames.len())
+}
+
+/// A GSD file being written: the chunks after room for the header, and
+/// the index and names that [`Gsd::finish`] appends.
+struct Gsd {
+    out: Vec<u8>,
+    names: Vec<&'static str>,
+    index: Vec<[u8; 32]>,
+}
+
+/// Bytes of a GSD file header.
+const GSD_HEADER: usize = 256;
+
+impl Default for Gsd {
+    fn default() -> Self {
+        Self {
+            out: vec![0; GSD_HEADER],
+            names: Vec::new(),
+            index: Vec::new(),
+        }
     }
-    out.resize(index_location + 32 * allocated, 0);
-    // the names, each ended by a zero, then an empty one, in 64-byte blocks
-    let namelist_location = out.len();
-    for name in &names {
-        out.extend_from_slice(name.as_bytes());
-        out.push(0);
+}
+
+impl Gsd {
+    /// Append the chunk `name` of `frame`: `n` rows of `m` values of GSD
+    /// type `kind`, little-endian in `data`.
+    fn chunk(
+        &mut self,
+        frame: usize,
+        name: &'static str,
+        n: usize,
+        m: u32,
+        kind: u8,
+        data: Vec<u8>,
+    ) {
+        let id = self
+            .names
+            .iter()
+            .position(|&x| x == name)
+            .unwrap_or_else(|| {
+                self.names.push(name);
+                self.names.len() - 1
+            });
+        let mut e = [0u8; 32];
+        e[0..8].copy_from_slice(&(frame as u64).to_le_bytes());
+        e[8..16].copy_from_slice(&(n as u64).to_le_bytes());
+        e[16..24].copy_from_slice(&(self.out.len() as i64).to_le_bytes());
+        e[24..28].copy_from_slice(&m.to_le_bytes());
+        e[28..30].copy_from_slice(&(id as u16).to_le_bytes());
+        e[30] = kind;
+        self.index.push(e);
+        self.out.extend(data);
     }
-    let blocks = (out.len() - namelist_location + 1).div_ceil(64);
-    out.resize(namelist_location + 64 * blocks, 0);
-    let mut h = Vec::with_capacity(HEADER);
-    h.extend_from_slice(&0x65DF_65DF_65DF_65DFu64.to_le_bytes());
-    h.extend_from_slice(&(index_location as u64).to_le_bytes());
-    h.extend_from_slice(&(allocated as u64).to_le_bytes());
-    h.extend_from_slice(&(namelist_location as u64).to_le_bytes());
-    h.extend_from_slice(&(blocks as u64).to_le_bytes());
-    h.extend_from_slice(&((1u32 << 16) | 4).to_le_bytes());
-    h.extend_from_slice(&((2u32 << 16) | 1).to_le_bytes());
-    for text in ["cg", "hoomd"] {
-        let mut field = [0u8; 64];
-        field[..text.len()].copy_from_slice(text.as_bytes());
-        h.extend_from_slice(&field);
+
+    /// The file: the index (at least as many entries as `frames`, a zero
+    /// location ends it), the names (each ended by a zero, then an empty
+    /// one, in 64-byte blocks), and the header that points at both.
+    fn finish(mut self, frames: usize) -> Vec<u8> {
+        let index_location = self.out.len();
+        let allocated = self.index.len().max(frames) + 1;
+        for e in &self.index {
+            self.out.extend_from_slice(e);
+        }
+        self.out.resize(index_location + 32 * allocated, 0);
+        let namelist_location = self.out.len();
+        for name in &self.names {
+            self.out.extend_from_slice(name.as_bytes());
+            self.out.push(0);
+        }
+        let blocks = (self.out.len() - namelist_location + 1).div_ceil(64);
+        self.out.resize(namelist_location + 64 * blocks, 0);
+        let mut h = Vec::with_capacity(GSD_HEADER);
+        h.extend_from_slice(&0x65DF_65DF_65DF_65DFu64.to_le_bytes());
+        for v in [index_location, allocated, namelist_location, blocks] {
+            h.extend_from_slice(&(v as u64).to_le_bytes());
+        }
+        // schema hoomd 1.4, file format 2.1
+        h.extend_from_slice(&((1u32 << 16) | 4).to_le_bytes());
+        h.extend_from_slice(&((2u32 << 16) | 1).to_le_bytes());
+        for text in ["cg", "hoomd"] {
+            let mut field = [0u8; 64];
+            field[..text.len()].copy_from_slice(text.as_bytes());
+            h.extend_from_slice(&field);
+        }
+        h.resize(GSD_HEADER, 0);
+        self.out[..GSD_HEADER].copy_from_slice(&h);
+        self.out
     }
-    h.resize(HEADER, 0);
-    out[..HEADER].copy_from_slice(&h);
-    out
 }
 
 #[cfg(test)]

@@ -1,6 +1,8 @@
-//! Runs made elsewhere, as run folders: a LAMMPS text dump of a sheared
-//! packing becomes a folder that `cg analyse`, `cg profile`, `cg layers`,
-//! `cg plot` and `cg export` read as they read our own.
+//! Runs made elsewhere, as run folders: a LAMMPS text dump or a MercuryDPM
+//! `.data` file of a sheared packing becomes a folder that `cg analyse`,
+//! `cg profile`, `cg layers`, `cg plot` and `cg export` read as they read
+//! our own. ([`parse_mercury_data`] says how a `.data` file maps; the rest
+//! of this page is the LAMMPS dump's, and the writing shared by both.)
 //!
 //! What a dump holds, each frame: the step, the box (orthogonal, or
 //! triclinic with an `xy` tilt) and a row per particle with the columns its
@@ -50,7 +52,8 @@ pub enum Frame {
     Centre,
 }
 
-/// One frame of a LAMMPS dump, in the dump's own coordinates.
+/// One frame of another code's output (a LAMMPS dump, a MercuryDPM
+/// `.data` file), in its own coordinates.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DumpFrame {
     /// The step.
@@ -305,6 +308,91 @@ impl Columns {
     }
 }
 
+/// Parse a MercuryDPM `.data` file (its documented 3D layout): per time, a
+/// line `N time xmin ymin zmin xmax ymax zmax`, then N lines `x y z vx vy
+/// vz rad q1 q2 q3 omex omey omez xi` (orientation, spin and `xi` ignored).
+/// The file does not hold the Lees-Edwards shift: it is taken as `rate *
+/// ly * time` (a shear started at time 0), and the step as `time / dt`
+/// rounded. Particles keep the file's order as their ids.
+pub fn parse_mercury_data(
+    text: &str,
+    path: &Path,
+    rate: f64,
+    dt: f64,
+) -> Result<Vec<DumpFrame>, SimError> {
+    let mut c = Cursor {
+        lines: text.lines().enumerate(),
+        at: 0,
+        path,
+    };
+    let mut frames = Vec::new();
+    while let Some(l) = c.next_line() {
+        if l.is_empty() {
+            continue;
+        }
+        let head: Vec<&str> = l.split_whitespace().collect();
+        if head.len() != 8 {
+            return Err(c.bad(format!(
+                "expected 'N time xmin ymin zmin xmax ymax zmax' (8 values), found {}: not a MercuryDPM 3D .data file",
+                head.len()
+            )));
+        }
+        let n: usize = head[0]
+            .parse()
+            .map_err(|_| c.bad(format!("'{}' is not a particle count", head[0])))?;
+        let v: Vec<f64> = head[1..]
+            .iter()
+            .map(|x| c.number(x))
+            .collect::<Result<_, _>>()?;
+        let (time, lo, hi) = (
+            v[0],
+            DVec3::new(v[1], v[2], v[3]),
+            DVec3::new(v[4], v[5], v[6]),
+        );
+        let sides = hi - lo;
+        if sides.min_element() <= 0.0 || time < 0.0 {
+            return Err(
+                c.bad("the domain needs positive sides and the time must not be negative".into())
+            );
+        }
+        let mut f = DumpFrame {
+            step: (time / dt).round() as u64,
+            lo,
+            sides,
+            xy: rate * sides.y * time,
+            id: (0..n as i64).collect(),
+            radius: Vec::with_capacity(n),
+            pos: Vec::with_capacity(n),
+            vel: Vec::with_capacity(n),
+        };
+        for _ in 0..n {
+            let s = c.line("every particle of the time step")?;
+            let w: Vec<&str> = s.split_whitespace().collect();
+            if w.len() != 14 {
+                return Err(c.bad(format!(
+                    "{} values where a 3D .data particle line has 14 (x y z vx vy vz rad q1 q2 q3 omex omey omez xi)",
+                    w.len()
+                )));
+            }
+            let x: Vec<f64> = w[..7]
+                .iter()
+                .map(|t| c.number(t))
+                .collect::<Result<_, _>>()?;
+            f.pos.push(DVec3::new(x[0], x[1], x[2]));
+            f.vel.push(DVec3::new(x[3], x[4], x[5]));
+            f.radius.push(x[6]);
+        }
+        frames.push(f);
+    }
+    if frames.is_empty() {
+        return Err(SimError::format(
+            path,
+            "holds no time step: not a MercuryDPM .data file",
+        ));
+    }
+    Ok(frames)
+}
+
 /// What an import wrote.
 #[derive(Debug, Clone)]
 pub struct Imported {
@@ -318,12 +406,12 @@ pub struct Imported {
     pub strain: f64,
 }
 
-/// Write `frames` (of the dump `source`) as a run folder `dir`, which must
+/// Write `frames` (read from `source`) as a run folder `dir`, which must
 /// not hold a run: the particles, the contacts and the series rebuilt with
 /// the contact law of `params` at time step `dt` (time units; time is
 /// `step * dt`), velocities taken in `frame`. The run's `system.n`,
-/// `system.phi` and `shear.strain` are the dump's.
-pub fn lammps(
+/// `system.phi` and `shear.strain` are the frames'.
+pub fn write_folder(
     frames: &[DumpFrame],
     params: &Params,
     dt: f64,
@@ -378,8 +466,8 @@ pub fn lammps(
         max_overlap: f64::NAN,
         coordination: f64::NAN,
         description: format!(
-            "imported from the LAMMPS dump {} ({} frames; velocities with the {} at rest; contacts and series \
-             rebuilt from the contact law)",
+            "imported from {} ({} frames; velocities with the {} at rest; contacts and series rebuilt from the \
+             contact law)",
             source.display(),
             frames.len(),
             if frame == Frame::Lower {
@@ -551,6 +639,34 @@ ITEM: ATOMS vx type id x y z radius vy vz
         // the lower boundary at rest becomes the centre at rest
         assert!((s.particles.vel[2].x - (1.0 - 0.5 * 0.2 * 10.0)).abs() < 1e-12);
         assert_eq!((s.step, s.time()), (100, 1.0));
+    }
+
+    #[test]
+    fn a_mercury_data_file_as_documented() {
+        // written by hand to the documented 3D layout (no MercuryDPM here)
+        let text = "2 0.5 0 0 0 10 10 10\n\
+                    1 2 3 0.1 0 0 0.5 0 0 0 0 0 0 0\n\
+                    4 9.5 6 -0.2 0 0 0.6 0 0 0 0 0 0 0\n\
+                    2 1.0 0 0 0 10 10 10\n\
+                    1.1 2 3 0.1 0 0 0.5 0 0 0 0 0 0 0\n\
+                    4 9.6 6 -0.2 0 0 0.6 0 0 0 0 0 0 0\n";
+        let f = parse_mercury_data(text, Path::new("m.data"), 0.1, 0.01).unwrap();
+        assert_eq!(f.len(), 2);
+        assert_eq!((f[0].step, f[1].step), (50, 100));
+        // the shift the shear has made by then: rate ly t
+        assert!((f[1].xy - 0.1 * 10.0 * 1.0).abs() < 1e-12);
+        assert_eq!(f[0].radius, vec![0.5, 0.6]);
+        assert_eq!(f[1].pos[0], DVec3::new(1.1, 2.0, 3.0));
+        for (bad, needle) in [
+            ("2 0.5 0 0 0 10 10\n", "8 values"),
+            ("1 0.5 0 0 0 10 10 10\n1 2 3\n", "14 (x y z"),
+            ("1 0.5 0 0 0 10 10 10\n", "truncated"),
+        ] {
+            let e = parse_mercury_data(bad, Path::new("m.data"), 0.1, 0.01)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(needle), "expected '{needle}' in: {e}");
+        }
     }
 
     #[test]
