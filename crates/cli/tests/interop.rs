@@ -383,19 +383,37 @@ fn a_lammps_dump_imports_as_the_run_it_came_from() {
         .args(["layers", imported.to_str().unwrap()])
         .output()
         .unwrap());
-    // frames out of order are refused, and nothing is left behind
-    let twice = tmp.path().join("twice.dump");
+    // frames out of order are refused before anything is written
     let text = std::fs::read_to_string(&dump).unwrap();
+    let twice = tmp.path().join("twice.dump");
     std::fs::write(&twice, format!("{text}{text}")).unwrap();
     let refused = tmp.path().join("refused");
-    let err = fails(
-        cg().args(["import", "lammps"])
-            .arg(&twice)
-            .args(["--out", refused.to_str().unwrap()])
-            .output()
-            .unwrap(),
-    );
-    assert!(err.contains("step order"), "{err}");
+    let import = |from: &Path| {
+        fails(
+            cg().args(["import", "lammps"])
+                .arg(from)
+                .args(["--out", refused.to_str().unwrap(), "--rate", "0.1"])
+                .output()
+                .unwrap(),
+        )
+    };
+    let err = import(&twice);
+    assert!(err.contains("steps must increase"), "{err}");
+    // two particles at one place in the last frame: found while writing,
+    // after the frames before were written, and still nothing is left
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let atoms = lines
+        .iter()
+        .rposition(|l| l.starts_with("ITEM: ATOMS"))
+        .unwrap();
+    let first: Vec<String> = lines[atoms + 1].split(' ').map(str::to_string).collect();
+    let mut second: Vec<String> = lines[atoms + 2].split(' ').map(str::to_string).collect();
+    second[3..6].clone_from_slice(&first[3..6]);
+    lines[atoms + 2] = second.join(" ");
+    let same = tmp.path().join("same_place.dump");
+    std::fs::write(&same, lines.join("\n") + "\n").unwrap();
+    let err = import(&same);
+    assert!(err.contains("non-finite forces"), "{err}");
     let left: Vec<_> = std::fs::read_dir(tmp.path())
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())

@@ -176,6 +176,13 @@ fn read_box(c: &mut Cursor<'_>) -> Result<(DVec3, DVec3, f64), SimError> {
     let Some(kind) = s.strip_prefix("ITEM: BOX BOUNDS") else {
         return Err(c.bad(format!("expected 'ITEM: BOX BOUNDS', found '{s}'")));
     };
+    let flags: Vec<&str> = kind.split_whitespace().rev().take(3).collect();
+    if flags.len() != 3 || flags.iter().any(|f| *f != "pp") {
+        return Err(c.bad(format!(
+            "the box is not periodic in every direction ('{}'): a Lees-Edwards box is",
+            kind.trim()
+        )));
+    }
     let width = if kind.split_whitespace().next() == Some("xy") {
         3
     } else {
@@ -404,6 +411,9 @@ pub struct Imported {
     pub phi: f64,
     /// Strain of the last frame.
     pub strain: f64,
+    /// What looked doubtful (a mean velocity that suggests the other
+    /// frame, say), for the user to see.
+    pub notes: Vec<String>,
 }
 
 /// Write `frames` (read from `source`) as a run folder `dir`, which must
@@ -438,23 +448,37 @@ pub fn write_folder(
             message: "exists and is not empty: import into a new folder".into(),
         });
     }
+    check_frames(frames, params.shear.rate, dt, source)?;
     let n = frames[0].id.len();
-    if let Some(f) = frames.iter().find(|f| f.id.len() != n) {
-        return Err(SimError::format(
-            source,
-            format!(
-                "the frame at step {} has {} atoms, the first {n}: the import needs one set of particles",
-                f.step,
-                f.id.len()
-            ),
+    let first = state_of(&frames[0], params, dt, frame);
+    let mut notes = Vec::new();
+    let b = first.sim_box;
+    let mean_vx = first.particles.vel.iter().map(|v| v.x).sum::<f64>() / n as f64;
+    if mean_vx.abs() > 0.25 * params.shear.rate * b.ly {
+        notes.push(format!(
+            "the mean x velocity of the first frame is {mean_vx:.4} with the {} at rest, where shear rate {} \
+             and height {:.4} make the boundary speed {:.4}: are the velocities in the other frame (--frame)?",
+            if frame == Frame::Lower { "lower boundary" } else { "box centre" },
+            params.shear.rate,
+            b.ly,
+            0.5 * params.shear.rate * b.ly
         ));
     }
-    let first = state_of(&frames[0], params, dt, frame);
     let mut p = params.clone();
     p.system.n = n;
     p.system.phi = first.phi();
     p.shear.strain = state_of(frames.last().expect("a frame"), params, dt, frame).strain();
-    let p = p.validate()?;
+    let p = p.validate().map_err(|e| match e {
+        SimError::InvalidParam { key, value, reason }
+            if key == "system.phi" || key == "system.n" =>
+        {
+            SimError::format(
+                source,
+                format!("its particles give {key} = {value}, which cg refuses: {reason}"),
+            )
+        }
+        other => other,
+    })?;
     let protocol = Protocol {
         insert_phi: 0.0,
         insert_side: 0.0,
@@ -499,7 +523,71 @@ pub fn write_folder(
         n,
         phi: first.phi(),
         strain: last_strain,
+        notes,
     })
+}
+
+/// Refuse frames that are not one sheared packing: a changing particle
+/// count or box, steps that do not increase, repeated ids, radii that are
+/// not positive, or a tilt that the shear rate and time step do not give
+/// (`rate ly step dt`, folded, to half a step's tilt).
+fn check_frames(frames: &[DumpFrame], rate: f64, dt: f64, source: &Path) -> Result<(), SimError> {
+    let bad = |f: &DumpFrame, what: String| {
+        SimError::format(source, format!("the frame at step {}: {what}", f.step))
+    };
+    let first = &frames[0];
+    let n = first.id.len();
+    for (k, f) in frames.iter().enumerate() {
+        if f.id.len() != n {
+            return Err(bad(
+                f,
+                format!(
+                    "{} particles, the first frame {n}: the import needs one set of particles",
+                    f.id.len()
+                ),
+            ));
+        }
+        if (f.sides - first.sides).abs().max_element() > 1e-9 * first.sides.max_element() {
+            return Err(bad(
+                f,
+                format!(
+                    "the box is {}, the first frame's {}: the box must not change",
+                    f.sides, first.sides
+                ),
+            ));
+        }
+        if k > 0 && f.step <= frames[k - 1].step {
+            return Err(bad(
+                f,
+                format!(
+                    "it follows the frame at step {}: steps must increase",
+                    frames[k - 1].step
+                ),
+            ));
+        }
+        let mut ids = f.id.clone();
+        ids.sort_unstable();
+        if let Some(w) = ids.windows(2).find(|w| w[0] == w[1]) {
+            return Err(bad(f, format!("particle id {} appears twice", w[0])));
+        }
+        if let Some(r) = f.radius.iter().find(|r| **r <= 0.0) {
+            return Err(bad(f, format!("a radius of {r}: radii must be positive")));
+        }
+        let want = wrap_centered(rate * f.sides.y * f.step as f64 * dt, f.sides.x);
+        let off = wrap_centered(f.xy - want, f.sides.x).abs();
+        if off > 1e-6 * f.sides.x + 0.5 * rate * f.sides.y * dt {
+            return Err(bad(
+                f,
+                format!(
+                    "the box tilt is {}, where shear rate {rate} and time step {dt} give {want:.6} after {} steps: \
+                     give the run's --rate and --dt (the shear must start at step 0)",
+                    wrap_centered(f.xy, f.sides.x),
+                    f.step
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The run folder of `frames` in `dir`: the particle, contact and series
@@ -538,6 +626,15 @@ fn write_run(
             let forces = stepper.start_forces(&mut state, &model, &drive);
             let touching = stepper.contacts(&state, &model, &drive);
             let row = SeriesRow::measure(&state, &drive, &forces, &EnergyAccount::default());
+            if !(row.pressure().is_finite() && forces.max_overlap.is_finite()) {
+                return Err(SimError::format(
+                    source,
+                    format!(
+                        "the frame at step {}: non-finite forces (two particles at the same place?)",
+                        f.step
+                    ),
+                ));
+            }
             particles.write(k as u64, &crate::schema::particle_batch(&state, &drive))?;
             contacts.write(k as u64, &crate::schema::contact_batch(&state, &touching))?;
             series.write(k as u64, &crate::schema::series_batch(&[row]))?;
@@ -667,6 +764,51 @@ ITEM: ATOMS vx type id x y z radius vy vz
                 .to_string();
             assert!(e.contains(needle), "expected '{needle}' in: {e}");
         }
+    }
+
+    #[test]
+    fn frames_that_are_not_one_sheared_packing_are_refused() {
+        // two frames 100 steps apart at rate 0.2, dt 0.01, a box of 10:
+        // the tilt grows by 0.2 * 10 * 1.0 = 2 between them
+        let frame = |step: u64, xy: f64| DumpFrame {
+            step,
+            lo: DVec3::ZERO,
+            sides: DVec3::splat(10.0),
+            xy,
+            id: vec![1, 2],
+            radius: vec![0.5, 0.5],
+            pos: vec![DVec3::splat(1.0), DVec3::splat(3.0)],
+            vel: vec![DVec3::ZERO; 2],
+        };
+        let ok = [frame(0, 0.0), frame(100, 2.0)];
+        assert!(check_frames(&ok, 0.2, 0.01, Path::new("d")).is_ok());
+        let mut cases: Vec<(Vec<DumpFrame>, &str)> = vec![
+            (vec![frame(0, 0.0), frame(0, 0.0)], "steps must increase"),
+            (
+                vec![frame(0, 0.0), frame(100, 3.0)],
+                "give the run's --rate and --dt",
+            ),
+        ];
+        let mut twice = frame(0, 0.0);
+        twice.id = vec![4, 4];
+        cases.push((vec![twice], "id 4 appears twice"));
+        let mut flat = frame(0, 0.0);
+        flat.radius[1] = 0.0;
+        cases.push((vec![flat], "radii must be positive"));
+        let mut wider = frame(100, 2.0);
+        wider.sides.x = 11.0;
+        cases.push((vec![frame(0, 0.0), wider], "the box must not change"));
+        for (frames, needle) in cases {
+            let e = check_frames(&frames, 0.2, 0.01, Path::new("d"))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(needle), "expected '{needle}' in: {e}");
+        }
+        let open = DUMP.replace("pp pp pp", "pp ff pp");
+        let e = parse_lammps_dump(&open, Path::new("d"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("not periodic"), "{e}");
     }
 
     #[test]

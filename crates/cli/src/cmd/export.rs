@@ -13,6 +13,12 @@ use crate::error::CliError;
 /// Write every `--every`-th snapshot of the run into `--out`, atomically.
 pub fn run(a: ExportArgs) -> Result<(), CliError> {
     cg_sim::folder::refuse_run_file(&a.out)?;
+    if a.out.is_dir() {
+        return Err(CliError::Usage(format!(
+            "{}: --out is a folder; give a file name",
+            a.out.display()
+        )));
+    }
     if let Some(parent) = a.out.parent().filter(|p| !p.as_os_str().is_empty())
         && !parent.is_dir()
     {
