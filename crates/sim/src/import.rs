@@ -451,19 +451,7 @@ pub fn write_folder(
     check_frames(frames, params.shear.rate, dt, source)?;
     let n = frames[0].id.len();
     let first = state_of(&frames[0], params, dt, frame);
-    let mut notes = Vec::new();
-    let b = first.sim_box;
-    let mean_vx = first.particles.vel.iter().map(|v| v.x).sum::<f64>() / n as f64;
-    if mean_vx.abs() > 0.25 * params.shear.rate * b.ly {
-        notes.push(format!(
-            "the mean x velocity of the first frame is {mean_vx:.4} with the {} at rest, where shear rate {} \
-             and height {:.4} make the boundary speed {:.4}: are the velocities in the other frame (--frame)?",
-            if frame == Frame::Lower { "lower boundary" } else { "box centre" },
-            params.shear.rate,
-            b.ly,
-            0.5 * params.shear.rate * b.ly
-        ));
-    }
+    let notes = frame_notes(&first, params.shear.rate, frame);
     let mut p = params.clone();
     p.system.n = n;
     p.system.phi = first.phi();
@@ -525,6 +513,27 @@ pub fn write_folder(
         strain: last_strain,
         notes,
     })
+}
+
+/// What looks doubtful in the first frame, as taken in `frame`: a mean x
+/// velocity near the boundary speed suggests the velocities are in the
+/// other frame.
+fn frame_notes(first: &State, rate: f64, frame: Frame) -> Vec<String> {
+    let mut notes = Vec::new();
+    let b = first.sim_box;
+    let mean_vx =
+        first.particles.vel.iter().map(|v| v.x).sum::<f64>() / first.particles.len() as f64;
+    if mean_vx.abs() > 0.25 * rate * b.ly {
+        notes.push(format!(
+            "the mean x velocity of the first frame is {mean_vx:.4} with the {} at rest, where shear rate {} \
+             and height {:.4} make the boundary speed {:.4}: are the velocities in the other frame (--frame)?",
+            if frame == Frame::Lower { "lower boundary" } else { "box centre" },
+            rate,
+            b.ly,
+            0.5 * rate * b.ly
+        ));
+    }
+    notes
 }
 
 /// Refuse frames that are not one sheared packing: a changing particle
@@ -809,6 +818,24 @@ ITEM: ATOMS vx type id x y z radius vy vz
             .unwrap_err()
             .to_string();
         assert!(e.contains("not periodic"), "{e}");
+    }
+
+    #[test]
+    fn velocities_in_the_other_frame_are_noted() {
+        let f = &parse_lammps_dump(DUMP, Path::new("d")).unwrap()[0];
+        let mut p = Params::default();
+        p.shear.rate = 0.2;
+        // cg's own velocities (centre at rest) taken as LAMMPS's: every vx
+        // shifted by rate ly / 2 = 1
+        let mut s = state_of(f, &p, 0.01, Frame::Centre);
+        s.particles.vel.iter_mut().for_each(|v| v.x = 0.0);
+        assert!(frame_notes(&s, 0.2, Frame::Centre).is_empty());
+        s.particles.vel.iter_mut().for_each(|v| v.x = -1.0);
+        let notes = frame_notes(&s, 0.2, Frame::Lower);
+        assert!(
+            notes.len() == 1 && notes[0].contains("--frame"),
+            "{notes:?}"
+        );
     }
 
     #[test]
