@@ -77,11 +77,7 @@ pub struct DumpFrame {
 /// Parse a LAMMPS text dump (`dump ... custom`), every frame. `path` names
 /// the file in errors, which also give the line.
 pub fn parse_lammps_dump(text: &str, path: &Path) -> Result<Vec<DumpFrame>, SimError> {
-    let mut c = Cursor {
-        lines: text.lines().enumerate(),
-        at: 0,
-        path,
-    };
+    let mut c = Cursor::new(text, path);
     let mut frames = Vec::new();
     while let Some(l) = c.next_line() {
         if l.is_empty() {
@@ -134,7 +130,15 @@ struct Cursor<'a> {
     path: &'a Path,
 }
 
-impl Cursor<'_> {
+impl<'a> Cursor<'a> {
+    fn new(text: &'a str, path: &'a Path) -> Self {
+        Self {
+            lines: text.lines().enumerate(),
+            at: 0,
+            path,
+        }
+    }
+
     fn next_line(&mut self) -> Option<String> {
         let (k, l) = self.lines.next()?;
         self.at = k + 1;
@@ -327,11 +331,7 @@ pub fn parse_mercury_data(
     rate: f64,
     dt: f64,
 ) -> Result<Vec<DumpFrame>, SimError> {
-    let mut c = Cursor {
-        lines: text.lines().enumerate(),
-        at: 0,
-        path,
-    };
+    let mut c = Cursor::new(text, path);
     let mut frames = Vec::new();
     while let Some(l) = c.next_line() {
         if l.is_empty() {
