@@ -226,6 +226,15 @@ fn fill(rows: &mut [Summary], col: &dyn Array, c: &Column) -> Result<(), String>
         }
         Ok(())
     }
+    // a column that must have every value: a missing one is refused above
+    fn required<T: Default>(
+        rows: &mut [Summary],
+        col: &dyn Array,
+        value: impl Fn(usize) -> T,
+        set: fn(&mut Summary, T),
+    ) -> Result<(), String> {
+        each(rows, col, value, true, |r, v| set(r, v.unwrap_or_default()))
+    }
     let (floats, ints, flags) = (
         || typed::<Float64Array>(col, "Float64"),
         || typed::<Int64Array>(col, "Int64"),
@@ -234,13 +243,7 @@ fn fill(rows: &mut [Summary], col: &dyn Array, c: &Column) -> Result<(), String>
     match c.value {
         Value::F(_, set) => {
             let a = floats()?;
-            each(
-                rows,
-                col,
-                |k| a.value(k),
-                true,
-                |r, v| set(r, v.unwrap_or_default()),
-            )?;
+            required(rows, col, |k| a.value(k), set)?;
         }
         Value::OF(_, set) => {
             let a = floats()?;
@@ -248,13 +251,7 @@ fn fill(rows: &mut [Summary], col: &dyn Array, c: &Column) -> Result<(), String>
         }
         Value::I(_, set) => {
             let a = ints()?;
-            each(
-                rows,
-                col,
-                |k| a.value(k),
-                true,
-                |r, v| set(r, v.unwrap_or_default()),
-            )?;
+            required(rows, col, |k| a.value(k), set)?;
         }
         Value::OI(_, set) => {
             let a = ints()?;
@@ -262,13 +259,7 @@ fn fill(rows: &mut [Summary], col: &dyn Array, c: &Column) -> Result<(), String>
         }
         Value::B(_, set) => {
             let a = flags()?;
-            each(
-                rows,
-                col,
-                |k| a.value(k),
-                true,
-                |r, v| set(r, v.unwrap_or_default()),
-            )?;
+            required(rows, col, |k| a.value(k), set)?;
         }
         Value::OB(_, set) => {
             let a = flags()?;
