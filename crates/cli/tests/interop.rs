@@ -26,6 +26,17 @@ fn small_run(dir: &Path, n: usize, phi: f64, strain: f64, every: f64) {
         .unwrap());
 }
 
+/// `cg export RUN --format FORMAT [extra] --out FILE`, which must succeed.
+fn export(run: &Path, format: &str, extra: &[&str], out: &Path) {
+    ok(cg()
+        .args(["export", run.to_str().unwrap(), "--format", format])
+        .args(extra)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .unwrap());
+}
+
 /// Every Float64 column of the profile tables `a` and `b`, paired.
 fn profile_columns(a: &Path, b: &Path) -> Vec<(String, Vec<f64>, Vec<f64>)> {
     let (ta, tb) = (
@@ -161,29 +172,9 @@ fn exports_read_in_ase_as_the_run() {
         tmp.path().join("r.dump"),
         tmp.path().join("r.gsd"),
     );
-    ok(cg()
-        .args(["export", run.to_str().unwrap(), "--format", "gsd", "--out"])
-        .arg(&gsd)
-        .output()
-        .unwrap());
-    ok(cg()
-        .args(["export", run.to_str().unwrap(), "--format", "xyz", "--out"])
-        .arg(&xyz)
-        .output()
-        .unwrap());
-    ok(cg()
-        .args([
-            "export",
-            run.to_str().unwrap(),
-            "--format",
-            "lammps",
-            "--every",
-            "2",
-            "--out",
-        ])
-        .arg(&dump)
-        .output()
-        .unwrap());
+    export(&run, "gsd", &[], &gsd);
+    export(&run, "xyz", &[], &xyz);
+    export(&run, "lammps", &["--every", "2"], &dump);
     let (snaps, _) = cg_sim::read::read_snapshots(&run.join("run.parquet")).unwrap();
     assert!(
         snaps.iter().any(|s| s.sim_box.offset.abs() > 0.1),
@@ -247,11 +238,7 @@ fn ovito_imports_and_renders_the_exports() {
     );
     for format in ["xyz", "lammps", "gsd"] {
         let file = tmp.path().join(format!("r.{format}"));
-        ok(cg()
-            .args(["export", run.to_str().unwrap(), "--format", format, "--out"])
-            .arg(&file)
-            .output()
-            .unwrap());
+        export(&run, format, &[], &file);
         let png = tmp.path().join(format!("{format}.png"));
         let out = Command::new("python3")
             .arg(script)
@@ -309,17 +296,7 @@ fn a_lammps_dump_imports_as_the_run_it_came_from() {
     let run = tmp.path().join("r");
     small_run(&run, 300, 0.6, 1.0, 0.1);
     let dump = tmp.path().join("r.dump");
-    ok(cg()
-        .args([
-            "export",
-            run.to_str().unwrap(),
-            "--format",
-            "lammps",
-            "--out",
-        ])
-        .arg(&dump)
-        .output()
-        .unwrap());
+    export(&run, "lammps", &[], &dump);
     let imported = tmp.path().join("imported");
     ok(cg()
         .args(["import", "lammps"])
