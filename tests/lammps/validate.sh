@@ -8,7 +8,9 @@
 # velocities. `cg import lammps` makes a run folder of the dump, and `cg
 # analyse` must find p and tau within 1 % of LAMMPS's over the same instants
 # (strain 1 on); `cg profile` must recover the imposed linear velocity
-# profile (slope within 5 %).
+# profile (slope within 5 %). The rerun also dumps LAMMPS's own contact
+# forces (`dump local`); imported with them (`--contacts`), the run must
+# give the same p and tau.
 #
 # The pressure LAMMPS prints during the run is printed too, and is not the
 # reference: it comes from forces computed before fix deform tilts the box
@@ -48,9 +50,12 @@ say "LAMMPS: $steps steps of dt = $dt (strain $strain), dump and pressure every 
     -var every "$every" -var dt "$dt" -var kn 1e5 -var gamma "$gamma" -var rate 0.1 \
     -var dump dump.txt -in "$here/in.validate")
 (cd "$work" && lmp -nocite -log rerun.log -screen none -var data packing.data -var dt "$dt" -var kn 1e5 \
-    -var gamma "$gamma" -var rate 0.1 -var dump dump.txt -in "$here/in.rerun")
+    -var gamma "$gamma" -var rate 0.1 -var dump dump.txt -var contacts contacts.txt -in "$here/in.rerun")
 "$cg" import lammps "$work/dump.txt" --out "$work/imported" --dt "$dt" --rate 0.1
 "$cg" analyse "$work/imported" --from-strain 1 --json > "$work/analyse.json"
+"$cg" import lammps "$work/dump.txt" --contacts "$work/contacts.txt" --contact-columns id1,id2,fx,fy,fz \
+    --out "$work/with_contacts" --dt "$dt" --rate 0.1
+"$cg" analyse "$work/with_contacts" --from-strain 1 --json > "$work/analyse_contacts.json"
 "$cg" profile "$work/imported" --from-strain 1 --out "$work/profile.parquet" > /dev/null
 python3 - "$work" "$dt" <<'PY'
 import json, sys
@@ -83,6 +88,7 @@ def mean(table):
 instants, p_l, tau_l = mean(rows(f"{work}/rerun.log"))
 _, p_run, tau_run = mean(rows(f"{work}/log.lammps"))
 cg = json.load(open(f"{work}/analyse.json"))
+given = json.load(open(f"{work}/analyse_contacts.json"))
 prof = pl.read_parquet(f"{work}/profile.parquet")
 y, vx = prof["y"].to_list(), prof["vx"].to_list()
 n = len(y)
@@ -91,12 +97,15 @@ slope = sum((a - my) * (b - mv) for a, b in zip(y, vx)) / sum((a - my) ** 2 for 
 print(f"lammps validation: {instants} instants from strain 1")
 print(f"  p    LAMMPS {p_l:.8g}  cg {cg['p']:.8g}  ratio {cg['p'] / p_l:.7f}")
 print(f"  tau  LAMMPS {tau_l:.8g}  cg {cg['tau']:.8g}  ratio {cg['tau'] / tau_l:.7f}")
+print(f"  with LAMMPS's contacts: p ratio {given['p'] / p_l:.7f}, tau ratio {given['tau'] / tau_l:.7f}")
 print(f"  (printed during the LAMMPS run, one step's tilt behind: p {p_run:.6g}, tau {tau_run:.6g})")
 print(f"  velocity profile slope {slope:.5g} (imposed 0.1), mean {mv:.3g}")
 bad = []
 if abs(cg["p"] / p_l - 1) > 0.01: bad.append("p")
 if abs(cg["tau"] / tau_l - 1) > 0.01: bad.append("tau")
 if abs(slope / 0.1 - 1) > 0.05: bad.append("profile slope")
+if abs(given["p"] / p_l - 1) > 0.01: bad.append("p with LAMMPS's contacts")
+if abs(given["tau"] / tau_l - 1) > 0.01: bad.append("tau with LAMMPS's contacts")
 if bad:
     sys.exit("lammps validation: FAILED: " + ", ".join(bad))
 print("lammps validation: passed")

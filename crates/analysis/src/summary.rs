@@ -265,7 +265,7 @@ fn read_series(paths: &RunPaths) -> Result<(Table, Vec<Vec<f64>>), AnalysisError
     let n = cols[0].len();
     if n < 8 {
         return Err(AnalysisError::Request(format!(
-            "{}: only {n} series rows; run longer before analysing",
+            "{}: only {n} series rows; run longer (an import has a row per frame: dump more frames) before analysing",
             paths.dir.display()
         )));
     }

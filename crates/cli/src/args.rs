@@ -374,15 +374,18 @@ pub struct LayersArgs {
 pub enum ImportCommand {
     /// A LAMMPS text dump (`dump custom` with id, radius or diameter, x y
     /// z, vx vy vz, any order) of a packing sheared by `fix deform xy`.
-    /// Contacts and stresses are rebuilt from the positions, the
-    /// velocities and the contact law given (--config and flags, as for
-    /// cg run); n and phi come from the dump.
+    /// With --contacts, the contact forces are LAMMPS's own (a `dump
+    /// local`); without, contacts and stresses are rebuilt from the
+    /// positions, the velocities and the contact law given (--config and
+    /// flags, as for cg run). n and phi come from the dump.
     #[command(allow_negative_numbers = true)]
     Lammps(ImportLammpsArgs),
-    /// A MercuryDPM `.data` file (the documented 3D layout). It holds no
-    /// Lees-Edwards shift: the shift is taken as rate * ly * time (a shear
-    /// from time 0). Contacts and stresses are rebuilt from the contact
-    /// law given; the `.fstat` and `.restart` files are not read.
+    /// A MercuryDPM run NAME: NAME.data (particles, required), NAME.fstat
+    /// (contact forces, used where present) and NAME.restart (time step,
+    /// shear rate, species, used where present). The .data file holds no
+    /// Lees-Edwards shift: it is taken as rate * ly * time (a shear from
+    /// time 0), which the .restart's shift must agree with. Without an
+    /// .fstat, contacts and stresses are rebuilt from the contact law.
     #[command(allow_negative_numbers = true)]
     Mercury(ImportMercuryArgs),
 }
@@ -390,14 +393,14 @@ pub enum ImportCommand {
 /// `cg import mercury`.
 #[derive(Debug, Args)]
 pub struct ImportMercuryArgs {
-    /// The `.data` file (or NAME, for NAME.data).
+    /// The run's NAME (or NAME.data, NAME.fstat, NAME.restart).
     pub data: PathBuf,
     /// New folder for the run.
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     /// The MercuryDPM run's time step, time units (default: the
-    /// configuration's, t_c / numerics.steps_per_contact); steps are
-    /// time / dt.
+    /// .restart's, else the configuration's, t_c /
+    /// numerics.steps_per_contact); steps are time / dt.
     #[arg(long, value_parser = positive_value)]
     pub dt: Option<f64>,
     /// Which frame the file's velocities are in.
@@ -434,6 +437,24 @@ pub struct ImportLammpsArgs {
     /// Which frame the dump's velocities are in.
     #[arg(long, value_enum, default_value_t = FrameFlag::Lower)]
     pub frame: FrameFlag,
+    /// LAMMPS's own contacts: a `dump local` of `compute property/local
+    /// patom1 patom2` and `compute pair/local fx fy fz` at the dump's
+    /// steps. Its forces, whatever law made them, become the contact table
+    /// and the contact stress.
+    #[arg(long, value_name = "LOCAL_DUMP")]
+    pub contacts: Option<PathBuf>,
+    /// Our names for the contact dump's ENTRIES columns, in order: id1,
+    /// id2, fx, fy, fz, and - for a column to skip (LAMMPS names them
+    /// after the computes, c_pl[1] ...). E.g. id1,id2,-,fx,fy,fz for
+    /// `c_pl[1] c_pl[2] c_pf[1] c_pf[2] c_pf[3] c_pf[4]` of `pair/local
+    /// dist fx fy fz`.
+    #[arg(
+        long,
+        value_name = "NAMES",
+        value_delimiter = ',',
+        requires = "contacts"
+    )]
+    pub contact_columns: Option<Vec<String>>,
     /// The parameters: contact law, density, shear rate, ...
     #[command(flatten)]
     pub params: ParamFlags,

@@ -408,18 +408,10 @@ fn a_lammps_dump_imports_as_the_run_it_came_from() {
     assert!(err.contains("already holds a run"), "{err}");
 }
 
-/// A run written out in MercuryDPM's documented 3D `.data` layout (here by
-/// the test: no MercuryDPM can be built in CI) and imported back is the
-/// same run: the Lees-Edwards offset recovered from the time and the rate,
-/// the same particles, velocities and touching pairs.
-#[test]
-fn a_mercury_data_file_imports_as_the_run_it_came_from() {
-    let tmp = tempfile::tempdir().unwrap();
-    let run = tmp.path().join("r");
-    small_run(&run, 300, 0.6, 1.0, 0.25);
-    let (snaps, _) = cg_sim::read::read_snapshots(&run.join("run.parquet")).unwrap();
+/// `snaps` in MercuryDPM's documented 3D `.data` layout, at `path`.
+fn write_mercury_data(snaps: &[cg_sim::read::Snapshot], path: &Path) {
     let mut text = String::new();
-    for s in &snaps {
+    for s in snaps {
         let b = s.sim_box;
         text.push_str(&format!(
             "{} {} 0 0 0 {} {} {}\n",
@@ -437,8 +429,135 @@ fn a_mercury_data_file_imports_as_the_run_it_came_from() {
             ));
         }
     }
-    let data = tmp.path().join("shear.data");
-    std::fs::write(&data, text).unwrap();
+    std::fs::write(path, text).unwrap();
+}
+
+/// A run written out as MercuryDPM's three files (by the test, to the
+/// layouts MercuryDPM's source writes: `.data`, `.fstat` with each contact
+/// from both sides, `.restart` with the time step, the species and the
+/// Lees-Edwards boundary) imports with no flags: the rate, time step and
+/// contact law from the `.restart`, the contacts from the `.fstat`. The
+/// `.fstat` holds the contacts an import without it rebuilt, so both
+/// imports must give the same stresses: the parsing, the two sides of each
+/// contact and the image geometry checked against the rebuild.
+#[test]
+fn a_mercury_run_imports_with_its_own_contacts_and_species() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("r");
+    small_run(&run, 300, 0.6, 1.0, 0.25);
+    let (snaps, _) = cg_sim::read::read_snapshots(&run.join("run.parquet")).unwrap();
+    write_mercury_data(&snaps, &tmp.path().join("shear.data"));
+    let p = cg_sim::read::run_params(&run).unwrap().validate().unwrap();
+    let last = snaps.last().unwrap();
+    let b = last.sim_box;
+    let dt = last.time / last.step as f64;
+    let restart = format!(
+        "restart_version 1.0 name shear\n\
+         xMin 0 xMax {} yMin 0 yMax {} zMin 0 zMax {}\n\
+         timeStep {dt} time {} ntimeSteps {} timeMax 10\n\
+         Species 1\n\
+         LinearViscoelasticSpecies id 0 density {} stiffness {} dissipation {}\n\
+         Boundaries 1\n\
+         LeesEdwardsBoundary id 0 left 0 right {} down 0 up {} shift {} vel {}\n",
+        b.lx,
+        b.ly,
+        b.lz,
+        last.time,
+        last.step,
+        p.system.density,
+        p.contact.stiffness,
+        p.derived().damping,
+        b.lx,
+        b.ly,
+        b.offset,
+        0.1 * b.ly
+    );
+    std::fs::write(tmp.path().join("shear.restart"), restart).unwrap();
+    let (rebuilt, own) = (tmp.path().join("rebuilt"), tmp.path().join("own"));
+    // no .fstat yet: contacts rebuilt from the .restart's law; they then
+    // become the .fstat of a second import
+    ok(cg()
+        .args(["import", "mercury"])
+        .arg(tmp.path().join("shear"))
+        .args(["--out", rebuilt.to_str().unwrap()])
+        .output()
+        .unwrap());
+    let contacts = cg_sim::read::read_contacts(&rebuilt.join("contacts.parquet")).unwrap();
+    let mut fstat = String::new();
+    for (s, c) in snaps.iter().zip(&contacts) {
+        let b = s.sim_box;
+        fstat.push_str(&format!(
+            "# {} 1\n# 0 0 0 {} {} {}\n# 0.8 1.1 0 0 0 0\n",
+            s.time, b.lx, b.ly, b.lz
+        ));
+        for k in 0..c.i.len() {
+            // MercuryDPM's normal points from I to P; the force is fn n
+            let n = c.branch[k].normalize();
+            let f = c.force[k].dot(n);
+            for (p, i, n) in [(c.i[k], c.j[k], n), (c.j[k], c.i[k], -n)] {
+                fstat.push_str(&format!(
+                    "{} {p} {i} 0 0 0 {} 0 {f} 0 {} {} {} 0 0 0\n",
+                    s.time, c.overlap[k], n.x, n.y, n.z
+                ));
+            }
+        }
+    }
+    std::fs::write(tmp.path().join("shear.fstat"), fstat).unwrap();
+    let said = ok(cg()
+        .args(["import", "mercury"])
+        .arg(tmp.path().join("shear.data"))
+        .args(["--out", own.to_str().unwrap()])
+        .output()
+        .unwrap());
+    assert!(said.contains("contacts from"), "{said}");
+    let series = |dir: &Path| cg_sim::read::read_table(&dir.join("series.parquet")).unwrap();
+    let (a, c) = (series(&rebuilt), series(&own));
+    for col in ["p", "tau", "coordination"] {
+        // the same contacts through text at full precision: round-off
+        for (x, y) in a.f64s(col).unwrap().iter().zip(&c.f64s(col).unwrap()) {
+            assert!(
+                (x - y).abs() <= 1e-9 * x.abs().max(1e-12),
+                "{col}: {x} vs {y}"
+            );
+        }
+    }
+    // the .restart's contact law and rate became the run's
+    let q = cg_sim::read::run_params(&rebuilt).unwrap();
+    assert_eq!(
+        (q.shear.rate, q.contact.stiffness),
+        (0.1, p.contact.stiffness)
+    );
+    assert!((q.validate().unwrap().derived().damping / p.derived().damping - 1.0).abs() < 1e-12);
+    let err = fails(
+        cg().args(["import", "mercury"])
+            .arg(tmp.path().join("shear"))
+            .args([
+                "--out",
+                tmp.path().join("x").to_str().unwrap(),
+                "--rate",
+                "0.2",
+            ])
+            .output()
+            .unwrap(),
+    );
+    assert!(
+        err.contains("--rate 0.2") && err.contains("says 0.1"),
+        "{err}"
+    );
+}
+
+/// A run written out in MercuryDPM's documented 3D `.data` layout (here by
+/// the test: no MercuryDPM can be built in CI) and imported back is the
+/// same run: the Lees-Edwards offset recovered from the time and the rate,
+/// the same particles, velocities and touching pairs.
+#[test]
+fn a_mercury_data_file_imports_as_the_run_it_came_from() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("r");
+    small_run(&run, 300, 0.6, 1.0, 0.25);
+    let (snaps, _) = cg_sim::read::read_snapshots(&run.join("run.parquet")).unwrap();
+    write_mercury_data(&snaps, &tmp.path().join("shear.data"));
+
     let dt = (snaps[1].time / snaps[1].step as f64).to_string();
     let imported = tmp.path().join("imported");
     ok(cg()

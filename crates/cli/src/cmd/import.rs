@@ -1,34 +1,120 @@
 //! `cg import`: another code's output as a run folder (`cg_sim::import`).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use cg_sim::import::{self, DumpFrame, Frame};
-use cg_sim::params::Valid;
+use cg_sim::params::{Params, Valid};
 
 use crate::args::{FrameFlag, ImportLammpsArgs, ImportMercuryArgs};
 use crate::error::CliError;
 
-/// `cg import lammps DUMP --out DIR`.
+/// `cg import lammps DUMP [--contacts LOCAL] --out DIR`.
 pub fn lammps(a: ImportLammpsArgs) -> Result<(), CliError> {
     let params = checked(&a.params)?;
     let text = read(&a.dump, "a LAMMPS text dump")?;
-    let frames = import::parse_lammps_dump(&text, &a.dump)?;
+    let mut frames = import::parse_lammps_dump(&text, &a.dump)?;
+    let mut notes = Vec::new();
+    if let Some(local) = &a.contacts {
+        let text = read(local, "a LAMMPS local dump of the contacts")?;
+        let contacts = import::parse_lammps_local(&text, local, a.contact_columns.as_deref())?;
+        notes.extend(attach(&mut frames, contacts, local)?);
+    }
     let dt = a.dt.unwrap_or(params.derived().dt);
-    write(&frames, &params, dt, a.frame, &a.dump, &a.out)
+    let source = Source {
+        path: &a.dump,
+        contacts: a.contacts.as_deref(),
+        notes,
+    };
+    write(&frames, &params, dt, a.frame, source, &a.out)
 }
 
-/// `cg import mercury NAME.data --out DIR`.
+/// `cg import mercury NAME --out DIR`: NAME.data, with NAME.fstat and
+/// NAME.restart where they are.
 pub fn mercury(a: ImportMercuryArgs) -> Result<(), CliError> {
-    let params = checked(&a.params)?;
-    let path = if a.data.exists() || a.data.extension().is_some() {
-        a.data.clone()
+    let mut params: Params = (*checked(&a.params)?).clone();
+    let known = a
+        .data
+        .extension()
+        .is_some_and(|e| ["data", "fstat", "restart"].iter().any(|k| e == *k));
+    let base = if known {
+        a.data.with_extension("")
     } else {
-        a.data.with_extension("data")
+        a.data.clone()
     };
-    let text = read(&path, "a MercuryDPM .data file")?;
-    let dt = a.dt.unwrap_or(params.derived().dt);
-    let frames = import::parse_mercury_data(&text, &path, params.shear.rate, dt)?;
-    write(&frames, &params, dt, a.frame, &path, &a.out)
+    let file = |ext: &str| PathBuf::from(format!("{}.{ext}", base.display()));
+    let (data, fstat, restart) = (file("data"), file("fstat"), file("restart"));
+    let mut notes = Vec::new();
+    let mut dt = a.dt;
+    if restart.is_file() {
+        let r = import::parse_mercury_restart(
+            &read(&restart, "a MercuryDPM .restart file")?,
+            &restart,
+        )?;
+        for (flag, given, theirs) in [
+            ("--rate", a.params.rate, r.shear_rate()),
+            ("--dt", a.dt, Some(r.dt)),
+        ] {
+            if let (Some(g), Some(t)) = (given, theirs)
+                && (g / t - 1.0).abs() > 1e-9
+            {
+                return Err(CliError::Usage(format!(
+                    "{flag} {g}: {} says {t}; drop {flag} (the run's own value is used)",
+                    restart.display()
+                )));
+            }
+        }
+        dt = Some(r.dt);
+        notes.push(format!("from {}: time step {}", restart.display(), r.dt));
+        notes.extend(
+            r.configure(&mut params, &restart)?
+                .into_iter()
+                .map(|n| format!("from {}: {n}", restart.display())),
+        );
+    }
+    let params = params.validate()?;
+    let dt = dt.unwrap_or(params.derived().dt);
+    let mut frames = import::parse_mercury_data(
+        &read(&data, "a MercuryDPM .data file")?,
+        &data,
+        params.shear.rate,
+        dt,
+    )?;
+    let contacts = fstat.is_file().then_some(fstat.as_path());
+    if let Some(path) = contacts {
+        let c = import::parse_mercury_fstat(&read(path, "a MercuryDPM .fstat file")?, path, dt)?;
+        notes.extend(attach(&mut frames, c, path)?);
+    }
+    let source = Source {
+        path: &data,
+        contacts,
+        notes,
+    };
+    write(&frames, &params, dt, a.frame, source, &a.out)
+}
+
+/// Give the frames their source's contacts; a note if some contact frames
+/// had no particle frame.
+fn attach(
+    frames: &mut [DumpFrame],
+    contacts: Vec<import::ContactFrame>,
+    path: &Path,
+) -> Result<Option<String>, CliError> {
+    let unused = import::attach_contacts(frames, contacts, path)?;
+    Ok((unused > 0).then(|| {
+        format!(
+            "{}: {unused} contact frames at steps with no particle frame, left out",
+            path.display()
+        )
+    }))
+}
+
+/// Where the frames came from, for the folder's description and the user.
+struct Source<'a> {
+    path: &'a Path,
+    /// The contact file, if the contacts are the source's own.
+    contacts: Option<&'a Path>,
+    /// What the reading found worth saying.
+    notes: Vec<String>,
 }
 
 /// The parameters of the flags, refusing those the source gives.
@@ -69,7 +155,7 @@ fn write(
     params: &Valid,
     dt: f64,
     frame: FrameFlag,
-    source: &Path,
+    source: Source<'_>,
     out: &Path,
 ) -> Result<(), CliError> {
     let frame = match frame {
@@ -82,12 +168,16 @@ fn write(
             out.display()
         )));
     }
-    let done = import::write_folder(frames, params, dt, frame, source, out)?;
-    for note in &done.notes {
+    let done = import::write_folder(frames, params, dt, frame, source.path, out)?;
+    for note in source.notes.iter().chain(&done.notes) {
         eprintln!("note: {note}");
     }
+    let contacts = match source.contacts {
+        Some(c) => format!("contacts from {}", c.display()),
+        None => "contacts and series rebuilt from the contact law".into(),
+    };
     println!(
-        "{}: {} frames of {} particles (phi {:.4}, strain {:.4} at the last), contacts and series rebuilt",
+        "{}: {} frames of {} particles (phi {:.4}, strain {:.4} at the last), {contacts}",
         out.display(),
         done.frames,
         done.n,

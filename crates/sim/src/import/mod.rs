@@ -1,18 +1,14 @@
 //! Runs made elsewhere, as run folders: a LAMMPS text dump or a MercuryDPM
 //! `.data` file of a sheared packing becomes a folder that `cg analyse`,
 //! `cg profile`, `cg layers`, `cg plot` and `cg export` read as they read
-//! our own. ([`parse_mercury_data`] says how a `.data` file maps; the rest
-//! of this page is the LAMMPS dump's, and the writing shared by both.)
+//! our own. The parsers live with their code's files ([`lammps`],
+//! [`mercury`], which say what each file holds); this page says how any
+//! of them maps, and writes the folder.
 //!
-//! What a dump holds, each frame: the step, the box (orthogonal, or
-//! triclinic with an `xy` tilt) and a row per particle with the columns its
-//! `ITEM: ATOMS` line names, in any order: `id`, `radius` (or `diameter`),
-//! `x y z` (or unwrapped `xu yu zu`, or scaled `xs ys zs`), `vx vy vz`;
-//! others (`type`, forces, ...) are ignored.
-//!
-//! How it maps:
-//! - the box's `xy` tilt is the Lees-Edwards offset (folded into `[-lx/2,
-//!   lx/2)`, so LAMMPS's box flips change nothing); `xz` and `yz` must be 0;
+//! How a frame maps:
+//! - the box's `xy` tilt (LAMMPS) or the Lees-Edwards shift (MercuryDPM) is
+//!   the offset, folded into `[-lx/2, lx/2)`, so LAMMPS's box flips change
+//!   nothing; `xz` and `yz` must be 0;
 //! - positions are folded into our orthogonal box `[0, lx) x [0, ly) x [0,
 //!   lz)` by the image rule: the same points of the periodic system;
 //! - velocities: LAMMPS under `fix deform ... remap v` keeps them
@@ -22,19 +18,34 @@
 //!   `vx` by `-shear_rate ly / 2`; [`Frame::Centre`] takes them as they are;
 //! - time is `step * dt` and strain `shear_rate * time`, from the parameters
 //!   given (a dump has neither);
-//! - particles are numbered 0 to n-1 in the order of their LAMMPS ids;
-//! - contacts and the series row of each frame are rebuilt from the
-//!   positions, velocities and the contact law of the parameters (the
-//!   dashpot with each frame's velocities), as a run computes them.
+//! - particles are numbered 0 to n-1 in the order of their source ids;
+//! - contacts: where the source's own contact file is given
+//!   ([`attach_contacts`]), its forces are the contact table and the
+//!   contact stress of the series, whatever law made them (Hertz, friction,
+//!   cohesion); the branch vector and overlap come from the positions
+//!   through the image rule. Without one, contacts and the series row of
+//!   each frame are rebuilt from the positions, velocities and the contact
+//!   law of the parameters (the dashpot with each frame's velocities), as a
+//!   run computes them.
 
+pub mod lammps;
+pub mod mercury;
+
+use std::collections::HashSet;
 use std::path::Path;
 
 use glam::DVec3;
+
+pub use lammps::{parse_lammps_dump, parse_lammps_local};
+pub use mercury::{
+    Restart, Species, parse_mercury_data, parse_mercury_fstat, parse_mercury_restart,
+};
 
 use crate::boundary::{LeesEdwardsBox, wrap_centered};
 use crate::error::SimError;
 use crate::folder::files;
 use crate::integrate::Stepper;
+use crate::narrow_phase::{ForceSummary, PairContact};
 use crate::observe::{EnergyAccount, SeriesRow};
 use crate::output::PartWriter;
 use crate::params::Params;
@@ -64,7 +75,7 @@ pub struct DumpFrame {
     pub sides: DVec3,
     /// The `xy` tilt, length units (0 for an orthogonal box).
     pub xy: f64,
-    /// LAMMPS ids.
+    /// The source's particle ids (LAMMPS ids, MercuryDPM indices).
     pub id: Vec<i64>,
     /// Radii, length units.
     pub radius: Vec<f64>,
@@ -72,58 +83,71 @@ pub struct DumpFrame {
     pub pos: Vec<DVec3>,
     /// Velocities, length/time units.
     pub vel: Vec<DVec3>,
+    /// The source's own contacts at this step, where its contact file was
+    /// given ([`attach_contacts`]); `None`: rebuild them from the law.
+    pub contacts: Option<Vec<SourceContact>>,
 }
 
-/// Parse a LAMMPS text dump (`dump ... custom`), every frame. `path` names
-/// the file in errors, which also give the line.
-pub fn parse_lammps_dump(text: &str, path: &Path) -> Result<Vec<DumpFrame>, SimError> {
-    let mut c = Cursor::new(text, path);
-    let mut frames = Vec::new();
-    while let Some(l) = c.next_line() {
-        if l.is_empty() {
-            continue;
+/// One contact as another code wrote it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SourceContact {
+    /// The source's id of the particle the force acts on.
+    pub a: i64,
+    /// The source's id of the other particle.
+    pub b: i64,
+    /// Force on `a` by `b`, force units (the whole contact force: normal,
+    /// tangential, cohesive, whatever the source's law has).
+    pub force: DVec3,
+}
+
+/// The contacts another code wrote at one step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ContactFrame {
+    /// The step.
+    pub step: u64,
+    /// Every contact listed (a pair may be listed twice, once from each
+    /// side, as MercuryDPM writes them).
+    pub contacts: Vec<SourceContact>,
+}
+
+/// Give each particle frame the contacts written at its step. Every frame
+/// needs them; contact frames at steps with no particle frame are left out,
+/// and their count returned.
+pub fn attach_contacts(
+    frames: &mut [DumpFrame],
+    contacts: Vec<ContactFrame>,
+    source: &Path,
+) -> Result<usize, SimError> {
+    let mut by_step: std::collections::HashMap<u64, Vec<SourceContact>> =
+        std::collections::HashMap::with_capacity(contacts.len());
+    for c in contacts {
+        if by_step.insert(c.step, c.contacts).is_some() {
+            return Err(SimError::format(
+                source,
+                format!(
+                    "two contact frames at step {}: steps must not repeat",
+                    c.step
+                ),
+            ));
         }
-        if l != "ITEM: TIMESTEP" {
-            return Err(c.bad(format!(
-                "expected 'ITEM: TIMESTEP', found '{l}': not a LAMMPS text dump"
-            )));
-        }
-        let s = c.line("the step")?;
-        let step: u64 = s
-            .parse()
-            .map_err(|_| c.bad(format!("'{s}' is not a step (a count from 0)")))?;
-        c.expect("ITEM: NUMBER OF ATOMS")?;
-        let s = c.line("the atom count")?;
-        let n: usize = s
-            .parse()
-            .map_err(|_| c.bad(format!("'{s}' is not an atom count")))?;
-        let (lo, sides, xy) = read_box(&mut c)?;
-        let columns = Columns::of(&mut c)?;
-        let mut f = DumpFrame {
-            step,
-            lo,
-            sides,
-            xy,
-            id: Vec::with_capacity(n),
-            radius: Vec::with_capacity(n),
-            pos: Vec::with_capacity(n),
-            vel: Vec::with_capacity(n),
+    }
+    for f in frames.iter_mut() {
+        let Some(c) = by_step.remove(&f.step) else {
+            return Err(SimError::format(
+                source,
+                format!(
+                    "has no contacts at step {}, where the particles have a frame: write both at the same steps",
+                    f.step
+                ),
+            ));
         };
-        for _ in 0..n {
-            columns.read_atom(&mut c, &mut f)?;
-        }
-        frames.push(f);
+        f.contacts = Some(c);
     }
-    if frames.is_empty() {
-        return Err(SimError::format(
-            path,
-            "holds no frame: not a LAMMPS text dump",
-        ));
-    }
-    Ok(frames)
+    Ok(by_step.len())
 }
 
-/// The lines of a dump, with the number of the last one read for errors.
+/// The lines of a text file, with the number of the last one read for
+/// errors.
 struct Cursor<'a> {
     lines: std::iter::Enumerate<std::str::Lines<'a>>,
     at: usize,
@@ -171,233 +195,6 @@ impl<'a> Cursor<'a> {
             .filter(|v| v.is_finite())
             .ok_or_else(|| self.bad(format!("'{s}' is not a finite number")))
     }
-}
-
-/// The `ITEM: BOX BOUNDS` block: the box's lower corner, its sides and its
-/// `xy` tilt.
-fn read_box(c: &mut Cursor<'_>) -> Result<(DVec3, DVec3, f64), SimError> {
-    let s = c.line("BOX BOUNDS")?;
-    let Some(kind) = s.strip_prefix("ITEM: BOX BOUNDS") else {
-        return Err(c.bad(format!("expected 'ITEM: BOX BOUNDS', found '{s}'")));
-    };
-    let flags: Vec<&str> = kind.split_whitespace().rev().take(3).collect();
-    if flags.len() != 3 || flags.iter().any(|f| *f != "pp") {
-        return Err(c.bad(format!(
-            "the box is not periodic in every direction ('{}'): a Lees-Edwards box is",
-            kind.trim()
-        )));
-    }
-    let width = if kind.split_whitespace().next() == Some("xy") {
-        3
-    } else {
-        2
-    };
-    let mut bounds = [[0.0; 3]; 3];
-    for row in &mut bounds {
-        let s = c.line("the box bounds")?;
-        let v: Vec<&str> = s.split_whitespace().collect();
-        if v.len() != width {
-            return Err(c.bad(format!("a box bound line needs {width} numbers: '{s}'")));
-        }
-        for (j, x) in v.iter().enumerate() {
-            row[j] = c.number(x)?;
-        }
-    }
-    let [xy, xz, yz] = [bounds[0][2], bounds[1][2], bounds[2][2]];
-    if xz != 0.0 || yz != 0.0 {
-        return Err(c.bad(format!(
-            "the box tilts in xz ({xz}) or yz ({yz}): only the xy tilt of simple shear in x along y \
-             maps onto a Lees-Edwards box"
-        )));
-    }
-    // a tilted box's dump gives the bounds of the box that encloses it
-    let lo = DVec3::new(bounds[0][0] - xy.min(0.0), bounds[1][0], bounds[2][0]);
-    let hi = DVec3::new(bounds[0][1] - xy.max(0.0), bounds[1][1], bounds[2][1]);
-    let sides = hi - lo;
-    if sides.min_element() <= 0.0 {
-        return Err(c.bad(format!(
-            "the box has a side {} that is not positive",
-            sides.min_element()
-        )));
-    }
-    Ok((lo, sides, xy))
-}
-
-/// Where the columns the import reads sit in an `ITEM: ATOMS` line.
-struct Columns {
-    count: usize,
-    id: usize,
-    radius: usize,
-    /// The column holds diameters.
-    diameter: bool,
-    pos: [usize; 3],
-    /// Positions are scaled (`xs ys zs`, fractions of the cell).
-    scaled: bool,
-    vel: [usize; 3],
-}
-
-impl Columns {
-    fn of(c: &mut Cursor<'_>) -> Result<Self, SimError> {
-        let s = c.line("ITEM: ATOMS")?;
-        let Some(names) = s.strip_prefix("ITEM: ATOMS") else {
-            return Err(c.bad(format!("expected 'ITEM: ATOMS', found '{s}'")));
-        };
-        let names: Vec<&str> = names.split_whitespace().collect();
-        let col = |options: &[&str]| {
-            options
-                .iter()
-                .find_map(|o| names.iter().position(|n| n == o))
-        };
-        let need = |options: &[&str]| {
-            col(options).ok_or_else(|| {
-                c.bad(format!(
-                    "the dump has no column {} (it has: {})",
-                    options.join(" or "),
-                    names.join(" ")
-                ))
-            })
-        };
-        let (radius, diameter) = match (col(&["radius"]), col(&["diameter"])) {
-            (Some(r), _) => (r, false),
-            (None, Some(d)) => (d, true),
-            (None, None) => return Err(need(&["radius", "diameter"]).unwrap_err()),
-        };
-        let (pos, scaled) = if let Some(x) = col(&["x"]) {
-            ([x, need(&["y"])?, need(&["z"])?], false)
-        } else if let Some(x) = col(&["xu"]) {
-            ([x, need(&["yu"])?, need(&["zu"])?], false)
-        } else if let Some(x) = col(&["xs"]) {
-            ([x, need(&["ys"])?, need(&["zs"])?], true)
-        } else {
-            return Err(need(&["x", "xu", "xs"]).unwrap_err());
-        };
-        Ok(Self {
-            count: names.len(),
-            id: need(&["id"])?,
-            radius,
-            diameter,
-            pos,
-            scaled,
-            vel: [need(&["vx"])?, need(&["vy"])?, need(&["vz"])?],
-        })
-    }
-
-    /// Read the next atom line into `f`.
-    fn read_atom(&self, c: &mut Cursor<'_>, f: &mut DumpFrame) -> Result<(), SimError> {
-        let s = c.line("every atom of the frame")?;
-        let v: Vec<&str> = s.split_whitespace().collect();
-        if v.len() != self.count {
-            return Err(c.bad(format!(
-                "{} values where the ATOMS line names {}",
-                v.len(),
-                self.count
-            )));
-        }
-        let at = |j: usize| c.number(v[j]);
-        let vec = |j: [usize; 3]| -> Result<DVec3, SimError> {
-            Ok(DVec3::new(at(j[0])?, at(j[1])?, at(j[2])?))
-        };
-        f.id.push(
-            v[self.id]
-                .parse()
-                .map_err(|_| c.bad(format!("'{}' is not an atom id", v[self.id])))?,
-        );
-        let r = at(self.radius)?;
-        f.radius.push(if self.diameter { 0.5 * r } else { r });
-        let p = vec(self.pos)?;
-        f.pos.push(if self.scaled {
-            f.lo + DVec3::new(
-                p.x * f.sides.x + p.y * f.xy,
-                p.y * f.sides.y,
-                p.z * f.sides.z,
-            )
-        } else {
-            p
-        });
-        f.vel.push(vec(self.vel)?);
-        Ok(())
-    }
-}
-
-/// Parse a MercuryDPM `.data` file (its documented 3D layout): per time, a
-/// line `N time xmin ymin zmin xmax ymax zmax`, then N lines `x y z vx vy
-/// vz rad q1 q2 q3 omex omey omez xi` (orientation, spin and `xi` ignored).
-/// The file does not hold the Lees-Edwards shift: it is taken as `rate *
-/// ly * time` (a shear started at time 0), and the step as `time / dt`
-/// rounded. Particles keep the file's order as their ids.
-pub fn parse_mercury_data(
-    text: &str,
-    path: &Path,
-    rate: f64,
-    dt: f64,
-) -> Result<Vec<DumpFrame>, SimError> {
-    let mut c = Cursor::new(text, path);
-    let mut frames = Vec::new();
-    while let Some(l) = c.next_line() {
-        if l.is_empty() {
-            continue;
-        }
-        let head: Vec<&str> = l.split_whitespace().collect();
-        if head.len() != 8 {
-            return Err(c.bad(format!(
-                "expected 'N time xmin ymin zmin xmax ymax zmax' (8 values), found {}: not a MercuryDPM 3D .data file",
-                head.len()
-            )));
-        }
-        let n: usize = head[0]
-            .parse()
-            .map_err(|_| c.bad(format!("'{}' is not a particle count", head[0])))?;
-        let v: Vec<f64> = head[1..]
-            .iter()
-            .map(|x| c.number(x))
-            .collect::<Result<_, _>>()?;
-        let (time, lo, hi) = (
-            v[0],
-            DVec3::new(v[1], v[2], v[3]),
-            DVec3::new(v[4], v[5], v[6]),
-        );
-        let sides = hi - lo;
-        if sides.min_element() <= 0.0 || time < 0.0 {
-            return Err(
-                c.bad("the domain needs positive sides and the time must not be negative".into())
-            );
-        }
-        let mut f = DumpFrame {
-            step: (time / dt).round() as u64,
-            lo,
-            sides,
-            xy: rate * sides.y * time,
-            id: (0..n as i64).collect(),
-            radius: Vec::with_capacity(n),
-            pos: Vec::with_capacity(n),
-            vel: Vec::with_capacity(n),
-        };
-        for _ in 0..n {
-            let s = c.line("every particle of the time step")?;
-            let w: Vec<&str> = s.split_whitespace().collect();
-            if w.len() != 14 {
-                return Err(c.bad(format!(
-                    "{} values where a 3D .data particle line has 14 (x y z vx vy vz rad q1 q2 q3 omex omey omez xi)",
-                    w.len()
-                )));
-            }
-            let x: Vec<f64> = w[..7]
-                .iter()
-                .map(|t| c.number(t))
-                .collect::<Result<_, _>>()?;
-            f.pos.push(DVec3::new(x[0], x[1], x[2]));
-            f.vel.push(DVec3::new(x[3], x[4], x[5]));
-            f.radius.push(x[6]);
-        }
-        frames.push(f);
-    }
-    if frames.is_empty() {
-        return Err(SimError::format(
-            path,
-            "holds no time step: not a MercuryDPM .data file",
-        ));
-    }
-    Ok(frames)
 }
 
 /// What an import wrote.
@@ -632,10 +429,9 @@ fn write_run(
         last_strain = state.strain();
         crate::with_drive!(p, |drive| {
             let mut stepper = Stepper::new(&mut state, p.numerics.skin);
-            let forces = stepper.start_forces(&mut state, &model, &drive);
-            let touching = stepper.contacts(&state, &model, &drive);
-            let row = SeriesRow::measure(&state, &drive, &forces, &EnergyAccount::default());
-            if !(row.pressure().is_finite() && forces.max_overlap.is_finite()) {
+            let mut forces = stepper.start_forces(&mut state, &model, &drive);
+            let mut touching = stepper.contacts(&state, &model, &drive);
+            if !(forces.virial.iter().all(|v| v.is_finite()) && forces.max_overlap.is_finite()) {
                 return Err(SimError::format(
                     source,
                     format!(
@@ -644,6 +440,11 @@ fn write_run(
                     ),
                 ));
             }
+            if let Some(given) = &f.contacts {
+                touching = source_pairs(&state, f, given, source)?;
+                forces = summary_of(&touching);
+            }
+            let row = SeriesRow::measure(&state, &drive, &forces, &EnergyAccount::default());
             particles.write(k as u64, &crate::schema::particle_batch(&state, &drive))?;
             contacts.write(k as u64, &crate::schema::contact_batch(&state, &touching))?;
             series.write(k as u64, &crate::schema::series_batch(&[row]))?;
@@ -661,6 +462,101 @@ fn write_run(
     }
     .write(dir)?;
     Ok(last_strain)
+}
+
+/// The source's contacts of frame `f` as pairs of `state` (whose particle
+/// ids are the places of `f`'s ids in id order): each pair once (the first listing kept), the
+/// branch vector and overlap from the positions through the image rule,
+/// listed pairs that neither touch nor push left out.
+fn source_pairs(
+    state: &State,
+    f: &DumpFrame,
+    given: &[SourceContact],
+    source: &Path,
+) -> Result<Vec<(usize, usize, PairContact)>, SimError> {
+    let mut ids = f.id.clone();
+    ids.sort_unstable();
+    let bad =
+        |what: String| SimError::format(source, format!("the contacts at step {}: {what}", f.step));
+    // the stepper may have reordered the particles for locality; their ids
+    // are their places in id order
+    let mut at = vec![0; ids.len()];
+    for (k, &id) in state.particles.id.iter().enumerate() {
+        at[id as usize] = k;
+    }
+    let index = |id: i64| {
+        ids.binary_search(&id).map(|k| at[k]).map_err(|_| {
+            bad(format!(
+                "a contact names particle {id}, which the particle frame does not hold (a MercuryDPM index \
+                 past the last particle is a periodic copy, which cannot be mapped)"
+            ))
+        })
+    };
+    let p = &state.particles;
+    let mut seen = HashSet::with_capacity(given.len());
+    let mut pairs = Vec::with_capacity(given.len());
+    for c in given {
+        let (i, j) = (index(c.a)?, index(c.b)?);
+        if i == j {
+            return Err(bad(format!("particle {} in contact with itself", c.a)));
+        }
+        if !c.force.is_finite() {
+            return Err(bad(format!(
+                "the force between {} and {} is not finite",
+                c.a, c.b
+            )));
+        }
+        if !seen.insert((i.min(j), i.max(j))) {
+            continue;
+        }
+        let branch = state.sim_box.minimum_image(p.pos[i] - p.pos[j]).d;
+        let overlap = p.radius[i] + p.radius[j] - branch.length();
+        if overlap <= 0.0 && c.force == DVec3::ZERO {
+            continue;
+        }
+        pairs.push((
+            i,
+            j,
+            PairContact {
+                force: c.force,
+                branch,
+                overlap,
+                normal_force: c.force.dot(branch.normalize_or_zero()),
+                // the source's dashpot is not in its file
+                normal_velocity: f64::NAN,
+            },
+        ));
+    }
+    Ok(pairs)
+}
+
+/// What a force evaluation would have summed over `pairs`: their count,
+/// largest overlap and virial (the source's law's elastic energy is not
+/// known: NaN).
+fn summary_of(pairs: &[(usize, usize, PairContact)]) -> ForceSummary {
+    let mut s = ForceSummary {
+        elastic_energy: f64::NAN,
+        contacts: pairs.len() as u64,
+        ..ForceSummary::default()
+    };
+    for (_, _, c) in pairs {
+        let (f, b) = (c.force, c.branch);
+        s.max_overlap = s.max_overlap.max(c.overlap);
+        for (k, v) in [
+            f.x * b.x,
+            f.y * b.y,
+            f.z * b.z,
+            f.x * b.y,
+            f.x * b.z,
+            f.y * b.z,
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            s.virial[k] += v;
+        }
+    }
+    s
 }
 
 /// The state of one dump frame in our box and conventions.
@@ -704,76 +600,7 @@ fn state_of(f: &DumpFrame, params: &Params, dt: f64, frame: Frame) -> State {
 mod tests {
     use super::*;
 
-    const DUMP: &str = "ITEM: TIMESTEP
-100
-ITEM: NUMBER OF ATOMS
-3
-ITEM: BOX BOUNDS xy xz yz pp pp pp
--2.5 10 -2.5
-0 10 0
-0 10 0
-ITEM: ATOMS vx type id x y z radius vy vz
-1 1 7 -1.0 9.0 5 0.5 0 0
-0 1 2 3.0 10.5 5 0.6 0 0
-0 1 4 12.0 1.0 5 0.7 0 0
-";
-
-    #[test]
-    fn a_triclinic_dump_in_any_column_order() {
-        let f = &parse_lammps_dump(DUMP, Path::new("d")).unwrap()[0];
-        assert_eq!((f.step, f.id.len(), f.xy), (100, 3, -2.5));
-        assert_eq!(f.lo, DVec3::new(0.0, 0.0, 0.0));
-        assert_eq!(f.sides, DVec3::new(10.0, 10.0, 10.0));
-        assert_eq!(f.radius, vec![0.5, 0.6, 0.7]);
-        assert_eq!(f.vel[0], DVec3::new(1.0, 0.0, 0.0));
-        let mut p = Params::default();
-        p.shear.rate = 0.2;
-        let s = state_of(f, &p, 0.01, Frame::Lower);
-        // ordered by id: 2, 4, 7
-        assert_eq!(s.particles.radius, vec![0.6, 0.7, 0.5]);
-        // every position in the box; the one above the top came back at the
-        // bottom shifted by -offset (+2.5), the one beyond x folded by lx
-        for q in &s.particles.pos {
-            assert!(
-                (0.0..10.0).contains(&q.x) && (0.0..10.0).contains(&q.y),
-                "{q}"
-            );
-        }
-        assert!((s.particles.pos[0] - DVec3::new(5.5, 0.5, 5.0)).length() < 1e-12);
-        assert!((s.particles.pos[1] - DVec3::new(2.0, 1.0, 5.0)).length() < 1e-12);
-        assert!((s.particles.pos[2] - DVec3::new(9.0, 9.0, 5.0)).length() < 1e-12);
-        // the lower boundary at rest becomes the centre at rest
-        assert!((s.particles.vel[2].x - (1.0 - 0.5 * 0.2 * 10.0)).abs() < 1e-12);
-        assert_eq!((s.step, s.time()), (100, 1.0));
-    }
-
-    #[test]
-    fn a_mercury_data_file_as_documented() {
-        // written by hand to the documented 3D layout (no MercuryDPM here)
-        let text = "2 0.5 0 0 0 10 10 10\n\
-                    1 2 3 0.1 0 0 0.5 0 0 0 0 0 0 0\n\
-                    4 9.5 6 -0.2 0 0 0.6 0 0 0 0 0 0 0\n\
-                    2 1.0 0 0 0 10 10 10\n\
-                    1.1 2 3 0.1 0 0 0.5 0 0 0 0 0 0 0\n\
-                    4 9.6 6 -0.2 0 0 0.6 0 0 0 0 0 0 0\n";
-        let f = parse_mercury_data(text, Path::new("m.data"), 0.1, 0.01).unwrap();
-        assert_eq!(f.len(), 2);
-        assert_eq!((f[0].step, f[1].step), (50, 100));
-        // the shift the shear has made by then: rate ly t
-        assert!((f[1].xy - 0.1 * 10.0 * 1.0).abs() < 1e-12);
-        assert_eq!(f[0].radius, vec![0.5, 0.6]);
-        assert_eq!(f[1].pos[0], DVec3::new(1.1, 2.0, 3.0));
-        for (bad, needle) in [
-            ("2 0.5 0 0 0 10 10\n", "8 values"),
-            ("1 0.5 0 0 0 10 10 10\n1 2 3\n", "14 (x y z"),
-            ("1 0.5 0 0 0 10 10 10\n", "truncated"),
-        ] {
-            let e = parse_mercury_data(bad, Path::new("m.data"), 0.1, 0.01)
-                .unwrap_err()
-                .to_string();
-            assert!(e.contains(needle), "expected '{needle}' in: {e}");
-        }
-    }
+    use super::lammps::tests::DUMP;
 
     #[test]
     fn frames_that_are_not_one_sheared_packing_are_refused() {
@@ -788,6 +615,7 @@ ITEM: ATOMS vx type id x y z radius vy vz
             radius: vec![0.5, 0.5],
             pos: vec![DVec3::splat(1.0), DVec3::splat(3.0)],
             vel: vec![DVec3::ZERO; 2],
+            contacts: None,
         };
         let ok = [frame(0, 0.0), frame(100, 2.0)];
         assert!(check_frames(&ok, 0.2, 0.01, Path::new("d")).is_ok());
@@ -813,11 +641,6 @@ ITEM: ATOMS vx type id x y z radius vy vz
                 .to_string();
             assert!(e.contains(needle), "expected '{needle}' in: {e}");
         }
-        let open = DUMP.replace("pp pp pp", "pp ff pp");
-        let e = parse_lammps_dump(&open, Path::new("d"))
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("not periodic"), "{e}");
     }
 
     #[test]
@@ -838,30 +661,201 @@ ITEM: ATOMS vx type id x y z radius vy vz
         );
     }
 
+    /// `state` as a frame another code wrote, at the step whose tilt it
+    /// has (rate 0.1, dt 0.01).
+    fn frame_of(state: &State, step: u64) -> DumpFrame {
+        let b = state.sim_box;
+        DumpFrame {
+            step,
+            lo: DVec3::ZERO,
+            sides: DVec3::new(b.lx, b.ly, b.lz),
+            xy: wrap_centered(0.1 * b.ly * step as f64 * 0.01, b.lx),
+            id: (0..state.particles.len() as i64).collect(),
+            radius: state.particles.radius.clone(),
+            pos: state.particles.pos.clone(),
+            vel: state.particles.vel.clone(),
+            contacts: None,
+        }
+    }
+
+    fn params() -> Params {
+        let mut p = Params::default();
+        p.shear.rate = 0.1;
+        p
+    }
+
     #[test]
-    fn bad_dumps_are_refused_with_the_line() {
-        for (text, needle) in [
-            ("hello\n", "line 1: expected 'ITEM: TIMESTEP'"),
-            (&DUMP[..DUMP.rfind("0 1 4").unwrap()], "truncated"),
-            (
-                &DUMP[..DUMP.len() - 6],
-                "line 12: 7 values where the ATOMS line names 9",
-            ),
-            (&DUMP.replace("0 10 0\n0 10 0", "0 10 1\n0 10 0"), "xz"),
-            (
-                &DUMP.replace(" radius ", " r "),
-                "no column radius or diameter",
-            ),
-            (
-                &DUMP.replace("0 1 2 3.0", "0 1 2 nan"),
-                "line 11: 'nan' is not a finite number",
-            ),
-            ("", "holds no frame"),
+    fn the_sources_contacts_give_the_stress_the_rebuild_gives() {
+        // A rebuilt import's own contacts handed back as a source's, in the
+        // ways sources list them (some from the other side with the force
+        // negated, some twice, with a listed pair that does not touch),
+        // must give the same series: the virial summed here against the
+        // narrow phase's. 1e-12 relative is the round-off of summing some
+        // hundred terms in another order.
+        let mut rng = crate::rng::Rng::new(7);
+        let mut state = crate::test_support::random_state(&mut rng, 60, [8.0, 8.0, 8.0], 0.0);
+        state
+            .particles
+            .vel
+            .iter_mut()
+            .for_each(|v| *v = rng.point(DVec3::splat(-0.1), DVec3::splat(0.1)));
+        let frames = vec![frame_of(&state, 250), frame_of(&state, 1000)];
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+        let p = params().validate().unwrap();
+        write_folder(&frames, &p, 0.01, Frame::Centre, Path::new("src"), &a).unwrap();
+        let rebuilt = crate::read::read_contacts(&a.join(files::CONTACTS)).unwrap();
+        let given: Vec<ContactFrame> = rebuilt
+            .iter()
+            .zip(&frames)
+            .map(|(c, f)| {
+                let mut list = vec![SourceContact {
+                    a: 0,
+                    b: 1,
+                    force: DVec3::ZERO,
+                }];
+                for k in 0..c.i.len() {
+                    let (i, j, force) = (i64::from(c.i[k]), i64::from(c.j[k]), c.force[k]);
+                    list.push(if k % 2 == 0 {
+                        SourceContact { a: i, b: j, force }
+                    } else {
+                        SourceContact {
+                            a: j,
+                            b: i,
+                            force: -force,
+                        }
+                    });
+                    if k % 3 == 0 {
+                        list.push(SourceContact {
+                            a: j,
+                            b: i,
+                            force: -force,
+                        });
+                    }
+                }
+                ContactFrame {
+                    step: f.step,
+                    contacts: list,
+                }
+            })
+            .collect();
+        let mut with = frames.clone();
+        assert_eq!(
+            attach_contacts(&mut with, given, Path::new("src.local")).unwrap(),
+            0
+        );
+        write_folder(&with, &p, 0.01, Frame::Centre, Path::new("src"), &b).unwrap();
+        let (sa, sb) = (
+            crate::read::read_table(&a.join(files::SERIES)).unwrap(),
+            crate::read::read_table(&b.join(files::SERIES)).unwrap(),
+        );
+        for col in [
+            "p",
+            "tau",
+            "sxx",
+            "syy",
+            "szz",
+            "sxy",
+            "coordination",
+            "max_overlap",
         ] {
-            let e = parse_lammps_dump(text, Path::new("d"))
+            let (x, y) = (sa.f64s(col).unwrap(), sb.f64s(col).unwrap());
+            for (x, y) in x.iter().zip(&y) {
+                assert!(
+                    (x - y).abs() <= 1e-12 * x.abs().max(1e-300),
+                    "{col}: {x} vs {y}"
+                );
+            }
+        }
+        let again = crate::read::read_contacts(&b.join(files::CONTACTS)).unwrap();
+        assert_eq!(again[1].i.len(), rebuilt[1].i.len());
+        assert!(
+            rebuilt[1].i.len() > 20,
+            "the packing has contacts to compare"
+        );
+    }
+
+    #[test]
+    fn a_source_contact_across_the_sheared_boundary() {
+        // i near the bottom, j near the top: j's image below sits at
+        // (x_j - offset, y_j - ly), so with offset 2.5 the branch from it
+        // to i is (0.3, 0.6, 0), by hand.
+        let mut p = Particles::new(
+            vec![0.5, 0.5],
+            1.0,
+            vec![DVec3::new(1.0, 0.4, 5.0), DVec3::new(3.2, 9.8, 5.0)],
+        );
+        p.vel = vec![DVec3::ZERO; 2];
+        let state = State {
+            particles: p,
+            sim_box: LeesEdwardsBox {
+                lx: 10.0,
+                ly: 10.0,
+                lz: 10.0,
+                offset: 2.5,
+                shear_rate: 0.1,
+            },
+            step: 0,
+            dt: 0.01,
+            crossing_momentum: 0.0,
+        };
+        // the tilt 2.5 is rate ly step dt at step 250
+        let mut frame = frame_of(&state, 250);
+        assert_eq!(frame.xy, 2.5);
+        let force = DVec3::new(0.7, 2.0, 0.0);
+        let n = attach_contacts(
+            std::slice::from_mut(&mut frame),
+            vec![
+                ContactFrame {
+                    step: 250,
+                    contacts: vec![SourceContact { a: 0, b: 1, force }],
+                },
+                ContactFrame {
+                    step: 900,
+                    contacts: vec![],
+                },
+            ],
+            Path::new("c"),
+        )
+        .unwrap();
+        assert_eq!(
+            n, 1,
+            "the contact frame at a step with no particles is counted"
+        );
+        let s = state_of(&frame, &params(), 0.01, Frame::Centre);
+        let pairs =
+            source_pairs(&s, &frame, frame.contacts.as_ref().unwrap(), Path::new("c")).unwrap();
+        assert_eq!(pairs.len(), 1);
+        let c = pairs[0].2;
+        assert!(
+            (c.branch - DVec3::new(0.3, 0.6, 0.0)).length() < 1e-12,
+            "{}",
+            c.branch
+        );
+        assert!((c.overlap - (1.0 - 0.45f64.sqrt())).abs() < 1e-12);
+        let sum = summary_of(&pairs);
+        assert!(
+            (sum.virial[3] - 0.7 * 0.6).abs() < 1e-12 && (sum.virial[1] - 2.0 * 0.6).abs() < 1e-12
+        );
+        for (contacts, needle) in [
+            (
+                vec![SourceContact { a: 0, b: 5, force }],
+                "particle 5, which the particle frame does not hold",
+            ),
+            (
+                vec![SourceContact { a: 1, b: 1, force }],
+                "in contact with itself",
+            ),
+        ] {
+            let e = source_pairs(&s, &frame, &contacts, Path::new("c"))
                 .unwrap_err()
                 .to_string();
             assert!(e.contains(needle), "expected '{needle}' in: {e}");
         }
+        let mut bare = frame_of(&state, 250);
+        let e = attach_contacts(std::slice::from_mut(&mut bare), vec![], Path::new("c"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("no contacts at step 250"), "{e}");
     }
 }
