@@ -14,6 +14,9 @@ pub fn lammps(a: ImportLammpsArgs) -> Result<(), CliError> {
     let text = read(&a.dump, "a LAMMPS text dump")?;
     let mut frames = import::parse_lammps_dump(&text, &a.dump)?;
     let mut notes = Vec::new();
+    if let Some(names) = &a.contact_columns {
+        column_names(names)?;
+    }
     if let Some(local) = &a.contacts {
         let text = read(local, "a LAMMPS local dump of the contacts")?;
         let contacts = import::parse_lammps_local(&text, local, a.contact_columns.as_deref())?;
@@ -45,11 +48,15 @@ pub fn mercury(a: ImportMercuryArgs) -> Result<(), CliError> {
     let (data, fstat, restart) = (file("data"), file("fstat"), file("restart"));
     let mut notes = Vec::new();
     let mut dt = a.dt;
-    if restart.is_file() {
-        let r = import::parse_mercury_restart(
+    let restart_read = if restart.is_file() {
+        Some(import::parse_mercury_restart(
             &read(&restart, "a MercuryDPM .restart file")?,
             &restart,
-        )?;
+        )?)
+    } else {
+        None
+    };
+    if let Some(r) = &restart_read {
         for (flag, given, theirs) in [
             ("--rate", a.params.rate, r.shear_rate()),
             ("--dt", a.dt, Some(r.dt)),
@@ -64,6 +71,19 @@ pub fn mercury(a: ImportMercuryArgs) -> Result<(), CliError> {
             }
         }
         dt = Some(r.dt);
+    }
+    let rate = restart_read
+        .as_ref()
+        .and_then(|r| r.shear_rate())
+        .unwrap_or(params.shear.rate);
+    let dt = match dt {
+        Some(dt) => dt,
+        None => params.clone().validate()?.derived().dt,
+    };
+    let mut frames =
+        import::parse_mercury_data(&read(&data, "a MercuryDPM .data file")?, &data, rate, dt)?;
+    if let Some(r) = &restart_read {
+        r.check_box(&frames[0], &restart)?;
         notes.push(format!("from {}: time step {}", restart.display(), r.dt));
         notes.extend(
             r.configure(&mut params, &restart)?
@@ -72,13 +92,6 @@ pub fn mercury(a: ImportMercuryArgs) -> Result<(), CliError> {
         );
     }
     let params = params.validate()?;
-    let dt = dt.unwrap_or(params.derived().dt);
-    let mut frames = import::parse_mercury_data(
-        &read(&data, "a MercuryDPM .data file")?,
-        &data,
-        params.shear.rate,
-        dt,
-    )?;
     let contacts = fstat.is_file().then_some(fstat.as_path());
     if let Some(path) = contacts {
         let c = import::parse_mercury_fstat(&read(path, "a MercuryDPM .fstat file")?, path, dt)?;
@@ -90,6 +103,31 @@ pub fn mercury(a: ImportMercuryArgs) -> Result<(), CliError> {
         notes,
     };
     write(&frames, &params, dt, a.frame, source, &a.out)
+}
+
+/// Refuse `--contact-columns` that are not each of id1, id2, fx, fy, fz
+/// once, with `-` for the columns to skip.
+fn column_names(names: &[String]) -> Result<(), CliError> {
+    let usage = |why: String| {
+        CliError::Usage(format!(
+            "--contact-columns {}: {why}; name each column of the ENTRIES line in order, as id1, id2, fx, \
+             fy, fz or - (skip), e.g. id1,id2,-,fx,fy,fz",
+            names.join(",")
+        ))
+    };
+    if let Some(odd) = names
+        .iter()
+        .find(|n| !matches!(n.as_str(), "id1" | "id2" | "fx" | "fy" | "fz" | "-"))
+    {
+        return Err(usage(format!("'{odd}' is not one of them")));
+    }
+    for want in import::lammps::CONTACT_COLUMNS {
+        let times = names.iter().filter(|n| *n == want).count();
+        if times != 1 {
+            return Err(usage(format!("{want} appears {times} times")));
+        }
+    }
+    Ok(())
 }
 
 /// Give the frames their source's contacts; a note if some contact frames
@@ -136,8 +174,13 @@ fn checked(flags: &crate::args::ParamFlags) -> Result<Valid, CliError> {
 /// The text of the source file `path` (`what` it should be).
 fn read(path: &Path, what: &str) -> Result<String, CliError> {
     if !path.is_file() {
+        let why = if path.exists() {
+            "not a regular file"
+        } else {
+            "no such file"
+        };
         return Err(CliError::Usage(format!(
-            "{}: no such file; give {what}",
+            "{}: {why}; give {what}",
             path.display()
         )));
     }

@@ -259,7 +259,7 @@ pub fn parse_lammps_local(
         let n: usize = s
             .parse()
             .map_err(|_| c.bad(format!("'{s}' is not an entry count")))?;
-        read_box(&mut c)?;
+        let (_, sides, _) = read_box(&mut c)?;
         let at = entry_columns(&mut c, names)?;
         let mut contacts = Vec::with_capacity(n);
         for _ in 0..n {
@@ -290,7 +290,11 @@ pub fn parse_lammps_local(
                 ),
             });
         }
-        frames.push(ContactFrame { step, contacts });
+        frames.push(ContactFrame {
+            step,
+            sides: Some(sides),
+            contacts,
+        });
     }
     if frames.is_empty() {
         return Err(SimError::format(

@@ -107,16 +107,18 @@ pub fn parse_mercury_fstat(
 ) -> Result<Vec<ContactFrame>, SimError> {
     let mut c = Cursor::new(text, path);
     let mut frames: Vec<ContactFrame> = Vec::new();
-    let mut in_header = false;
+    let (mut in_header, mut header_line) = (false, 0);
     while let Some(l) = c.next_line() {
         if l.is_empty() {
             continue;
         }
         if let Some(h) = l.strip_prefix('#') {
-            if !in_header {
-                let time = h
-                    .split_whitespace()
-                    .next()
+            let v: Vec<&str> = h.split_whitespace().collect();
+            header_line = if in_header { header_line + 1 } else { 0 };
+            in_header = true;
+            if header_line == 0 {
+                let time = v
+                    .first()
                     .ok_or_else(|| c.bad("a header line '#' without the time".into()))?;
                 let time = c.number(time)?;
                 if time < 0.0 {
@@ -124,10 +126,14 @@ pub fn parse_mercury_fstat(
                 }
                 frames.push(ContactFrame {
                     step: (time / dt).round() as u64,
+                    sides: None,
                     contacts: Vec::new(),
                 });
+            } else if header_line == 1 && v.len() == 6 {
+                let x: Vec<f64> = v.iter().map(|t| c.number(t)).collect::<Result<_, _>>()?;
+                let frame = frames.last_mut().expect("pushed at the first header line");
+                frame.sides = Some(DVec3::new(x[3] - x[0], x[4] - x[1], x[5] - x[2]));
             }
-            in_header = true;
             continue;
         }
         in_header = false;
@@ -149,10 +155,13 @@ pub fn parse_mercury_fstat(
                 .map_err(|_| c.bad(format!("'{}' is not a particle index", w[k])))
         };
         let (p, i) = (index(1)?, index(2)?);
-        if p < 0 || i < 0 {
+        if p < 0 {
+            return Err(c.bad(format!("the particle index {p} is negative")));
+        }
+        if i < 0 {
             return Err(c.bad(format!(
                 "a contact with wall {}: a Lees-Edwards box has no walls",
-                -p.min(i) - 1
+                -i - 1
             )));
         }
         let x: Vec<f64> = w[8..]
@@ -161,6 +170,15 @@ pub fn parse_mercury_fstat(
             .collect::<Result<_, _>>()?;
         let normal = DVec3::new(x[2], x[3], x[4]);
         let tangential = DVec3::new(x[5], x[6], x[7]);
+        // a unit normal, and a unit tangent where there is a tangential
+        // force: 1e-6 allows for six printed digits
+        if (normal.length() - 1.0).abs() > 1e-6
+            || (x[1] != 0.0 && (tangential.length() - 1.0).abs() > 1e-6)
+        {
+            return Err(c.bad(format!(
+                "the normal {normal} (or tangent {tangential}) is not a unit vector"
+            )));
+        }
         frame.contacts.push(SourceContact {
             a: p,
             b: i,
@@ -282,8 +300,29 @@ pub fn parse_mercury_restart(text: &str, path: &Path) -> Result<Restart, SimErro
         .find(|l| l.first() == Some(&"LeesEdwardsBoundary"))
     {
         None => None,
-        Some(l) => match (value(l, "shift")?, value(l, "vel")?) {
-            (Some(s), Some(v)) => Some((s, v)),
+        Some(l) => match (
+            value(l, "shift")?,
+            value(l, "vel")?,
+            value(l, "down")?,
+            value(l, "up")?,
+        ) {
+            (Some(s), Some(v), down, up) => {
+                if v <= 0.0 {
+                    return Err(bad(format!(
+                        "its LeesEdwardsBoundary has vel {v}: cg imports a shear at a positive rate (the top \
+                         moving in +x)"
+                    )));
+                }
+                let (down, up) = (down.unwrap_or(lo.y), up.unwrap_or(hi.y));
+                if (up - down - (hi.y - lo.y)).abs() > 1e-9 * (hi.y - lo.y).abs() {
+                    return Err(bad(format!(
+                        "its LeesEdwardsBoundary spans y from {down} to {up}, the domain from {} to {}: \
+                         the boundary must span the domain",
+                        lo.y, hi.y
+                    )));
+                }
+                Some((s, v))
+            }
             _ => {
                 return Err(bad(
                     "its LeesEdwardsBoundary line has no 'shift' and 'vel'".into()
@@ -307,6 +346,21 @@ pub fn parse_mercury_restart(text: &str, path: &Path) -> Result<Restart, SimErro
 }
 
 impl Restart {
+    /// Refuse a `.data` frame whose domain is not this file's.
+    pub fn check_box(&self, frame: &DumpFrame, source: &Path) -> Result<(), SimError> {
+        let sides = self.hi - self.lo;
+        if (sides - frame.sides).abs().max_element() > 1e-9 * sides.max_element() {
+            return Err(SimError::format(
+                source,
+                format!(
+                    "the domain is {sides}, the .data file's {}: the two files are not of one run",
+                    frame.sides
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// The shear rate of the Lees-Edwards boundary, `vel / (yMax - yMin)`,
     /// 1/time.
     pub fn shear_rate(&self) -> Option<f64> {
@@ -341,31 +395,55 @@ impl Restart {
                 "shear rate {rate} (the Lees-Edwards boundary's vel / height)"
             ));
         }
+        if self.lees_edwards.is_none() {
+            notes.push(format!(
+                "no LeesEdwardsBoundary: the shear rate is the configuration's, {}",
+                p.shear.rate
+            ));
+        }
         match self.species.as_slice() {
-            [s] => match (s.density, s.stiffness, s.dissipation) {
-                (Some(rho), Some(k), Some(gamma)) if rho > 0.0 && k > 0.0 && gamma >= 0.0 => {
-                    p.system.density = rho;
-                    p.contact.stiffness = k;
-                    let m_min = rho * crate::state::sphere_volume(p.system.mean_diameter / (1.0 + p.system.polydispersity));
-                    let e = LinearSpringDashpot { stiffness: k, damping: gamma }.restitution(0.5 * m_min);
-                    if e <= 0.0 {
-                        return Err(SimError::format(
-                            source,
-                            format!("the species' dissipation {gamma} overdamps the smallest pair: cg's law needs a restitution above 0"),
-                        ));
-                    }
-                    p.contact.restitution = e;
-                    notes.push(format!(
-                        "{}: density {rho}, stiffness {k}, dissipation {gamma} (restitution {e:.6} for the smallest pair)",
-                        s.name
+            [s] if s.name == "LinearViscoelasticSpecies" => {
+                let (Some(rho), Some(k), Some(gamma)) = (s.density, s.stiffness, s.dissipation) else {
+                    return Err(SimError::format(
+                        source,
+                        format!("its {} lacks density, stiffness or dissipation", s.name),
+                    ));
+                };
+                if !(rho > 0.0 && k > 0.0 && gamma >= 0.0) {
+                    return Err(SimError::format(
+                        source,
+                        format!(
+                            "its {} has density {rho}, stiffness {k}, dissipation {gamma}: the first two must be \
+                             positive and the dissipation not negative",
+                            s.name
+                        ),
                     ));
                 }
-                _ => notes.push(format!(
-                    "the species {} is not linear viscoelastic (density, stiffness, dissipation): the contact law \
-                     is the configuration's",
+                p.system.density = rho;
+                p.contact.stiffness = k;
+                let m_min = rho
+                    * crate::state::sphere_volume(p.system.mean_diameter / (1.0 + p.system.polydispersity));
+                let e = LinearSpringDashpot { stiffness: k, damping: gamma }.restitution(0.5 * m_min);
+                if e <= 0.0 {
+                    return Err(SimError::format(
+                        source,
+                        format!(
+                            "the species' dissipation {gamma} overdamps the smallest pair: cg's law needs a \
+                             restitution above 0"
+                        ),
+                    ));
+                }
+                p.contact.restitution = e;
+                notes.push(format!(
+                    "{}: density {rho}, stiffness {k}, dissipation {gamma} (restitution {e:.6} for the smallest pair)",
                     s.name
-                )),
-            },
+                ));
+            }
+            [s] => notes.push(format!(
+                "the species {} is not LinearViscoelasticSpecies: the contact law and density are the \
+                 configuration's (stresses from an .fstat are the file's own)",
+                s.name
+            )),
             [] => notes.push("no species: the contact law is the configuration's".into()),
             many => notes.push(format!(
                 "{} species: the contact law and density are the configuration's",
@@ -444,6 +522,14 @@ mod tests {
                 "a contact with wall 0",
             ),
             (
+                FSTAT.replace("0.5 0 1 1.5", "0.5 -3 1 1.5"),
+                "the particle index -3 is negative",
+            ),
+            (
+                FSTAT.replace("2.0 0 0.6 0.8 0", "2.0 0 0 0 0"),
+                "is not a unit vector",
+            ),
+            (
                 FSTAT.replace(" 0 0 0 0\n0.5 1 0", " 0 0 0\n0.5 1 0"),
                 "15 values where an .fstat contact line has 16",
             ),
@@ -516,6 +602,22 @@ Particles 0
                 RESTART.replace("timeStep 0.001", "timeStep 0"),
                 "a positive 'timeStep'",
             ),
+            (
+                RESTART.replace("vel 1", "vel -1"),
+                "vel -1: cg imports a shear at a positive rate",
+            ),
+            (
+                RESTART.replace("up 10", "up 20"),
+                "spans y from 0 to 20, the domain from 0 to 10",
+            ),
+            (
+                RESTART.replace("dissipation 1500", "dissipation -5"),
+                "the dissipation not negative",
+            ),
+            (
+                RESTART.replace(" stiffness 100000", ""),
+                "lacks density, stiffness or dissipation",
+            ),
         ] {
             let e = parse_mercury_restart(&text, Path::new("m.restart"))
                 .and_then(|r| r.configure(&mut Params::default(), Path::new("m.restart")))
@@ -531,6 +633,9 @@ Particles 0
             .unwrap()
             .configure(&mut Params::default(), Path::new("m"))
             .unwrap();
-        assert!(notes[1].contains("not linear viscoelastic"), "{notes:?}");
+        assert!(
+            notes[1].contains("is not LinearViscoelasticSpecies"),
+            "{notes:?}"
+        );
     }
 }

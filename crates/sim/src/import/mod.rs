@@ -31,7 +31,7 @@
 pub mod lammps;
 pub mod mercury;
 
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 use std::path::Path;
 
 use glam::DVec3;
@@ -105,29 +105,32 @@ pub struct SourceContact {
 pub struct ContactFrame {
     /// The step.
     pub step: u64,
+    /// The box sides the file gives with them, length units, if it does.
+    pub sides: Option<DVec3>,
     /// Every contact listed (a pair may be listed twice, once from each
     /// side, as MercuryDPM writes them).
     pub contacts: Vec<SourceContact>,
 }
 
-/// Give each particle frame the contacts written at its step. Every frame
-/// needs them; contact frames at steps with no particle frame are left out,
-/// and their count returned.
+/// Give each particle frame the contacts written at its step, each pair
+/// once. Every frame needs them; contact frames at steps with no particle
+/// frame are left out, and their count returned. Refused, naming `source`
+/// (the contact file) and the step: a contact of a particle the frame
+/// does not hold or of one with itself, a force that is not finite, a pair
+/// listed twice with forces that disagree (beyond 1e-9 relative: the
+/// round-off of a printed force), a box other than the particles'.
 pub fn attach_contacts(
     frames: &mut [DumpFrame],
     contacts: Vec<ContactFrame>,
     source: &Path,
 ) -> Result<usize, SimError> {
-    let mut by_step: std::collections::HashMap<u64, Vec<SourceContact>> =
-        std::collections::HashMap::with_capacity(contacts.len());
+    let mut by_step: HashMap<u64, ContactFrame> = HashMap::with_capacity(contacts.len());
     for c in contacts {
-        if by_step.insert(c.step, c.contacts).is_some() {
+        let step = c.step;
+        if by_step.insert(step, c).is_some() {
             return Err(SimError::format(
                 source,
-                format!(
-                    "two contact frames at step {}: steps must not repeat",
-                    c.step
-                ),
+                format!("two contact frames at step {step}: steps must not repeat"),
             ));
         }
     }
@@ -141,9 +144,70 @@ pub fn attach_contacts(
                 ),
             ));
         };
-        f.contacts = Some(c);
+        f.contacts = Some(checked_contacts(f, c, source)?);
     }
     Ok(by_step.len())
+}
+
+/// The contacts of `c` for frame `f`, each pair once, or why not.
+fn checked_contacts(
+    f: &DumpFrame,
+    c: ContactFrame,
+    source: &Path,
+) -> Result<Vec<SourceContact>, SimError> {
+    let bad =
+        |what: String| SimError::format(source, format!("the contacts at step {}: {what}", f.step));
+    if let Some(sides) = c.sides
+        && (sides - f.sides).abs().max_element() > 1e-9 * f.sides.max_element()
+    {
+        return Err(bad(format!(
+            "the box is {sides}, the particles' {}: the two files are not of one run",
+            f.sides
+        )));
+    }
+    let ids: HashSet<i64> = f.id.iter().copied().collect();
+    let mut first: HashMap<(i64, i64), DVec3> = HashMap::with_capacity(c.contacts.len());
+    let mut kept = Vec::with_capacity(c.contacts.len());
+    for k in c.contacts {
+        for id in [k.a, k.b] {
+            if !ids.contains(&id) {
+                return Err(bad(format!(
+                    "a contact names particle {id}, which the particle frame does not hold: the two files are not of one run"
+                )));
+            }
+        }
+        if k.a == k.b {
+            return Err(bad(format!("particle {} in contact with itself", k.a)));
+        }
+        if !k.force.is_finite() {
+            return Err(bad(format!(
+                "the force between {} and {} is not finite",
+                k.a, k.b
+            )));
+        }
+        // the force on the lower id by the higher, whichever side listed it
+        let (key, on_low) = if k.a < k.b {
+            ((k.a, k.b), k.force)
+        } else {
+            ((k.b, k.a), -k.force)
+        };
+        match first.get(&key) {
+            None => {
+                first.insert(key, on_low);
+                kept.push(k);
+            }
+            Some(seen)
+                if (*seen - on_low).length() <= 1e-9 * seen.length().max(on_low.length()) => {}
+            Some(seen) => {
+                return Err(bad(format!(
+                    "the pair {} {} is listed twice with different forces ({seen} and {on_low} on {}): \
+                     a pair is one contact",
+                    key.0, key.1, key.0
+                )));
+            }
+        }
+    }
+    Ok(kept)
 }
 
 /// The lines of a text file, with the number of the last one read for
@@ -445,6 +509,15 @@ fn write_run(
                 forces = summary_of(&touching);
             }
             let row = SeriesRow::measure(&state, &drive, &forces, &EnergyAccount::default());
+            if !(row.pressure().is_finite() && row.shear_stress().is_finite()) {
+                return Err(SimError::format(
+                    source,
+                    format!(
+                        "the frame at step {}: its contact forces give a stress that is not finite",
+                        f.step
+                    ),
+                ));
+            }
             particles.write(k as u64, &crate::schema::particle_batch(&state, &drive))?;
             contacts.write(k as u64, &crate::schema::contact_batch(&state, &touching))?;
             series.write(k as u64, &crate::schema::series_batch(&[row]))?;
@@ -487,28 +560,14 @@ fn source_pairs(
     let index = |id: i64| {
         ids.binary_search(&id).map(|k| at[k]).map_err(|_| {
             bad(format!(
-                "a contact names particle {id}, which the particle frame does not hold (a MercuryDPM index \
-                 past the last particle is a periodic copy, which cannot be mapped)"
+                "a contact names particle {id}, which the particle frame does not hold"
             ))
         })
     };
     let p = &state.particles;
-    let mut seen = HashSet::with_capacity(given.len());
     let mut pairs = Vec::with_capacity(given.len());
     for c in given {
         let (i, j) = (index(c.a)?, index(c.b)?);
-        if i == j {
-            return Err(bad(format!("particle {} in contact with itself", c.a)));
-        }
-        if !c.force.is_finite() {
-            return Err(bad(format!(
-                "the force between {} and {} is not finite",
-                c.a, c.b
-            )));
-        }
-        if !seen.insert((i.min(j), i.max(j))) {
-            continue;
-        }
         let branch = state.sim_box.minimum_image(p.pos[i] - p.pos[j]).d;
         let overlap = p.radius[i] + p.radius[j] - branch.length();
         if overlap <= 0.0 && c.force == DVec3::ZERO {
@@ -735,6 +794,7 @@ mod tests {
                 }
                 ContactFrame {
                     step: f.step,
+                    sides: None,
                     contacts: list,
                 }
             })
@@ -808,10 +868,12 @@ mod tests {
             vec![
                 ContactFrame {
                     step: 250,
+                    sides: None,
                     contacts: vec![SourceContact { a: 0, b: 1, force }],
                 },
                 ContactFrame {
                     step: 900,
+                    sides: None,
                     contacts: vec![],
                 },
             ],
@@ -837,21 +899,77 @@ mod tests {
         assert!(
             (sum.virial[3] - 0.7 * 0.6).abs() < 1e-12 && (sum.virial[1] - 2.0 * 0.6).abs() < 1e-12
         );
-        for (contacts, needle) in [
+        let twice = |other: DVec3| {
+            vec![
+                SourceContact { a: 0, b: 1, force },
+                SourceContact {
+                    a: 1,
+                    b: 0,
+                    force: other,
+                },
+            ]
+        };
+        for (contacts, sides, needle) in [
             (
                 vec![SourceContact { a: 0, b: 5, force }],
+                None,
                 "particle 5, which the particle frame does not hold",
             ),
             (
                 vec![SourceContact { a: 1, b: 1, force }],
+                None,
                 "in contact with itself",
             ),
+            (
+                vec![SourceContact {
+                    a: 0,
+                    b: 1,
+                    force: DVec3::new(f64::INFINITY, 0.0, 0.0),
+                }],
+                None,
+                "not finite",
+            ),
+            (
+                twice(2.0 * force),
+                None,
+                "listed twice with different forces",
+            ),
+            (
+                twice(-force),
+                Some(DVec3::splat(11.0)),
+                "the box is [11, 11, 11]",
+            ),
         ] {
-            let e = source_pairs(&s, &frame, &contacts, Path::new("c"))
-                .unwrap_err()
-                .to_string();
-            assert!(e.contains(needle), "expected '{needle}' in: {e}");
+            let mut f = frame_of(&state, 250);
+            let e = attach_contacts(
+                std::slice::from_mut(&mut f),
+                vec![ContactFrame {
+                    step: 250,
+                    sides,
+                    contacts,
+                }],
+                Path::new("c"),
+            )
+            .unwrap_err()
+            .to_string();
+            assert!(
+                e.starts_with("c: ") && e.contains(needle),
+                "expected '{needle}' in: {e}"
+            );
         }
+        // the other side's listing, the force negated, is the same contact
+        let mut f = frame_of(&state, 250);
+        attach_contacts(
+            std::slice::from_mut(&mut f),
+            vec![ContactFrame {
+                step: 250,
+                sides: Some(DVec3::splat(10.0)),
+                contacts: twice(-force),
+            }],
+            Path::new("c"),
+        )
+        .unwrap();
+        assert_eq!(f.contacts.unwrap().len(), 1);
         let mut bare = frame_of(&state, 250);
         let e = attach_contacts(std::slice::from_mut(&mut bare), vec![], Path::new("c"))
             .unwrap_err()
