@@ -14,6 +14,8 @@ use cg_sim::read::{RunPaths, Table};
 use cg_sim::run::{Phase, Status};
 use serde::{Deserialize, Serialize};
 
+use cg_structure::tensor::Sym3;
+
 use crate::error::AnalysisError;
 use crate::stats;
 
@@ -85,6 +87,39 @@ pub struct Summary {
     pub T_star_err: f64,
     /// Contacts per particle.
     pub coordination: f64,
+    /// First normal-stress difference `N1 = sxx - syy` of the
+    /// compression-positive stress (docs/schema.md), stress units; the
+    /// tension-positive rheology convention's N1 is its negative. Null for
+    /// summaries written before it.
+    pub n1: Option<f64>,
+    /// Its standard error (block averaging, as p's).
+    pub n1_err: Option<f64>,
+    /// Second normal-stress difference `N2 = syy - szz`, as `n1`.
+    pub n2: Option<f64>,
+    /// Its standard error.
+    pub n2_err: Option<f64>,
+    /// Principal stresses of the window's mean stress, largest
+    /// (most compressive) first, stress units.
+    pub s1: Option<f64>,
+    /// The intermediate principal stress.
+    pub s2: Option<f64>,
+    /// The smallest principal stress.
+    pub s3: Option<f64>,
+    /// Angle of the major principal stress in the flow-gradient plane,
+    /// degrees from +x towards -y (docs/structure.md): 45 for a Newtonian
+    /// fluid.
+    pub stress_angle: Option<f64>,
+    /// Contact fabric anisotropy `|R'|` over the window's contact
+    /// snapshots (`cg_structure::fabric`), dimensionless; null without
+    /// contact snapshots in the window.
+    pub fabric_anisotropy: Option<f64>,
+    /// Its standard error over the snapshots.
+    pub fabric_anisotropy_err: Option<f64>,
+    /// Angle of the fabric's major direction, degrees, as `stress_angle`.
+    pub fabric_angle: Option<f64>,
+    /// Alignment of the stress and fabric deviators, `s' : R' / (|s'|
+    /// |R'|)`: 1 when coaxial and proportional.
+    pub stress_fabric_alignment: Option<f64>,
     /// Energy balance over the window: `(dE - W + D_contact + D_drag) / W`
     /// with `E` the kinetic and elastic energy and `W` the shear's work
     /// (null for series written before the energy account).
@@ -233,6 +268,18 @@ pub fn analyse(
         T_star: tge.mean * rho * d / k,
         T_star_err: tge.err * rho * d / k,
         coordination: stats::mean(&coord[cut..]),
+        n1: None,
+        n1_err: None,
+        n2: None,
+        n2_err: None,
+        s1: None,
+        s2: None,
+        s3: None,
+        stress_angle: None,
+        fabric_anisotropy: None,
+        fabric_anisotropy_err: None,
+        fabric_angle: None,
+        stress_fabric_alignment: None,
         energy_residual: account.map(|a| a.residual),
         drag_share: account.map(|a| a.drag_share),
         block: slowest.block as i64,
@@ -248,10 +295,52 @@ pub fn analyse(
         band_noise_floor: None,
         dir: paths.dir.display().to_string(),
     };
+    let stress = add_stress(&mut s, &series, cut)?;
+    if paths.contacts.exists() {
+        add_fabric(&mut s, &paths.contacts, &series, cut, stress)?;
+    }
     if with_structure && paths.particles.exists() {
         add_structure(&mut s, &paths.particles)?;
     }
     Ok(s)
+}
+
+/// The normal-stress differences with their errors, and the principal
+/// stresses and angle of the mean stress, over the series rows from
+/// `cut`. Returns the mean stress tensor.
+fn add_stress(s: &mut Summary, series: &Table, cut: usize) -> Result<Sym3, AnalysisError> {
+    let c: Vec<Vec<f64>> = ["sxx", "syy", "szz", "sxy", "sxz", "syz"]
+        .iter()
+        .map(|n| series.f64s(n).map(|v| v[cut..].to_vec()))
+        .collect::<Result<_, _>>()?;
+    let diff = |a: &[f64], b: &[f64]| stats::estimate(&a.iter().zip(b).map(|(x, y)| x - y).collect::<Vec<_>>());
+    let (n1, n2) = (diff(&c[0], &c[1]), diff(&c[1], &c[2]));
+    (s.n1, s.n1_err, s.n2, s.n2_err) = (Some(n1.mean), Some(n1.err), Some(n2.mean), Some(n2.err));
+    let mean = Sym3(std::array::from_fn(|k| stats::mean(&c[k])));
+    if let Some(p) = mean.principal() {
+        (s.s1, s.s2, s.s3) = (Some(p.values[0]), Some(p.values[1]), Some(p.values[2]));
+        s.stress_angle = Some(p.flow_angle());
+    }
+    Ok(mean)
+}
+
+/// The contact fabric over the window's contact snapshots, and its
+/// alignment with the mean stress `stress`.
+fn add_fabric(
+    s: &mut Summary,
+    contacts: &Path,
+    series: &Table,
+    cut: usize,
+    stress: Sym3,
+) -> Result<(), AnalysisError> {
+    let from_step = series.i64s("step")?[cut];
+    if let Some(w) = cg_structure::fabric::window(contacts, from_step)? {
+        s.fabric_anisotropy = Some(w.mean.anisotropy);
+        s.fabric_anisotropy_err = Some(w.anisotropy_err);
+        s.fabric_angle = Some(w.mean.angle);
+        s.stress_fabric_alignment = Some(stress.alignment(&w.mean.tensor));
+    }
+    Ok(())
 }
 
 /// The run's series table, and its columns strain, p, tau, temperature

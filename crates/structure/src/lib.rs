@@ -6,9 +6,11 @@
 
 pub mod bond_order;
 pub mod error;
+pub mod fabric;
 pub mod flow;
 pub mod layers;
 pub mod report;
+pub mod tensor;
 
 pub use error::StructureError;
 pub use report::{Options, StructureReport, analyse};
