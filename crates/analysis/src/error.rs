@@ -13,6 +13,11 @@ pub enum AnalysisError {
     /// its end, a non-finite strain), with what to change.
     #[error("{0}")]
     Request(String),
+    /// A model that the data do not support: too few points, parameters
+    /// the data do not determine, no convergence, or residuals far beyond
+    /// the error bars. Not a number: why.
+    #[error("{0}")]
+    NoFit(String),
     /// A file that is not a summary table, or not this version's.
     #[error("{path}: {message}")]
     Table {

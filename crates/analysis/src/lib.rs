@@ -12,6 +12,7 @@
 //! computes.
 
 pub mod error;
+pub mod fit;
 pub mod stats;
 pub mod summary;
 pub mod table;

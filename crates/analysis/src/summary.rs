@@ -313,7 +313,9 @@ fn add_stress(s: &mut Summary, series: &Table, cut: usize) -> Result<Sym3, Analy
         .iter()
         .map(|n| series.f64s(n).map(|v| v[cut..].to_vec()))
         .collect::<Result<_, _>>()?;
-    let diff = |a: &[f64], b: &[f64]| stats::estimate(&a.iter().zip(b).map(|(x, y)| x - y).collect::<Vec<_>>());
+    let diff = |a: &[f64], b: &[f64]| {
+        stats::estimate(&a.iter().zip(b).map(|(x, y)| x - y).collect::<Vec<_>>())
+    };
     let (n1, n2) = (diff(&c[0], &c[1]), diff(&c[1], &c[2]));
     (s.n1, s.n1_err, s.n2, s.n2_err) = (Some(n1.mean), Some(n1.err), Some(n2.mean), Some(n2.err));
     let mean = Sym3(std::array::from_fn(|k| stats::mean(&c[k])));

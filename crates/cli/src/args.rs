@@ -40,6 +40,10 @@ pub enum Command {
     /// Steady-state averages of a run with error bars, dimensionless numbers
     /// and structure verdicts.
     Analyse(AnalyseArgs),
+    /// Fit a constitutive model to a sweep's flow curves (weighted least
+    /// squares, parameters with standard errors, residuals), or say why it
+    /// does not fit.
+    Fit(FitArgs),
     /// Check every file of one or more run folders: whole, in order, in
     /// agreement with the checkpoint. Exit 0 when all are sound, 1 when any
     /// file is damaged or lost.
@@ -486,6 +490,44 @@ pub struct ExportArgs {
     /// Output file (all frames in one file).
     #[arg(long, value_name = "FILE")]
     pub out: PathBuf,
+}
+
+/// `cg fit`'s models.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FitModel {
+    /// tau = B gdot^2 per volume fraction (Bagnold's inertial scaling).
+    Bagnold,
+    /// mu(I, p*) of Shi et al. over the points given, the paper's
+    /// constants printed beside.
+    Shi,
+    /// eta = A (phi_J - phi)^-beta at each volume fraction's lowest rate.
+    Jamming,
+    /// eta = a C per volume fraction, over runs with a background drag C.
+    DragPlateau,
+}
+
+/// `cg fit`.
+#[derive(Debug, Args)]
+pub struct FitArgs {
+    /// The sweep folders (or their summary.parquet files), rows together.
+    #[arg(required = true)]
+    pub summaries: Vec<PathBuf>,
+    /// The model.
+    #[arg(long, value_enum)]
+    pub model: FitModel,
+    /// Only these volume fractions (comma-separated).
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    pub phi: Option<Vec<f64>>,
+    /// Only runs at this shear rate or above, 1/time.
+    #[arg(long, value_parser = positive_value)]
+    pub min_rate: Option<f64>,
+    /// Only runs at this shear rate or below, 1/time.
+    #[arg(long, value_parser = positive_value)]
+    pub max_rate: Option<f64>,
+    /// Print JSON: every fit with its parameters, errors, chi-square and
+    /// points (x, y, sigma, model).
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `cg analyse`.

@@ -52,6 +52,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Profile(a) => cmd::profile::run(a),
         Command::Layers(a) => cmd::layers::run(a),
         Command::Analyse(a) => cmd::analyse::run(a),
+        Command::Fit(a) => cmd::fit::run(a),
         Command::Check(a) => cmd::check::run(a),
         Command::Sweep(a) => cmd::sweep::run(a),
         Command::Export(a) => cmd::export::run(a),

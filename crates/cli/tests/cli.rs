@@ -880,3 +880,97 @@ fn homogeneous_flow_at_the_paper_parameters() {
     }
     assert!(eta[1] > eta[0], "viscosity should rise with phi: {eta:?}");
 }
+
+/// `cg fit` on a summary whose shear stresses follow Bagnold's law
+/// exactly at one volume fraction (1 % error bars, no noise) and a
+/// parabola's worth of nonsense at another: the first fit gives back B
+/// (to 1e-6, the iteration's tolerance on exact data), the second says
+/// why there is no fit, and the JSON carries both; a missing summary is a
+/// bad request (2), a fit of nothing that fits a failure (1).
+#[test]
+fn cg_fit_gives_back_a_known_law_and_refuses_what_does_not_fit() {
+    let tmp = tempfile::tempdir().unwrap();
+    let rows: Vec<cg_analysis::Summary> = (0..16)
+        .map(|k| {
+            let rate = 10f64.powf(-3.0 + k as f64 / 5.0);
+            let (phi, tau) = if k % 2 == 0 {
+                (0.6, 2.5e4 * rate * rate)
+            } else {
+                (0.62, 1.0 + (k as f64 - 8.0).powi(2))
+            };
+            cg_analysis::Summary {
+                phi,
+                shear_rate: rate,
+                tau,
+                tau_err: 0.01 * tau,
+                status: "finished".into(),
+                steady: true,
+                ..Default::default()
+            }
+        })
+        .collect();
+    let table = tmp.path().join("summary.parquet");
+    cg_analysis::table::write(&table, &rows).unwrap();
+    let out = ok(cg()
+        .args([
+            "fit",
+            table.to_str().unwrap(),
+            "--model",
+            "bagnold",
+            "--json",
+        ])
+        .output()
+        .unwrap());
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let fits = v["fits"].as_array().unwrap();
+    assert_eq!(fits.len(), 2);
+    let b = fits[0]["fit"]["Ok"]["values"][0].as_f64().unwrap();
+    assert!((b / 2.5e4 - 1.0).abs() < 1e-6, "{b}");
+    assert!(
+        fits[1]["fit"]["Err"]
+            .as_str()
+            .unwrap()
+            .contains("does not describe the data")
+    );
+    let text = ok(cg()
+        .args([
+            "fit",
+            table.to_str().unwrap(),
+            "--model",
+            "bagnold",
+            "--phi",
+            "0.6",
+        ])
+        .output()
+        .unwrap());
+    assert!(
+        text.contains("phi 0.6 (8 points)") && !text.contains("0.62"),
+        "{text}"
+    );
+    let err = fails(
+        cg().args([
+            "fit",
+            tmp.path().join("none").to_str().unwrap(),
+            "--model",
+            "shi",
+        ])
+        .output()
+        .unwrap(),
+    );
+    assert!(err.contains("no summary"), "{err}");
+    let out = cg()
+        .args([
+            "fit",
+            table.to_str().unwrap(),
+            "--model",
+            "bagnold",
+            "--phi",
+            "0.62",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("no group of the summaries could be fitted")
+    );
+}

@@ -38,10 +38,7 @@ impl Fabric {
     /// The fabric of the contacts with branch vectors `branches` (any
     /// lengths; zero-length ones are left out). None without contacts.
     pub fn of_branches(branches: &[DVec3]) -> Option<Self> {
-        let normals: Vec<DVec3> = branches
-            .iter()
-            .filter_map(|b| b.try_normalize())
-            .collect();
+        let normals: Vec<DVec3> = branches.iter().filter_map(|b| b.try_normalize()).collect();
         let outer: Vec<Sym3> = normals.iter().map(|n| Sym3::outer(*n)).collect();
         let tensor = Sym3::mean(&outer)?;
         Self::of_tensor(tensor, normals.len())
@@ -87,12 +84,18 @@ pub fn window(contacts: &Path, from_step: i64) -> Result<Option<WindowFabric>, S
     let contacts_total = each.iter().map(|f| f.contacts).sum();
     let n = each.len() as f64;
     let mean_a = each.iter().map(|f| f.anisotropy).sum::<f64>() / n;
-    let var = each.iter().map(|f| (f.anisotropy - mean_a).powi(2)).sum::<f64>() / (n - 1.0);
-    Ok(Fabric::of_tensor(tensor, contacts_total).map(|mean| WindowFabric {
-        snapshots: each.len(),
-        mean,
-        anisotropy_err: (var / n).sqrt(),
-    }))
+    let var = each
+        .iter()
+        .map(|f| (f.anisotropy - mean_a).powi(2))
+        .sum::<f64>()
+        / (n - 1.0);
+    Ok(
+        Fabric::of_tensor(tensor, contacts_total).map(|mean| WindowFabric {
+            snapshots: each.len(),
+            mean,
+            anisotropy_err: (var / n).sqrt(),
+        }),
+    )
 }
 
 #[cfg(test)]
@@ -145,7 +148,10 @@ mod tests {
                 / sets as f64;
             // the law is exact at every M (a sum of variances of independent
             // terms): one normal's |R'|^2 is 2/3 whatever its direction
-            assert!((mean / (2.0 / 3.0) - 1.0).abs() < 0.15, "M = {m}: M |R'|^2 = {mean}");
+            assert!(
+                (mean / (2.0 / 3.0) - 1.0).abs() < 0.15,
+                "M = {m}: M |R'|^2 = {mean}"
+            );
         }
     }
 

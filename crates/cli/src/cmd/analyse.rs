@@ -40,12 +40,20 @@ pub fn run(a: AnalyseArgs) -> Result<(), CliError> {
     );
     println!("  coordination  {:.3}", s.coordination);
     if let (Some(n1), Some(e1), Some(n2), Some(e2)) = (s.n1, s.n1_err, s.n2, s.n2_err) {
-        println!("  N1 = sxx-syy  {}   N2 = syy-szz {}", pm(n1, e1), pm(n2, e2));
+        println!(
+            "  N1 = sxx-syy  {}   N2 = syy-szz {}",
+            pm(n1, e1),
+            pm(n2, e2)
+        );
     }
     if let (Some(a), Some(s1), Some(s2), Some(s3)) = (s.stress_angle, s.s1, s.s2, s.s3) {
-        println!("  principal     stresses {s1:.5e} {s2:.5e} {s3:.5e}; major at {a:.2} deg (Newtonian 45)");
+        println!(
+            "  principal     stresses {s1:.5e} {s2:.5e} {s3:.5e}; major at {a:.2} deg (Newtonian 45)"
+        );
     }
-    if let (Some(a), Some(e), Some(t)) = (s.fabric_anisotropy, s.fabric_anisotropy_err, s.fabric_angle) {
+    if let (Some(a), Some(e), Some(t)) =
+        (s.fabric_anisotropy, s.fabric_anisotropy_err, s.fabric_angle)
+    {
         println!(
             "  fabric        anisotropy |R'| {}; major at {t:.2} deg; alignment with the stress {:.4}",
             pm(a, e),

@@ -6,6 +6,7 @@ pub mod check;
 pub mod contact;
 pub mod demo;
 pub mod export;
+pub mod fit;
 pub mod import;
 pub mod layers;
 pub mod plot;

@@ -1,0 +1,634 @@
+//! Weighted nonlinear least squares and the constitutive models `cg fit`
+//! tests on a sweep's flow curves.
+//!
+//! [`least_squares`] is Levenberg-Marquardt: each step solves the damped
+//! linear problem `[J; sqrt(lambda) D] step = [r; 0]` (`r` the residuals
+//! over their error bars, `J` their Jacobian, `D` Marquardt's scaling) by
+//! faer's QR. The parameters' covariance is `(J^T J)^-1` scaled by the
+//! reduced chi-square (the points' own error bars set the weights, the
+//! residual variance their overall scale: scipy's `curve_fit` with
+//! `absolute_sigma=False`). A fit is refused, with the reason, when there
+//! are no more points than parameters, when the data do not determine the
+//! parameters (a near-singular `J^T J`), when it does not converge, and
+//! when the residuals lie far beyond the error bars (chi-square above its
+//! 0.1 % tail: the model does not describe the data).
+
+use serde::Serialize;
+
+use crate::error::AnalysisError;
+use crate::summary::Summary;
+
+/// A fitted model.
+#[derive(Debug, Clone, Serialize)]
+pub struct Fitted {
+    /// The parameters' names.
+    pub names: Vec<String>,
+    /// Their values.
+    pub values: Vec<f64>,
+    /// Their standard errors.
+    pub errors: Vec<f64>,
+    /// Sum of the squared normalised residuals.
+    pub chi2: f64,
+    /// Degrees of freedom, points less parameters.
+    pub dof: usize,
+    /// Residuals `(y - f) / sigma` of each point, in order.
+    pub residuals: Vec<f64>,
+}
+
+impl Fitted {
+    /// The reduced chi-square `chi2 / dof`.
+    pub fn reduced_chi2(&self) -> f64 {
+        self.chi2 / self.dof as f64
+    }
+}
+
+/// Fit `model(params, k)` (the model's value at point `k`) to the values
+/// `y` with standard errors `sigma`, from `start`. `names` name the
+/// parameters in messages. A model value that is not finite (a parameter
+/// out of the model's domain) rejects the step that led there.
+pub fn least_squares(
+    model: &dyn Fn(&[f64], usize) -> f64,
+    y: &[f64],
+    sigma: &[f64],
+    start: &[f64],
+    names: &[&str],
+) -> Result<Fitted, AnalysisError> {
+    let (n, k) = (y.len(), start.len());
+    if n <= k {
+        return Err(AnalysisError::NoFit(format!(
+            "{n} points for {k} parameters ({}): a fit needs more points than parameters",
+            names.join(", ")
+        )));
+    }
+    if let Some(bad) = sigma.iter().position(|s| !(*s > 0.0 && s.is_finite())) {
+        return Err(AnalysisError::NoFit(format!(
+            "point {bad} has the error bar {}: every point needs a positive, finite one",
+            sigma[bad]
+        )));
+    }
+    let residuals = |p: &[f64]| -> Option<Vec<f64>> {
+        let r: Vec<f64> = (0..n).map(|i| (y[i] - model(p, i)) / sigma[i]).collect();
+        r.iter().all(|v| v.is_finite()).then_some(r)
+    };
+    let chi2 = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>();
+    let mut p = start.to_vec();
+    let Some(mut r) = residuals(&p) else {
+        return Err(AnalysisError::NoFit(format!(
+            "the model is not finite at the starting parameters {p:?}"
+        )));
+    };
+    let mut c = chi2(&r);
+    let mut lambda = 1e-3;
+    let mut converged = false;
+    for _ in 0..500 {
+        let j = jacobian(model, &p, sigma);
+        let scale: Vec<f64> = (0..k)
+            .map(|a| {
+                (0..n)
+                    .map(|i| j[i][a] * j[i][a])
+                    .sum::<f64>()
+                    .sqrt()
+                    .max(1e-300)
+            })
+            .collect();
+        let mut accepted = false;
+        while lambda < 1e16 {
+            let step = damped_step(&j, &r, &scale, lambda);
+            let trial: Vec<f64> = p.iter().zip(&step).map(|(a, b)| a + b).collect();
+            if let Some(rt) = residuals(&trial) {
+                let ct = chi2(&rt);
+                if ct <= c {
+                    let small = step
+                        .iter()
+                        .zip(&p)
+                        .all(|(s, v)| s.abs() <= 1e-10 * (v.abs() + 1e-12));
+                    converged = (c - ct) <= 1e-14 * c.max(1e-300) || small;
+                    (p, r, c) = (trial, rt, ct);
+                    lambda = (lambda / 3.0).max(1e-12);
+                    accepted = true;
+                    break;
+                }
+            }
+            lambda *= 4.0;
+        }
+        if !accepted || converged {
+            converged = true;
+            break;
+        }
+    }
+    if !converged {
+        return Err(AnalysisError::NoFit(format!(
+            "no convergence in 500 steps from {start:?} (at {p:?})"
+        )));
+    }
+    let j = jacobian(model, &p, sigma);
+    let cov = covariance(&j, names)?;
+    let dof = n - k;
+    let red = c / dof as f64;
+    if chi2_tail_z(c, dof) > 3.09 {
+        return Err(AnalysisError::NoFit(format!(
+            "the model does not describe the data: chi-square {c:.4e} for {dof} degrees of freedom \
+             (reduced {red:.3e}; above its 0.1 % tail), the largest residual {:.3e} error bars at point {}",
+            r.iter().fold(0.0f64, |m, v| m.max(v.abs())),
+            r.iter()
+                .enumerate()
+                .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+                .map_or(0, |(i, _)| i)
+        )));
+    }
+    Ok(Fitted {
+        names: names.iter().map(|s| s.to_string()).collect(),
+        errors: (0..k).map(|a| (cov[a][a] * red).sqrt()).collect(),
+        values: p,
+        chi2: c,
+        dof,
+        residuals: r,
+    })
+}
+
+/// `d f(p, i) / d p_a / sigma_i` by central differences, a relative step
+/// of 1e-6 (the models are smooth; their curvature's error is 1e-12 of
+/// the derivative, far below what the fits resolve).
+fn jacobian(model: &dyn Fn(&[f64], usize) -> f64, p: &[f64], sigma: &[f64]) -> Vec<Vec<f64>> {
+    let mut j = vec![vec![0.0; p.len()]; sigma.len()];
+    for a in 0..p.len() {
+        let h = 1e-6 * p[a].abs().max(1e-6);
+        let (mut up, mut down) = (p.to_vec(), p.to_vec());
+        up[a] += h;
+        down[a] -= h;
+        for i in 0..sigma.len() {
+            j[i][a] = (model(&up, i) - model(&down, i)) / (2.0 * h) / sigma[i];
+        }
+    }
+    j
+}
+
+/// The Levenberg-Marquardt step: the least-squares solution of `[J;
+/// sqrt(lambda) diag(scale)] step = [r; 0]`, by faer's QR.
+fn damped_step(j: &[Vec<f64>], r: &[f64], scale: &[f64], lambda: f64) -> Vec<f64> {
+    use faer::linalg::solvers::SolveLstsq;
+    let (n, k) = (j.len(), scale.len());
+    let a = faer::Mat::<f64>::from_fn(n + k, k, |i, c| {
+        if i < n {
+            j[i][c]
+        } else if i - n == c {
+            lambda.sqrt() * scale[c]
+        } else {
+            0.0
+        }
+    });
+    let b = faer::Mat::<f64>::from_fn(n + k, 1, |i, _| if i < n { r[i] } else { 0.0 });
+    let x = a.qr().solve_lstsq(&b);
+    (0..k).map(|c| x[(c, 0)]).collect()
+}
+
+/// `(J^T J)^-1`, refused when the data do not determine the parameters:
+/// the correlation form of `J^T J` (unit diagonal) with an eigenvalue
+/// below 1e-10, which names the parameters that trade off.
+fn covariance(j: &[Vec<f64>], names: &[&str]) -> Result<Vec<Vec<f64>>, AnalysisError> {
+    let k = names.len();
+    let jtj = |a: usize, b: usize| j.iter().map(|row| row[a] * row[b]).sum::<f64>();
+    let d: Vec<f64> = (0..k).map(|a| jtj(a, a).sqrt()).collect();
+    if let Some(a) = d.iter().position(|v| !(*v > 0.0 && v.is_finite())) {
+        return Err(AnalysisError::NoFit(format!(
+            "the data do not constrain {}: the model does not change with it at these points",
+            names[a]
+        )));
+    }
+    let corr = faer::Mat::<f64>::from_fn(k, k, |a, b| jtj(a, b) / (d[a] * d[b]));
+    let eig = corr
+        .self_adjoint_eigen(faer::Side::Lower)
+        .map_err(|_| AnalysisError::NoFit("the normal matrix has no eigendecomposition".into()))?;
+    let (s, u) = (eig.S().column_vector(), eig.U());
+    if s[0] < 1e-10 {
+        let mut trade: Vec<&str> = (0..k)
+            .filter(|&a| u[(a, 0)].abs() > 0.3)
+            .map(|a| names[a])
+            .collect();
+        trade.sort_unstable();
+        return Err(AnalysisError::NoFit(format!(
+            "the data do not determine the parameters: {} trade off against each other at these points \
+             (give points over a wider range)",
+            trade.join(" and ")
+        )));
+    }
+    Ok((0..k)
+        .map(|a| {
+            (0..k)
+                .map(|b| (0..k).map(|m| u[(a, m)] * u[(b, m)] / s[m]).sum::<f64>() / (d[a] * d[b]))
+                .collect()
+        })
+        .collect())
+}
+
+/// How many standard deviations a chi-square `c` with `dof` degrees of
+/// freedom lies above its mean, by the Wilson-Hilferty cube-root normal
+/// approximation (good to a few per cent in the tail from dof 1).
+fn chi2_tail_z(c: f64, dof: usize) -> f64 {
+    let v = dof as f64;
+    let q = 2.0 / (9.0 * v);
+    ((c / v).cbrt() - (1.0 - q)) / q.sqrt()
+}
+
+/// The constitutive models of `cg fit`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Model {
+    /// Bagnold's inertial scaling `tau = B gdot^2`, per volume fraction.
+    Bagnold,
+    /// The dense rheology of Shi et al. (docs/analysis.md), `mu = [mu_0 +
+    /// (mu_inf - mu_0) / (1 + I_0 / I)] [1 - (p* / p*_0)^(1/2)]`, over all
+    /// points given.
+    Shi,
+    /// The viscosity's divergence at jamming, `eta = A (phi_J -
+    /// phi)^-beta`, at each volume fraction's lowest shear rate.
+    Jamming,
+    /// The drag-set plateau `eta = a C` at low rates, per volume fraction:
+    /// the viscosity in units of the drag coefficient.
+    DragPlateau,
+}
+
+/// The constants Shi et al. fitted (docs/analysis.md), in [`Model::Shi`]'s
+/// parameter order.
+pub const SHI_PAPER: [f64; 4] = [0.15, 0.42, 0.06, 0.9];
+
+/// One fit of a model to a group of a summary's runs.
+#[derive(Debug, Clone, Serialize)]
+pub struct GroupFit {
+    /// The volume fraction of the group (None for a fit over all).
+    pub phi: Option<f64>,
+    /// The points used.
+    pub points: usize,
+    /// The fit, or why there is none.
+    pub fit: Result<Fitted, String>,
+    /// Each point as (x, y, sigma, model): x the rate, I or phi as the
+    /// model plots against, for drawing data against the fit.
+    pub data: Vec<[f64; 4]>,
+}
+
+impl Model {
+    /// The parameters' names.
+    pub fn names(self) -> &'static [&'static str] {
+        match self {
+            Model::Bagnold => &["B"],
+            Model::Shi => &["mu_0", "mu_inf", "I_0", "p*_0"],
+            Model::Jamming => &["ln_A", "phi_J", "beta"],
+            Model::DragPlateau => &["a"],
+        }
+    }
+
+    /// Fit the model to `rows` (finished, steady runs only), per volume
+    /// fraction where the model is.
+    pub fn fit(self, rows: &[Summary]) -> Vec<GroupFit> {
+        let usable: Vec<&Summary> = rows
+            .iter()
+            .filter(|r| r.status == "finished" && r.steady)
+            .collect();
+        match self {
+            Model::Shi | Model::Jamming => vec![self.fit_group(None, &usable)],
+            Model::Bagnold | Model::DragPlateau => {
+                let mut phis: Vec<f64> = usable.iter().map(|r| r.phi).collect();
+                phis.sort_by(f64::total_cmp);
+                phis.dedup();
+                phis.iter()
+                    .map(|&phi| {
+                        let group: Vec<&Summary> =
+                            usable.iter().copied().filter(|r| r.phi == phi).collect();
+                        self.fit_group(Some(phi), &group)
+                    })
+                    .collect()
+            }
+        }
+    }
+
+    fn fit_group(self, phi: Option<f64>, rows: &[&Summary]) -> GroupFit {
+        let rows: Vec<&Summary> = match self {
+            Model::Jamming => lowest_rate_each_phi(rows),
+            Model::DragPlateau => rows
+                .iter()
+                .copied()
+                .filter(|r| r.background_drag > 0.0)
+                .collect(),
+            _ => rows.to_vec(),
+        };
+        // (x for drawing, y, sigma) and the model at a point
+        let (x, y, sigma): (Vec<f64>, Vec<f64>, Vec<f64>) = match self {
+            Model::Bagnold => unzip3(rows.iter().map(|r| (r.shear_rate, r.tau, r.tau_err))),
+            Model::Shi => unzip3(rows.iter().map(|r| (r.I, r.mu, r.mu_err))),
+            Model::Jamming => unzip3(rows.iter().map(|r| (r.phi, r.eta.ln(), r.eta_err / r.eta))),
+            Model::DragPlateau => {
+                unzip3(rows.iter().map(|r| (r.background_drag, r.eta, r.eta_err)))
+            }
+        };
+        let feature: Vec<[f64; 2]> = rows
+            .iter()
+            .map(|r| match self {
+                Model::Bagnold => [r.shear_rate, 0.0],
+                Model::Shi => [r.I, r.p_star],
+                Model::Jamming => [r.phi, 0.0],
+                Model::DragPlateau => [r.background_drag, 0.0],
+            })
+            .collect();
+        let f = move |p: &[f64], k: usize| self.value(p, feature[k]);
+        let start = self.start(&x, &y);
+        let fit = least_squares(&f, &y, &sigma, &start, self.names()).map_err(|e| e.to_string());
+        let data = (0..y.len())
+            .map(|k| {
+                let m = fit.as_ref().map_or(f64::NAN, |ft| f(&ft.values, k));
+                [x[k], y[k], sigma[k], m]
+            })
+            .collect();
+        GroupFit {
+            phi,
+            points: y.len(),
+            fit,
+            data,
+        }
+    }
+
+    /// The model at parameters `p` and a point's features (`[gdot]`,
+    /// `[I, p*]`, `[phi]` or `[C]`).
+    pub fn value(self, p: &[f64], x: [f64; 2]) -> f64 {
+        match self {
+            Model::Bagnold => p[0] * x[0] * x[0],
+            Model::Shi => {
+                let (mu0, muinf, i0, ps0) = (p[0], p[1], p[2], p[3]);
+                if !(i0 > 0.0 && ps0 > 0.0) {
+                    return f64::NAN;
+                }
+                (mu0 + (muinf - mu0) / (1.0 + i0 / x[0])) * (1.0 - (x[1] / ps0).sqrt())
+            }
+            Model::Jamming => {
+                let gap = p[1] - x[0];
+                if gap > 0.0 {
+                    p[0] - p[2] * gap.ln()
+                } else {
+                    f64::NAN
+                }
+            }
+            Model::DragPlateau => p[0] * x[0],
+        }
+    }
+
+    /// Where the iteration starts: the paper's constants for Shi et al.;
+    /// otherwise values read off the data.
+    fn start(self, x: &[f64], y: &[f64]) -> Vec<f64> {
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+        match self {
+            Model::Bagnold => vec![mean(
+                &y.iter()
+                    .zip(x)
+                    .map(|(t, g)| t / (g * g))
+                    .collect::<Vec<_>>(),
+            )],
+            Model::Shi => SHI_PAPER.to_vec(),
+            Model::Jamming => {
+                let top = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                let phi_j = top + 0.02;
+                let beta = 2.0;
+                let ln_a = mean(
+                    &y.iter()
+                        .zip(x)
+                        .map(|(l, p)| l + beta * (phi_j - p).ln())
+                        .collect::<Vec<_>>(),
+                );
+                vec![ln_a, phi_j, beta]
+            }
+            Model::DragPlateau => vec![mean(
+                &y.iter().zip(x).map(|(e, c)| e / c).collect::<Vec<_>>(),
+            )],
+        }
+    }
+}
+
+/// Each volume fraction's run at the lowest shear rate.
+fn lowest_rate_each_phi<'a>(rows: &[&'a Summary]) -> Vec<&'a Summary> {
+    let mut out: Vec<&Summary> = Vec::new();
+    for r in rows {
+        match out.iter_mut().find(|o| o.phi == r.phi) {
+            Some(o) if r.shear_rate < o.shear_rate => *o = r,
+            Some(_) => {}
+            None => out.push(r),
+        }
+    }
+    out.sort_by(|a, b| a.phi.total_cmp(&b.phi));
+    out
+}
+
+fn unzip3(it: impl Iterator<Item = (f64, f64, f64)>) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let (mut a, mut b, mut c) = (Vec::new(), Vec::new(), Vec::new());
+    for (x, y, z) in it {
+        a.push(x);
+        b.push(y);
+        c.push(z);
+    }
+    (a, b, c)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cg_sim::rng::Rng;
+
+    /// A standard normal deviate (Box-Muller).
+    fn normal(rng: &mut Rng) -> f64 {
+        let (u, v) = (rng.range(1e-12, 1.0), rng.range(0.0, 1.0));
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+
+    /// Runs on `points` whose `mu` (Shi), `tau` (Bagnold) or `eta`
+    /// (jamming) follow `model` at `truth`, with relative noise `noise`
+    /// and error bars that say so.
+    fn synthetic(model: Model, truth: &[f64], rng: &mut Rng, noise: f64) -> Vec<Summary> {
+        let mut rows = Vec::new();
+        for k in 0..24 {
+            let mut r = Summary {
+                status: "finished".into(),
+                steady: true,
+                ..Summary::default()
+            };
+            match model {
+                Model::Bagnold => {
+                    r.phi = 0.6;
+                    r.shear_rate = 10f64.powf(-3.0 + 3.0 * k as f64 / 23.0);
+                    let t = model.value(truth, [r.shear_rate, 0.0]);
+                    r.tau_err = noise * t;
+                    r.tau = t + r.tau_err * normal(rng);
+                }
+                Model::Shi => {
+                    r.I = 10f64.powf(-3.0 + 3.5 * (k % 12) as f64 / 11.0);
+                    r.p_star = if k < 12 { 0.01 } else { 0.1 };
+                    let m = model.value(truth, [r.I, r.p_star]);
+                    r.mu_err = noise * m;
+                    r.mu = m + r.mu_err * normal(rng);
+                }
+                Model::Jamming => {
+                    r.phi = 0.50 + 0.005 * k as f64;
+                    r.shear_rate = 1e-4;
+                    let l = model.value(truth, [r.phi, 0.0]);
+                    r.eta = l.exp() * (1.0 + noise * normal(rng));
+                    r.eta_err = noise * l.exp();
+                }
+                Model::DragPlateau => {
+                    r.phi = 0.55;
+                    r.background_drag = 10.0 * (k + 1) as f64;
+                    let e = model.value(truth, [r.background_drag, 0.0]);
+                    r.eta_err = noise * e;
+                    r.eta = e + r.eta_err * normal(rng);
+                }
+            }
+            rows.push(r);
+        }
+        rows
+    }
+
+    /// Point `i`'s squared normalised residual at the true parameters.
+    fn truth_chi2(model: Model, truth: &[f64], rows: &[Summary], i: usize) -> f64 {
+        let r = &rows[i];
+        let (y, s, m) = match model {
+            Model::Bagnold => (r.tau, r.tau_err, model.value(truth, [r.shear_rate, 0.0])),
+            Model::Shi => (r.mu, r.mu_err, model.value(truth, [r.I, r.p_star])),
+            Model::Jamming => (
+                r.eta.ln(),
+                r.eta_err / r.eta,
+                model.value(truth, [r.phi, 0.0]),
+            ),
+            Model::DragPlateau => (
+                r.eta,
+                r.eta_err,
+                model.value(truth, [r.background_drag, 0.0]),
+            ),
+        };
+        ((y - m) / s).powi(2)
+    }
+
+    #[test]
+    fn each_model_recovers_its_parameters_and_its_error_bars_cover() {
+        // 200 noisy data sets per model: the truth must lie within one
+        // standard error in about 68 % of them. With 20-odd degrees of
+        // freedom the t-distribution puts it near 67 %; 200 draws have a
+        // binomial spread of 3.3 points, so 57 % to 78 % is three of them.
+        for (model, truth) in [
+            (Model::Bagnold, vec![3.5e4]),
+            (Model::Shi, vec![0.12, 0.45, 0.08, 0.8]),
+            (Model::Jamming, vec![1.5, 0.64, 2.2]),
+            (Model::DragPlateau, vec![0.7]),
+        ] {
+            let mut rng = Rng::new(17);
+            let k = truth.len();
+            let mut inside = vec![0usize; k];
+            let (seeds, mut fitted) = (200, 0);
+            for _ in 0..seeds {
+                let rows = synthetic(model, &truth, &mut rng, 0.03);
+                let fits = model.fit(&rows);
+                assert_eq!(fits.len(), 1);
+                // the chi-square test refuses 0.1 % of honest data sets
+                let Ok(f) = &fits[0].fit else { continue };
+                fitted += 1;
+                // the minimum found is at least as good as the truth: the
+                // iteration reached the right basin
+                let at_truth: f64 = fits[0]
+                    .data
+                    .iter()
+                    .enumerate()
+                    .map(|(i, _)| truth_chi2(model, &truth, &rows, i))
+                    .sum();
+                assert!(
+                    f.chi2 <= at_truth * (1.0 + 1e-9),
+                    "{model:?}: {} against {at_truth}",
+                    f.chi2
+                );
+                for a in 0..k {
+                    if (f.values[a] - truth[a]).abs() <= f.errors[a] {
+                        inside[a] += 1;
+                    }
+                }
+            }
+            assert!(
+                seeds - fitted <= 3,
+                "{model:?}: {} of {seeds} refused",
+                seeds - fitted
+            );
+            for a in 0..k {
+                let share = inside[a] as f64 / fitted as f64;
+                assert!(
+                    (0.57..=0.78).contains(&share),
+                    "{model:?} {}: {share}",
+                    model.names()[a]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_linear_fit_matches_the_closed_form() {
+        // y = a x through the origin: a = sum(w x y) / sum(w x^2), its
+        // variance 1 / sum(w x^2) times the reduced chi-square; the
+        // iteration must land on both to round-off.
+        let x = [1.0, 2.0, 3.0, 4.0, 5.0];
+        let y = [2.1, 3.9, 6.2, 7.8, 10.3];
+        let s = [0.1, 0.2, 0.1, 0.3, 0.2];
+        let f = least_squares(&|p, k| p[0] * x[k], &y, &s, &[1.0], &["a"]).unwrap();
+        let w: Vec<f64> = s.iter().map(|v| 1.0 / (v * v)).collect();
+        let sxx: f64 = (0..5).map(|k| w[k] * x[k] * x[k]).sum();
+        let a = (0..5).map(|k| w[k] * x[k] * y[k]).sum::<f64>() / sxx;
+        let chi2: f64 = (0..5).map(|k| w[k] * (y[k] - a * x[k]).powi(2)).sum();
+        assert!((f.values[0] / a - 1.0).abs() < 1e-9, "{} {a}", f.values[0]);
+        assert!((f.errors[0] / (chi2 / 4.0 / sxx).sqrt() - 1.0).abs() < 1e-6);
+        assert!((f.chi2 / chi2 - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn fits_the_data_cannot_support_are_refused_with_the_reason() {
+        let x = [1.0, 2.0, 3.0];
+        let ok_sigma = [0.1; 3];
+        let cases: Vec<(Result<Fitted, AnalysisError>, &str)> = vec![
+            (
+                least_squares(
+                    &|p, k| p[0] * x[k] + p[1],
+                    &[1.0, 2.0],
+                    &[0.1, 0.1],
+                    &[1.0, 0.0],
+                    &["a", "b"],
+                ),
+                "2 points for 2 parameters",
+            ),
+            (
+                // a and b enter only as their product
+                least_squares(
+                    &|p, k| p[0] * p[1] * x[k],
+                    &[1.0, 2.0, 3.0],
+                    &ok_sigma,
+                    &[1.0, 1.0],
+                    &["a", "b"],
+                ),
+                "a and b trade off",
+            ),
+            (
+                // a line through a parabola's points, with tight error bars
+                least_squares(
+                    &|p, k| p[0] * x[k],
+                    &[1.0, 4.0, 9.0],
+                    &ok_sigma,
+                    &[1.0],
+                    &["a"],
+                ),
+                "does not describe the data",
+            ),
+            (
+                least_squares(
+                    &|p, k| p[0] * x[k],
+                    &[1.0, 2.0, 3.0],
+                    &[0.1, 0.0, 0.1],
+                    &[1.0],
+                    &["a"],
+                ),
+                "positive, finite one",
+            ),
+        ];
+        for (result, needle) in cases {
+            let e = result.unwrap_err().to_string();
+            assert!(e.contains(needle), "expected '{needle}' in: {e}");
+        }
+    }
+}

@@ -1,0 +1,104 @@
+//! `cg fit`: a constitutive model fitted to a sweep's summaries
+//! (`cg_analysis::fit`).
+
+use cg_analysis::fit::{GroupFit, Model, SHI_PAPER};
+
+use clap::ValueEnum;
+
+use crate::args::{FitArgs, FitModel};
+use crate::error::CliError;
+
+/// Fit and print; fails (exit 1) when no group could be fitted.
+pub fn run(a: FitArgs) -> Result<(), CliError> {
+    let mut rows = Vec::new();
+    for path in &a.summaries {
+        let file = if path.is_dir() {
+            path.join("summary.parquet")
+        } else {
+            path.clone()
+        };
+        if !file.is_file() {
+            return Err(CliError::Usage(format!(
+                "{}: no summary; summarise the sweep first (`cg sweep DIR --summarise`)",
+                file.display()
+            )));
+        }
+        rows.extend(cg_analysis::table::read(&file)?);
+    }
+    let rows: Vec<_> = rows
+        .into_iter()
+        .filter(|r| {
+            a.phi
+                .as_ref()
+                .is_none_or(|p| p.iter().any(|x| (x - r.phi).abs() < 1e-9))
+        })
+        .filter(|r| a.min_rate.is_none_or(|m| r.shear_rate >= m * (1.0 - 1e-12)))
+        .filter(|r| a.max_rate.is_none_or(|m| r.shear_rate <= m * (1.0 + 1e-12)))
+        .collect();
+    if rows.is_empty() {
+        return Err(CliError::Usage(
+            "no run of the summaries is left by --phi, --min-rate and --max-rate".into(),
+        ));
+    }
+    let model = match a.model {
+        FitModel::Bagnold => Model::Bagnold,
+        FitModel::Shi => Model::Shi,
+        FitModel::Jamming => Model::Jamming,
+        FitModel::DragPlateau => Model::DragPlateau,
+    };
+    let fits = model.fit(&rows);
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&Json { model, fits: &fits }).expect("serialises")
+        );
+    } else {
+        print(model, &fits);
+    }
+    if fits.iter().all(|g| g.fit.is_err()) {
+        return Err(CliError::Failed(format!(
+            "{}: no group of the summaries could be fitted (why is printed above)",
+            a.model
+                .to_possible_value()
+                .map_or("model".into(), |v| v.get_name().to_string())
+        )));
+    }
+    Ok(())
+}
+
+#[derive(serde::Serialize)]
+struct Json<'a> {
+    model: Model,
+    fits: &'a [GroupFit],
+}
+
+fn print(model: Model, fits: &[GroupFit]) {
+    for g in fits {
+        let group = g
+            .phi
+            .map_or("all points".to_string(), |p| format!("phi {p}"));
+        match &g.fit {
+            Err(why) => println!("{group} ({} points): no fit: {why}", g.points),
+            Ok(f) => {
+                println!(
+                    "{group} ({} points): chi-square {:.3} for {} degrees of freedom (reduced {:.3})",
+                    g.points,
+                    f.chi2,
+                    f.dof,
+                    f.reduced_chi2()
+                );
+                for k in 0..f.values.len() {
+                    let paper = if model == Model::Shi {
+                        format!("   (Shi et al. {})", SHI_PAPER[k])
+                    } else {
+                        String::new()
+                    };
+                    println!(
+                        "  {:<7} {:.6e} +- {:.2e}{paper}",
+                        f.names[k], f.values[k], f.errors[k]
+                    );
+                }
+            }
+        }
+    }
+}
