@@ -27,19 +27,7 @@ use crate::error::SimError;
 pub fn parse_lammps_dump(text: &str, path: &Path) -> Result<Vec<DumpFrame>, SimError> {
     let mut c = Cursor::new(text, path);
     let mut frames = Vec::new();
-    while let Some(l) = c.next_line() {
-        if l.is_empty() {
-            continue;
-        }
-        if l != "ITEM: TIMESTEP" {
-            return Err(c.bad(format!(
-                "expected 'ITEM: TIMESTEP', found '{l}': not a LAMMPS text dump"
-            )));
-        }
-        let s = c.line("the step")?;
-        let step: u64 = s
-            .parse()
-            .map_err(|_| c.bad(format!("'{s}' is not a step (a count from 0)")))?;
+    while let Some(step) = next_step(&mut c, "text dump")? {
         c.expect("ITEM: NUMBER OF ATOMS")?;
         let s = c.line("the atom count")?;
         let n: usize = s
@@ -120,6 +108,23 @@ fn read_box(c: &mut Cursor<'_>) -> Result<(DVec3, DVec3, f64), SimError> {
         )));
     }
     Ok((lo, sides, xy))
+}
+
+/// The step of the next frame (its `ITEM: TIMESTEP` block), None at the
+/// end of the file; `kind` names the dump in errors.
+fn next_step(c: &mut Cursor<'_>, kind: &str) -> Result<Option<u64>, SimError> {
+    let Some(l) = std::iter::from_fn(|| c.next_line()).find(|l| !l.is_empty()) else {
+        return Ok(None);
+    };
+    if l != "ITEM: TIMESTEP" {
+        return Err(c.bad(format!(
+            "expected 'ITEM: TIMESTEP', found '{l}': not a LAMMPS {kind}"
+        )));
+    }
+    let s = c.line("the step")?;
+    s.parse()
+        .map(Some)
+        .map_err(|_| c.bad(format!("'{s}' is not a step (a count from 0)")))
 }
 
 /// Where the columns the import reads sit in an `ITEM: ATOMS` line.
@@ -236,19 +241,7 @@ pub fn parse_lammps_local(
 ) -> Result<Vec<ContactFrame>, SimError> {
     let mut c = Cursor::new(text, path);
     let mut frames = Vec::new();
-    while let Some(l) = c.next_line() {
-        if l.is_empty() {
-            continue;
-        }
-        if l != "ITEM: TIMESTEP" {
-            return Err(c.bad(format!(
-                "expected 'ITEM: TIMESTEP', found '{l}': not a LAMMPS local dump"
-            )));
-        }
-        let s = c.line("the step")?;
-        let step: u64 = s
-            .parse()
-            .map_err(|_| c.bad(format!("'{s}' is not a step (a count from 0)")))?;
+    while let Some(step) = next_step(&mut c, "local dump")? {
         let s = c.line("ITEM: NUMBER OF ENTRIES")?;
         if s != "ITEM: NUMBER OF ENTRIES" {
             return Err(c.bad(format!(
