@@ -55,7 +55,8 @@ pub struct ProfileSpec {
 }
 
 /// A symmetric tensor `[xx, yy, zz, xy, xz, yz]`.
-pub type Sym = [f64; 6];
+pub use cg_sim::observe::Sym;
+pub(crate) use cg_sim::observe::outer;
 
 /// Coarse-grained fields on the bins along y, for one snapshot or averaged
 /// over a window of snapshots. Densities are per unit volume.
@@ -148,19 +149,6 @@ impl Acc {
             contact: vec![[0.0; 6]; n],
         }
     }
-}
-
-/// The symmetric part of `a (x) b` that stresses need, `[xx, yy, zz, xy,
-/// xz, yz]`.
-pub(crate) fn outer(a: DVec3, b: DVec3) -> Sym {
-    [
-        a.x * b.x,
-        a.y * b.y,
-        a.z * b.z,
-        a.x * b.y,
-        a.x * b.z,
-        a.y * b.z,
-    ]
 }
 
 fn add_scaled(acc: &mut Sym, t: &Sym, w: f64) {

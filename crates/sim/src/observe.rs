@@ -26,6 +26,21 @@ const CHUNK: usize = 512;
 /// A symmetric tensor as `[xx, yy, zz, xy, xz, yz]`.
 pub type Sym = [f64; 6];
 
+/// The components of `a (x) b` a stress needs, `[xx, yy, zz, xy, xz,
+/// yz]` (for a virial `f (x) b`, `xy` is `f_x b_y`; for `c (x) c` the
+/// tensor is symmetric).
+#[inline(always)]
+pub fn outer(a: glam::DVec3, b: glam::DVec3) -> Sym {
+    [
+        a.x * b.x,
+        a.y * b.y,
+        a.z * b.z,
+        a.x * b.y,
+        a.x * b.z,
+        a.y * b.z,
+    ]
+}
+
 /// One row of the global time series.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SeriesRow {

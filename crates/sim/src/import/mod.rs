@@ -599,20 +599,13 @@ fn summary_of(pairs: &[(usize, usize, PairContact)]) -> ForceSummary {
         ..ForceSummary::default()
     };
     for (_, _, c) in pairs {
-        let (f, b) = (c.force, c.branch);
         s.max_overlap = s.max_overlap.max(c.overlap);
-        for (k, v) in [
-            f.x * b.x,
-            f.y * b.y,
-            f.z * b.z,
-            f.x * b.y,
-            f.x * b.z,
-            f.y * b.z,
-        ]
-        .into_iter()
-        .enumerate()
+        for (v, x) in s
+            .virial
+            .iter_mut()
+            .zip(crate::observe::outer(c.force, c.branch))
         {
-            s.virial[k] += v;
+            *v += x;
         }
     }
     s
