@@ -44,7 +44,7 @@ impl Fitted {
 
 /// Fit `model(params, k)` (the model's value at point `k`) to the values
 /// `y` with standard errors `sigma`, from `start`. `names` name the
-/// parameters in messages. A model value that is not finite (a parameter
+/// parameters in messages, `point(k)` the point `k`. A model value that is not finite (a parameter
 /// out of the model's domain) rejects the step that led there.
 pub fn least_squares(
     model: &dyn Fn(&[f64], usize) -> f64,
@@ -52,6 +52,7 @@ pub fn least_squares(
     sigma: &[f64],
     start: &[f64],
     names: &[&str],
+    point: &dyn Fn(usize) -> String,
 ) -> Result<Fitted, AnalysisError> {
     let (n, k) = (y.len(), start.len());
     if n <= k {
@@ -62,7 +63,8 @@ pub fn least_squares(
     }
     if let Some(bad) = sigma.iter().position(|s| !(*s > 0.0 && s.is_finite())) {
         return Err(AnalysisError::NoFit(format!(
-            "point {bad} has the error bar {}: every point needs a positive, finite one",
+            "{} has the error bar {}: every point needs a positive, finite one",
+            point(bad),
             sigma[bad]
         )));
     }
@@ -128,12 +130,14 @@ pub fn least_squares(
     if chi2_tail_z(c, dof) > 3.09 {
         return Err(AnalysisError::NoFit(format!(
             "the model does not describe the data: chi-square {c:.4e} for {dof} degrees of freedom \
-             (reduced {red:.3e}; above its 0.1 % tail), the largest residual {:.3e} error bars at point {}",
+             (reduced {red:.3e}; above its 0.1 % tail), the largest residual {:.3e} error bars at {}",
             r.iter().fold(0.0f64, |m, v| m.max(v.abs())),
-            r.iter()
-                .enumerate()
-                .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
-                .map_or(0, |(i, _)| i)
+            point(
+                r.iter()
+                    .enumerate()
+                    .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+                    .map_or(0, |(i, _)| i)
+            )
         )));
     }
     Ok(Fitted {
@@ -261,9 +265,35 @@ pub struct GroupFit {
     pub points: usize,
     /// The fit, or why there is none.
     pub fit: Result<Fitted, String>,
-    /// Each point as (x, y, sigma, model): x the rate, I or phi as the
-    /// model plots against, for drawing data against the fit.
-    pub data: Vec<[f64; 4]>,
+    /// The points, with the model at each (NaN without a fit).
+    pub data: Vec<FitPoint>,
+}
+
+/// One run of a fit: what was fitted and the model there.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FitPoint {
+    /// The run's volume fraction.
+    pub phi: f64,
+    /// The run's shear rate, 1/time.
+    pub shear_rate: f64,
+    /// What the model is drawn against: the shear rate (Bagnold), I
+    /// (Shi), the volume fraction (jamming) or the drag coefficient
+    /// (drag plateau), in its units.
+    pub x: f64,
+    /// What is fitted: tau (Bagnold, stress units), mu (Shi), ln eta
+    /// (jamming, eta in mass / (length time)) or eta (drag plateau).
+    pub y: f64,
+    /// The standard error of `y`, its weight in the fit.
+    pub sigma: f64,
+    /// The fitted model at the point.
+    pub model: f64,
+}
+
+impl FitPoint {
+    /// The normalised residual `(y - model) / sigma`.
+    pub fn residual(&self) -> f64 {
+        (self.y - self.model) / self.sigma
+    }
 }
 
 impl Model {
@@ -331,11 +361,22 @@ impl Model {
             .collect();
         let f = move |p: &[f64], k: usize| self.value(p, feature[k]);
         let start = self.start(&x, &y);
-        let fit = least_squares(&f, &y, &sigma, &start, self.names()).map_err(|e| e.to_string());
+        let point = |k: usize| {
+            format!(
+                "the run at phi {} and rate {:e}",
+                rows[k].phi, rows[k].shear_rate
+            )
+        };
+        let fit =
+            least_squares(&f, &y, &sigma, &start, self.names(), &point).map_err(|e| e.to_string());
         let data = (0..y.len())
-            .map(|k| {
-                let m = fit.as_ref().map_or(f64::NAN, |ft| f(&ft.values, k));
-                [x[k], y[k], sigma[k], m]
+            .map(|k| FitPoint {
+                phi: rows[k].phi,
+                shear_rate: rows[k].shear_rate,
+                x: x[k],
+                y: y[k],
+                sigma: sigma[k],
+                model: fit.as_ref().map_or(f64::NAN, |ft| f(&ft.values, k)),
             })
             .collect();
         GroupFit {
@@ -429,6 +470,21 @@ fn unzip3(it: impl Iterator<Item = (f64, f64, f64)>) -> (Vec<f64>, Vec<f64>, Vec
 mod tests {
     use super::*;
     use cg_sim::rng::Rng;
+
+    #[test]
+    fn shi_at_the_papers_constants_has_its_limits() {
+        let mu = |i: f64, p: f64| Model::Shi.value(&SHI_PAPER, [i, p]);
+        // mu -> mu_0 (1 - sqrt(p*/p*_0)) as I -> 0 and mu_inf (...) as I -> inf
+        let soft = 1.0 - (0.01f64 / 0.9).sqrt();
+        assert!((mu(1e-9, 0.01) - 0.15 * soft).abs() < 1e-6);
+        assert!((mu(1e9, 0.01) - 0.42 * soft).abs() < 1e-6);
+        // half-way at I = I_0
+        assert!((mu(0.06, 0.0) - 0.285).abs() < 1e-12);
+    }
+
+    fn label(k: usize) -> String {
+        format!("point {k}")
+    }
 
     /// A standard normal deviate (Box-Muller).
     fn normal(rng: &mut Rng) -> f64 {
@@ -568,7 +624,7 @@ mod tests {
         let x = [1.0, 2.0, 3.0, 4.0, 5.0];
         let y = [2.1, 3.9, 6.2, 7.8, 10.3];
         let s = [0.1, 0.2, 0.1, 0.3, 0.2];
-        let f = least_squares(&|p, k| p[0] * x[k], &y, &s, &[1.0], &["a"]).unwrap();
+        let f = least_squares(&|p, k| p[0] * x[k], &y, &s, &[1.0], &["a"], &label).unwrap();
         let w: Vec<f64> = s.iter().map(|v| 1.0 / (v * v)).collect();
         let sxx: f64 = (0..5).map(|k| w[k] * x[k] * x[k]).sum();
         let a = (0..5).map(|k| w[k] * x[k] * y[k]).sum::<f64>() / sxx;
@@ -590,6 +646,7 @@ mod tests {
                     &[0.1, 0.1],
                     &[1.0, 0.0],
                     &["a", "b"],
+                    &label,
                 ),
                 "2 points for 2 parameters",
             ),
@@ -601,6 +658,7 @@ mod tests {
                     &ok_sigma,
                     &[1.0, 1.0],
                     &["a", "b"],
+                    &label,
                 ),
                 "a and b trade off",
             ),
@@ -612,6 +670,7 @@ mod tests {
                     &ok_sigma,
                     &[1.0],
                     &["a"],
+                    &label,
                 ),
                 "does not describe the data",
             ),
@@ -622,8 +681,9 @@ mod tests {
                     &[0.1, 0.0, 0.1],
                     &[1.0],
                     &["a"],
+                    &label,
                 ),
-                "positive, finite one",
+                "point 1 has the error bar 0",
             ),
         ];
         for (result, needle) in cases {

@@ -525,9 +525,13 @@ pub struct FitArgs {
     #[arg(long, value_parser = positive_value)]
     pub max_rate: Option<f64>,
     /// Print JSON: every fit with its parameters, errors, chi-square and
-    /// points (x, y, sigma, model).
+    /// points (phi, shear rate, x, y, sigma, model).
     #[arg(long)]
     pub json: bool,
+    /// Also draw the data against the fitted model, beside the normalised
+    /// residuals, as PLOT.png and PLOT.svg.
+    #[arg(long, value_name = "PLOT")]
+    pub plot: Option<PathBuf>,
 }
 
 /// `cg analyse`.

@@ -488,7 +488,16 @@ fn a_tiny_sweep_ends_in_a_summary_and_figures() {
         .args(["--out", both.to_str().unwrap()])
         .output()
         .unwrap());
-    assert!(both.join("viscosity.svg").exists());
+    for name in [
+        "viscosity",
+        "fabric_anisotropy",
+        "stress_angle",
+        "fabric_angle",
+        "n1",
+        "n2",
+    ] {
+        assert!(both.join(format!("{name}.svg")).exists(), "{name}");
+    }
     let series = out.join("phi0.600_rate1em1_seed1/series.parquet/part-000000.parquet");
     let msg = fails(
         cg().args(["plot", "flow-curves", out.to_str().unwrap()])
@@ -918,7 +927,9 @@ fn cg_fit_gives_back_a_known_law_and_refuses_what_does_not_fit() {
             "--model",
             "bagnold",
             "--json",
+            "--plot",
         ])
+        .arg(tmp.path().join("figures/bagnold"))
         .output()
         .unwrap());
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
@@ -926,6 +937,19 @@ fn cg_fit_gives_back_a_known_law_and_refuses_what_does_not_fit() {
     assert_eq!(fits.len(), 2);
     let b = fits[0]["fit"]["Ok"]["values"][0].as_f64().unwrap();
     assert!((b / 2.5e4 - 1.0).abs() < 1e-6, "{b}");
+    // exact data: the model goes through every point
+    for p in fits[0]["data"].as_array().unwrap() {
+        let (y, m) = (p["y"].as_f64().unwrap(), p["model"].as_f64().unwrap());
+        assert!((m / y - 1.0).abs() < 1e-6, "{p}");
+    }
+    for ext in ["png", "svg"] {
+        let f = tmp.path().join(format!("figures/bagnold.{ext}"));
+        assert!(
+            std::fs::metadata(&f).unwrap().len() > 1000,
+            "{}",
+            f.display()
+        );
+    }
     assert!(
         fits[1]["fit"]["Err"]
             .as_str()

@@ -55,6 +55,15 @@ pub fn run(a: FitArgs) -> Result<(), CliError> {
     } else {
         print(model, &fits);
     }
+    if let Some(stem) = &a.plot {
+        if let Some(dir) = stem.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| CliError::io(dir, e))?;
+        }
+        for f in crate::plot::fit_figure(model, &fits, stem)? {
+            // the JSON keeps standard output to itself
+            eprintln!("{}", f.display());
+        }
+    }
     if fits.iter().all(|g| g.fit.is_err()) {
         return Err(CliError::Failed(format!(
             "{}: no group of the summaries could be fitted (why is printed above)",
@@ -96,6 +105,18 @@ fn print(model: Model, fits: &[GroupFit]) {
                     println!(
                         "  {:<7} {:.6e} +- {:.2e}{paper}",
                         f.names[k], f.values[k], f.errors[k]
+                    );
+                }
+                let worst = g
+                    .data
+                    .iter()
+                    .max_by(|a, b| a.residual().abs().total_cmp(&b.residual().abs()));
+                if let Some(w) = worst {
+                    println!(
+                        "  largest residual {:+.2} standard errors (phi {}, rate {:e}); all in --json",
+                        w.residual(),
+                        w.phi,
+                        w.shear_rate
                     );
                 }
             }

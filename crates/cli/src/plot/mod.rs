@@ -1,6 +1,7 @@
 //! Publication figures with plotters: the paper's flow curves (Figures 2, 4,
 //! 5) from a sweep summary, a snapshot coloured by height (Figure 3), and
-//! coarse-grained profiles. Every figure is written as PNG and SVG with the
+//! coarse-grained profiles, the tensor measures and `cg fit`'s data against
+//! its model. Every figure is written as PNG and SVG with the
 //! bundled DejaVu Sans, so no system font is needed.
 
 use std::path::{Path, PathBuf};
@@ -10,27 +11,12 @@ use plotters::coord::Shift;
 use plotters::coord::ranged1d::ValueFormatter;
 use plotters::prelude::*;
 
+use cg_analysis::fit::{Model, SHI_PAPER};
+
 use crate::error::CliError;
 
-/// The dense rheology of Luding and co-workers (Singh et al., NJP 2015;
-/// Roy et al., NJP 2017; Shi et al., Granular Matter 2020), fitted to weakly
-/// frictional split-bottom data: `mu(I, p*) = [mu0 + (mu_inf - mu0) /
-/// (1 + I0 / I)] [1 - (p*/p*0)^(1/2)]`.
-pub mod dense_rheology {
-    /// Friction at vanishing inertial number.
-    pub const MU_0: f64 = 0.15;
-    /// Friction at large inertial number.
-    pub const MU_INF: f64 = 0.42;
-    /// Crossover inertial number.
-    pub const I_0: f64 = 0.06;
-    /// Softness scale of the softening term.
-    pub const P_STAR_0: f64 = 0.9;
-
-    /// The bulk friction the fit predicts.
-    pub fn mu(i: f64, p_star: f64) -> f64 {
-        (MU_0 + (MU_INF - MU_0) / (1.0 + I_0 / i)) * (1.0 - (p_star / P_STAR_0).sqrt())
-    }
-}
+mod fit;
+pub use fit::fit_figure;
 
 static FONT: Once = Once::new();
 
@@ -92,6 +78,8 @@ struct Series {
     colour: usize,
     /// Index of its line style in [`STYLES`] (one per simulation model).
     style: usize,
+    /// Whether its points are joined by a line.
+    joined: bool,
 }
 
 /// Line styles told apart in the legend: solid, then dotted, then dash-dot
@@ -191,7 +179,6 @@ where
         )?,
     }
     draw_legend(&legend_area, c)?;
-    root.present().map_err(plot_err)?;
     Ok(())
 }
 
@@ -277,14 +264,16 @@ where
     let mut pts = s.points.clone();
     pts.sort_by(|a, b| a.x.total_cmp(&b.x));
     let line = pts.iter().map(|p| (p.x, p.y));
-    match STYLES[s.style % STYLES.len()] {
-        (0, _) => chart
-            .draw_series(LineSeries::new(line, col.stroke_width(2)))
-            .map_err(plot_err)?,
-        (on, off) => chart
-            .draw_series(DashedLineSeries::new(line, on, off, col.stroke_width(2)))
-            .map_err(plot_err)?,
-    };
+    if s.joined {
+        match STYLES[s.style % STYLES.len()] {
+            (0, _) => chart
+                .draw_series(LineSeries::new(line, col.stroke_width(2)))
+                .map_err(plot_err)?,
+            (on, off) => chart
+                .draw_series(DashedLineSeries::new(line, on, off, col.stroke_width(2)))
+                .map_err(plot_err)?,
+        };
+    }
     if !s.model.is_empty() {
         chart
             .draw_series(DashedLineSeries::new(
@@ -516,10 +505,43 @@ fn with_ext(stem: &Path, ext: &str) -> PathBuf {
 
 /// Write a chart as `stem.png` and `stem.svg`.
 fn write_both(stem: &Path, c: &Chart<'_>) -> Result<Vec<PathBuf>, CliError> {
+    write_panels(stem, std::slice::from_ref(c), 1)
+}
+
+/// Write charts side by side, `cols` a row, as `stem.png` and `stem.svg`
+/// (1000 by 750 pixels a panel).
+fn write_panels(stem: &Path, charts: &[Chart<'_>], cols: usize) -> Result<Vec<PathBuf>, CliError> {
+    fn draw<DB: DrawingBackend>(
+        root: DrawingArea<DB, Shift>,
+        charts: &[Chart<'_>],
+        cols: usize,
+    ) -> Result<(), CliError>
+    where
+        DB::ErrorType: 'static,
+    {
+        let rows = charts.len().div_ceil(cols);
+        for (area, c) in root.split_evenly((rows, cols)).into_iter().zip(charts) {
+            draw_chart(area, c)?;
+        }
+        root.present().map_err(plot_err)
+    }
     register_font();
+    let cols = cols.clamp(1, charts.len().max(1));
+    let size = (
+        1000 * cols as u32,
+        750 * charts.len().div_ceil(cols).max(1) as u32,
+    );
     let (png, svg) = (with_ext(stem, "png"), with_ext(stem, "svg"));
-    draw_chart(BitMapBackend::new(&png, (1000, 750)).into_drawing_area(), c)?;
-    draw_chart(SVGBackend::new(&svg, (1000, 750)).into_drawing_area(), c)?;
+    draw(
+        BitMapBackend::new(&png, size).into_drawing_area(),
+        charts,
+        cols,
+    )?;
+    draw(
+        SVGBackend::new(&svg, size).into_drawing_area(),
+        charts,
+        cols,
+    )?;
     Ok(vec![png, svg])
 }
 
@@ -556,7 +578,10 @@ fn model_curve(rows: &[usize], x: &[f64], p_star: &[f64]) -> Vec<(f64, f64)> {
                     a.1
                 }
             };
-            (li.exp(), dense_rheology::mu(li.exp(), lps.exp()))
+            (
+                li.exp(),
+                Model::Shi.value(&SHI_PAPER, [li.exp(), lps.exp()]),
+            )
         })
         .filter(|m| m.1 > 0.0)
         .collect()
@@ -591,7 +616,7 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
             "shear rate dγ/dt  (1/t_u)",
             "viscosity η = τ / (dγ/dt)  (m_u / (x_u t_u))",
             true,
-            t.series(&t.eta, &t.eta_err, &t.rate, false),
+            t.series(&t.eta, &t.eta_err, &t.rate, false, true),
             "",
         ),
         (
@@ -600,7 +625,7 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
             "inertial number I = (dγ/dt) d / √(p/ρ)",
             "bulk friction μ = τ / p",
             false,
-            t.series(&t.mu, &t.mu_err, &t.inertial, true),
+            t.series(&t.mu, &t.mu_err, &t.inertial, true, false),
             dense_note,
         ),
         (
@@ -609,7 +634,7 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
             "inertial number I",
             "T* = T ρ d / k",
             true,
-            t.series(&t.t_star, &t.t_err, &t.inertial, false),
+            t.series(&t.t_star, &t.t_err, &t.inertial, false, true),
             "",
         ),
         (
@@ -618,7 +643,7 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
             "shear rate dγ/dt  (1/t_u)",
             "p* = p d / k",
             true,
-            t.series(&t.p_star, &no_error, &t.rate, false),
+            t.series(&t.p_star, &no_error, &t.rate, false, true),
             "",
         ),
     ];
@@ -640,6 +665,96 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
             },
         )?);
     }
+    files.extend(tensor_charts(&t, out)?);
+    Ok(files)
+}
+
+/// The tensor measures of the summaries (`cg_structure::tensor`), each
+/// against the shear rate and the inertial number side by side: the fabric
+/// anisotropy, the principal angles of stress and fabric (45 degrees for a
+/// Newtonian fluid), and the normal-stress differences over the pressure.
+/// Summaries without them (written before them, or runs without contact
+/// snapshots for the fabric) give empty panels.
+fn tensor_charts(t: &FlowTable, out: &Path) -> Result<Vec<PathBuf>, CliError> {
+    let no_error = vec![f64::NAN; t.phi.len()];
+    let measures = [
+        (
+            "fabric_anisotropy",
+            "Contact-fabric anisotropy",
+            "anisotropy |R′| of the fabric R = ⟨n n⟩",
+            true,
+            &t.anisotropy,
+            &t.anisotropy_err,
+            &[][..],
+        ),
+        (
+            "stress_angle",
+            "Major principal stress direction",
+            "angle from +x toward −y  (degrees)",
+            false,
+            &t.stress_angle,
+            &no_error,
+            &[45.0][..],
+        ),
+        (
+            "fabric_angle",
+            "Major principal fabric direction",
+            "angle from +x toward −y  (degrees)",
+            false,
+            &t.fabric_angle,
+            &no_error,
+            &[45.0][..],
+        ),
+        (
+            "n1",
+            "First normal-stress difference",
+            "N1 / p = (σxx − σyy) / p,  compression positive",
+            false,
+            &t.n1_p,
+            &t.n1_p_err,
+            &[0.0][..],
+        ),
+        (
+            "n2",
+            "Second normal-stress difference",
+            "N2 / p = (σyy − σzz) / p,  compression positive",
+            false,
+            &t.n2_p,
+            &t.n2_p_err,
+            &[0.0][..],
+        ),
+    ];
+    let mut files = Vec::new();
+    for (name, what, y_label, log_y, y, e, levels) in measures {
+        let (by_rate, by_i) = (
+            format!("{what} against shear rate"),
+            format!("{what} against inertial number"),
+        );
+        let panel = |title, x_label, x: &[f64]| Chart {
+            title,
+            x_label,
+            y_label,
+            log_x: true,
+            log_y,
+            series: t.series(y, e, x, false, log_y),
+            note: if levels == [45.0] {
+                "dashed: 45°,\na Newtonian\nfluid's"
+            } else {
+                ""
+            },
+            levels,
+            styles: &t.models,
+            open: &["layered or", "banded"],
+        };
+        files.extend(write_panels(
+            &out.join(name),
+            &[
+                panel(&by_rate, "shear rate dγ/dt  (1/t_u)", &t.rate),
+                panel(&by_i, "inertial number I", &t.inertial),
+            ],
+            2,
+        )?);
+    }
     Ok(files)
 }
 
@@ -656,6 +771,16 @@ struct FlowTable {
     t_star: Vec<f64>,
     t_err: Vec<f64>,
     p_star: Vec<f64>,
+    /// `N1 / p`, `N2 / p` and their errors (the error of p left out: it is
+    /// the smaller by far).
+    n1_p: Vec<f64>,
+    n1_p_err: Vec<f64>,
+    n2_p: Vec<f64>,
+    n2_p_err: Vec<f64>,
+    anisotropy: Vec<f64>,
+    anisotropy_err: Vec<f64>,
+    stress_angle: Vec<f64>,
+    fabric_angle: Vec<f64>,
     /// Layered or banded: drawn open.
     structured: Vec<bool>,
     steady: Vec<bool>,
@@ -672,6 +797,10 @@ impl FlowTable {
     fn of(rows: &[cg_analysis::Summary]) -> Self {
         let col =
             |get: fn(&cg_analysis::Summary) -> f64| -> Vec<f64> { rows.iter().map(get).collect() };
+        // null in summaries written before the tensor measures
+        let opt = |get: fn(&cg_analysis::Summary) -> Option<f64>| -> Vec<f64> {
+            rows.iter().map(|r| get(r).unwrap_or(f64::NAN)).collect()
+        };
         let (phi, rate) = (col(|r| r.phi), col(|r| r.shear_rate));
         let model: Vec<String> = rows.iter().map(|r| r.model.clone()).collect();
         // only finished runs are points of a flow curve, and of several runs
@@ -711,6 +840,14 @@ impl FlowTable {
             t_star: col(|r| r.T_star),
             t_err: col(|r| r.T_star_err),
             p_star: col(|r| r.p_star),
+            n1_p: opt(|r| r.n1.map(|n| n / r.p)),
+            n1_p_err: opt(|r| r.n1_err.map(|n| n / r.p)),
+            n2_p: opt(|r| r.n2.map(|n| n / r.p)),
+            n2_p_err: opt(|r| r.n2_err.map(|n| n / r.p)),
+            anisotropy: opt(|r| r.fabric_anisotropy),
+            anisotropy_err: opt(|r| r.fabric_anisotropy_err),
+            stress_angle: opt(|r| r.stress_angle),
+            fabric_angle: opt(|r| r.fabric_angle),
             structured: rows
                 .iter()
                 .map(|r| r.layered.unwrap_or(false) || r.shear_band.unwrap_or(false))
@@ -726,10 +863,10 @@ impl FlowTable {
     }
 
     /// One series per model and volume fraction of `y` (error `e`)
-    /// against `x`, over the rows that are points of a curve with both
-    /// positive. With `dense`, the first model's series carry the
+    /// against `x`, over the rows that are points of a curve with `x`
+    /// positive, and `y` too for a logarithmic axis (`log_y`). With `dense`, the first model's series carry the
     /// dense-rheology curve at their p*.
-    fn series(&self, y: &[f64], e: &[f64], x: &[f64], dense: bool) -> Vec<Series> {
+    fn series(&self, y: &[f64], e: &[f64], x: &[f64], dense: bool, log_y: bool) -> Vec<Series> {
         let mut out = Vec::new();
         for (style, m) in self.models.iter().enumerate() {
             for (colour, &f) in self.phis.iter().enumerate() {
@@ -739,7 +876,7 @@ impl FlowTable {
                             && self.model[k] == *m
                             && self.phi[k] == f
                             && y[k].is_finite()
-                            && y[k] > 0.0
+                            && (!log_y || y[k] > 0.0)
                             && x[k] > 0.0
                     })
                     .collect();
@@ -756,6 +893,7 @@ impl FlowTable {
                     },
                     colour,
                     style,
+                    joined: true,
                 });
             }
         }
@@ -805,6 +943,7 @@ pub fn cost_accuracy(rows: &[CostPoint], stem: &Path) -> Result<Vec<PathBuf>, Cl
                 model: Vec::new(),
                 colour: series.len(),
                 style: 0,
+                joined: true,
             });
         }
     }
@@ -857,6 +996,7 @@ pub fn width_plateau(rows: &[WidthRow], stem: &Path) -> Result<Vec<PathBuf>, Cli
         model: Vec::new(),
         colour,
         style: 0,
+        joined: true,
     };
     let series = vec![
         column(0, "mean p", |r| r.2),
@@ -914,6 +1054,7 @@ pub fn order_evolution(
             model: Vec::new(),
             colour,
             style: 0,
+            joined: true,
         })
         .collect();
     let random = 1.0 / (n.max(1) as f64).sqrt();
@@ -1158,13 +1299,31 @@ mod tests {
     use super::*;
 
     #[test]
-    fn dense_rheology_limits() {
-        // mu -> mu0 (1 - sqrt(p*/p*0)) as I -> 0 and mu_inf (...) as I -> inf
-        let soft = 1.0 - (0.01f64 / 0.9).sqrt();
-        assert!((dense_rheology::mu(1e-9, 0.01) - 0.15 * soft).abs() < 1e-6);
-        assert!((dense_rheology::mu(1e9, 0.01) - 0.42 * soft).abs() < 1e-6);
-        // half-way at I = I0
-        assert!((dense_rheology::mu(0.06, 0.0) - 0.285).abs() < 1e-12);
+    fn signed_measures_keep_their_negative_points_on_a_linear_axis() {
+        // N1 changes sign across a flow curve: a linear axis shows every
+        // point, a logarithmic one only the positive
+        let rows: Vec<cg_analysis::Summary> = [-0.02, 0.0, 0.03]
+            .iter()
+            .enumerate()
+            .map(|(k, &n1)| cg_analysis::Summary {
+                phi: 0.6,
+                shear_rate: 10f64.powi(-(k as i32)),
+                p: 2.0,
+                n1: Some(n1),
+                status: "finished".into(),
+                steady: true,
+                ..Default::default()
+            })
+            .collect();
+        let t = FlowTable::of(&rows);
+        let ys = |log_y| -> Vec<f64> {
+            t.series(&t.n1_p, &t.n1_p_err, &t.rate, false, log_y)
+                .iter()
+                .flat_map(|s| s.points.iter().map(|p| p.y))
+                .collect()
+        };
+        assert_eq!(ys(false), vec![-0.01, 0.0, 0.015]);
+        assert_eq!(ys(true), vec![0.015]);
     }
 
     #[test]
