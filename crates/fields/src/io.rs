@@ -11,7 +11,9 @@ use cg_sim::read::{ContactSnapshot, RunPaths, Snapshot, read_contacts, read_snap
 use serde::{Deserialize, Serialize};
 
 use crate::error::FieldsError;
+use crate::fabric::Fabric;
 use crate::profile::{Profile, ProfileSpec};
+use crate::tensor::Sym3;
 
 /// Material constants needed to turn radii into masses and stresses into
 /// dimensionless numbers; from the run's metadata, or given for runs made
@@ -127,6 +129,18 @@ pub const PROFILE_COLUMNS: &[&str] = &[
     "friction",
     "p_star",
     "t_star",
+    "contact_density",
+    "fabric_xx",
+    "fabric_yy",
+    "fabric_zz",
+    "fabric_xy",
+    "fabric_xz",
+    "fabric_yz",
+    "fabric_anisotropy",
+    "fabric_angle",
+    "n1",
+    "n2",
+    "stress_angle",
 ];
 
 /// The profile table: one row per bin per window.
@@ -170,6 +184,16 @@ pub fn profile_batch(windows: &[Profile], m: &Material) -> RecordBatch {
                 if pr > 0.0 { tau / pr } else { f64::NAN },
                 pr * m.diameter / m.stiffness,
                 t * m.density * m.diameter / m.stiffness,
+                p.contact_density[k],
+            ]);
+            // a bin's share of contacts is no whole count: left 0
+            let fabric = p.fabric(k).and_then(|f| Fabric::of_tensor(f, 0));
+            row.extend_from_slice(&fabric.map_or([f64::NAN; 6], |f| f.tensor.0));
+            row.extend_from_slice(&fabric.map_or([f64::NAN; 2], |f| [f.anisotropy, f.angle]));
+            row.extend_from_slice(&[
+                s[0] - s[1],
+                s[1] - s[2],
+                Sym3(s).principal().map_or(f64::NAN, |q| q.flow_angle()),
             ]);
             for (c, v) in cols.iter_mut().zip(row) {
                 c.push(v);

@@ -32,6 +32,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::FieldsError;
 use crate::kernel::Kernel;
+use crate::tensor::Sym3;
 
 /// What the kinetic stress measures fluctuations against.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -87,9 +88,22 @@ pub struct Profile {
     pub kinetic: Vec<Sym>,
     /// Contact stress, stress units.
     pub contact: Vec<Sym>,
+    /// Contacts per unit volume, 1/length^3: each contact spread along its
+    /// branch vector as its stress is.
+    pub contact_density: Vec<f64>,
+    /// The fabric's density `sum n n W`, 1/length^3 (`n` the unit branch
+    /// vector): [`Self::fabric`] is it over `contact_density`.
+    pub fabric_moment: Vec<Sym>,
 }
 
 impl Profile {
+    /// The contact fabric `R = <n n>` in bin `k`, weighted as the contact
+    /// stress is; None where no contact reaches the bin.
+    pub fn fabric(&self, k: usize) -> Option<Sym3> {
+        let c = self.contact_density[k];
+        (c > 0.0).then(|| Sym3(self.fabric_moment[k].map(|x| x / c)))
+    }
+
     /// Total stress in bin `k`.
     pub fn stress(&self, k: usize) -> Sym {
         std::array::from_fn(|c| self.kinetic[k][c] + self.contact[k][c])
@@ -134,6 +148,8 @@ struct Acc {
     t1: Vec<DVec3>,
     kinetic: Vec<Sym>,
     contact: Vec<Sym>,
+    contacts: Vec<f64>,
+    fabric: Vec<Sym>,
 }
 
 impl Acc {
@@ -147,6 +163,8 @@ impl Acc {
             t1: vec![DVec3::ZERO; n],
             kinetic: vec![[0.0; 6]; n],
             contact: vec![[0.0; 6]; n],
+            contacts: vec![0.0; n],
+            fabric: vec![[0.0; 6]; n],
         }
     }
 }
@@ -284,7 +302,7 @@ pub fn snapshot_profile(
         add_scaled(&mut acc.kinetic[bin], &outer(c, c), mass[i] * w);
     });
     if let Some(c) = contacts {
-        add_contacts(&mut acc.contact, k, snap, c, &images, dy)?;
+        add_contacts(&mut acc, k, snap, c, &images, dy)?;
     }
     let inv_vol = 1.0 / area;
     Ok(Profile {
@@ -299,14 +317,16 @@ pub fn snapshot_profile(
         volume_fraction: acc.volume.iter().map(|v| v * inv_vol).collect(),
         kinetic: acc.kinetic.iter().map(|s| s.map(|x| x * inv_vol)).collect(),
         contact: acc.contact.iter().map(|s| s.map(|x| x * inv_vol)).collect(),
+        contact_density: acc.contacts.iter().map(|c| c * inv_vol).collect(),
+        fabric_moment: acc.fabric.iter().map(|s| s.map(|x| x * inv_vol)).collect(),
     })
 }
 
-/// The contact stress of `c` into `contact` (one entry a bin of height
-/// `dy`): the line integral of the kernel along each branch vector, at
-/// each y image in `images`.
+/// The contact stress, count and fabric of `c` into `acc` (one entry a
+/// bin of height `dy`): the line integral of the kernel along each branch
+/// vector, at each y image in `images`.
 fn add_contacts(
-    contact: &mut [Sym],
+    acc: &mut Acc,
     k: &Kernel,
     snap: &Snapshot,
     c: &ContactSnapshot,
@@ -314,7 +334,7 @@ fn add_contacts(
     dy: f64,
 ) -> Result<(), FieldsError> {
     let b = snap.sim_box;
-    let n = contact.len();
+    let n = acc.contact.len();
     let mut slot = vec![usize::MAX; snap.id.iter().copied().max().map_or(0, |m| m as usize + 1)];
     for (k, &id) in snap.id.iter().enumerate() {
         slot[id as usize] = k;
@@ -328,6 +348,8 @@ fn add_contacts(
             )));
         }
         let fb = outer(c.force[q], c.branch[q]);
+        let unit = c.branch[q].normalize_or_zero();
+        let nn = outer(unit, unit);
         let top = snap.pos[si].y;
         let bottom = top - c.branch[q].y;
         for &s in images {
@@ -341,7 +363,9 @@ fn add_contacts(
                 a.max(e),
                 |lo, hi| k.bin_average_segment(a, e, lo, hi),
                 |bin, w| {
-                    add_scaled(&mut contact[bin], &fb, w);
+                    add_scaled(&mut acc.contact[bin], &fb, w);
+                    acc.contacts[bin] += w;
+                    add_scaled(&mut acc.fabric[bin], &nn, w);
                 },
             );
         }
@@ -370,8 +394,9 @@ fn check(spec: &ProfileSpec, ly: f64) -> Result<(), FieldsError> {
     Ok(())
 }
 
-/// Average per-snapshot profiles (on the same bins) into one: densities and
-/// stresses with equal weight per snapshot, the velocity mass-weighted
+/// Average per-snapshot profiles (on the same bins) into one: densities,
+/// stresses and the fabric moment with equal weight per snapshot (so the
+/// window's fabric is weighted by contact), the velocity mass-weighted
 /// (`<j> / <rho>`), the shear rate mass-weighted.
 pub fn average(profiles: &[Profile]) -> Result<Profile, FieldsError> {
     let first = profiles
@@ -391,6 +416,8 @@ pub fn average(profiles: &[Profile]) -> Result<Profile, FieldsError> {
         shear_rate: vec![0.0; n],
         kinetic: vec![[0.0; 6]; n],
         contact: vec![[0.0; 6]; n],
+        contact_density: vec![0.0; n],
+        fabric_moment: vec![[0.0; 6]; n],
     };
     for p in profiles {
         if p.y.len() != n {
@@ -406,6 +433,8 @@ pub fn average(profiles: &[Profile]) -> Result<Profile, FieldsError> {
             out.shear_rate[k] += p.density[k] * p.shear_rate[k] / m;
             add_scaled(&mut out.kinetic[k], &p.kinetic[k], 1.0 / m);
             add_scaled(&mut out.contact[k], &p.contact[k], 1.0 / m);
+            out.contact_density[k] += p.contact_density[k] / m;
+            add_scaled(&mut out.fabric_moment[k], &p.fabric_moment[k], 1.0 / m);
         }
     }
     for k in 0..n {

@@ -256,6 +256,92 @@ fn the_y_average_of_the_stress_is_the_virial_stress() {
     assert!(e.to_string().contains("no snapshot"), "{e}");
 }
 
+/// Particles on a line along x at height `y` (spacing 1), each touching
+/// the next, and pairs stacked along y at `x`: contacts along x at `y`,
+/// along y around `x`'s column.
+fn two_fabrics(b: LeesEdwardsBox) -> (Snapshot, ContactSnapshot) {
+    let mut pos = Vec::new();
+    // a row along x at y = 2.5 (8 contacts, the last across the x boundary)
+    for k in 0..8 {
+        pos.push(DVec3::new(0.5 + k as f64, 2.5, 3.0));
+    }
+    // a column along y from y = 6.5 to 11.5 at x = 4 (5 contacts)
+    for k in 0..6 {
+        pos.push(DVec3::new(4.0, 6.5 + k as f64, 6.0));
+    }
+    let snap = Snapshot::new(b, vec![0.5; pos.len()], pos, vec![DVec3::ZERO; 14]);
+    let mut pairs: Vec<(u32, u32)> = (0..8).map(|k| ((k + 1) % 8, k)).collect();
+    pairs.extend((8..13).map(|k| (k + 1, k)));
+    let branch: Vec<DVec3> = pairs
+        .iter()
+        .map(|&(i, j)| {
+            b.minimum_image(snap.pos[i as usize] - snap.pos[j as usize])
+                .d
+        })
+        .collect();
+    let contacts = ContactSnapshot {
+        step: 0,
+        i: pairs.iter().map(|p| p.0).collect(),
+        j: pairs.iter().map(|p| p.1).collect(),
+        force: branch.iter().map(|d| -10.0 * *d).collect(),
+        overlap: vec![0.0; branch.len()],
+        branch,
+    };
+    (snap, contacts)
+}
+
+#[test]
+fn the_fabric_of_each_bin_integrates_to_the_contacts() {
+    // The bins integrate the contact count and sum n n exactly, as they do
+    // the stress: for every kernel and bin count (awkward ones included),
+    // sum over bins of density x bin volume is the number of contacts and
+    // of the fabric moment the sum of n n, to round-off.
+    let b = sheared_box([8.0, 14.0, 9.0], 1.5, 0.1);
+    let (snap, contacts) = two_fabrics(b);
+    for kind in KINDS {
+        for points in [1, 2, 3, 97, 256, 257] {
+            let p = snapshot_profile(&spec(kind, 1.2, points), &snap, Some(&contacts), DENSITY)
+                .unwrap();
+            let bin = b.lx * b.lz * b.ly / points as f64;
+            let count: f64 = p.contact_density.iter().sum::<f64>() * bin;
+            assert!((count - 13.0).abs() < 1e-10, "{kind:?} {points}: {count}");
+            for (q, exact) in [(0, 8.0), (1, 5.0), (2, 0.0), (3, 0.0)] {
+                let m: f64 = p.fabric_moment.iter().map(|s| s[q]).sum::<f64>() * bin;
+                assert!((m - exact).abs() < 1e-10, "{kind:?} {points} [{q}]: {m}");
+            }
+        }
+    }
+}
+
+#[test]
+fn each_bin_has_the_fabric_of_the_contacts_it_holds() {
+    // Further than the kernel's cutoff from the other set, a bin
+    // sees one set only: R = e_x e_x at the row (angle 0), e_y e_y in the
+    // column (angle 90, folded into (-90, 90]), anisotropy sqrt(2/3) in
+    // both; where no contact reaches there is no fabric. Exact, as every
+    // contact of a set is along one axis.
+    let b = sheared_box([8.0, 14.0, 9.0], 1.5, 0.1);
+    let (snap, contacts) = two_fabrics(b);
+    let p = snapshot_profile(
+        // cutoff 1.5: the row reaches y = 1 to 4, the column 5 to 13
+        &spec(KernelKind::Lucy, 0.75, 28),
+        &snap,
+        Some(&contacts),
+        DENSITY,
+    )
+    .unwrap();
+    let at = |y: f64| p.y.iter().position(|c| (c - y).abs() < 0.26).unwrap();
+    let row = cg_fields::fabric::Fabric::of_tensor(p.fabric(at(2.5)).unwrap(), 8).unwrap();
+    assert!((row.tensor.0[0] - 1.0).abs() < 1e-12 && row.angle.abs() < 1e-9);
+    let column = cg_fields::fabric::Fabric::of_tensor(p.fabric(at(9.0)).unwrap(), 5).unwrap();
+    assert!((column.tensor.0[1] - 1.0).abs() < 1e-12);
+    assert!((column.angle.abs() - 90.0).abs() < 1e-9, "{}", column.angle);
+    for f in [row, column] {
+        assert!((f.anisotropy - (2.0f64 / 3.0).sqrt()).abs() < 1e-12);
+    }
+    assert!(p.fabric(at(4.25)).is_none());
+}
+
 #[test]
 fn contacts_average_to_the_virial_on_the_3d_grid() {
     // One contact across the sheared boundary: the grid's contact stress,

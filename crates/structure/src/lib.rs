@@ -10,7 +10,8 @@ pub mod fabric;
 pub mod flow;
 pub mod layers;
 pub mod report;
-pub mod tensor;
+/// The tensors live with the coarse-grained fields that also need them.
+pub use cg_fields::tensor;
 
 pub use error::StructureError;
 pub use report::{Options, StructureReport, analyse};
