@@ -287,6 +287,10 @@ pub struct FitPoint {
     pub sigma: f64,
     /// The fitted model at the point.
     pub model: f64,
+    /// What the model takes at the point ([`Model::value`]): `[gdot, 0]`,
+    /// `[I, p*]`, `[phi, 0]` or `[C, 0]`, so that another tool can refit
+    /// the same data.
+    pub features: [f64; 2],
 }
 
 impl FitPoint {
@@ -359,7 +363,7 @@ impl Model {
                 Model::DragPlateau => [r.background_drag, 0.0],
             })
             .collect();
-        let f = move |p: &[f64], k: usize| self.value(p, feature[k]);
+        let f = |p: &[f64], k: usize| self.value(p, feature[k]);
         let start = self.start(&x, &y);
         let point = |k: usize| {
             format!(
@@ -377,6 +381,7 @@ impl Model {
                 y: y[k],
                 sigma: sigma[k],
                 model: fit.as_ref().map_or(f64::NAN, |ft| f(&ft.values, k)),
+                features: feature[k],
             })
             .collect();
         GroupFit {

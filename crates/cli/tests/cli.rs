@@ -890,6 +890,88 @@ fn homogeneous_flow_at_the_paper_parameters() {
     assert!(eta[1] > eta[0], "viscosity should rise with phi: {eta:?}");
 }
 
+/// Every model's fit of noisy synthetic data agrees with scipy's
+/// `curve_fit` on the points `cg fit --json` gives (tests/python/
+/// check_fit.py states the tolerance). Runs where python3 has scipy;
+/// required where CG_REQUIRE_PYTHON is set (CI).
+#[test]
+fn fits_agree_with_scipy_curve_fit() {
+    if !python_has(&["scipy", "numpy"]) {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let mut rng = cg_sim::rng::Rng::new(17);
+    let mut noisy = |v: f64| {
+        let e = 0.02 * v.abs();
+        (v + e * rng.normal(), e)
+    };
+    let run = |phi: f64, rate: f64| cg_analysis::Summary {
+        phi,
+        shear_rate: rate,
+        status: "finished".into(),
+        steady: true,
+        ..Default::default()
+    };
+    let mut tables: Vec<(&str, Vec<cg_analysis::Summary>)> = Vec::new();
+    // Bagnold, two volume fractions
+    let mut rows = Vec::new();
+    for (phi, b) in [(0.58, 4.4e4), (0.6, 9.0e4)] {
+        for k in 0..7 {
+            let mut r = run(phi, 10f64.powf(-4.0 + k as f64 / 3.0));
+            (r.tau, r.tau_err) = noisy(b * r.shear_rate * r.shear_rate);
+            rows.push(r);
+        }
+    }
+    tables.push(("bagnold", rows));
+    // Shi et al. over I and two softnesses
+    let mut rows = Vec::new();
+    for k in 0..20 {
+        let mut r = run(0.64, 1e-3);
+        r.I = 10f64.powf(-3.0 + 3.0 * (k % 10) as f64 / 9.0);
+        r.p_star = if k < 10 { 0.01 } else { 0.1 };
+        let mu = (0.13 + (0.3 - 0.13) / (1.0 + 0.03 / r.I)) * (1.0 - (r.p_star / 0.2f64).sqrt());
+        (r.mu, r.mu_err) = noisy(mu);
+        rows.push(r);
+    }
+    tables.push(("shi", rows));
+    // jamming: six volume fractions at one rate
+    let mut rows = Vec::new();
+    for k in 0..6 {
+        let mut r = run(0.56 + 0.012 * k as f64, 1e-3);
+        (r.eta, r.eta_err) = noisy(0.08 * (0.643 - r.phi).powf(-2.5));
+        rows.push(r);
+    }
+    tables.push(("jamming", rows));
+    // the drag plateau: eta = a C over four drags
+    let mut rows = Vec::new();
+    for k in 0..4 {
+        let mut r = run(0.6, 1e-4);
+        r.background_drag = 10f64.powi(k - 1);
+        (r.eta, r.eta_err) = noisy(3.2 * r.background_drag);
+        rows.push(r);
+    }
+    tables.push(("drag-plateau", rows));
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/python/check_fit.py");
+    for (model, rows) in tables {
+        let table = tmp.path().join(format!("{model}.parquet"));
+        cg_analysis::table::write(&table, &rows).unwrap();
+        let json = ok(cg()
+            .arg("fit")
+            .arg(&table)
+            .args(["--model", model, "--json"])
+            .output()
+            .unwrap());
+        let file = tmp.path().join(format!("{model}.json"));
+        std::fs::write(&file, json).unwrap();
+        let out = ok(Command::new("python3")
+            .arg(&script)
+            .arg(&file)
+            .output()
+            .unwrap());
+        assert!(out.starts_with("ok:"), "{model}: {out}");
+    }
+}
+
 /// `cg fit` on a summary whose shear stresses follow Bagnold's law
 /// exactly at one volume fraction (1 % error bars, no noise) and a
 /// parabola's worth of nonsense at another: the first fit gives back B
