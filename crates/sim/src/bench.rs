@@ -45,7 +45,7 @@ pub struct BenchReport {
     pub ns_per_particle_step: f64,
     /// Neighbour-list builds during the timed steps.
     pub neighbor_rebuilds: u64,
-    /// Average list entries per particle (full list: both partners count).
+    /// Listed candidate pairs per particle (a half list: each pair once).
     pub neighbors_per_particle: f64,
     /// Bytes of state and scratch per particle.
     pub bytes_per_particle: f64,
