@@ -30,14 +30,7 @@ pub struct Principal {
 impl Sym3 {
     /// The outer product `a a` of a vector with itself.
     pub fn outer(a: DVec3) -> Self {
-        Self([
-            a.x * a.x,
-            a.y * a.y,
-            a.z * a.z,
-            a.x * a.y,
-            a.x * a.z,
-            a.y * a.z,
-        ])
+        Self(cg_sim::observe::outer(a, a))
     }
 
     /// The component-wise mean of `tensors` (None for none).
