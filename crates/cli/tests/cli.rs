@@ -394,12 +394,7 @@ fn python_readers_open_the_run() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("r");
     ok(cg().arg("run").args(small_run(&dir)).output().unwrap());
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/python/check_run.py");
-    let out = ok(Command::new("python3")
-        .arg(script)
-        .arg(&dir)
-        .output()
-        .unwrap());
+    let out = python_check("check_run.py", &[&dir]);
     assert!(out.starts_with("ok:"), "{out}");
 }
 
@@ -799,14 +794,7 @@ fn order_parameters_agree_with_freud() {
     );
     let metrics = tmp.path().join("metrics.json");
     std::fs::write(&metrics, json).unwrap();
-    let script =
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/python/check_structure.py");
-    let out = ok(Command::new("python3")
-        .arg(script)
-        .arg(&dir)
-        .arg(&metrics)
-        .output()
-        .unwrap());
+    let out = python_check("check_structure.py", &[&dir, &metrics]);
     assert!(out.starts_with("ok:"), "{out}");
 }
 
@@ -951,7 +939,6 @@ fn fits_agree_with_scipy_curve_fit() {
         rows.push(r);
     }
     tables.push(("drag-plateau", rows));
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/python/check_fit.py");
     for (model, rows) in tables {
         let table = tmp.path().join(format!("{model}.parquet"));
         cg_analysis::table::write(&table, &rows).unwrap();
@@ -963,11 +950,7 @@ fn fits_agree_with_scipy_curve_fit() {
             .unwrap());
         let file = tmp.path().join(format!("{model}.json"));
         std::fs::write(&file, json).unwrap();
-        let out = ok(Command::new("python3")
-            .arg(&script)
-            .arg(&file)
-            .output()
-            .unwrap());
+        let out = python_check("check_fit.py", &[&file]);
         assert!(out.starts_with("ok:"), "{model}: {out}");
     }
 }

@@ -90,3 +90,16 @@ pub fn python_has(modules: &[&str]) -> bool {
     }
     have
 }
+
+/// Run `tests/python/SCRIPT` with `args`; its standard output, the test
+/// failing (with its standard error) where it exits non-zero.
+pub fn python_check<S: AsRef<std::ffi::OsStr>>(script: &str, args: &[S]) -> String {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../tests/python")
+        .join(script);
+    ok(Command::new("python3")
+        .arg(path)
+        .args(args)
+        .output()
+        .unwrap())
+}
