@@ -57,7 +57,7 @@ impl Bench {
     /// Prepare the packing of `params` and shear it for `warmup` steps.
     pub fn new(params: &Params, warmup: u64) -> Result<Self, SimError> {
         let mut state = prepared(&params.validate()?)?;
-        let mut stepper = Stepper::new(&mut state, params.numerics.skin);
+        let mut stepper = Stepper::for_numerics(&mut state, &params.numerics);
         let model = params.contact_model();
         crate::with_drive!(params, |drive| stepper
             .start_forces(&mut state, &model, &drive));
@@ -190,7 +190,7 @@ fn shear_with<D: Drive>(
     let strain_per_step = params.shear.rate * state.dt;
     let total = (strain / strain_per_step).round() as u64;
     let every = ((every / strain_per_step).round() as u64).max(1);
-    let mut stepper = Stepper::new(&mut state, params.numerics.skin);
+    let mut stepper = Stepper::for_numerics(&mut state, &params.numerics);
     let f0 = stepper.start_forces(&mut state, &model, drive);
     let mut energy = EnergyAccount::start(Powers::of(&f0, drive, params.shear.rate));
     let builds = stepper.list.builds();

@@ -79,7 +79,7 @@ pub fn collide(params: &Params, r1: f64, r2: f64, speed: f64) -> Result<Collisio
         crossing_momentum: 0.0,
     };
     let drive = BoundaryDrive::default();
-    let mut stepper = Stepper::new(&mut state, params.numerics.skin);
+    let mut stepper = Stepper::for_numerics(&mut state, &params.numerics);
     stepper.start_forces(&mut state, &model, &drive);
     let overlap = |s: &State| {
         let p = &s.particles;

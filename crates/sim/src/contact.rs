@@ -17,6 +17,13 @@ pub trait ContactModel: Sync + Send {
     /// -vn`).
     fn normal_force(&self, delta: f64, vn: f64) -> f64;
 
+    /// [`Self::normal_force`] in f32, for mixed precision
+    /// (`numerics.precision = "mixed"`). A law that does not provide it is
+    /// evaluated in f64 and rounded.
+    fn normal_force_f32(&self, delta: f32, vn: f32) -> f32 {
+        self.normal_force(delta.into(), vn.into()) as f32
+    }
+
     /// The part of [`Self::normal_force`] that depends on `vn`, force units:
     /// its power `-dashpot_force * vn` is what the contact dissipates.
     fn dashpot_force(&self, delta: f64, vn: f64) -> f64 {
@@ -76,6 +83,11 @@ impl ContactModel for LinearSpringDashpot {
     #[inline(always)]
     fn normal_force(&self, delta: f64, vn: f64) -> f64 {
         self.stiffness * delta - self.damping * vn
+    }
+
+    #[inline(always)]
+    fn normal_force_f32(&self, delta: f32, vn: f32) -> f32 {
+        self.stiffness as f32 * delta - self.damping as f32 * vn
     }
 
     #[inline(always)]

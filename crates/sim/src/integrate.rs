@@ -21,6 +21,7 @@ use crate::broad_phase::NeighborList;
 use crate::contact::ContactModel;
 use crate::drive::Drive;
 use crate::narrow_phase::{self, Finish, ForceSummary, PairInputs, Scratch};
+use crate::params::{NumericsParams, Precision};
 use crate::state::State;
 use crate::threads::{Balance, GRANULE, PerGranule};
 
@@ -106,6 +107,8 @@ pub struct Stepper {
     /// How the drift and the predictor divide among the threads: as the
     /// gather did.
     following: Balance,
+    /// The arithmetic of the pair forces (default f64).
+    pub precision: Precision,
     /// Stage timers, accumulated over all steps.
     pub timers: Timers,
     /// What the last force evaluation saw.
@@ -126,12 +129,21 @@ impl Stepper {
             granule_sums: Vec::new(),
             scratch: Scratch::default(),
             following: Balance::default(),
+            precision: Precision::Double,
             timers: Timers::default(),
             last: ForceSummary::default(),
         };
         let t = Instant::now();
         let _ = s.list.build(state);
         s.timers.broad_phase += t.elapsed();
+        s
+    }
+
+    /// A stepper with the skin and precision of `numerics`, as
+    /// [`Self::new`].
+    pub fn for_numerics(state: &mut State, numerics: &NumericsParams) -> Self {
+        let mut s = Self::new(state, numerics.skin);
+        s.precision = numerics.precision;
         s
     }
 
@@ -275,6 +287,7 @@ impl Stepper {
             image_velocity: drive.dashpot_image_velocity(&b),
             inv_mass: &p.inv_mass,
             dashpot_shear: drive.dashpot_misses_shear() * b.shear_rate,
+            precision: self.precision,
         };
         let finish = Finish {
             drag,
@@ -318,6 +331,7 @@ impl Stepper {
             image_velocity: drive.dashpot_image_velocity(&state.sim_box),
             inv_mass: &state.particles.inv_mass,
             dashpot_shear: drive.dashpot_misses_shear() * state.sim_box.shear_rate,
+            precision: self.precision,
         };
         narrow_phase::contacts(model, &input, &self.list)
     }

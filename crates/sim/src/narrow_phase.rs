@@ -25,13 +25,51 @@
 use std::cell::RefCell;
 use std::ops::Range;
 
-use glam::DVec3;
+use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 
 use crate::broad_phase::{Images, NeighborList, decode};
 use crate::contact::ContactModel;
 use crate::drive::Drag;
+use crate::params::Precision;
 use crate::threads::{Balance, Cut, GRANULE};
+
+/// A pair's force as its slot keeps it for the partner's gather: f64, or f32
+/// in mixed precision (where it was computed in f32, so nothing is lost).
+trait Slot: Copy + Default + Send + Sync {
+    /// Whether the pair's distance, normal, overlap and force are computed
+    /// in f32.
+    const MIXED: bool;
+    /// The slot holding force `f` (exact: in mixed precision `f` is an f32
+    /// value).
+    fn new(f: DVec3) -> Self;
+    /// The force held.
+    fn get(self) -> DVec3;
+}
+
+impl Slot for DVec3 {
+    const MIXED: bool = false;
+    #[inline(always)]
+    fn new(f: DVec3) -> Self {
+        f
+    }
+    #[inline(always)]
+    fn get(self) -> DVec3 {
+        self
+    }
+}
+
+impl Slot for Vec3 {
+    const MIXED: bool = true;
+    #[inline(always)]
+    fn new(f: DVec3) -> Self {
+        f.as_vec3()
+    }
+    #[inline(always)]
+    fn get(self) -> DVec3 {
+        self.as_dvec3()
+    }
+}
 
 /// One touching pair as the narrow phase sees it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -93,6 +131,8 @@ pub struct PairInputs<'a> {
     /// [`crate::drive::Drive::dashpot_misses_shear`], 1/time: the mean
     /// shear the dashpot's velocities leave out, for the dissipated power.
     pub dashpot_shear: f64,
+    /// The arithmetic of the pair forces.
+    pub precision: Precision,
 }
 
 impl PairInputs<'_> {
@@ -105,44 +145,79 @@ impl PairInputs<'_> {
     }
 
     /// The force of a pair known to touch at distance `r`, `inv_r = 1 / r`
-    /// (computed apart, where the pair loop vectorises them).
+    /// (computed apart, where the pair loop vectorises them; f32 values when
+    /// `mixed`, a constant where it is inlined).
     #[inline(always)]
     fn touching_at<C: ContactModel>(
         &self,
         model: &C,
+        mixed: bool,
         i: usize,
         entry: u32,
         r: f64,
         inv_r: f64,
     ) -> PairContact {
         let (d, j, code) = self.branch(i, entry);
-        // one division, not glam's three
-        let normal = d * inv_r;
         let dv = self.vel[i]
             - self.vel[j]
             - DVec3::new(self.images.sy[code] * self.image_velocity, 0.0, 0.0);
-        let overlap = self.radius[i] + self.radius[j] - r;
-        let vn = dv.dot(normal);
-        let fn_ = model.normal_force(overlap, vn);
-        PairContact {
-            force: fn_ * normal,
-            branch: d,
-            overlap,
-            normal_force: fn_,
-            normal_velocity: vn,
+        let reach = self.radius[i] + self.radius[j];
+        if mixed {
+            // the differences in f64, the rest in f32 (`r`, `inv_r` are
+            // f32 values, so the casts are exact)
+            let normal = d.as_vec3() * inv_r as f32;
+            let overlap = reach as f32 - r as f32;
+            let vn = dv.as_vec3().dot(normal);
+            let fn_ = model.normal_force_f32(overlap, vn);
+            PairContact {
+                force: (fn_ * normal).as_dvec3(),
+                branch: d,
+                overlap: overlap.into(),
+                normal_force: fn_.into(),
+                normal_velocity: vn.into(),
+            }
+        } else {
+            // one division, not glam's three
+            let normal = d * inv_r;
+            let overlap = reach - r;
+            let vn = dv.dot(normal);
+            let fn_ = model.normal_force(overlap, vn);
+            PairContact {
+                force: fn_ * normal,
+                branch: d,
+                overlap,
+                normal_force: fn_,
+                normal_velocity: vn,
+            }
         }
     }
 
-    /// The contact of slot `i` with a list entry, if they touch.
+    /// The contact of slot `i` with a list entry, if they touch, in the
+    /// precision of the force evaluation.
     #[inline(always)]
     pub fn contact<C: ContactModel>(&self, model: &C, i: usize, entry: u32) -> Option<PairContact> {
         let (d, j, _) = self.branch(i, entry);
         let reach = self.radius[i] + self.radius[j];
-        (d.length_squared() < reach * reach).then(|| {
-            let r = d.length();
-            self.touching_at(model, i, entry, r, 1.0 / r)
+        let r2 = d.length_squared();
+        (r2 < reach * reach).then(|| match self.precision {
+            Precision::Double => {
+                let r = r2.sqrt();
+                self.touching_at(model, false, i, entry, r, 1.0 / r)
+            }
+            Precision::Mixed => {
+                let (r, inv_r) = distance_f32(r2);
+                self.touching_at(model, true, i, entry, r, inv_r)
+            }
         })
     }
+}
+
+/// The distance and its inverse of squared distance `r2`, in f32 (returned
+/// as f64, exactly).
+#[inline(always)]
+fn distance_f32(r2: f64) -> (f64, f64) {
+    let r = (r2 as f32).sqrt();
+    (r.into(), (1.0 / r).into())
 }
 
 /// The touching pairs of the granule a worker is on: (particle, slot), and
@@ -171,6 +246,8 @@ thread_local! {
 #[derive(Debug, Clone, Default)]
 pub struct Scratch {
     pair_force: Vec<DVec3>,
+    /// The slots in mixed precision.
+    pair_force_f32: Vec<Vec3>,
     partial: Vec<ForceSummary>,
     /// How the pair loop divides among the threads.
     pairs: Balance,
@@ -189,6 +266,7 @@ impl Scratch {
     /// Bytes held.
     pub fn bytes(&self) -> usize {
         self.pair_force.capacity() * size_of::<DVec3>()
+            + self.pair_force_f32.capacity() * size_of::<Vec3>()
             + self.partial.capacity() * size_of::<ForceSummary>()
     }
 }
@@ -221,16 +299,53 @@ pub fn accelerations<C: ContactModel>(
     acc: &mut [DVec3],
     observe: bool,
 ) -> ForceSummary {
+    let Scratch {
+        pair_force,
+        pair_force_f32,
+        partial,
+        pairs,
+        gather,
+    } = scratch;
+    let balances = (pairs, gather);
+    match input.precision {
+        Precision::Double => evaluate(
+            model, input, list, finish, pair_force, partial, balances, acc, observe,
+        ),
+        Precision::Mixed => evaluate(
+            model,
+            input,
+            list,
+            finish,
+            pair_force_f32,
+            partial,
+            balances,
+            acc,
+            observe,
+        ),
+    }
+}
+
+/// [`accelerations`] with the pair forces kept in slots of type `S`.
+#[allow(clippy::too_many_arguments)]
+fn evaluate<C: ContactModel, S: Slot>(
+    model: &C,
+    input: &PairInputs<'_>,
+    list: &NeighborList,
+    finish: Finish<'_>,
+    slots: &mut Vec<S>,
+    partial: &mut Vec<ForceSummary>,
+    (pairs, gathers): (&mut Balance, &mut Balance),
+    acc: &mut [DVec3],
+    observe: bool,
+) -> ForceSummary {
     let n = input.pos.len();
-    scratch.pair_force.resize(list.len(), DVec3::ZERO);
-    scratch
-        .partial
-        .resize(n.div_ceil(GRANULE), ForceSummary::default());
+    slots.resize(list.len(), S::default());
+    partial.resize(n.div_ceil(GRANULE), ForceSummary::default());
     let work = Granules {
         first: 0,
         own: acc,
-        slots: &mut scratch.pair_force,
-        partial: &mut scratch.partial,
+        slots,
+        partial,
         list,
     };
     let granules = n.div_ceil(GRANULE);
@@ -240,19 +355,17 @@ pub fn accelerations<C: ContactModel>(
         let i = (g * GRANULE).min(n);
         list.first_slot(i) + i
     };
-    scratch
-        .pairs
-        .run(granules, pair_work, work, &|_, run: Granules<'_>| {
-            TOUCHING.with_borrow_mut(|touching| {
-                run.each(|first, own, forces, s| {
-                    let granule = first..first + own.len();
-                    *s = pair_forces(model, input, list, granule, own, forces, touching, observe);
-                })
+    pairs.run(granules, pair_work, work, &|_, run: Granules<'_, S>| {
+        TOUCHING.with_borrow_mut(|touching| {
+            run.each(|first, own, forces, s| {
+                let granule = first..first + own.len();
+                *s = pair_forces(model, input, list, granule, own, forces, touching, observe);
             })
-        });
+        })
+    });
     // gather: to the own pairs' sum of pass 2 (already in `acc`, in slot
     // order), the pairs that list the particle as the partner pull back
-    let pair_force: &[DVec3] = &scratch.pair_force;
+    let pair_force: &[S] = slots;
     let Finish {
         drag,
         fluct,
@@ -268,7 +381,7 @@ pub fn accelerations<C: ContactModel>(
             let i = g * GRANULE + k;
             let mut f = *a;
             for &p in list.reverse(i) {
-                f -= pair_force[p as usize];
+                f -= pair_force[p as usize].get();
             }
             *a = f * input.inv_mass[i];
             if drag.is_some() {
@@ -279,11 +392,9 @@ pub fn accelerations<C: ContactModel>(
             }
         }
     };
-    scratch
-        .gather
-        .run(granules, gather_work, (acc, vel), &gather);
+    gathers.run(granules, gather_work, (acc, vel), &gather);
     let mut total = ForceSummary::default();
-    for s in &scratch.partial {
+    for s in partial.iter() {
         total.max_overlap = total.max_overlap.max(s.max_overlap);
         total.contacts += s.contacts;
         for k in 0..6 {
@@ -298,16 +409,16 @@ pub fn accelerations<C: ContactModel>(
 /// A run of whole granules of the pair loop: their particles' accelerations,
 /// their pair slots (one contiguous run, since a particle's slots follow
 /// its predecessor's) and their partial summaries.
-struct Granules<'a> {
+struct Granules<'a, S> {
     /// Slot of the run's first particle.
     first: usize,
     own: &'a mut [DVec3],
-    slots: &'a mut [DVec3],
+    slots: &'a mut [S],
     partial: &'a mut [ForceSummary],
     list: &'a NeighborList,
 }
 
-impl Cut for Granules<'_> {
+impl<S: Send> Cut for Granules<'_, S> {
     fn cut(self, granule: usize) -> (Self, Self) {
         // the run's last granule may be short
         let k = (granule * GRANULE).min(self.own.len());
@@ -335,9 +446,9 @@ impl Cut for Granules<'_> {
     }
 }
 
-impl Granules<'_> {
+impl<S> Granules<'_, S> {
     /// Run `f(first particle, own, slots, summary)` on each granule in turn.
-    fn each(self, mut f: impl FnMut(usize, &mut [DVec3], &mut [DVec3], &mut ForceSummary)) {
+    fn each(self, mut f: impl FnMut(usize, &mut [DVec3], &mut [S], &mut ForceSummary)) {
         let (mut own, mut slots, mut first) = (self.own, self.slots, self.first);
         for s in self.partial {
             let len = own.len().min(GRANULE);
@@ -355,13 +466,13 @@ impl Granules<'_> {
 /// own pairs are summed into `own`, and each pair's force is left in its
 /// slot for the partner's gather.
 #[allow(clippy::too_many_arguments)]
-fn pair_forces<C: ContactModel>(
+fn pair_forces<C: ContactModel, S: Slot>(
     model: &C,
     input: &PairInputs<'_>,
     list: &NeighborList,
     granule: Range<usize>,
     own: &mut [DVec3],
-    forces: &mut [DVec3],
+    forces: &mut [S],
     touching: &mut Touching,
     observe: bool,
 ) -> ForceSummary {
@@ -379,7 +490,7 @@ fn pair_forces<C: ContactModel>(
             let (j, code) = decode(list.all_entries()[p]);
             let d = pi - input.pos[j] - input.images.shift[code];
             let reach = ri + input.radius[j];
-            forces[p - base] = DVec3::ZERO;
+            forces[p - base] = S::default();
             let r2 = d.length_squared();
             pair[m] = (i as u32, p as u32);
             r[m] = r2;
@@ -388,9 +499,15 @@ fn pair_forces<C: ContactModel>(
     }
     // the square roots and divisions of the touching pairs, in a loop of
     // their own, where they run two at a time
-    for (r, inv_r) in r[..m].iter_mut().zip(&mut inv_r[..m]) {
-        *r = r.sqrt();
-        *inv_r = 1.0 / *r;
+    if S::MIXED {
+        for (r, inv_r) in r[..m].iter_mut().zip(&mut inv_r[..m]) {
+            (*r, *inv_r) = distance_f32(*r);
+        }
+    } else {
+        for (r, inv_r) in r[..m].iter_mut().zip(&mut inv_r[..m]) {
+            *r = r.sqrt();
+            *inv_r = 1.0 / *r;
+        }
     }
     // pass 2: the touching pairs' forces, one long loop; the owner's share
     // (the particle whose list holds the pair, see `broad_phase::owns`) is
@@ -399,8 +516,9 @@ fn pair_forces<C: ContactModel>(
     own.iter_mut().for_each(|f| *f = DVec3::ZERO);
     for (k, &(i, p)) in pair[..m].iter().enumerate() {
         let (i, p) = (i as usize, p as usize);
-        let pc = input.touching_at(model, i, list.all_entries()[p], r[k], inv_r[k]);
-        forces[p - base] = pc.force;
+        let entry = list.all_entries()[p];
+        let pc = input.touching_at(model, S::MIXED, i, entry, r[k], inv_r[k]);
+        forces[p - base] = S::new(pc.force);
         own[i - first] += pc.force;
         s.max_overlap = s.max_overlap.max(pc.overlap);
         let (f, b) = (pc.force, pc.branch);
@@ -491,6 +609,7 @@ mod tests {
             image_velocity,
             inv_mass: &p.inv_mass,
             dashpot_shear: 0.0,
+            precision: Precision::Double,
         }
     }
 
@@ -563,11 +682,24 @@ mod tests {
 
     #[test]
     fn accelerations_match_a_serial_pair_sum_on_any_thread_count() {
+        matches_a_serial_pair_sum(Precision::Double);
+    }
+
+    #[test]
+    fn mixed_precision_accelerations_match_the_f64_pair_sum_within_f32_rounding() {
+        matches_a_serial_pair_sum(Precision::Mixed);
+    }
+
+    /// The accelerations in `precision` against an independent serial f64
+    /// sum over the listed pairs, and the same to the bit on 1, 2 and 3
+    /// threads.
+    fn matches_a_serial_pair_sum(precision: Precision) {
         let model = LinearSpringDashpot {
             stiffness: 100.0,
             damping: 3.0,
         };
         // 1 to 5 granules, with full and partial last granules
+        let mut worst: f64 = 0.0;
         for (n, seed) in [
             (1, 1),
             (2, 2),
@@ -582,7 +714,10 @@ mod tests {
             let (state, list, vel) = scene(n, seed);
             let p = &state.particles;
             let images = list.images(&state.sim_box, state.time());
-            let input = inputs(&state, &images, &vel, 0.7);
+            let input = PairInputs {
+                precision,
+                ..inputs(&state, &images, &vel, 0.7)
+            };
             let (rate, kick) = (0.05, 0.02);
             let fluct: Vec<DVec3> = vel.iter().map(|v| 0.5 * *v).collect();
             let run = |threads| {
@@ -617,14 +752,32 @@ mod tests {
                     "n {n}, {threads} threads"
                 );
             }
-            // an independent serial sum over the listed pairs, both sides at once
+            // an independent serial sum over the listed pairs in f64, both
+            // sides at once; and per particle the rounding f32 may add: a
+            // pair's overlap `reach - r` rounds by about eps_f32 * reach
+            // (force k eps reach), its normal and relative velocity by eps
+            // relative (force eps (|f| + gamma |dv|)); 8 eps per term covers
+            // the handful of roundings in each
+            let double = PairInputs {
+                precision: Precision::Double,
+                ..inputs(&state, &images, &vel, 0.7)
+            };
             let mut force = vec![DVec3::ZERO; n];
+            let mut rounding = vec![0.0; n];
             let mut contacts = 0;
             for i in 0..n {
                 for &e in list.entries(i) {
-                    if let Some(c) = input.contact(&model, i, e) {
+                    if let Some(c) = double.contact(&model, i, e) {
+                        let j = decode(e).0;
                         force[i] += c.force;
-                        force[decode(e).0] -= c.force;
+                        force[j] -= c.force;
+                        let dv = (vel[i] - vel[j]).length() + 0.7;
+                        let reach = p.radius[i] + p.radius[j];
+                        let bound = 8.0
+                            * f64::from(f32::EPSILON)
+                            * (model.stiffness * reach + c.force.length() + model.damping * dv);
+                        rounding[i] += bound;
+                        rounding[j] += bound;
                         contacts += 1;
                     }
                 }
@@ -636,16 +789,24 @@ mod tests {
             );
             for i in 0..n {
                 let expect = force[i] * p.inv_mass[i] - rate * fluct[i];
-                // a handful of terms of size up to k * overlap ~ 200, summed
-                // in another order: rounding of a few 1e-14
+                // in f64, a handful of terms of size up to k * overlap ~ 200,
+                // summed in another order: rounding of a few 1e-14
                 let err = (one[i] - expect).length();
-                assert!(
-                    err <= 1e-12 * (1.0 + expect.length()),
-                    "n {n}, particle {i}: {err}"
-                );
+                let bound = match precision {
+                    Precision::Double => 1e-12 * (1.0 + expect.length()),
+                    Precision::Mixed => rounding[i] * p.inv_mass[i],
+                };
+                assert!(err <= bound, "n {n}, particle {i}: {err} > {bound}");
+                if precision == Precision::Mixed && rounding[i] > 0.0 {
+                    // the setting takes effect: f32 arithmetic, not f64
+                    worst = worst.max(err / (1e-12 * (1.0 + expect.length())));
+                }
                 // the half kick with the acceleration just summed, exactly
                 assert_eq!(kicked[i], vel[i] + kick * one[i], "n {n}, particle {i}");
             }
+        }
+        if precision == Precision::Mixed {
+            assert!(worst > 1.0, "mixed precision computed as f64 does");
         }
     }
 }

@@ -150,6 +150,21 @@ pub enum AffineDashpot {
     Fluctuating,
 }
 
+/// The arithmetic of a touching pair's force.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    /// Everything in f64.
+    #[default]
+    Double,
+    /// Positions and velocities subtracted in f64; the distance, normal,
+    /// overlap and force computed in f32, and the pair's force kept for the
+    /// partner's gather in f32 (half the bytes); every sum over pairs in
+    /// f64. The overlap (a small difference of two radii sums of order one)
+    /// then carries a relative rounding of about 1e-5.
+    Mixed,
+}
+
 /// Time step, neighbour lists and guards.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -171,6 +186,11 @@ pub struct NumericsParams {
     /// rate is too high for this stiffness (the soft-sphere regime is left
     /// behind). Raise it only to explore that regime knowingly.
     pub max_overlap: f64,
+    /// The arithmetic of the pair forces. Default "double"; "mixed" (f32
+    /// where the digits allow, see [`Precision::Mixed`]) is on the
+    /// speed-accuracy chart of docs/benchmarks.md: choose it only where
+    /// that chart shows a gain on your system.
+    pub precision: Precision,
 }
 
 /// How the initial packing is made: random non-overlapping insertion in a
@@ -248,6 +268,7 @@ impl Default for NumericsParams {
             steps_per_contact: 50.0,
             skin: 0.5,
             max_overlap: 1.0,
+            precision: Precision::Double,
         }
     }
 }

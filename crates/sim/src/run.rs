@@ -576,7 +576,7 @@ impl<D: Drive> Runner<D> {
         let particles = PartWriter::create(dir.join(files::PARTICLES), meta("particles"))?;
         let contacts = PartWriter::create(dir.join(files::CONTACTS), meta("contacts"))?;
         let series = PartWriter::create(dir.join(files::SERIES), meta("series"))?;
-        let mut stepper = Stepper::new(&mut state, params.numerics.skin);
+        let mut stepper = Stepper::for_numerics(&mut state, &params.numerics);
         stepper.list.set_build_count(builds);
         let guard = Guard::new(&params, state.sim_box.ly);
         Ok(Self {

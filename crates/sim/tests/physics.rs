@@ -6,7 +6,7 @@ use std::path::Path;
 use cg_sim::drive::{AffineDrive, BoundaryDrive, Drag, Drive};
 use cg_sim::integrate::Stepper;
 use cg_sim::observe::SeriesRow;
-use cg_sim::params::{AffineDashpot, DriveKind};
+use cg_sim::params::{AffineDashpot, DriveKind, Precision};
 use cg_sim::read::{read_contacts, read_snapshots, read_table};
 use cg_sim::rng::Rng;
 use cg_sim::run::{self, Control, Phase, Status};
@@ -37,7 +37,7 @@ fn momentum_is_conserved_in_shear() {
         state.sim_box.shear_rate = p.shear.rate;
         let model = p.contact_model();
         let check = |state: &mut State, drive: &dyn Fn(&mut Stepper, &mut State)| {
-            let mut stepper = Stepper::new(state, p.numerics.skin);
+            let mut stepper = Stepper::for_numerics(state, &p.numerics);
             let p0 = state.momentum();
             let scale = |s: &State| {
                 s.particles
@@ -115,7 +115,7 @@ fn elastic_energy_error_is_second_order() {
         }
         let model = p.contact_model();
         let drive = BoundaryDrive::default();
-        let mut stepper = Stepper::new(&mut state, p.numerics.skin);
+        let mut stepper = Stepper::for_numerics(&mut state, &p.numerics);
         let energy = |state: &State, f: &cg_sim::narrow_phase::ForceSummary| {
             let r = SeriesRow::measure(state, &drive, f, &Default::default());
             r.kinetic_energy + r.elastic_energy
@@ -167,8 +167,29 @@ fn shear_params() -> Params {
 /// count; a run stopped mid-way and resumed ends bit for bit the same.
 #[test]
 fn deterministic_across_threads_and_resume() {
+    deterministic(&shear_params());
+}
+
+/// As [`deterministic_across_threads_and_resume`], in mixed precision; and
+/// the setting takes effect (the files differ from the f64 run's).
+#[test]
+fn deterministic_across_threads_and_resume_in_mixed_precision() {
+    let mut p = shear_params();
+    p.numerics.precision = Precision::Mixed;
+    let tmp = deterministic(&p);
+    let double = tmp.path().join("double");
+    run_to_end(&shear_params(), &double, 1);
+    assert_ne!(
+        bytes_of(&tmp.path().join("a"), "series.parquet"),
+        bytes_of(&double, "series.parquet")
+    );
+}
+
+/// Run `p` on one and two threads, and stopped and resumed, into a, b and c
+/// of the folder returned; assert the three agree to the byte.
+fn deterministic(p: &Params) -> tempfile::TempDir {
     let tmp = tempfile::tempdir().unwrap();
-    let p = shear_params();
+    let p = p.clone();
     let a = tmp.path().join("a");
     let b = tmp.path().join("b");
     let c = tmp.path().join("c");
@@ -193,7 +214,7 @@ fn deterministic_across_threads_and_resume() {
     .unwrap();
     if stopped.finished {
         // the machine ran the whole thing between two reports; nothing to resume
-        return;
+        return tmp;
     }
     assert_eq!(Status::read(&c).unwrap().phase, Phase::Shearing);
     let resumed = run::resume(&c, 2, None, &mut continue_always).unwrap();
@@ -206,6 +227,7 @@ fn deterministic_across_threads_and_resume() {
         );
     }
     assert_eq!(Status::read(&c).unwrap().phase, Phase::Finished);
+    tmp
 }
 
 /// The files hold the documented columns, one snapshot per part, and the

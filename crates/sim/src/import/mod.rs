@@ -492,7 +492,7 @@ fn write_run(
         }
         last_strain = state.strain();
         crate::with_drive!(p, |drive| {
-            let mut stepper = Stepper::new(&mut state, p.numerics.skin);
+            let mut stepper = Stepper::for_numerics(&mut state, &p.numerics);
             let mut forces = stepper.start_forces(&mut state, &model, &drive);
             let mut touching = stepper.contacts(&state, &model, &drive);
             if !(forces.virial.iter().all(|v| v.is_finite()) && forces.max_overlap.is_finite()) {
