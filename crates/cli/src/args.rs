@@ -736,6 +736,11 @@ pub struct TimestepArgs {
     /// Verlet skins to compare.
     #[arg(long, value_delimiter = ',', default_value = "0.25,0.5")]
     pub skins: Vec<f64>,
+    /// Time steps per contact duration at which a mixed-precision run
+    /// (`numerics.precision = "mixed"`) is added, at the first skin
+    /// (`--mixed` with no value: none).
+    #[arg(long, value_delimiter = ',', num_args = 0.., default_value = "20,50")]
+    pub mixed: Vec<f64>,
     /// Steps per contact tried, in order, for the stability limit.
     #[arg(
         long,

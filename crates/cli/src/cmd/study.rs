@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 
 use cg_sim::Params;
 use cg_sim::bench::{prepared, sheared_series};
-use cg_sim::params::Valid;
+use cg_sim::params::{Precision, Valid};
 
 use crate::args::{TimestepArgs, WidthArgs};
 use crate::error::CliError;
@@ -16,6 +16,10 @@ struct Row {
     steps_per_contact: f64,
     dt: f64,
     skin: f64,
+    /// The pair forces' arithmetic (f64 in tables written before it was
+    /// a choice).
+    #[serde(default)]
+    precision: Precision,
     seconds: f64,
     ns_per_particle_step: f64,
     seconds_per_strain: f64,
@@ -29,16 +33,58 @@ struct Row {
     p_rel_error: f64,
     tau_rel_error: f64,
     temperature_rel_error: f64,
+    /// Twice the combined standard error of the difference from the
+    /// reference, relative to it, for p, tau, T_g: errors below it are noise.
+    #[serde(default = "nans")]
+    noise: [f64; 3],
+    /// A mixed-precision row's relative differences from the f64 run at the
+    /// same time step and skin, p, tau, T_g.
+    #[serde(default)]
+    vs_double: Option<[f64; 3]>,
+}
+
+/// Unknown: what a table written before the noise floor was recorded reads.
+fn nans() -> [f64; 3] {
+    [f64::NAN; 3]
+}
+
+impl Row {
+    /// Means and standard errors of p, tau, T_g.
+    fn measures(&self) -> [(f64, f64); 3] {
+        [
+            (self.p, self.p_err),
+            (self.tau, self.tau_err),
+            (self.temperature, self.temperature_err),
+        ]
+    }
+
+    /// Whether this is the study's reference: the finest step, the first
+    /// skin, in f64.
+    fn is_reference(&self, finest: f64, skin: f64) -> bool {
+        self.steps_per_contact == finest && self.skin == skin && self.precision == Precision::Double
+    }
+
+    /// Whether the `k`th error (p, tau, T_g) is within the noise.
+    fn vs_noise(&self, k: usize) -> bool {
+        let e = [
+            self.p_rel_error,
+            self.tau_rel_error,
+            self.temperature_rel_error,
+        ][k];
+        e < self.noise[k]
+    }
 }
 
 /// The chart's points: every setting but the reference.
 fn cost_points(rows: &[Row], finest: f64, skin: f64) -> Vec<crate::plot::CostPoint> {
     rows.iter()
-        .filter(|r| r.steps_per_contact != finest || r.skin != skin)
+        .filter(|r| !r.is_reference(finest, skin))
         .map(|r| crate::plot::CostPoint {
             skin: r.skin,
+            mixed: r.precision == Precision::Mixed,
             seconds_per_strain: r.seconds_per_strain,
             errors: [r.p_rel_error, r.tau_rel_error, r.temperature_rel_error],
+            noise: r.noise,
         })
         .collect()
 }
@@ -57,6 +103,7 @@ pub fn replot(
     })?;
     let finest = rows
         .iter()
+        .filter(|r| r.precision == Precision::Double)
         .map(|r| r.steps_per_contact)
         .fold(f64::MIN, f64::max);
     let skin = rows.first().map_or(0.0, |r| r.skin);
@@ -99,17 +146,36 @@ pub fn timestep(a: TimestepArgs) -> Result<(), CliError> {
             rows.push(measure(&p, &start, &a)?);
         }
     }
-    // the reference: the finest step at the first skin
+    for &spc in &a.mixed {
+        let mut p = with(spc, a.skins[0]);
+        p.numerics.precision = Precision::Mixed;
+        eprintln!("dt = t_c/{spc}, skin {}, mixed precision", a.skins[0]);
+        rows.push(measure(&p.validate()?, &start, &a)?);
+    }
+    // the reference: the finest step at the first skin, in f64
     let finest = a.steps_per_contact.iter().copied().fold(f64::MIN, f64::max);
     let reference = rows
         .iter()
-        .find(|r| r.steps_per_contact == finest && r.skin == a.skins[0])
+        .find(|r| r.is_reference(finest, a.skins[0]))
         .cloned()
         .expect("the finest step ran");
+    let doubles = rows.clone();
     for r in &mut rows {
         r.p_rel_error = (r.p / reference.p - 1.0).abs();
         r.tau_rel_error = (r.tau / reference.tau - 1.0).abs();
         r.temperature_rel_error = (r.temperature / reference.temperature - 1.0).abs();
+        r.noise = noise(&r.measures(), &reference.measures());
+        if r.precision == Precision::Mixed {
+            let double = doubles.iter().find(|d| {
+                d.precision == Precision::Double
+                    && d.steps_per_contact == r.steps_per_contact
+                    && d.skin == r.skin
+            });
+            if let Some(d) = double {
+                let (m, d) = (r.measures(), d.measures());
+                r.vs_double = Some(std::array::from_fn(|k| (m[k].0 / d[k].0 - 1.0).abs()));
+            }
+        }
     }
     let st = stability(&a, &start, |spc| with(spc, a.skins[0]));
     let md = report(&a, &rows, finest, &st);
@@ -132,6 +198,13 @@ pub fn timestep(a: TimestepArgs) -> Result<(), CliError> {
     Ok(())
 }
 
+/// Twice the combined standard error of each measure's difference from the
+/// reference's, relative to the reference: what an error must exceed to be
+/// resolved.
+fn noise(row: &[(f64, f64); 3], reference: &[(f64, f64); 3]) -> [f64; 3] {
+    std::array::from_fn(|k| 2.0 * row[k].1.hypot(reference[k].1) / reference[k].0.abs())
+}
+
 /// Shear `start` with the time step and skin of `p` and measure its cost
 /// and its block-averaged p, tau and T_g past `--discard` (relative errors
 /// left for the caller, who knows the reference).
@@ -150,6 +223,7 @@ fn measure(p: &Valid, start: &cg_sim::state::State, a: &TimestepArgs) -> Result<
         steps_per_contact: p.numerics.steps_per_contact,
         dt: p.derived().dt,
         skin: p.numerics.skin,
+        precision: p.numerics.precision,
         seconds: s.seconds,
         ns_per_particle_step: 1e9 * s.seconds / (s.steps as f64 * a.n as f64),
         seconds_per_strain: s.seconds / a.strain,
@@ -163,7 +237,17 @@ fn measure(p: &Valid, start: &cg_sim::state::State, a: &TimestepArgs) -> Result<
         p_rel_error: f64::NAN,
         tau_rel_error: f64::NAN,
         temperature_rel_error: f64::NAN,
+        noise: nans(),
+        vs_double: None,
     })
+}
+
+/// How a table names a precision (as the configuration does).
+fn precision_name(p: Precision) -> &'static str {
+    match p {
+        Precision::Double => "double",
+        Precision::Mixed => "mixed",
+    }
 }
 
 /// Where the time step breaks, from the `--stability` scan.
@@ -219,35 +303,66 @@ fn report(a: &TimestepArgs, rows: &[Row], finest: f64, st: &Stability) -> String
     );
     let _ = writeln!(
         md,
-        "Errors are relative to dt = t_c/{finest} at skin {}; +- is the block standard error of each mean.\n",
+        "Errors are relative to dt = t_c/{finest} at skin {} in f64; +- is the block standard error of each mean; \
+         an error marked * is below twice the combined standard error of the difference (noise, not resolved).\n",
         a.skins[0]
     );
     let _ = writeln!(
         md,
-        "| dt | skin | ns/particle-step | s per strain | list builds | p | rel. err. p | tau | rel. err. tau | T_g | rel. err. T_g |"
+        "| dt | skin | precision | ns/particle-step | s per strain | list builds | p | rel. err. p | tau | rel. err. tau | T_g | rel. err. T_g |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let star = |r: &Row, k: usize| if r.vs_noise(k) { "*" } else { "" };
     for r in rows {
         let _ = writeln!(
             md,
-            "| t_c/{} | {} | {:.1} | {:.2} | {} | {:.2} +- {:.2} | {:.1e} | {:.2} +- {:.2} | {:.1e} | {:.4e} +- {:.1e} | {:.1e} |",
+            "| t_c/{} | {} | {} | {:.1} | {:.2} | {} | {:.2} +- {:.2} | {:.1e}{} | {:.2} +- {:.2} | {:.1e}{} | {:.4e} +- {:.1e} | {:.1e}{} |",
             r.steps_per_contact,
             r.skin,
+            precision_name(r.precision),
             r.ns_per_particle_step,
             r.seconds_per_strain,
             r.list_builds,
             r.p,
             r.p_err,
             r.p_rel_error,
+            star(r, 0),
             r.tau,
             r.tau_err,
             r.tau_rel_error,
+            star(r, 1),
             r.temperature,
             r.temperature_err,
-            r.temperature_rel_error
+            r.temperature_rel_error,
+            star(r, 2)
         );
     }
     let _ = writeln!(md);
+    let mixed: Vec<(&Row, [f64; 3])> = rows
+        .iter()
+        .filter_map(|r| r.vs_double.map(|v| (r, v)))
+        .collect();
+    if !mixed.is_empty() {
+        let _ = writeln!(
+            md,
+            "Mixed precision against f64 at the same time step and skin (relative differences; the runs part from one state and decorrelate, so these too are at the noise floor unless they exceed it):\n\n| dt | skin | p | tau | T_g | noise floor p, tau, T_g |\n|---|---|---|---|---|---|"
+        );
+        for (r, vs) in mixed {
+            let _ = writeln!(
+                md,
+                "| t_c/{} | {} | {:.1e} | {:.1e} | {:.1e} | {:.1e}, {:.1e}, {:.1e} |",
+                r.steps_per_contact,
+                r.skin,
+                vs[0],
+                vs[1],
+                vs[2],
+                r.noise[0],
+                r.noise[1],
+                r.noise[2]
+            );
+        }
+        let _ = writeln!(md);
+    }
     match (st.stable, &st.broke) {
         (Some(s), Some((b, msg))) => {
             let _ = writeln!(

@@ -97,6 +97,9 @@ struct Chart<'a> {
     note: &'a str,
     /// Horizontal reference levels, drawn dashed grey (and kept in range).
     levels: &'a [f64],
+    /// A grey band from the bottom of the chart up to this level (a noise
+    /// floor).
+    band: Option<f64>,
     /// The line styles' meanings, when there is more than one.
     styles: &'a [String],
     /// What an open circle means, a line each.
@@ -233,6 +236,15 @@ where
         .y_label_formatter(&|v| format_tick(*v))
         .draw()
         .map_err(plot_err)?;
+    if let Some(top) = c.band {
+        let bottom = chart.y_range().start;
+        chart
+            .draw_series(std::iter::once(Rectangle::new(
+                [(x0, bottom), (x1, top)],
+                RGBColor(225, 225, 225).filled(),
+            )))
+            .map_err(plot_err)?;
+    }
     for &level in c.levels {
         chart
             .draw_series(DashedLineSeries::new(
@@ -660,6 +672,7 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
                 series,
                 note,
                 levels: &[],
+                band: None,
                 styles: &t.models,
                 open: &["layered or", "banded"],
             },
@@ -743,6 +756,7 @@ fn tensor_charts(t: &FlowTable, out: &Path) -> Result<Vec<PathBuf>, CliError> {
                 ""
             },
             levels,
+            band: None,
             styles: &t.models,
             open: &["layered or", "banded"],
         };
@@ -922,31 +936,53 @@ impl FlowTable {
 /// cost (ns per particle-step) against the relative error of p, tau and T_g.
 pub fn cost_accuracy(rows: &[CostPoint], stem: &Path) -> Result<Vec<PathBuf>, CliError> {
     let names = ["p", "τ", "T_g"];
-    let mut skins: Vec<f64> = rows.iter().map(|r| r.skin).collect();
-    skins.sort_by(f64::total_cmp);
+    let mut kinds: Vec<(f64, bool)> = rows.iter().map(|r| (r.skin, r.mixed)).collect();
+    kinds.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    kinds.dedup();
+    let mut skins: Vec<f64> = kinds.iter().map(|k| k.0).collect();
     skins.dedup();
     let mut series = Vec::new();
     for (q, name) in names.iter().enumerate() {
-        for &skin in &skins {
+        for &(skin, mixed) in &kinds {
+            let precision = if mixed { ", mixed" } else { "" };
             series.push(Series {
-                label: format!("{name}, skin {skin}"),
+                label: format!("{name}, skin {skin}{precision}"),
                 points: rows
                     .iter()
-                    .filter(|r| r.skin == skin && r.errors[q].is_finite())
+                    .filter(|r| (r.skin, r.mixed) == (skin, mixed) && r.errors[q].is_finite())
                     .map(|r| Pt {
                         x: r.seconds_per_strain,
                         y: r.errors[q].max(1e-5),
                         err: 0.0,
-                        mark: Mark::Filled,
+                        // within its own noise: not resolved
+                        mark: if r.errors[q] < r.noise[q] {
+                            Mark::Open
+                        } else {
+                            Mark::Filled
+                        },
                     })
                     .collect(),
                 model: Vec::new(),
-                colour: series.len(),
-                style: 0,
+                // a mixed-precision series in its f64 twin's colour, dotted
+                colour: q * skins.len() + skins.iter().position(|&s| s == skin).unwrap_or(0),
+                style: usize::from(mixed),
                 joined: true,
             });
         }
     }
+    // the band: the median of the points' noise floors
+    let mut floors: Vec<f64> = rows
+        .iter()
+        .flat_map(|r| r.noise)
+        .filter(|v| v.is_finite())
+        .collect();
+    floors.sort_by(f64::total_cmp);
+    let band = floors.get(floors.len() / 2).copied();
+    let styles = if kinds.iter().any(|k| k.1) {
+        vec!["f64".to_string(), "mixed precision".to_string()]
+    } else {
+        Vec::new()
+    };
     write_both(
         stem,
         &Chart {
@@ -956,10 +992,11 @@ pub fn cost_accuracy(rows: &[CostPoint], stem: &Path) -> Result<Vec<PathBuf>, Cl
             log_x: true,
             log_y: true,
             series,
-            note: "left to right:\ndt = t_c/10 ... t_c/100;\nnoise floor about\n3e-3 (2 s.e.)",
+            note: "left to right:\ndt = t_c/10 ... t_c/100;\ngrey: noise floor\n(median 2 s.e.)",
             levels: &[],
-            styles: &[],
-            open: &["layered or", "banded"],
+            band,
+            styles: &styles,
+            open: &["within its own", "noise (2 s.e.)"],
         },
     )
 }
@@ -969,11 +1006,16 @@ pub fn cost_accuracy(rows: &[CostPoint], stem: &Path) -> Result<Vec<PathBuf>, Cl
 pub struct CostPoint {
     /// Verlet skin.
     pub skin: f64,
+    /// Whether the pair forces ran in mixed precision.
+    pub mixed: bool,
     /// Wall seconds per unit strain.
     pub seconds_per_strain: f64,
     /// Relative errors of p, tau and T_g against the reference (the
     /// reference itself: NaN, left out).
     pub errors: [f64; 3],
+    /// Twice the combined standard error of each error (NaN: unknown):
+    /// errors below it are not resolved.
+    pub noise: [f64; 3],
 }
 
 /// One kernel width of `cg study width`: `(width, cutoff, mean p, spread
@@ -1015,6 +1057,7 @@ pub fn width_plateau(rows: &[WidthRow], stem: &Path) -> Result<Vec<PathBuf>, Cli
             series,
             note: "means over y: flat;\nspread over y:\nnoise, falls with w",
             levels: &[],
+            band: None,
             styles: &[],
             open: &["layered or", "banded"],
         },
@@ -1069,6 +1112,7 @@ pub fn order_evolution(
             series,
             note: "dashed: 1/√N\n(random packing)\nand 0.2 (layered)",
             levels: &[random, cg_structure::report::LAYER_THRESHOLD],
+            band: None,
             styles: &[],
             open: &["onset of", "layering"],
         },
