@@ -578,9 +578,11 @@ pub struct SweepArgs {
     /// Folder of the sweep's runs (for a new sweep).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-    /// Runs at a time.
-    #[arg(long, default_value_t = 1, value_parser = count_value)]
-    pub jobs: usize,
+    /// Runs at a time (default: one per core, or one per point left when
+    /// fewer: on two cores two one-thread runs got through a sweep 1.17
+    /// times faster than one two-thread run; docs/benchmarks.md).
+    #[arg(long, value_parser = count_value)]
+    pub jobs: Option<usize>,
     /// Threads per run (default: the cores divided among the jobs).
     #[arg(long)]
     pub threads: Option<usize>,

@@ -35,7 +35,7 @@ pub fn run(a: DemoArgs) -> Result<(), CliError> {
     } else {
         open_or_create(&config, Some(&runs))?
     };
-    sweep::run_local(&runs, &manifest, a.jobs.unwrap_or(cores).max(1), Some(1))?;
+    sweep::run_local(&runs, &manifest, Some(a.jobs.unwrap_or(cores)), Some(1))?;
     sweep::summarise(&runs, &manifest)?;
     // the paper's Figure 3: the loosest packing at the slowest rate
     let phi_min = manifest

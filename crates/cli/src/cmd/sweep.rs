@@ -38,7 +38,7 @@ pub fn run(a: SweepArgs) -> Result<(), CliError> {
     if a.slurm {
         return submit(&dir, &manifest, &a);
     }
-    run_local(&dir, &manifest, a.jobs.max(1), a.threads)?;
+    run_local(&dir, &manifest, a.jobs, a.threads)?;
     summarise(&dir, &manifest)
 }
 
@@ -164,21 +164,25 @@ fn submit(dir: &Path, m: &Manifest, a: &SweepArgs) -> Result<(), CliError> {
 }
 
 /// Run the points neither finished nor running nor failed, `jobs` at a
-/// time, each as its own `cg sweep DIR --task K` process on `threads`
-/// threads (default: the cores shared among the jobs).
+/// time (default: one per core, or one per point left when fewer), each as
+/// its own `cg sweep DIR --task K` process on `threads` threads (default:
+/// the cores shared among the jobs).
 pub fn run_local(
     dir: &Path,
     m: &Manifest,
-    jobs: usize,
+    jobs: Option<usize>,
     threads: Option<usize>,
 ) -> Result<(), CliError> {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let threads = threads.unwrap_or((cores / jobs).max(1));
     let exe = std::env::current_exe().map_err(|e| CliError::io("cg", e))?;
     let states: Vec<PointState> = m.points.iter().map(|p| state(dir, p).0).collect();
     let todo: Vec<usize> = (0..m.points.len())
         .filter(|&k| matches!(states[k], PointState::NotStarted | PointState::Interrupted))
         .collect();
+    // independent runs share no lines: two cores get more through a sweep
+    // as two one-thread runs than as one two-thread run
+    let jobs = jobs.unwrap_or(cores.min(todo.len())).max(1);
+    let threads = threads.unwrap_or((cores / jobs).max(1));
     let skipped = m.points.len() - todo.len();
     let count = |which: PointState| states.iter().filter(|&&s| s == which).count();
     let (finished, elsewhere, failed_before) = (
