@@ -21,6 +21,10 @@
 //! the branch predictor cannot learn (about 40 % touch at the default
 //! skin), and the mispredictions cost more than the arithmetic
 //! (docs/benchmarks.md has the measured steps).
+//!
+//! In mixed precision (`numerics.precision = "mixed"`) the second pass and
+//! the square roots run in f32 on the f64 differences, and the slots hold
+//! f32 forces; one loop, generic over the slot type, serves both.
 
 use std::cell::RefCell;
 use std::ops::Range;
