@@ -183,7 +183,7 @@ fn energy_account(series: &Table, from: f64) -> Option<Balance> {
     let d = |k: usize| c[k][b] - c[k][a];
     let (de, w, dc, dd) = (d(1) + d(2), d(3), d(4), d(5));
     (b > a && w != 0.0).then(|| Balance {
-        residual: (de - w + dc + dd) / w,
+        residual: cg_sim::observe::balance_residual(de, w, dc, dd),
         drag_share: dd / (dc + dd),
     })
 }

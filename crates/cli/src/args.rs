@@ -743,6 +743,12 @@ pub struct TimestepArgs {
     /// (`--mixed` with no value: none).
     #[arg(long, value_delimiter = ',', num_args = 0.., default_value = "20,50")]
     pub mixed: Vec<f64>,
+    /// Contact durations (of the smallest pair) over which each setting's
+    /// trajectory is compared with the reference's, from one shared steady
+    /// state. Settings whose steps per contact times this are not whole
+    /// numbers are left out of that comparison.
+    #[arg(long, value_name = "T/t_c", default_value_t = 5.0, value_parser = positive_value)]
+    pub trajectory_time: f64,
     /// Steps per contact tried, in order, for the stability limit.
     #[arg(
         long,

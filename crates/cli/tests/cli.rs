@@ -398,6 +398,80 @@ fn python_readers_open_the_run() {
     assert!(out.starts_with("ok:"), "{out}");
 }
 
+/// `cg study timestep`'s measures without sampling noise, on a small
+/// packing: the energy balance closes to second order in dt, the skin
+/// leaves the trajectory alone to rounding, the time step moves it, and f32
+/// arithmetic moves it less than the time step does. The chart redraws
+/// from the table.
+#[test]
+fn the_timestep_study_resolves_the_time_step_without_noise() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("study");
+    ok(cg()
+        .args(["study", "timestep", "--out", out.to_str().unwrap()])
+        .args(["--n", "400", "--phi", "0.6", "--rate", "0.05"])
+        .args(["--strain", "0.4", "--discard", "0.1"])
+        .args(["--steps-per-contact", "10,20,40", "--skins", "0.25,0.5"])
+        .args(["--mixed", "20", "--stability", "8"])
+        .output()
+        .unwrap());
+    let rows: Vec<serde_json::Value> =
+        serde_json::from_str(&std::fs::read_to_string(out.join("timestep.json")).unwrap()).unwrap();
+    let row = |spc: f64, skin: f64, precision: &str| {
+        rows.iter()
+            .find(|r| {
+                r["steps_per_contact"] == spc && r["skin"] == skin && r["precision"] == precision
+            })
+            .unwrap_or_else(|| panic!("no row t_c/{spc} skin {skin} {precision}"))
+    };
+    let f = |r: &serde_json::Value, k: &str| r[k].as_f64().unwrap_or_else(|| panic!("{k}: {r}"));
+    // velocity Verlet with the trapezoid-integrated account closes the
+    // balance to second order: halving dt divides the residual by 4. Higher
+    // orders at t_c/10 and the sampled window move the ratio by a few per
+    // cent (3.9 to 4.2 measured here and at N = 4096); a first-order defect
+    // would give 2, a term missing from the account a ratio near 1
+    for skin in [0.25, 0.5] {
+        let e = |spc| f(row(spc, skin, "double"), "energy_residual");
+        for (coarse, fine) in [(10.0, 20.0), (20.0, 40.0)] {
+            let ratio = e(coarse) / e(fine);
+            assert!(
+                (3.0..5.3).contains(&ratio),
+                "t_c/{coarse} over t_c/{fine}: {ratio}"
+            );
+        }
+    }
+    // the reference is t_c/40 at skin 0.25: the other skin only reorders the
+    // sums, a difference at f64 rounding (about 1e-15 of a diameter)
+    // however chaos amplifies it over five contact times (e^5 at most)
+    let same_dt = f(row(40.0, 0.5, "double"), "trajectory");
+    assert!(
+        same_dt < 1e-12,
+        "the skin moved the trajectory by {same_dt}"
+    );
+    let d10 = f(row(10.0, 0.25, "double"), "trajectory");
+    let d20 = f(row(20.0, 0.25, "double"), "trajectory");
+    assert!(d10 > d20 && d20 > 1e3 * same_dt, "{d10} {d20}");
+    // f32 rounding (about 6e-8 relative) moves the trajectory, but by
+    // less than the step from t_c/20 to t_c/40 does
+    let mixed = f(row(20.0, 0.25, "mixed"), "trajectory_vs_double");
+    assert!(
+        mixed > same_dt && mixed < 1e-2 * d20,
+        "mixed moved it by {mixed}, dt by {d20}"
+    );
+    for chart in ["timestep.png", "timestep-exact.png", "timestep.md"] {
+        assert!(out.join(chart).exists(), "{chart}");
+    }
+    let again = tmp.path().join("again.png");
+    ok(cg()
+        .args(["plot", "timestep"])
+        .arg(out.join("timestep.json"))
+        .arg("--out")
+        .arg(&again)
+        .output()
+        .unwrap());
+    assert!(tmp.path().join("again-exact.png").exists());
+}
+
 fn write_sweep(dir: &Path) -> PathBuf {
     let cfg = dir.join("tiny.toml");
     std::fs::write(

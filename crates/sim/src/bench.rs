@@ -153,10 +153,12 @@ pub struct Sheared {
     pub steps: u64,
     /// Neighbour-list builds.
     pub builds: u64,
+    /// The state after the last step.
+    pub end: State,
 }
 
 /// Shear a copy of `start` (a state at step 0, as [`prepared`] gives) with
-/// the time step and skin of `params` to `strain`, recording a series row
+/// the time step and skin of `params` for `strain`, recording a series row
 /// every `every` strain, on `threads` threads. Stops where
 /// [`Guard`] says the dynamics left the valid range, as `cg run` would.
 /// `params` are not validated: the time-step study shears below the stable
@@ -168,9 +170,29 @@ pub fn sheared_series(
     every: f64,
     threads: usize,
 ) -> Result<Sheared, SimError> {
+    let strain_per_step = params.shear.rate * params.derived().dt;
+    let steps = (strain / strain_per_step).round() as u64;
+    let every = ((every / strain_per_step).round() as u64).max(1);
+    sheared_steps(params, start, steps, every, threads)
+}
+
+/// [`sheared_series`] counted in steps: `steps` steps from `start` (at any
+/// step: its clock goes on, so `start.step * dt` must be its time under
+/// the time step of `params`), a series row every `every` steps.
+pub fn sheared_steps(
+    params: &Params,
+    start: &State,
+    steps: u64,
+    every: u64,
+    threads: usize,
+) -> Result<Sheared, SimError> {
     on_threads(threads, || {
         crate::with_drive!(params, |drive| shear_with(
-            params, start, strain, every, &drive
+            params,
+            start,
+            steps,
+            every.max(1),
+            &drive
         ))
     })
 }
@@ -178,8 +200,8 @@ pub fn sheared_series(
 fn shear_with<D: Drive>(
     params: &Params,
     start: &State,
-    strain: f64,
-    every: f64,
+    total: u64,
+    every: u64,
     drive: &D,
 ) -> Result<Sheared, SimError> {
     let d = params.derived();
@@ -187,9 +209,6 @@ fn shear_with<D: Drive>(
     state.dt = d.dt;
     let model = params.contact_model();
     let guard = Guard::unvalidated(params, state.sim_box.ly);
-    let strain_per_step = params.shear.rate * state.dt;
-    let total = (strain / strain_per_step).round() as u64;
-    let every = ((every / strain_per_step).round() as u64).max(1);
     let mut stepper = Stepper::for_numerics(&mut state, &params.numerics);
     let f0 = stepper.start_forces(&mut state, &model, drive);
     let mut energy = EnergyAccount::start(Powers::of(&f0, drive, params.shear.rate));
@@ -211,5 +230,6 @@ fn shear_with<D: Drive>(
         seconds: t.elapsed().as_secs_f64(),
         steps: total,
         builds: stepper.list.builds() - builds,
+        end: state,
     })
 }

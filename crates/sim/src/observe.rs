@@ -128,7 +128,26 @@ impl EnergyAccount {
     }
 }
 
+/// The energy balance of a window, `(dE - W + D_contact + D_drag) / W`,
+/// from the window's change in kinetic plus elastic energy `d_energy`, the
+/// shear's work `work` and the dissipated energies (docs/physics.md): zero
+/// but for the integrator's error.
+pub fn balance_residual(d_energy: f64, work: f64, contact: f64, drag: f64) -> f64 {
+    (d_energy - work + contact + drag) / work
+}
+
 impl SeriesRow {
+    /// [`balance_residual`] from row `from` to this one.
+    pub fn energy_residual_since(&self, from: &SeriesRow) -> f64 {
+        let (a, b) = (&from.energy, &self.energy);
+        balance_residual(
+            self.kinetic_energy + self.elastic_energy - from.kinetic_energy - from.elastic_energy,
+            b.shear_work - a.shear_work,
+            b.contact_dissipation - a.contact_dissipation,
+            b.drag_dissipation - a.drag_dissipation,
+        )
+    }
+
     /// Total stress, kinetic plus contact.
     pub fn stress(&self) -> Sym {
         std::array::from_fn(|k| self.kinetic[k] + self.contact[k])

@@ -113,9 +113,85 @@ impl State {
         self.particles.volume() / self.sim_box.volume()
     }
 
+    /// Root-mean-square distance between each particle here and the same
+    /// particle (by [`Particles::id`]) in `other`, a state of the same
+    /// particles in the same box at the same instant, length units. Each
+    /// difference is taken through the box's minimum image, so a particle
+    /// that crossed a boundary in one state and not the other counts by
+    /// its true displacement. Panics when the two hold different particles.
+    pub fn rms_distance(&self, other: &State) -> f64 {
+        let (a, b) = (&self.particles, &other.particles);
+        assert_eq!(a.len(), b.len(), "states of different particles");
+        let mut slot = vec![usize::MAX; b.len()];
+        for (k, &id) in b.id.iter().enumerate() {
+            slot[id as usize] = k;
+        }
+        let sum: f64 =
+            a.id.iter()
+                .zip(&a.pos)
+                .map(|(&id, &x)| {
+                    let d = x - b.pos[slot[id as usize]];
+                    self.sim_box.minimum_image(d).d.length_squared()
+                })
+                .sum();
+        (sum / a.len().max(1) as f64).sqrt()
+    }
+
     /// Total momentum, mass length/time, of the stored velocities.
     pub fn momentum(&self) -> DVec3 {
         let p = &self.particles;
         p.mass.iter().zip(&p.vel).map(|(m, v)| *m * *v).sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `n` particles of radius 0.5 on a line through a sheared box of side
+    /// 10, at one instant.
+    fn line(n: usize) -> State {
+        let pos = (0..n)
+            .map(|k| DVec3::new(0.37 * k as f64 % 10.0, 0.61 * k as f64 % 10.0, 5.0))
+            .collect();
+        let mut sim_box = LeesEdwardsBox::cubic(10.0);
+        sim_box.shear_rate = 0.1;
+        sim_box.offset = 2.3;
+        State {
+            particles: Particles::new(vec![0.5; n], 1.0, pos),
+            sim_box,
+            step: 0,
+            dt: 0.01,
+            crossing_momentum: 0.0,
+        }
+    }
+
+    #[test]
+    fn rms_distance_follows_identity_and_minimum_image() {
+        for n in [1, 2, 3, 255, 256, 257] {
+            let a = line(n);
+            // the same particles in another order: no distance
+            let mut b = a.clone();
+            let order: Vec<u32> = (0..n as u32).rev().collect();
+            b.particles.permute(&order);
+            assert_eq!(a.rms_distance(&b), 0.0, "n = {n}");
+            // one particle near the top moved by (0, 0.2, 0.3) in `b`, out
+            // through the top and back in at the bottom (the box's own
+            // wrap): it counts 0.36, not the box height
+            let mut a = a;
+            let k = n / 2;
+            a.particles.pos[k] = DVec3::new(3.0, 9.9, 5.0);
+            let (moved, crossings) = a.sim_box.wrap(DVec3::new(3.0, 10.1, 5.3));
+            assert_eq!(crossings, 1);
+            b.particles.pos[n - 1 - k] = moved;
+            let expect = (0.13 / n as f64).sqrt();
+            let got = a.rms_distance(&b);
+            // one difference of order 10 rounded in f64 then squared
+            assert!((got - expect).abs() < 1e-12, "n = {n}: {got} vs {expect}");
+            assert!(
+                (b.rms_distance(&a) - got).abs() < 1e-12,
+                "n = {n}: not symmetric"
+            );
+        }
     }
 }

@@ -4,8 +4,9 @@
 use std::fmt::Write as _;
 
 use cg_sim::Params;
-use cg_sim::bench::{prepared, sheared_series};
+use cg_sim::bench::{prepared, sheared_series, sheared_steps};
 use cg_sim::params::{Precision, Valid};
+use cg_sim::state::State;
 
 use crate::args::{TimestepArgs, WidthArgs};
 use crate::error::CliError;
@@ -41,6 +42,21 @@ struct Row {
     /// same time step and skin, p, tau, T_g.
     #[serde(default)]
     vs_double: Option<[f64; 3]>,
+    /// The energy balance of the measured window
+    /// ([`cg_sim::observe::balance_residual`]): the scheme's own error, no
+    /// difference of two noisy means. None: a window of fewer than two
+    /// rows, or a table written before it.
+    #[serde(default)]
+    energy_residual: Option<f64>,
+    /// RMS distance between this setting's particles and the reference's,
+    /// mean diameters, `--trajectory-time` after one shared steady state
+    /// (None: not measured, as for the reference itself).
+    #[serde(default)]
+    trajectory: Option<f64>,
+    /// A mixed-precision row's trajectory distance from the f64 run at the
+    /// same time step and skin, mean diameters: what f32 alone moves.
+    #[serde(default)]
+    trajectory_vs_double: Option<f64>,
 }
 
 /// Unknown: what a table written before the noise floor was recorded reads.
@@ -75,7 +91,7 @@ impl Row {
     }
 }
 
-/// The chart's points: every setting but the reference.
+/// The stress chart's points: every setting but the reference.
 fn cost_points(rows: &[Row], finest: f64, skin: f64) -> Vec<crate::plot::CostPoint> {
     rows.iter()
         .filter(|r| !r.is_reference(finest, skin))
@@ -83,10 +99,47 @@ fn cost_points(rows: &[Row], finest: f64, skin: f64) -> Vec<crate::plot::CostPoi
             skin: r.skin,
             mixed: r.precision == Precision::Mixed,
             seconds_per_strain: r.seconds_per_strain,
-            errors: [r.p_rel_error, r.tau_rel_error, r.temperature_rel_error],
-            noise: r.noise,
+            errors: vec![r.p_rel_error, r.tau_rel_error, r.temperature_rel_error],
+            noise: r.noise.to_vec(),
         })
         .collect()
+}
+
+/// The noise-free chart's points: every setting (the reference has an
+/// energy residual of its own; its trajectory distance, NaN, is left out).
+fn exact_points(rows: &[Row]) -> Vec<crate::plot::CostPoint> {
+    rows.iter()
+        .map(|r| crate::plot::CostPoint {
+            skin: r.skin,
+            mixed: r.precision == Precision::Mixed,
+            seconds_per_strain: r.seconds_per_strain,
+            errors: vec![
+                r.energy_residual.map_or(f64::NAN, f64::abs),
+                r.trajectory.unwrap_or(f64::NAN),
+            ],
+            noise: vec![f64::NAN; 2],
+        })
+        .collect()
+}
+
+/// Draw both charts of a study: `<stem>` (the stresses against the
+/// reference) and `<stem>-exact` (the measures without sampling noise).
+fn charts(
+    rows: &[Row],
+    finest: f64,
+    skin: f64,
+    stem: &std::path::Path,
+) -> Result<Vec<std::path::PathBuf>, CliError> {
+    use crate::plot::{CostChart, cost_accuracy};
+    let mut files = cost_accuracy(&cost_points(rows, finest, skin), &CostChart::STRESSES, stem)?;
+    if rows.iter().any(|r| r.energy_residual.is_some()) {
+        files.extend(cost_accuracy(
+            &exact_points(rows),
+            &CostChart::EXACT,
+            &crate::plot::companion(stem, "-exact"),
+        )?);
+    }
+    Ok(files)
 }
 
 /// Redraw the chart of an earlier study from its `timestep.json`.
@@ -107,7 +160,7 @@ pub fn replot(
         .map(|r| r.steps_per_contact)
         .fold(f64::MIN, f64::max);
     let skin = rows.first().map_or(0.0, |r| r.skin);
-    crate::plot::cost_accuracy(&cost_points(&rows, finest, skin), stem)
+    charts(&rows, finest, skin, stem)
 }
 
 /// Run the study, print and write the table, draw the chart.
@@ -138,27 +191,43 @@ pub fn timestep(a: TimestepArgs) -> Result<(), CliError> {
         p.numerics.skin = skin;
         p
     };
-    let mut rows = Vec::new();
+    let mut settings = Vec::new();
     for &skin in &a.skins {
         for &spc in &a.steps_per_contact {
-            let p = with(spc, skin).validate()?;
-            eprintln!("dt = t_c/{spc}, skin {skin}");
-            rows.push(measure(&p, &start, &a)?);
+            settings.push(with(spc, skin).validate()?);
         }
     }
     for &spc in &a.mixed {
         let mut p = with(spc, a.skins[0]);
         p.numerics.precision = Precision::Mixed;
-        eprintln!("dt = t_c/{spc}, skin {}, mixed precision", a.skins[0]);
-        rows.push(measure(&p.validate()?, &start, &a)?);
+        settings.push(p.validate()?);
+    }
+    let mut rows = Vec::new();
+    let mut ends = Vec::new();
+    for p in &settings {
+        let n = &p.numerics;
+        let mixed = if n.precision == Precision::Mixed {
+            ", mixed precision"
+        } else {
+            ""
+        };
+        eprintln!("dt = t_c/{}, skin {}{mixed}", n.steps_per_contact, n.skin);
+        let (row, end) = measure(p, &start, &a)?;
+        rows.push(row);
+        ends.push(end);
     }
     // the reference: the finest step at the first skin, in f64
     let finest = a.steps_per_contact.iter().copied().fold(f64::MIN, f64::max);
-    let reference = rows
+    let at = rows
         .iter()
-        .find(|r| r.is_reference(finest, a.skins[0]))
-        .cloned()
+        .position(|r| r.is_reference(finest, a.skins[0]))
         .expect("the finest step ran");
+    let reference = rows[at].clone();
+    eprintln!(
+        "trajectories over {} contact durations from one steady state",
+        a.trajectory_time
+    );
+    trajectories(&a, &settings, at, ends.swap_remove(at), &mut rows)?;
     let doubles = rows.clone();
     for r in &mut rows {
         r.p_rel_error = (r.p / reference.p - 1.0).abs();
@@ -188,10 +257,7 @@ pub fn timestep(a: TimestepArgs) -> Result<(), CliError> {
         serde_json::to_string_pretty(&rows).expect("serialises"),
     )
     .map_err(|e| CliError::io(&json, e))?;
-    let files = crate::plot::cost_accuracy(
-        &cost_points(&rows, finest, a.skins[0]),
-        &a.out.join("timestep"),
-    )?;
+    let files = charts(&rows, finest, a.skins[0], &a.out.join("timestep"))?;
     for f in files.iter().chain([&table, &json]) {
         println!("{}", f.display());
     }
@@ -205,12 +271,79 @@ fn noise(row: &[(f64, f64); 3], reference: &[(f64, f64); 3]) -> [f64; 3] {
     std::array::from_fn(|k| 2.0 * row[k].1.hypot(reference[k].1) / reference[k].0.abs())
 }
 
-/// Shear `start` with the time step and skin of `p` and measure its cost
-/// and its block-averaged p, tau and T_g past `--discard` (relative errors
-/// left for the caller, who knows the reference).
-fn measure(p: &Valid, start: &cg_sim::state::State, a: &TimestepArgs) -> Result<Row, CliError> {
+/// A whole number of steps: `x` when it is one (to rounding), at least 1.
+fn whole(x: f64) -> Option<u64> {
+    let r = x.round();
+    (r >= 1.0 && (x - r).abs() <= 1e-9 * r).then_some(r as u64)
+}
+
+/// Fill each row's `trajectory`: its setting's positions against the
+/// reference's (row `at`) after `--trajectory-time` contact durations, all
+/// from one shared steady state. That state is the reference run's last
+/// (`end`) carried on to a whole number of contact durations, so that a
+/// setting with a whole number of steps per contact reaches it at a whole
+/// step and keeps the same clock (and Lees-Edwards offset). Settings whose
+/// steps do not come out whole stay NaN, as does everything when the
+/// reference's do not.
+fn trajectories(
+    a: &TimestepArgs,
+    settings: &[Valid],
+    at: usize,
+    end: State,
+    rows: &mut [Row],
+) -> Result<(), CliError> {
+    let reference = &settings[at];
+    let Some(m) = whole(reference.numerics.steps_per_contact) else {
+        return Ok(());
+    };
+    let extra = (m - end.step % m) % m;
+    let shared = sheared_steps(reference, &end, extra, extra, a.threads)?.end;
+    let contacts = shared.step / m;
+    let run = |p: &Valid| -> Result<Option<State>, CliError> {
+        let m = p.numerics.steps_per_contact;
+        let (Some(m), Some(steps)) = (whole(m), whole(a.trajectory_time * m)) else {
+            return Ok(None);
+        };
+        let mut start = shared.clone();
+        start.step = contacts * m;
+        Ok(Some(sheared_steps(p, &start, steps, steps, a.threads)?.end))
+    };
+    let ends = settings.iter().map(run).collect::<Result<Vec<_>, _>>()?;
+    let Some(target) = &ends[at] else {
+        return Ok(());
+    };
+    let d = reference.system.mean_diameter;
+    for (k, (row, end)) in rows.iter_mut().zip(&ends).enumerate() {
+        let Some(end) = end else { continue };
+        if k != at {
+            row.trajectory = Some(end.rms_distance(target) / d);
+        }
+        let n = &settings[k].numerics;
+        let twin = settings.iter().position(|t| {
+            t.numerics.precision == Precision::Double
+                && t.numerics.steps_per_contact == n.steps_per_contact
+                && t.numerics.skin == n.skin
+        });
+        if n.precision == Precision::Mixed
+            && let Some(Some(twin)) = twin.map(|t| &ends[t])
+        {
+            row.trajectory_vs_double = Some(end.rms_distance(twin) / d);
+        }
+    }
+    Ok(())
+}
+
+/// Shear `start` with the time step and skin of `p` and measure its cost,
+/// its block-averaged p, tau and T_g past `--discard` (relative errors
+/// left for the caller, who knows the reference) and the energy balance of
+/// that window. Also gives the run's last state.
+fn measure(p: &Valid, start: &State, a: &TimestepArgs) -> Result<(Row, State), CliError> {
     let s = sheared_series(p, start, a.strain, 0.01, a.threads)?;
     let kept: Vec<_> = s.rows.iter().filter(|r| r.strain >= a.discard).collect();
+    let energy_residual = match (kept.first(), kept.last()) {
+        (Some(first), Some(last)) if kept.len() > 1 => Some(last.energy_residual_since(first)),
+        _ => None,
+    };
     let series = |f: &dyn Fn(&cg_sim::observe::SeriesRow) -> f64| {
         kept.iter().map(|r| f(r)).collect::<Vec<f64>>()
     };
@@ -219,7 +352,7 @@ fn measure(p: &Valid, start: &cg_sim::state::State, a: &TimestepArgs) -> Result<
         cg_analysis::stats::estimate(&series(&|r| r.shear_stress())),
         cg_analysis::stats::estimate(&series(&|r| r.temperature)),
     );
-    Ok(Row {
+    let row = Row {
         steps_per_contact: p.numerics.steps_per_contact,
         dt: p.derived().dt,
         skin: p.numerics.skin,
@@ -239,7 +372,11 @@ fn measure(p: &Valid, start: &cg_sim::state::State, a: &TimestepArgs) -> Result<
         temperature_rel_error: f64::NAN,
         noise: nans(),
         vs_double: None,
-    })
+        energy_residual,
+        trajectory: None,
+        trajectory_vs_double: None,
+    };
+    Ok((row, s.end))
 }
 
 /// How a table names a precision (as the configuration does).
@@ -266,11 +403,7 @@ struct Stability {
 /// its parameters) until one breaks. Below MIN_STEPS_PER_CONTACT `cg run`
 /// refuses the time step; the study runs it anyway to show where the
 /// method really breaks.
-fn stability(
-    a: &TimestepArgs,
-    start: &cg_sim::state::State,
-    with: impl Fn(f64) -> Params,
-) -> Stability {
+fn stability(a: &TimestepArgs, start: &State, with: impl Fn(f64) -> Params) -> Stability {
     let mut st = Stability {
         stable: None,
         broke: None,
@@ -304,19 +437,29 @@ fn report(a: &TimestepArgs, rows: &[Row], finest: f64, st: &Stability) -> String
     let _ = writeln!(
         md,
         "Errors are relative to dt = t_c/{finest} at skin {} in f64; +- is the block standard error of each mean; \
-         an error marked * is below twice the combined standard error of the difference (noise, not resolved).\n",
+         an error marked * is below twice the combined standard error of the difference (noise, not resolved).",
         a.skins[0]
     );
     let _ = writeln!(
         md,
-        "| dt | skin | precision | ns/particle-step | s per strain | list builds | p | rel. err. p | tau | rel. err. tau | T_g | rel. err. T_g |"
+        "Without sampling noise: the energy residual `(dE - W + D) / W` of each measured window, and the RMS distance \
+         (mean diameters) between each setting's particles and the reference's {} contact durations after one shared steady state.\n",
+        a.trajectory_time
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(
+        md,
+        "| dt | skin | precision | ns/particle-step | s per strain | list builds | p | rel. err. p | tau | rel. err. tau | T_g | rel. err. T_g | energy residual | trajectory |"
+    );
+    let _ = writeln!(
+        md,
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
     let star = |r: &Row, k: usize| if r.vs_noise(k) { "*" } else { "" };
+    let known = |x: Option<f64>| x.map_or("-".into(), |x| format!("{x:.2e}"));
     for r in rows {
         let _ = writeln!(
             md,
-            "| t_c/{} | {} | {} | {:.1} | {:.2} | {} | {:.2} +- {:.2} | {:.1e}{} | {:.2} +- {:.2} | {:.1e}{} | {:.4e} +- {:.1e} | {:.1e}{} |",
+            "| t_c/{} | {} | {} | {:.1} | {:.2} | {} | {:.2} +- {:.2} | {:.1e}{} | {:.2} +- {:.2} | {:.1e}{} | {:.4e} +- {:.1e} | {:.1e}{} | {} | {} |",
             r.steps_per_contact,
             r.skin,
             precision_name(r.precision),
@@ -334,7 +477,9 @@ fn report(a: &TimestepArgs, rows: &[Row], finest: f64, st: &Stability) -> String
             r.temperature,
             r.temperature_err,
             r.temperature_rel_error,
-            star(r, 2)
+            star(r, 2),
+            known(r.energy_residual),
+            known(r.trajectory)
         );
     }
     let _ = writeln!(md);
@@ -345,12 +490,12 @@ fn report(a: &TimestepArgs, rows: &[Row], finest: f64, st: &Stability) -> String
     if !mixed.is_empty() {
         let _ = writeln!(
             md,
-            "Mixed precision against f64 at the same time step and skin (relative differences; the runs part from one state and decorrelate, so these too are at the noise floor unless they exceed it):\n\n| dt | skin | p | tau | T_g | noise floor p, tau, T_g |\n|---|---|---|---|---|---|"
+            "Mixed precision against f64 at the same time step and skin (relative differences; the runs part from one state and decorrelate, so these too are at the noise floor unless they exceed it; the trajectory distance, in mean diameters, has no such noise):\n\n| dt | skin | p | tau | T_g | noise floor p, tau, T_g | trajectory |\n|---|---|---|---|---|---|---|"
         );
         for (r, vs) in mixed {
             let _ = writeln!(
                 md,
-                "| t_c/{} | {} | {:.1e} | {:.1e} | {:.1e} | {:.1e}, {:.1e}, {:.1e} |",
+                "| t_c/{} | {} | {:.1e} | {:.1e} | {:.1e} | {:.1e}, {:.1e}, {:.1e} | {} |",
                 r.steps_per_contact,
                 r.skin,
                 vs[0],
@@ -358,7 +503,8 @@ fn report(a: &TimestepArgs, rows: &[Row], finest: f64, st: &Stability) -> String
                 vs[2],
                 r.noise[0],
                 r.noise[1],
-                r.noise[2]
+                r.noise[2],
+                known(r.trajectory_vs_double)
             );
         }
         let _ = writeln!(md);

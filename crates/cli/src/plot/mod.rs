@@ -515,6 +515,16 @@ fn with_ext(stem: &Path, ext: &str) -> PathBuf {
     }
 }
 
+/// The stem of a companion chart: `stem` (an extension `.png` or `.svg`
+/// dropped) with `suffix` after its name.
+pub fn companion(stem: &Path, suffix: &str) -> PathBuf {
+    let bare = match stem.extension().and_then(|e| e.to_str()) {
+        Some("png" | "svg") => stem.with_extension(""),
+        _ => stem.to_path_buf(),
+    };
+    PathBuf::from(format!("{}{suffix}", bare.display()))
+}
+
 /// Write a chart as `stem.png` and `stem.svg`.
 fn write_both(stem: &Path, c: &Chart<'_>) -> Result<Vec<PathBuf>, CliError> {
     write_panels(stem, std::slice::from_ref(c), 1)
@@ -932,10 +942,48 @@ impl FlowTable {
     }
 }
 
-/// The speed-accuracy chart of `cg study timestep`: for each setting, its
-/// cost (ns per particle-step) against the relative error of p, tau and T_g.
-pub fn cost_accuracy(rows: &[CostPoint], stem: &Path) -> Result<Vec<PathBuf>, CliError> {
-    let names = ["p", "τ", "T_g"];
+/// What a speed-accuracy chart shows: the measures of its points' `errors`.
+pub struct CostChart {
+    /// The chart's title.
+    pub title: &'static str,
+    /// The measures' names, in the order of [`CostPoint::errors`].
+    pub names: &'static [&'static str],
+    /// The y axis's label.
+    pub y_label: &'static str,
+    /// The note in the corner.
+    pub note: &'static str,
+    /// Values below this are drawn at it (a log axis needs a floor).
+    pub floor: f64,
+}
+
+impl CostChart {
+    /// The stresses and the granular temperature against the reference.
+    pub const STRESSES: Self = Self {
+        title: "Speed against accuracy",
+        names: &["p", "τ", "T_g"],
+        y_label: "relative error against the finest time step",
+        note: "left to right:\ndt = t_c/10 ... t_c/100;\ngrey: noise floor\n(median 2 s.e.)",
+        floor: 1e-5,
+    };
+    /// The measures without sampling noise.
+    pub const EXACT: Self = Self {
+        title: "Speed against accuracy, without sampling noise",
+        names: &["energy", "trajectory"],
+        y_label: "|energy residual|; trajectory distance (mean diameters)",
+        note: "left to right:\ndt = t_c/10 ... t_c/100;\ntrajectory: RMS distance\nfrom the finest step's",
+        // f64 rounding: a skin moves a trajectory by about this much
+        floor: 1e-16,
+    };
+}
+
+/// A speed-accuracy chart of `cg study timestep`: for each setting, its
+/// cost (seconds per strain) against each of the chart's measures.
+pub fn cost_accuracy(
+    rows: &[CostPoint],
+    chart: &CostChart,
+    stem: &Path,
+) -> Result<Vec<PathBuf>, CliError> {
+    let names = chart.names;
     let mut kinds: Vec<(f64, bool)> = rows.iter().map(|r| (r.skin, r.mixed)).collect();
     kinds.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     kinds.dedup();
@@ -952,7 +1000,7 @@ pub fn cost_accuracy(rows: &[CostPoint], stem: &Path) -> Result<Vec<PathBuf>, Cl
                     .filter(|r| (r.skin, r.mixed) == (skin, mixed) && r.errors[q].is_finite())
                     .map(|r| Pt {
                         x: r.seconds_per_strain,
-                        y: r.errors[q].max(1e-5),
+                        y: r.errors[q].max(chart.floor),
                         err: 0.0,
                         // within its own noise: not resolved
                         mark: if r.errors[q] < r.noise[q] {
@@ -973,7 +1021,7 @@ pub fn cost_accuracy(rows: &[CostPoint], stem: &Path) -> Result<Vec<PathBuf>, Cl
     // the band: the median of the points' noise floors
     let mut floors: Vec<f64> = rows
         .iter()
-        .flat_map(|r| r.noise)
+        .flat_map(|r| r.noise.iter().copied())
         .filter(|v| v.is_finite())
         .collect();
     floors.sort_by(f64::total_cmp);
@@ -986,13 +1034,13 @@ pub fn cost_accuracy(rows: &[CostPoint], stem: &Path) -> Result<Vec<PathBuf>, Cl
     write_both(
         stem,
         &Chart {
-            title: "Speed against accuracy",
+            title: chart.title,
             x_label: "cost: seconds per unit strain (one thread)",
-            y_label: "relative error against the finest time step",
+            y_label: chart.y_label,
             log_x: true,
             log_y: true,
             series,
-            note: "left to right:\ndt = t_c/10 ... t_c/100;\ngrey: noise floor\n(median 2 s.e.)",
+            note: chart.note,
             levels: &[],
             band,
             styles: &styles,
@@ -1002,7 +1050,7 @@ pub fn cost_accuracy(rows: &[CostPoint], stem: &Path) -> Result<Vec<PathBuf>, Cl
 }
 
 /// One setting of the time-step study, for [`cost_accuracy`].
-#[derive(Debug, Clone, Copy, serde::Deserialize)]
+#[derive(Debug, Clone)]
 pub struct CostPoint {
     /// Verlet skin.
     pub skin: f64,
@@ -1010,12 +1058,12 @@ pub struct CostPoint {
     pub mixed: bool,
     /// Wall seconds per unit strain.
     pub seconds_per_strain: f64,
-    /// Relative errors of p, tau and T_g against the reference (the
-    /// reference itself: NaN, left out).
-    pub errors: [f64; 3],
-    /// Twice the combined standard error of each error (NaN: unknown):
-    /// errors below it are not resolved.
-    pub noise: [f64; 3],
+    /// The chart's measures, in the order of [`CostChart::names`] (NaN:
+    /// not measured, left out).
+    pub errors: Vec<f64>,
+    /// Twice the combined standard error of each (NaN: unknown or none):
+    /// values below it are not resolved.
+    pub noise: Vec<f64>,
 }
 
 /// One kernel width of `cg study width`: `(width, cutoff, mean p, spread
