@@ -125,6 +125,44 @@ fn bad_input_gets_one_readable_line() {
             "more than 16 times",
         ),
         (vec!["analyse", nope.to_str().unwrap()], "does not exist"),
+        // the time-step study refuses, before preparing anything, a
+        // trajectory time longer than a run and a reference that cannot
+        // take whole steps
+        (
+            vec![
+                "study",
+                "timestep",
+                "--out",
+                out.to_str().unwrap(),
+                "--trajectory-time",
+                "1e300",
+            ],
+            "short-time",
+        ),
+        (
+            vec![
+                "study",
+                "timestep",
+                "--out",
+                out.to_str().unwrap(),
+                "--steps-per-contact",
+                "10,12.5",
+            ],
+            "--steps-per-contact as a whole",
+        ),
+        (
+            vec![
+                "study",
+                "timestep",
+                "--out",
+                out.to_str().unwrap(),
+                "--strain",
+                "1",
+                "--discard",
+                "0.95",
+            ],
+            "lengthen --strain",
+        ),
         (
             vec!["run", "--out", out.to_str().unwrap(), "--phi", "NaN"],
             "system.phi",
@@ -441,8 +479,10 @@ fn the_timestep_study_resolves_the_time_step_without_noise() {
         }
     }
     // the reference is t_c/40 at skin 0.25: the other skin only reorders the
-    // sums, a difference at f64 rounding (about 1e-15 of a diameter)
-    // however chaos amplifies it over five contact times (e^5 at most)
+    // sums, a difference at f64 rounding, 2e-15 of a diameter measured; the
+    // bound leaves a factor 500 for its growth over five contact times,
+    // where a difference grows about 7 times (measured from one to five
+    // contact times at N = 4096)
     let same_dt = f(row(40.0, 0.5, "double"), "trajectory");
     assert!(
         same_dt < 1e-12,

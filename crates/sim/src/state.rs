@@ -123,14 +123,17 @@ impl State {
         let (a, b) = (&self.particles, &other.particles);
         assert_eq!(a.len(), b.len(), "states of different particles");
         let mut slot = vec![usize::MAX; b.len()];
+        let different = "states of different particles";
         for (k, &id) in b.id.iter().enumerate() {
-            slot[id as usize] = k;
+            *slot.get_mut(id as usize).expect(different) = k;
         }
         let sum: f64 =
             a.id.iter()
                 .zip(&a.pos)
                 .map(|(&id, &x)| {
-                    let d = x - b.pos[slot[id as usize]];
+                    let k = slot.get(id as usize).copied();
+                    let k = k.filter(|&k| k != usize::MAX).expect(different);
+                    let d = x - b.pos[k];
                     self.sim_box.minimum_image(d).d.length_squared()
                 })
                 .sum();

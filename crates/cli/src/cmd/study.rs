@@ -132,7 +132,10 @@ fn charts(
 ) -> Result<Vec<std::path::PathBuf>, CliError> {
     use crate::plot::{CostChart, cost_accuracy};
     let mut files = cost_accuracy(&cost_points(rows, finest, skin), &CostChart::STRESSES, stem)?;
-    if rows.iter().any(|r| r.energy_residual.is_some()) {
+    if rows
+        .iter()
+        .any(|r| r.energy_residual.is_some() || r.trajectory.is_some())
+    {
         files.extend(cost_accuracy(
             &exact_points(rows),
             &CostChart::EXACT,
@@ -176,15 +179,19 @@ pub fn timestep(a: TimestepArgs) -> Result<(), CliError> {
             a.discard, a.strain
         )));
     }
+    // ten series rows (one every 0.01 strain) at least, for a mean and
+    // its error
+    if a.strain - a.discard < 0.1 {
+        return Err(CliError::Usage(format!(
+            "the measured window, --strain {} less --discard {}, is under 0.1 strain: lengthen --strain",
+            a.strain, a.discard
+        )));
+    }
     let mut base = Params::default();
     base.system.n = a.n;
     base.system.phi = a.phi;
     base.shear.rate = a.rate;
     let valid = base.validate()?;
-    cg_sim::folder::refuse_run_file(&a.out)?;
-    std::fs::create_dir_all(&a.out).map_err(|e| CliError::io(&a.out, e))?;
-    eprintln!("preparing the packing (N = {}, phi = {})", a.n, a.phi);
-    let start = prepared(&valid)?;
     let with = |spc: f64, skin: f64| {
         let mut p = base.clone();
         p.numerics.steps_per_contact = spc;
@@ -202,9 +209,25 @@ pub fn timestep(a: TimestepArgs) -> Result<(), CliError> {
         p.numerics.precision = Precision::Mixed;
         settings.push(p.validate()?);
     }
+    // the reference: the finest step at the first skin, in f64
+    let finest = a.steps_per_contact.iter().copied().fold(f64::MIN, f64::max);
+    let at = settings
+        .iter()
+        .position(|p| {
+            let n = &p.numerics;
+            n.steps_per_contact == finest
+                && n.skin == a.skins[0]
+                && n.precision == Precision::Double
+        })
+        .expect("the settings hold every step at the first skin in f64");
+    let plan = trajectory_plan(&a, &settings, at)?;
+    cg_sim::folder::refuse_run_file(&a.out)?;
+    std::fs::create_dir_all(&a.out).map_err(|e| CliError::io(&a.out, e))?;
+    eprintln!("preparing the packing (N = {}, phi = {})", a.n, a.phi);
+    let start = prepared(&valid)?;
     let mut rows = Vec::new();
-    let mut ends = Vec::new();
-    for p in &settings {
+    let mut reference_end = None;
+    for (k, p) in settings.iter().enumerate() {
         let n = &p.numerics;
         let mixed = if n.precision == Precision::Mixed {
             ", mixed precision"
@@ -214,20 +237,17 @@ pub fn timestep(a: TimestepArgs) -> Result<(), CliError> {
         eprintln!("dt = t_c/{}, skin {}{mixed}", n.steps_per_contact, n.skin);
         let (row, end) = measure(p, &start, &a)?;
         rows.push(row);
-        ends.push(end);
+        if k == at {
+            reference_end = Some(end);
+        }
     }
-    // the reference: the finest step at the first skin, in f64
-    let finest = a.steps_per_contact.iter().copied().fold(f64::MIN, f64::max);
-    let at = rows
-        .iter()
-        .position(|r| r.is_reference(finest, a.skins[0]))
-        .expect("the finest step ran");
     let reference = rows[at].clone();
     eprintln!(
         "trajectories over {} contact durations from one steady state",
         a.trajectory_time
     );
-    trajectories(&a, &settings, at, ends.swap_remove(at), &mut rows)?;
+    let end = reference_end.expect("the reference ran");
+    trajectories(&a, &settings, &plan, at, end, &mut rows)?;
     let doubles = rows.clone();
     for r in &mut rows {
         r.p_rel_error = (r.p / reference.p - 1.0).abs();
@@ -277,42 +297,75 @@ fn whole(x: f64) -> Option<u64> {
     (r >= 1.0 && (x - r).abs() <= 1e-9 * r).then_some(r as u64)
 }
 
+/// Each setting's trajectory run: its steps per contact `m` and the steps
+/// `--trajectory-time` takes, when both are whole numbers (None: left out
+/// of the comparison). Refuses, before any work, a reference that cannot
+/// take part or a time that is not a short one.
+fn trajectory_plan(
+    a: &TimestepArgs,
+    settings: &[Valid],
+    at: usize,
+) -> Result<Vec<Option<(u64, u64)>>, CliError> {
+    let reference = &settings[at];
+    let strain = a.trajectory_time * reference.derived().contact_time * a.rate;
+    if strain > a.strain {
+        return Err(CliError::Usage(format!(
+            "--trajectory-time {:e} contact durations is {strain:.3e} strain, more than a run's --strain {}: \
+             the comparison is a short-time one (default 5 contact durations)",
+            a.trajectory_time, a.strain
+        )));
+    }
+    let plan: Vec<_> = settings
+        .iter()
+        .map(|p| {
+            let m = whole(p.numerics.steps_per_contact)?;
+            Some((m, whole(a.trajectory_time * m as f64)?))
+        })
+        .collect();
+    if plan[at].is_none() {
+        return Err(CliError::Usage(format!(
+            "the trajectory comparison needs whole numbers of steps per contact and of steps in --trajectory-time \
+             for the reference, t_c/{} over {} contact durations: give the finest --steps-per-contact as a whole \
+             number, and a --trajectory-time that it turns into whole steps",
+            reference.numerics.steps_per_contact, a.trajectory_time
+        )));
+    }
+    Ok(plan)
+}
+
 /// Fill each row's `trajectory`: its setting's positions against the
 /// reference's (row `at`) after `--trajectory-time` contact durations, all
 /// from one shared steady state. That state is the reference run's last
 /// (`end`) carried on to a whole number of contact durations, so that a
 /// setting with a whole number of steps per contact reaches it at a whole
-/// step and keeps the same clock (and Lees-Edwards offset). Settings whose
-/// steps do not come out whole stay NaN, as does everything when the
-/// reference's do not.
+/// step and keeps the same clock (and Lees-Edwards offset). Settings the
+/// `plan` leaves out stay None.
 fn trajectories(
     a: &TimestepArgs,
     settings: &[Valid],
+    plan: &[Option<(u64, u64)>],
     at: usize,
     end: State,
     rows: &mut [Row],
 ) -> Result<(), CliError> {
-    let reference = &settings[at];
-    let Some(m) = whole(reference.numerics.steps_per_contact) else {
-        return Ok(());
-    };
+    let (m, _) = plan[at].expect("the plan has the reference");
     let extra = (m - end.step % m) % m;
-    let shared = sheared_steps(reference, &end, extra, extra, a.threads)?.end;
+    let shared = sheared_steps(&settings[at], &end, extra, extra, a.threads)?.end;
     let contacts = shared.step / m;
-    let run = |p: &Valid| -> Result<Option<State>, CliError> {
-        let m = p.numerics.steps_per_contact;
-        let (Some(m), Some(steps)) = (whole(m), whole(a.trajectory_time * m)) else {
-            return Ok(None);
-        };
-        let mut start = shared.clone();
-        start.step = contacts * m;
-        Ok(Some(sheared_steps(p, &start, steps, steps, a.threads)?.end))
-    };
-    let ends = settings.iter().map(run).collect::<Result<Vec<_>, _>>()?;
-    let Some(target) = &ends[at] else {
-        return Ok(());
-    };
-    let d = reference.system.mean_diameter;
+    let ends = settings
+        .iter()
+        .zip(plan)
+        .map(|(p, plan)| {
+            plan.map(|(m, steps)| {
+                let mut start = shared.clone();
+                start.step = contacts * m;
+                sheared_steps(p, &start, steps, steps, a.threads).map(|s| s.end)
+            })
+            .transpose()
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let target = ends[at].as_ref().expect("the reference's trajectory ran");
+    let d = settings[at].system.mean_diameter;
     for (k, (row, end)) in rows.iter_mut().zip(&ends).enumerate() {
         let Some(end) = end else { continue };
         if k != at {
@@ -483,6 +536,26 @@ fn report(a: &TimestepArgs, rows: &[Row], finest: f64, st: &Stability) -> String
         );
     }
     let _ = writeln!(md);
+    let left_out: Vec<String> = rows
+        .iter()
+        .filter(|r| r.trajectory.is_none() && !r.is_reference(finest, a.skins[0]))
+        .map(|r| {
+            format!(
+                "t_c/{} at skin {} ({})",
+                r.steps_per_contact,
+                r.skin,
+                precision_name(r.precision)
+            )
+        })
+        .collect();
+    if !left_out.is_empty() {
+        let _ = writeln!(
+            md,
+            "Not in the trajectory comparison (steps per contact, or the steps of {} contact durations, not whole): {}.\n",
+            a.trajectory_time,
+            left_out.join(", ")
+        );
+    }
     let mixed: Vec<(&Row, [f64; 3])> = rows
         .iter()
         .filter_map(|r| r.vs_double.map(|v| (r, v)))
@@ -600,4 +673,23 @@ pub fn width(a: WidthArgs) -> Result<(), CliError> {
         println!("{}", f.display());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn whole_takes_whole_numbers_to_rounding_and_nothing_else() {
+        assert_eq!(whole(5.0), Some(5));
+        assert_eq!(whole(1.0), Some(1));
+        // 0.1 * 50 is 5.000000000000001 in f64
+        assert_eq!(whole(0.1 * 50.0), Some(5));
+        assert_eq!(whole(12.5), None);
+        assert_eq!(whole(0.37 * 20.0), None);
+        // no step at all is not a run
+        assert_eq!(whole(0.0), None);
+        assert_eq!(whole(0.4), None);
+        assert_eq!(whole(f64::NAN), None);
+    }
 }

@@ -944,12 +944,13 @@ impl FlowTable {
 
 /// What a speed-accuracy chart shows: the measures of its points' `errors`.
 pub struct CostChart {
-    /// The chart's title.
-    pub title: &'static str,
+    /// The panels' titles: one panel for all the measures, or one a
+    /// measure (as many as `names`).
+    pub titles: &'static [&'static str],
     /// The measures' names, in the order of [`CostPoint::errors`].
     pub names: &'static [&'static str],
-    /// The y axis's label.
-    pub y_label: &'static str,
+    /// The panels' y labels, one a panel.
+    pub y_labels: &'static [&'static str],
     /// The note in the corner.
     pub note: &'static str,
     /// Values below this are drawn at it (a log axis needs a floor).
@@ -959,18 +960,24 @@ pub struct CostChart {
 impl CostChart {
     /// The stresses and the granular temperature against the reference.
     pub const STRESSES: Self = Self {
-        title: "Speed against accuracy",
+        titles: &["Speed against accuracy"],
         names: &["p", "τ", "T_g"],
-        y_label: "relative error against the finest time step",
-        note: "left to right:\ndt = t_c/10 ... t_c/100;\ngrey: noise floor\n(median 2 s.e.)",
+        y_labels: &["relative error against the finest time step"],
+        note: "left to right:\ncoarse to fine dt;\ngrey: noise floor\n(median 2 s.e.)",
         floor: 1e-5,
     };
     /// The measures without sampling noise.
     pub const EXACT: Self = Self {
-        title: "Speed against accuracy, without sampling noise",
+        titles: &[
+            "Energy balance of the steady window",
+            "Trajectory against the finest step's",
+        ],
         names: &["energy", "trajectory"],
-        y_label: "|energy residual|; trajectory distance (mean diameters)",
-        note: "left to right:\ndt = t_c/10 ... t_c/100;\ntrajectory: RMS distance\nfrom the finest step's",
+        y_labels: &[
+            "|energy residual| (dE - W + D) / W",
+            "RMS distance (mean diameters)",
+        ],
+        note: "left to right:\ncoarse to fine dt",
         // f64 rounding: a skin moves a trajectory by about this much
         floor: 1e-16,
     };
@@ -989,11 +996,12 @@ pub fn cost_accuracy(
     kinds.dedup();
     let mut skins: Vec<f64> = kinds.iter().map(|k| k.0).collect();
     skins.dedup();
-    let mut series = Vec::new();
+    let panels = chart.titles.len();
+    let mut series: Vec<Vec<Series>> = (0..panels).map(|_| Vec::new()).collect();
     for (q, name) in names.iter().enumerate() {
         for &(skin, mixed) in &kinds {
             let precision = if mixed { ", mixed" } else { "" };
-            series.push(Series {
+            series[q.min(panels - 1)].push(Series {
                 label: format!("{name}, skin {skin}{precision}"),
                 points: rows
                     .iter()
@@ -1031,12 +1039,13 @@ pub fn cost_accuracy(
     } else {
         Vec::new()
     };
-    write_both(
-        stem,
-        &Chart {
-            title: chart.title,
+    let charts: Vec<Chart<'_>> = series
+        .into_iter()
+        .enumerate()
+        .map(|(k, series)| Chart {
+            title: chart.titles[k],
             x_label: "cost: seconds per unit strain (one thread)",
-            y_label: chart.y_label,
+            y_label: chart.y_labels[k],
             log_x: true,
             log_y: true,
             series,
@@ -1045,8 +1054,9 @@ pub fn cost_accuracy(
             band,
             styles: &styles,
             open: &["within its own", "noise (2 s.e.)"],
-        },
-    )
+        })
+        .collect();
+    write_panels(stem, &charts, panels)
 }
 
 /// One setting of the time-step study, for [`cost_accuracy`].
@@ -1442,6 +1452,23 @@ mod tests {
         assert_eq!(t, vec![1.5, 2.0]);
         for (lo, hi) in [(3e-7, 4e4), (0.9, 1.3), (5.0, 4000.0)] {
             assert!(log_ticks(lo, hi).iter().all(|v| (lo..=hi).contains(v)));
+        }
+    }
+
+    #[test]
+    fn a_companion_chart_sits_beside_its_stem() {
+        for (stem, expect) in [
+            ("out/timestep", "out/timestep-exact"),
+            ("out/again.png", "out/again-exact"),
+            ("again.svg", "again-exact"),
+            // another extension is part of the name, as `with_ext` reads it
+            ("run.v2", "run.v2-exact"),
+        ] {
+            assert_eq!(
+                companion(Path::new(stem), "-exact"),
+                PathBuf::from(expect),
+                "{stem}"
+            );
         }
     }
 
