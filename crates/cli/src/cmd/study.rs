@@ -249,21 +249,14 @@ pub fn timestep(a: TimestepArgs) -> Result<(), CliError> {
     let end = reference_end.expect("the reference ran");
     trajectories(&a, &settings, &plan, at, end, &mut rows)?;
     let doubles = rows.clone();
-    for r in &mut rows {
+    for (k, r) in rows.iter_mut().enumerate() {
         r.p_rel_error = (r.p / reference.p - 1.0).abs();
         r.tau_rel_error = (r.tau / reference.tau - 1.0).abs();
         r.temperature_rel_error = (r.temperature / reference.temperature - 1.0).abs();
         r.noise = noise(&r.measures(), &reference.measures());
-        if r.precision == Precision::Mixed {
-            let double = doubles.iter().find(|d| {
-                d.precision == Precision::Double
-                    && d.steps_per_contact == r.steps_per_contact
-                    && d.skin == r.skin
-            });
-            if let Some(d) = double {
-                let (m, d) = (r.measures(), d.measures());
-                r.vs_double = Some(std::array::from_fn(|k| (m[k].0 / d[k].0 - 1.0).abs()));
-            }
+        if let Some(t) = f64_twin(&settings, k) {
+            let (m, d) = (r.measures(), doubles[t].measures());
+            r.vs_double = Some(std::array::from_fn(|k| (m[k].0 / d[k].0 - 1.0).abs()));
         }
     }
     let st = stability(&a, &start, |spc| with(spc, a.skins[0]));
@@ -289,6 +282,21 @@ pub fn timestep(a: TimestepArgs) -> Result<(), CliError> {
 /// resolved.
 fn noise(row: &[(f64, f64); 3], reference: &[(f64, f64); 3]) -> [f64; 3] {
     std::array::from_fn(|k| 2.0 * row[k].1.hypot(reference[k].1) / reference[k].0.abs())
+}
+
+/// For a mixed-precision setting `k`, the f64 setting at the same time
+/// step and skin, if the study has one.
+fn f64_twin(settings: &[Valid], k: usize) -> Option<usize> {
+    let n = &settings[k].numerics;
+    if n.precision != Precision::Mixed {
+        return None;
+    }
+    settings.iter().position(|t| {
+        let t = &t.numerics;
+        t.precision == Precision::Double
+            && t.steps_per_contact == n.steps_per_contact
+            && t.skin == n.skin
+    })
 }
 
 /// A whole number of steps: `x` when it is one (to rounding), at least 1.
@@ -371,15 +379,7 @@ fn trajectories(
         if k != at {
             row.trajectory = Some(end.rms_distance(target) / d);
         }
-        let n = &settings[k].numerics;
-        let twin = settings.iter().position(|t| {
-            t.numerics.precision == Precision::Double
-                && t.numerics.steps_per_contact == n.steps_per_contact
-                && t.numerics.skin == n.skin
-        });
-        if n.precision == Precision::Mixed
-            && let Some(Some(twin)) = twin.map(|t| &ends[t])
-        {
+        if let Some(Some(twin)) = f64_twin(settings, k).map(|t| &ends[t]) {
             row.trajectory_vs_double = Some(end.rms_distance(twin) / d);
         }
     }
