@@ -11,7 +11,7 @@
 use std::path::Path;
 
 use cg_sim::read::{RunPaths, Table};
-use cg_sim::run::{Phase, Status};
+use cg_sim::run::Phase;
 use serde::{Deserialize, Serialize};
 
 use cg_structure::tensor::Sym3;
@@ -47,7 +47,9 @@ pub struct Summary {
     /// ([`cg_sim::Params::model_label`]): the flow-curve figures draw one
     /// line style per model.
     pub model: String,
-    /// Run status (finished, shearing, failed, ...).
+    /// Where the run stands: finished (its checkpoint, or without one its
+    /// series, reaches the run's strain), failed, or shearing (unfinished);
+    /// `cg_sim::read::phase`.
     pub status: String,
     /// Strain reached.
     pub strain_total: f64,
@@ -210,13 +212,13 @@ pub fn analyse(
         )));
     }
     let params = cg_sim::read::run_params(&paths.dir)?;
-    let status = Status::read(&paths.dir).ok();
     let (series, cols) = read_series(&paths)?;
     let (strain, p, tau, temp, coord) = (&cols[0], &cols[1], &cols[2], &cols[3], &cols[4]);
     let strain_total = *strain.last().expect("rows");
+    let phase = cg_sim::read::phase(&paths.dir, &params, strain_total);
     let cut = window_start(strain, p, temp, from_strain)?;
     let (p_w, tau_w, t_w) = (&p[cut..], &tau[cut..], &temp[cut..]);
-    let notes = unsteadiness(strain, cut, p_w, t_w, status.as_ref());
+    let notes = unsteadiness(strain, cut, p_w, t_w, phase);
     let account = energy_account(&series, strain[cut]);
     let pe = stats::estimate(p_w);
     let te = stats::estimate(tau_w);
@@ -245,10 +247,7 @@ pub fn analyse(
         background_drag: params.shear.background_drag,
         drag_law: format!("{:?}", params.shear.drag_law).to_lowercase(),
         model: params.model_label(),
-        status: status.map_or_else(
-            || "unknown".to_string(),
-            |s| format!("{:?}", s.phase).to_lowercase(),
-        ),
+        status: format!("{phase:?}").to_lowercase(),
         strain_total,
         strain_discarded: strain[cut],
         steady: notes.is_empty(),
@@ -388,13 +387,7 @@ fn window_start(
 /// Why the window from row `cut` is not a steady state, if it is not:
 /// under a strain unit long, p or T_g drifting between its halves by more
 /// than three standard errors, or the run not finished. Empty when steady.
-fn unsteadiness(
-    strain: &[f64],
-    cut: usize,
-    p_w: &[f64],
-    t_w: &[f64],
-    status: Option<&Status>,
-) -> Vec<String> {
+fn unsteadiness(strain: &[f64], cut: usize, p_w: &[f64], t_w: &[f64], phase: Phase) -> Vec<String> {
     let strain_total = *strain.last().expect("rows");
     let mut notes = Vec::new();
     if strain_total - strain[cut] < 1.0 {
@@ -414,11 +407,10 @@ fn unsteadiness(
             ));
         }
     }
-    if status.is_none_or(|s| s.phase != Phase::Finished) {
+    if phase != Phase::Finished {
         notes.push(format!(
             "run not finished ({})",
-            status.map_or("no status".to_string(), |s| format!("{:?}", s.phase)
-                .to_lowercase())
+            format!("{phase:?}").to_lowercase()
         ));
     }
     notes

@@ -143,6 +143,29 @@ const ADDED_LATER: &[(&str, Older)] = &[
     ("blocks_of", |r| r.blocks_of = String::new()),
 ];
 
+/// Read several summary tables as one list of rows, dropping every row
+/// that repeats one read before (the same run given twice, through two
+/// paths or two copies of a table): a repeated row would count twice in
+/// a fit and shrink its errors. Returns the rows and how many were
+/// dropped. Rows are compared by their JSON form, where a missing value
+/// equals a missing value.
+pub fn read_all(paths: &[impl AsRef<Path>]) -> Result<(Vec<Summary>, usize), AnalysisError> {
+    let mut seen = std::collections::HashSet::new();
+    let (mut rows, mut dropped) = (Vec::new(), 0);
+    for path in paths {
+        for row in read(path.as_ref())? {
+            let mut key = row.clone();
+            key.name.clear();
+            if seen.insert(serde_json::to_string(&key).expect("a summary serialises")) {
+                rows.push(row);
+            } else {
+                dropped += 1;
+            }
+        }
+    }
+    Ok((rows, dropped))
+}
+
 /// Read a summary table back, one [`Summary`] per row. Tables written by
 /// earlier versions load too: a missing optional column reads as missing
 /// values, the columns [`ADDED_LATER`] as what those runs had.

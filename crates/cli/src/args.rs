@@ -599,11 +599,11 @@ pub struct SweepArgs {
     /// job that summarises the sweep.
     #[arg(long)]
     pub slurm: bool,
-    /// Slurm partition.
-    #[arg(long)]
+    /// Slurm partition (letters, digits and `_ - . ,` only).
+    #[arg(long, value_parser = partition_value)]
     pub partition: Option<String>,
-    /// Slurm wall-time limit per task, HH:MM:SS.
-    #[arg(long)]
+    /// Slurm wall-time limit per task, `[D-]HH:MM:SS` or minutes.
+    #[arg(long, value_parser = time_value)]
     pub time: Option<String>,
     /// Slurm CPUs per task (also the threads each run uses).
     #[arg(long)]
@@ -615,6 +615,10 @@ pub struct SweepArgs {
     /// Write the Slurm scripts but do not submit them.
     #[arg(long)]
     pub dry_run: bool,
+    /// The most points a new sweep may have (a manifest costs about a
+    /// kilobyte a point).
+    #[arg(long, value_name = "N", value_parser = count_value, default_value_t = cg_sim::sweep::MAX_POINTS)]
+    pub max_points: usize,
 }
 
 /// `cg plot` subcommands.
@@ -785,6 +789,32 @@ fn positive_value(s: &str) -> Result<f64, String> {
 }
 
 /// A count of things to do: at least 1.
+/// A Slurm partition name: what Slurm itself allows, so that nothing in it
+/// can change the script it goes into.
+fn partition_value(s: &str) -> Result<String, String> {
+    if !s.is_empty()
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.' | ','))
+    {
+        Ok(s.to_string())
+    } else {
+        Err("a partition name is letters, digits and _ - . , only".into())
+    }
+}
+
+/// A Slurm time limit: digits with `-` and `:` (`2:00:00`, `1-12:00:00`,
+/// `90`).
+fn time_value(s: &str) -> Result<String, String> {
+    if s.starts_with(|c: char| c.is_ascii_digit())
+        && s.chars()
+            .all(|c| c.is_ascii_digit() || matches!(c, ':' | '-'))
+    {
+        Ok(s.to_string())
+    } else {
+        Err("give the limit as [D-]HH:MM:SS, HH:MM:SS or minutes (digits, ':' and '-' only)".into())
+    }
+}
+
 fn count_value(s: &str) -> Result<usize, String> {
     match s.trim().parse::<usize>() {
         Ok(0) => Err("0: give at least 1".into()),

@@ -38,6 +38,16 @@ pub enum CliError {
     Interrupted(String),
 }
 
+/// Whether an I/O error says the place asked for cannot be used at all (no
+/// permission, a read-only file system): the request must name another,
+/// so it is a bad request, not failed work.
+fn unusable(e: &std::io::Error) -> bool {
+    matches!(
+        e.kind(),
+        std::io::ErrorKind::PermissionDenied | std::io::ErrorKind::ReadOnlyFilesystem
+    )
+}
+
 impl CliError {
     /// 2 for mistakes in the request, 1 for failures while doing the work,
     /// 130 for work stopped by a signal (resumable), as shells report it.
@@ -45,16 +55,16 @@ impl CliError {
         use cg_analysis::AnalysisError as A;
         // what the simulator's readers call a bad request, whichever crate
         // passed it on
-        let bad = |e: &cg_sim::SimError| {
-            matches!(
-                e,
-                cg_sim::SimError::InvalidParam { .. }
-                    | cg_sim::SimError::Config(_)
-                    | cg_sim::SimError::Output { .. }
-            )
+        let bad = |e: &cg_sim::SimError| match e {
+            cg_sim::SimError::InvalidParam { .. }
+            | cg_sim::SimError::Config(_)
+            | cg_sim::SimError::Output { .. } => true,
+            cg_sim::SimError::Io { source, .. } => unusable(source),
+            _ => false,
         };
         match self {
             CliError::Interrupted(_) => 130,
+            CliError::Io { source, .. } if unusable(source) => 2,
             CliError::Usage(_)
             | CliError::Analysis(A::Request(_))
             | CliError::Fields(cg_fields::FieldsError::Invalid(_))
@@ -80,6 +90,43 @@ impl CliError {
         Self::Io {
             path: path.as_ref().display().to_string(),
             source,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::{Error, ErrorKind};
+
+    /// One classification for every crate: a place that cannot be used at
+    /// all (no permission, a read-only mount) is a bad request (2), other
+    /// I/O failures (a full disk, a vanished file) are failed work (1).
+    /// Tests run as root, where permissions cannot be denied, so the kinds
+    /// are built here rather than provoked.
+    #[test]
+    fn unusable_places_are_bad_requests_and_other_failures_failed_work() {
+        let sim = |kind| cg_sim::SimError::Io {
+            path: "/x".into(),
+            source: Error::from(kind),
+        };
+        for (kind, code) in [
+            (ErrorKind::PermissionDenied, 2),
+            (ErrorKind::ReadOnlyFilesystem, 2),
+            (ErrorKind::StorageFull, 1),
+            (ErrorKind::NotFound, 1),
+        ] {
+            assert_eq!(CliError::from(sim(kind)).exit_code(), code, "{kind:?}");
+            assert_eq!(
+                CliError::Analysis(cg_analysis::AnalysisError::Sim(sim(kind))).exit_code(),
+                code,
+                "{kind:?} through cg-analysis"
+            );
+            assert_eq!(
+                CliError::io("/x", Error::from(kind)).exit_code(),
+                code,
+                "{kind:?}"
+            );
         }
     }
 }

@@ -855,7 +855,7 @@ fn sweep_and_analyse_refuse_bad_input() {
     );
     // the message names the folder given, not its parent
     assert!(
-        err.contains("no series") && err.contains(&format!("{}:", tmp.path().display())),
+        err.contains("holds no run") && err.contains(&format!("{}:", tmp.path().display())),
         "{err}"
     );
     let err = fails(

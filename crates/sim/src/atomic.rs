@@ -1,47 +1,132 @@
-//! Atomic file writes: the one way every file of a run (and of a sweep)
-//! reaches the disk. A file appears whole or not at all, and a failed write
-//! (a full disk, say) leaves neither a half-written file nor its temporary.
+//! Safe file writes: the one way every file of a run (and of a sweep, a
+//! figure or an export) reaches the disk, and the one way a file that is
+//! appended to or locked in place is opened. A file appears whole or not at
+//! all, a failed write (a full disk, say) leaves neither a half-written file
+//! nor its temporary, and no symbolic link is ever followed: a link planted
+//! where a file or its temporary will go makes the write fail, it never
+//! redirects it.
 
-use std::fs::{self, File};
-use std::io::Write;
+use std::fs::{self, File, OpenOptions};
+use std::hash::{BuildHasher, RandomState};
+use std::io::{ErrorKind, Write};
+use std::os::unix::fs::OpenOptionsExt;
 use std::path::{Path, PathBuf};
 
 use crate::error::SimError;
 
-/// The hidden temporary a write to `path` goes through first.
-pub fn temporary(path: &Path) -> PathBuf {
-    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("file");
-    path.with_file_name(format!(".{name}.tmp"))
+/// Whether `name` is the name of a temporary that [`write_with`] makes (a
+/// process killed mid-write leaves one behind).
+pub fn is_temporary(name: &str) -> bool {
+    name.starts_with('.') && name.ends_with(".tmp")
 }
 
-/// Write `path` through `fill`, which writes the contents into the file it
-/// is handed and gives it back: under a hidden temporary name, synced to
-/// disk, then renamed over `path`. On any failure the temporary is
-/// removed and `path` is left as it was. Only a new or ordinary file is
-/// replaced: a rename over a folder, a link, a device or a pipe (an output
-/// sent to `/dev/null`, say) would put a file in its place, so that is
-/// refused.
-pub fn write_with(
-    path: &Path,
-    fill: impl FnOnce(File, &Path) -> Result<File, SimError>,
-) -> Result<(), SimError> {
-    if let Ok(m) = fs::symlink_metadata(path)
-        && !m.file_type().is_file()
+/// Remove the temporaries that killed writers left in `dir` (not in its
+/// sub-folders): only ordinary files, never a link's target.
+pub fn remove_temporaries(dir: &Path) -> Result<(), SimError> {
+    for entry in fs::read_dir(dir)
+        .map_err(|e| SimError::io(dir, e))?
+        .flatten()
     {
-        return Err(SimError::Output {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if is_temporary(&name)
+            && entry
+                .file_type()
+                .is_ok_and(|t| t.is_file() || t.is_symlink())
+        {
+            fs::remove_file(entry.path()).map_err(|e| SimError::io(entry.path(), e))?;
+        }
+    }
+    Ok(())
+}
+
+/// A fresh temporary name beside `path`: hidden, with 64 random bits, so
+/// that nobody can plant a file or a link there in advance.
+fn temporary(path: &Path) -> PathBuf {
+    let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("file");
+    // std's RandomState is seeded from the operating system's randomness
+    let bits = RandomState::new().hash_one((std::process::id(), std::time::SystemTime::now()));
+    path.with_file_name(format!(".{name}.{bits:016x}.tmp"))
+}
+
+/// Options that open an existing file in place without following a
+/// symbolic link at its last component (the open fails instead): for the
+/// files that are locked, appended to or touched where they are (a run's
+/// lock, a sweep task's log and marker).
+pub fn no_follow() -> OpenOptions {
+    let mut o = OpenOptions::new();
+    o.custom_flags(libc::O_NOFOLLOW);
+    o
+}
+
+/// The error for a file that [`no_follow`] refused to open, or another
+/// error as it is.
+pub fn open_error(path: &Path, e: std::io::Error) -> SimError {
+    if e.raw_os_error() == Some(libc::ELOOP) {
+        SimError::Output {
+            path: path.to_path_buf(),
+            message:
+                "is a symbolic link, which a write would follow to another file: remove the link"
+                    .into(),
+        }
+    } else {
+        SimError::io(path, e)
+    }
+}
+
+/// Refuse `path` unless it is absent or an ordinary file: a rename over a
+/// folder, a link, a device or a pipe (an output sent to `/dev/null`, say)
+/// would put a file in its place.
+fn refuse_unless_ordinary(path: &Path) -> Result<(), SimError> {
+    match fs::symlink_metadata(path) {
+        Ok(m) if !m.file_type().is_file() => Err(SimError::Output {
             path: path.to_path_buf(),
             message: "is not an ordinary file (a folder, a link, a device or a pipe), which a write would \
                       replace: give the name of a new or ordinary file"
                 .into(),
-        });
+        }),
+        _ => Ok(()),
     }
-    let tmp = temporary(path);
+}
+
+/// Create a new temporary beside `path` (never an existing file or link).
+fn create_temporary(path: &Path) -> Result<(File, PathBuf), SimError> {
+    let mut last = None;
+    for _ in 0..8 {
+        let tmp = temporary(path);
+        match OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .custom_flags(libc::O_NOFOLLOW)
+            .open(&tmp)
+        {
+            Ok(f) => return Ok((f, tmp)),
+            Err(e) if e.kind() == ErrorKind::AlreadyExists => last = Some((tmp, e)),
+            Err(e) => return Err(SimError::io(&tmp, e)),
+        }
+    }
+    let (tmp, e) = last.expect("tried");
+    Err(SimError::io(&tmp, e))
+}
+
+/// Write `path` through `fill`, which writes the contents into the file it
+/// is handed and gives it back: under a new hidden temporary (created
+/// exclusively, so never through a link), synced to disk, then renamed over
+/// `path`. On any failure the temporary is removed and `path` is left as it
+/// was. Only a new or ordinary file is replaced.
+pub fn write_with(
+    path: &Path,
+    fill: impl FnOnce(File, &Path) -> Result<File, SimError>,
+) -> Result<(), SimError> {
+    refuse_unless_ordinary(path)?;
+    let (file, tmp) = create_temporary(path)?;
     let result = (|| {
-        let file = File::create(&tmp).map_err(|e| SimError::io(&tmp, e))?;
         let file = fill(file, &tmp)?;
         crate::fault::point("write", || tmp.display().to_string());
         file.sync_all().map_err(|e| SimError::io(&tmp, e))?;
         drop(file);
+        // a link planted at `path` since the first look is replaced by the
+        // rename, not followed
+        refuse_unless_ordinary(path)?;
         fs::rename(&tmp, path).map_err(|e| SimError::io(path, e))
     })();
     if result.is_err() {
@@ -92,6 +177,65 @@ mod tests {
         assert_eq!(fs::read(&f).unwrap(), b"b");
     }
 
+    fn names(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn temporaries_are_fresh_hidden_and_recognised() {
+        let p = Path::new("/x/run.toml");
+        let (a, b) = (temporary(p), temporary(p));
+        assert_ne!(a, b, "two temporaries of one file share a name");
+        for t in [&a, &b] {
+            let name = t.file_name().unwrap().to_str().unwrap();
+            assert!(
+                is_temporary(name) && name.starts_with(".run.toml."),
+                "{name}"
+            );
+        }
+        assert!(!is_temporary("run.toml") && !is_temporary(".hidden"));
+    }
+
+    #[test]
+    fn links_are_never_followed() {
+        let tmp = tempfile::tempdir().unwrap();
+        let target = tmp.path().join("precious");
+        fs::write(&target, b"keep").unwrap();
+        let link = tmp.path().join("run.lock");
+        std::os::unix::fs::symlink(&target, &link).unwrap();
+        // in place: the open fails with a message naming the link
+        let e = no_follow()
+            .write(true)
+            .create(true)
+            .truncate(false)
+            .open(&link)
+            .map_err(|e| open_error(&link, e))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("symbolic link"), "{e}");
+        // replaced whole: refused, the link stays a link
+        assert!(write(&link, b"x").is_err());
+        assert_eq!(fs::read(&target).unwrap(), b"keep");
+        assert!(
+            fs::symlink_metadata(&link)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
+        // the old fixed temporary name, planted as a link, is ignored
+        let out = tmp.path().join("out.txt");
+        std::os::unix::fs::symlink(&target, tmp.path().join(".out.txt.tmp")).unwrap();
+        write(&out, b"new").unwrap();
+        assert_eq!(fs::read(&out).unwrap(), b"new");
+        assert_eq!(fs::read(&target).unwrap(), b"keep");
+        assert!(fs::symlink_metadata(&out).unwrap().file_type().is_file());
+    }
+
     #[test]
     fn a_failed_write_leaves_the_old_file_and_no_temporary() {
         let dir = tempfile::tempdir().unwrap();
@@ -103,7 +247,7 @@ mod tests {
         .unwrap_err();
         assert!(e.to_string().contains("disk full"), "{e}");
         assert_eq!(fs::read(&path).unwrap(), b"first");
-        assert!(!temporary(&path).exists());
+        assert_eq!(names(dir.path()), ["a.txt"], "a temporary was left");
         write(&path, b"second").unwrap();
         assert_eq!(fs::read(&path).unwrap(), b"second");
     }

@@ -122,8 +122,8 @@ pub fn holds_a_run(dir: &Path) -> bool {
 }
 
 /// Refuse `path` as an output of another command where it is one of a
-/// run's own files (its checkpoint, a table, a part): writing there would
-/// destroy the run.
+/// run's own files (its checkpoint, a table, a part) or a sweep's (its
+/// manifest, summary, Slurm scripts): writing there would destroy them.
 pub fn refuse_run_file(path: &Path) -> Result<(), SimError> {
     let name = |p: &Path| p.file_name().map(|n| n.to_string_lossy().into_owned());
     let own = [files::CONFIG, files::CHECKPOINT, files::STATUS, files::LOCK];
@@ -141,6 +141,20 @@ pub fn refuse_run_file(path: &Path) -> Result<(), SimError> {
             path: path.to_path_buf(),
             message: "is one of the files of a run, which writing there would destroy: choose an output outside \
                       the run's own files (beside them is fine)"
+                .into(),
+        });
+    }
+    let is_sweep = |dir: &Path| dir.join(crate::sweep::MANIFEST).is_file();
+    let in_sweep = name(path)
+        .is_some_and(|n| n == crate::sweep::MANIFEST || n == crate::sweep::SUMMARY)
+        && is_sweep(parent);
+    let in_scripts = name(parent).is_some_and(|n| n == crate::sweep::slurm::FOLDER)
+        && parent.parent().is_some_and(is_sweep);
+    if in_sweep || in_scripts {
+        return Err(SimError::Output {
+            path: path.to_path_buf(),
+            message: "is one of the files of a sweep (its manifest, summary or Slurm scripts), which writing there \
+                      would destroy: choose another output"
                 .into(),
         });
     }
@@ -188,6 +202,7 @@ pub fn check(dir: &Path, depth: Depth) -> Result<FolderCheck, SimError> {
         });
     }
     let mut r = Report { files: Vec::new() };
+    check_links(dir, &mut r);
     let header = check_checkpoint(dir, &mut r);
     let params = match &header {
         Some(h) => Some(h.params.clone()),
@@ -227,6 +242,9 @@ pub fn check(dir: &Path, depth: Depth) -> Result<FolderCheck, SimError> {
             let diff = crate::read::differences(&h.params, &p);
             (!diff.is_empty()).then_some((last, diff))
         });
+        if theirs.is_none() {
+            check_embedded(dir, &h.params, &mut r);
+        }
         if let Some((last, diff)) = theirs {
             let ckpt = dir.join(files::CHECKPOINT);
             let state = r
@@ -242,6 +260,9 @@ pub fn check(dir: &Path, depth: Depth) -> Result<FolderCheck, SimError> {
                 last.strip_prefix(dir).unwrap_or(&last).display()
             );
         }
+    }
+    if let (None, Some(p)) = (&header, &params) {
+        check_embedded(dir, p, &mut r);
     }
     // a snapshot's particle and contact parts are taken at the same step
     // (a run's parts, that is: another tool splits each table where it likes)
@@ -271,6 +292,83 @@ pub fn check(dir: &Path, depth: Depth) -> Result<FolderCheck, SimError> {
         dir: dir.to_path_buf(),
         files: r.files,
     })
+}
+
+/// Every part whose embedded configuration (`cg.config`) is not the run's
+/// `params`, strain aside (an extended run's earlier parts were written
+/// for a smaller one): a part of another run, which a reader would mix
+/// into this one's data. Parts without a configuration (another tool's)
+/// and unreadable ones (reported by the part check) are left to the rest
+/// of the check.
+fn check_embedded(dir: &Path, params: &Params, r: &mut Report) {
+    for table in files::TABLES {
+        let path = dir.join(table);
+        let parts: Vec<PathBuf> = if path.is_file() {
+            vec![path]
+        } else {
+            std::fs::read_dir(&path)
+                .into_iter()
+                .flatten()
+                .flatten()
+                .filter(|e| part_index(&e.file_name().to_string_lossy()).is_some())
+                .map(|e| e.path())
+                .collect()
+        };
+        for part in parts {
+            let Ok(Some(mut theirs)) = crate::read::part_params(&part) else {
+                continue;
+            };
+            theirs.shear.strain = params.shear.strain;
+            if theirs != *params {
+                let diff = crate::read::differences(params, &theirs);
+                r.add(
+                    part,
+                    Health::Damaged,
+                    format!(
+                        "was written by another run: {}; move it out of this run's table",
+                        crate::read::listed(&diff, "the part")
+                    ),
+                );
+            }
+        }
+    }
+}
+
+/// Every file a run writes, and every part of its tables, that is a
+/// symbolic link: a write through it would land in another file, and a
+/// read would take another run's data for this one's.
+fn check_links(dir: &Path, r: &mut Report) {
+    let own = [
+        files::CONFIG,
+        files::CHECKPOINT,
+        files::STATUS,
+        files::LOCK,
+        crate::sweep::liveness::RUNNING,
+        crate::sweep::LOG,
+    ];
+    let mut paths: Vec<PathBuf> = own
+        .iter()
+        .chain(files::TABLES.iter())
+        .map(|f| dir.join(f))
+        .collect();
+    for table in files::TABLES {
+        if let Ok(entries) = std::fs::read_dir(dir.join(table)) {
+            paths.extend(entries.flatten().map(|e| e.path()));
+        }
+    }
+    for path in paths {
+        if let Ok(target) = std::fs::read_link(&path) {
+            r.add(
+                path,
+                Health::Damaged,
+                format!(
+                    "is a symbolic link (to {}): a run's files are its own, and a write would follow it; \
+                     replace the link with a copy of the file, or remove it",
+                    target.display()
+                ),
+            );
+        }
+    }
 }
 
 fn check_checkpoint(dir: &Path, r: &mut Report) -> Option<Header> {
@@ -590,7 +688,7 @@ fn list_parts(path: &Path, r: &mut Report) -> Option<(BTreeMap<u64, PathBuf>, Ve
         let name = entry.file_name().to_string_lossy().into_owned();
         if let Some(k) = part_index(&name) {
             parts.insert(k, entry.path());
-        } else if name.starts_with('.') && name.ends_with(".tmp") {
+        } else if crate::atomic::is_temporary(&name) {
             r.add(
                 entry.path(),
                 Health::Note,

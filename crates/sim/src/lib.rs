@@ -20,6 +20,7 @@ pub mod collision;
 pub mod contact;
 pub mod drive;
 pub mod error;
+pub mod excerpt;
 pub mod export;
 pub mod fault;
 pub mod folder;

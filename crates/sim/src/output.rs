@@ -142,7 +142,7 @@ impl PartWriter {
             let name = entry.file_name().to_string_lossy().into_owned();
             let stale = match part_index(&name) {
                 Some(k) => k >= first,
-                None => name.starts_with('.') && name.ends_with(".tmp"),
+                None => crate::atomic::is_temporary(&name),
             };
             if stale {
                 fs::remove_file(entry.path()).map_err(|e| SimError::io(entry.path(), e))?;

@@ -346,7 +346,7 @@ impl Params {
     /// Parse a TOML configuration; missing keys take the defaults, unknown
     /// keys are an error (a typo must not silently fall back to a default).
     pub fn from_toml(text: &str) -> Result<Self, SimError> {
-        toml::from_str(text).map_err(|e| SimError::Config(e.to_string()))
+        toml::from_str(text).map_err(|e| SimError::Config(crate::excerpt::toml_error(text, &e)))
     }
 
     /// The configuration as TOML, every key written out.

@@ -15,6 +15,7 @@ use crate::error::SimError;
 use crate::folder::files;
 use crate::output::parts;
 use crate::params::Params;
+use crate::run::Phase;
 
 /// Where the three tables of a run live.
 #[derive(Debug, Clone, PartialEq)]
@@ -71,10 +72,23 @@ impl RunPaths {
     /// [`Self::resolve`], then the quick check of every file of the run
     /// folder ([`crate::folder::check`]): a lost, truncated or foreign part
     /// is an error naming it, before anything is read.
+    /// A folder given that holds no run (a sweep folder, an empty one) is a
+    /// bad request, said as such.
     pub fn open(path: &Path) -> Result<Self, SimError> {
         let paths = Self::resolve(path)?;
         if crate::folder::holds_a_run(&paths.dir) {
             crate::folder::check(&paths.dir, crate::folder::Depth::Quick)?.first_damage()?;
+        } else if path.is_dir() {
+            let message = if paths.dir.join(crate::sweep::MANIFEST).exists() {
+                "is a sweep folder, not a run: give one of its runs (a folder inside it), or summarise it with \
+                 `cg sweep DIR --summarise`"
+            } else {
+                "holds no run (no checkpoint.bin, run.toml, status.json or tables): give a folder made by `cg run`"
+            };
+            return Err(SimError::Output {
+                path: paths.dir,
+                message: message.into(),
+            });
         }
         Ok(paths)
     }
@@ -368,6 +382,35 @@ pub fn run_params(dir: &Path) -> Result<Params, SimError> {
     Ok(params)
 }
 
+/// Where the run in `dir` (made with `params`) stands, from its own
+/// evidence: its checkpoint's step against the run's last step, or where
+/// there is no checkpoint (an import, a run whose checkpoint was removed)
+/// the strain its series reaches, `series_strain`, against the strain it
+/// was made for. `status.json` is a report for people and monitors and is
+/// believed only for a failure, which no other file records; an unfinished
+/// run is `Shearing`.
+pub fn phase(dir: &Path, params: &Params, series_strain: f64) -> Phase {
+    let ckpt = dir.join(files::CHECKPOINT);
+    let finished = if ckpt.exists() {
+        crate::checkpoint::read(&ckpt).is_ok_and(|(h, _)| {
+            params
+                .validate()
+                .is_ok_and(|v| h.step >= crate::run::Cadence::of(&v).total)
+        })
+    } else {
+        // the series' last row is the run's last step, whose strain is the
+        // target to rounding
+        series_strain >= params.shear.strain * (1.0 - 1e-9)
+    };
+    if finished {
+        Phase::Finished
+    } else if crate::run::Status::read(dir).is_ok_and(|s| s.phase == Phase::Failed) {
+        Phase::Failed
+    } else {
+        Phase::Shearing
+    }
+}
+
 /// Check that the run's `run.toml`, where there is one, says what its
 /// authority `params` (read from `source`) says.
 pub fn check_copy(dir: &Path, params: &Params, source: &Path) -> Result<(), SimError> {
@@ -425,6 +468,42 @@ pub struct Snapshot {
     pub pos: Vec<DVec3>,
     /// Lab-frame velocities.
     pub vel: Vec<DVec3>,
+}
+
+/// The snapshot of `snaps` nearest strain `strain`, or an error saying the
+/// strains they span when `strain` lies outside them by more than half
+/// their widest spacing (the nearest would then be no answer to the
+/// request). `flag` names the request in the error.
+pub fn nearest_snapshot<'a>(
+    snaps: &'a [Snapshot],
+    strain: f64,
+    flag: &str,
+) -> Result<&'a Snapshot, SimError> {
+    let (first, last) = match (snaps.first(), snaps.last()) {
+        (Some(a), Some(b)) => (a.strain, b.strain),
+        _ => {
+            return Err(SimError::Config(format!(
+                "{flag} {strain}: the run has no snapshot"
+            )));
+        }
+    };
+    let spacing = snaps
+        .windows(2)
+        .map(|w| w[1].strain - w[0].strain)
+        .fold(0.0, f64::max);
+    if !(strain.is_finite() && strain >= first - 0.5 * spacing && strain <= last + 0.5 * spacing) {
+        return Err(SimError::Config(format!(
+            "{flag} {strain}: the run's snapshots span strain {first:.4} to {last:.4}; give a strain in that range"
+        )));
+    }
+    Ok(snaps
+        .iter()
+        .min_by(|a, b| {
+            (a.strain - strain)
+                .abs()
+                .total_cmp(&(b.strain - strain).abs())
+        })
+        .expect("non-empty"))
 }
 
 impl Snapshot {

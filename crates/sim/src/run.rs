@@ -326,13 +326,13 @@ impl RunLock {
     pub fn acquire(dir: &Path) -> Result<Self, SimError> {
         use std::io::{Read, Seek, Write};
         let path = dir.join(files::LOCK);
-        let mut file = fs::OpenOptions::new()
+        let mut file = crate::atomic::no_follow()
             .read(true)
             .write(true)
             .create(true)
             .truncate(false)
             .open(&path)
-            .map_err(|e| SimError::io(&path, e))?;
+            .map_err(|e| crate::atomic::open_error(&path, e))?;
         match file.try_lock() {
             Ok(()) => {
                 let me = format!("pid {} on {}", std::process::id(), hostname());
@@ -364,7 +364,7 @@ impl RunLock {
     /// Who holds the lock of `dir` now (`pid N on HOST`), if anyone does.
     pub fn holder(dir: &Path) -> Option<String> {
         let path = dir.join(files::LOCK);
-        let file = fs::File::open(&path).ok()?;
+        let file = crate::atomic::no_follow().read(true).open(&path).ok()?;
         match file.try_lock_shared() {
             Ok(()) => None,
             Err(_) => fs::read_to_string(&path).ok().map(|s| s.trim().to_string()),
@@ -490,7 +490,9 @@ fn check_kept(dir: &Path, next_part: u64) -> Result<(), SimError> {
                     .and_then(|n| crate::output::part_index(&n.to_string_lossy()))
                     .is_none_or(|k| k < next_part)
     };
-    match check.damaged().find(|f| kept(&f.path)) {
+    // a link anywhere would take a write of the resume elsewhere
+    let link = |p: &Path| fs::symlink_metadata(p).is_ok_and(|m| m.file_type().is_symlink());
+    match check.damaged().find(|f| kept(&f.path) || link(&f.path)) {
         Some(f) => Err(SimError::format(
             &f.path,
             format!(
@@ -510,6 +512,7 @@ fn resumed<D: Drive>(
 ) -> Result<RunReport, SimError> {
     let next_part = origin.next_part;
     let mut runner = Runner::new(origin, dir, drive)?;
+    crate::atomic::remove_temporaries(dir)?;
     for w in runner.writers() {
         w.truncate(next_part)?;
     }

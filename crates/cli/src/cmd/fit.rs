@@ -10,10 +10,10 @@ use crate::error::CliError;
 
 /// Fit and print; fails (exit 1) when no group could be fitted.
 pub fn run(a: FitArgs) -> Result<(), CliError> {
-    let mut rows = Vec::new();
+    let mut files = Vec::new();
     for path in &a.summaries {
         let file = if path.is_dir() {
-            path.join("summary.parquet")
+            path.join(cg_sim::sweep::SUMMARY)
         } else {
             path.clone()
         };
@@ -23,7 +23,13 @@ pub fn run(a: FitArgs) -> Result<(), CliError> {
                 file.display()
             )));
         }
-        rows.extend(cg_analysis::table::read(&file)?);
+        files.push(file);
+    }
+    let (rows, repeated) = cg_analysis::table::read_all(&files)?;
+    if repeated > 0 {
+        eprintln!(
+            "cg fit: {repeated} rows repeat rows given before (the same run twice) and are counted once"
+        );
     }
     let rows: Vec<_> = rows
         .into_iter()

@@ -28,14 +28,7 @@ fn snapshot_metrics(a: &LayersArgs, strain: f64) -> Result<(), CliError> {
     let paths = cg_sim::read::RunPaths::open(&a.run)?;
     let (snaps, table) = cg_sim::read::read_snapshots(&paths.particles)?;
     let d = cg_structure::report::mean_diameter(&table, &snaps);
-    let s = snaps
-        .iter()
-        .min_by(|x, y| {
-            (x.strain - strain)
-                .abs()
-                .total_cmp(&(y.strain - strain).abs())
-        })
-        .expect("non-empty");
+    let s = cg_sim::read::nearest_snapshot(&snaps, strain, "--at-strain")?;
     let r_cut = 1.4 * d;
     let (q4, q6) = bond_order::mean_steinhardt(s, &bond_order::neighbour_pairs(s, r_cut));
     let l = layers::layering(s, d);

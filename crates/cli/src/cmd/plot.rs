@@ -11,7 +11,7 @@ pub fn run(c: PlotCommand) -> Result<(), CliError> {
             let mut summaries = Vec::with_capacity(sweeps.len());
             for sweep in sweeps {
                 let summary = if sweep.is_dir() {
-                    sweep.join("summary.parquet")
+                    sweep.join(cg_sim::sweep::SUMMARY)
                 } else {
                     sweep
                 };

@@ -14,7 +14,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use cg_analysis::Summary;
-use cg_sim::run::Control;
+use cg_sim::run::{Control, Status};
 use cg_sim::sweep::liveness::{Marker, PointState, state};
 use cg_sim::sweep::{self, Manifest, slurm};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -23,9 +23,14 @@ use rayon::prelude::*;
 use crate::args::SweepArgs;
 use crate::error::CliError;
 
+/// What `--status` and the summary say of a point folder that holds
+/// another run.
+const FOREIGN: &str = "its folder holds another run (its checkpoint has other parameters than the point's): \
+                       left alone and not summarised; move it out to run the point";
+
 /// Dispatch on the flags.
 pub fn run(a: SweepArgs) -> Result<(), CliError> {
-    let (dir, manifest) = sweep::open_or_create(&a.path, a.out.as_deref())?;
+    let (dir, manifest) = sweep::open_or_create(&a.path, a.out.as_deref(), a.max_points)?;
     if a.status {
         return print_status(&dir, &manifest);
     }
@@ -43,7 +48,7 @@ pub fn run(a: SweepArgs) -> Result<(), CliError> {
 }
 
 fn print_status(dir: &Path, m: &Manifest) -> Result<(), CliError> {
-    let mut counts = [0usize; 5];
+    let mut counts = [0usize; 6];
     println!(
         "{:<40} {:<12} {:>10} {:>10}",
         "run", "state", "strain", "of"
@@ -60,6 +65,7 @@ fn print_status(dir: &Path, m: &Manifest) -> Result<(), CliError> {
             PointState::Interrupted => "interrupted",
             PointState::Finished => "finished",
             PointState::Failed => "failed",
+            PointState::Foreign => "foreign",
         };
         println!("{:<40} {:<12} {:>10.3} {:>10.3}", p.name, label, s, of);
         if st == PointState::Running
@@ -76,14 +82,18 @@ fn print_status(dir: &Path, m: &Manifest) -> Result<(), CliError> {
         {
             println!("    {msg}");
         }
+        if st == PointState::Foreign {
+            println!("    {FOREIGN}");
+        }
     }
     println!(
-        "{} runs: {} finished, {} running, {} interrupted, {} failed, {} not started",
+        "{} runs: {} finished, {} running, {} interrupted, {} failed, {} foreign, {} not started",
         m.points.len(),
         counts[PointState::Finished as usize],
         counts[PointState::Running as usize],
         counts[PointState::Interrupted as usize],
         counts[PointState::Failed as usize],
+        counts[PointState::Foreign as usize],
         counts[PointState::NotStarted as usize]
     );
     Ok(())
@@ -107,7 +117,10 @@ fn run_task(dir: &Path, m: &Manifest, k: usize, threads: usize) -> Result<(), Cl
 /// and, unless `--dry-run`, submit them.
 fn submit(dir: &Path, m: &Manifest, a: &SweepArgs) -> Result<(), CliError> {
     let todo = sweep::points_where(dir, m, |s| {
-        !matches!(s, PointState::Finished | PointState::Running)
+        !matches!(
+            s,
+            PointState::Finished | PointState::Running | PointState::Foreign
+        )
     });
     let exe = std::env::current_exe().map_err(|e| CliError::io("cg", e))?;
     let abs = std::fs::canonicalize(dir).map_err(|e| CliError::io(dir, e))?;
@@ -117,7 +130,7 @@ fn submit(dir: &Path, m: &Manifest, a: &SweepArgs) -> Result<(), CliError> {
         time: a.time.clone(),
         requeue: a.requeue,
     };
-    let (array, summary) = slurm::write(dir, &slurm::scripts(&exe, &abs, &todo, &options))?;
+    let (array, summary) = slurm::write(dir, &slurm::scripts(&exe, &abs, &todo, &options)?)?;
     let Some(array) = array else {
         println!(
             "{}: every point is finished or running; nothing to submit",
@@ -185,10 +198,11 @@ pub fn run_local(
     let threads = threads.unwrap_or((cores / jobs).max(1));
     let skipped = m.points.len() - todo.len();
     let count = |which: PointState| states.iter().filter(|&&s| s == which).count();
-    let (finished, elsewhere, failed_before) = (
+    let (finished, elsewhere, failed_before, foreign) = (
         count(PointState::Finished),
         count(PointState::Running),
         count(PointState::Failed),
+        count(PointState::Foreign),
     );
     let total_strain: f64 = m.points.iter().map(|p| p.params.shear.strain).sum();
     let bar = ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::stderr());
@@ -211,8 +225,13 @@ pub fn run_local(
             let Some(k) = queue.next() else { break };
             let rd = sweep::run_dir(dir, &m.points[k]);
             std::fs::create_dir_all(&rd).map_err(|e| CliError::io(&rd, e))?;
-            let log = std::fs::File::create(rd.join("log.txt"))
-                .map_err(|e| CliError::io(rd.join("log.txt"), e))?;
+            let log_path = rd.join(cg_sim::sweep::LOG);
+            let log = cg_sim::atomic::no_follow()
+                .write(true)
+                .create(true)
+                .truncate(true)
+                .open(&log_path)
+                .map_err(|e| cg_sim::atomic::open_error(&log_path, e))?;
             let child = Command::new(&exe)
                 .args([
                     "sweep",
@@ -241,10 +260,11 @@ pub fn run_local(
             }
         }
         running = still;
+        // progress for the bar only: the status reports are enough
         let done: f64 = m
             .points
             .iter()
-            .map(|p| state(dir, p).1.map_or(0.0, |s| s.strain))
+            .map(|p| Status::read(&sweep::run_dir(dir, p)).map_or(0.0, |s| s.strain))
             .sum();
         bar.set_position((1000.0 * done / total_strain.max(1e-12)) as u64);
         bar.set_message(format!(
@@ -256,12 +276,12 @@ pub fn run_local(
     bar.finish_and_clear();
     eprintln!(
         "sweep: {} runs in {:.0} s ({finished} already finished, {elsewhere} being run by \
-         another process, {failed_before} failed before and left alone)",
+         another process, {failed_before} failed before and {foreign} holding another run, left alone)",
         m.points.len() - skipped,
         start.elapsed().as_secs_f64()
     );
     for name in &failed {
-        let log = dir.join(name).join("log.txt");
+        let log = dir.join(name).join(cg_sim::sweep::LOG);
         let why = std::fs::read_to_string(&log).unwrap_or_default();
         eprintln!(
             "  failed: {name}: {}",
@@ -295,9 +315,12 @@ fn stop_children(running: Vec<(usize, Child)>) -> CliError {
 }
 
 /// Analyse every run that has data, write `summary.parquet` and the
-/// flow-curve figures.
+/// flow-curve figures. A point whose folder holds another run, or whose
+/// run cannot be analysed, is left out and named; the summary of the rest
+/// is written, and the command then fails (exit 1) so that a script sees
+/// the gap.
 pub fn summarise(dir: &Path, m: &Manifest) -> Result<(), CliError> {
-    let rows: Vec<Result<Summary, (String, CliError)>> = m
+    let rows: Vec<Result<Summary, (String, String)>> = m
         .points
         .par_iter()
         .filter(|p| {
@@ -306,27 +329,30 @@ pub fn summarise(dir: &Path, m: &Manifest) -> Result<(), CliError> {
                 .exists()
         })
         .map(|p| {
+            if state(dir, p).0 == PointState::Foreign {
+                return Err((p.name.clone(), FOREIGN.to_string()));
+            }
             cg_analysis::analyse(&sweep::run_dir(dir, p), None, true)
-                .map_err(|e| (p.name.clone(), CliError::from(e)))
+                .map_err(|e| (p.name.clone(), CliError::from(e).to_string()))
         })
         .collect();
     let mut summaries = Vec::new();
-    let mut failed = Vec::new();
+    let mut left_out = Vec::new();
     for r in rows {
         match r {
             Ok(s) => summaries.push(s),
-            Err((name, e)) => {
-                eprintln!("  {name}: not analysed: {e}");
-                failed.push(name);
+            Err((name, why)) => {
+                eprintln!("  {name}: not summarised: {why}");
+                left_out.push(name);
             }
         }
     }
-    if summaries.is_empty() && !failed.is_empty() {
+    if summaries.is_empty() && !left_out.is_empty() {
         return Err(CliError::Failed(format!(
-            "{}: none of the {} runs with data could be analysed ({}; see above)",
+            "{}: none of the {} runs with data could be summarised ({}; see above)",
             dir.display(),
-            failed.len(),
-            failed.join(", ")
+            left_out.len(),
+            left_out.join(", ")
         )));
     }
     if summaries.is_empty() {
@@ -335,13 +361,22 @@ pub fn summarise(dir: &Path, m: &Manifest) -> Result<(), CliError> {
             dir.display()
         )));
     }
-    let path = dir.join("summary.parquet");
+    let path = dir.join(sweep::SUMMARY);
     cg_analysis::table::write(&path, &summaries)?;
     let figures = dir.join("figures");
     let written = crate::plot::flow_curves(std::slice::from_ref(&path), &figures)?;
     println!("{}: {} runs summarised", path.display(), summaries.len());
     for f in written {
         println!("  {}", f.display());
+    }
+    if !left_out.is_empty() {
+        return Err(CliError::Failed(format!(
+            "{}: {} of {} runs with data were left out of the summary: {} (see above)",
+            dir.display(),
+            left_out.len(),
+            left_out.len() + summaries.len(),
+            left_out.join(", ")
+        )));
     }
     Ok(())
 }

@@ -122,13 +122,18 @@ fn range_of(values: impl Iterator<Item = f64>, log: bool) -> (f64, f64) {
     if !lo.is_finite() {
         return if log { (0.1, 10.0) } else { (0.0, 1.0) };
     }
+    // the padded ends stay finite however extreme the values (an infinite
+    // end would never stop the tick loop)
     if log {
         let (l, h) = (lo.log10(), hi.log10());
         let pad = ((h - l) * 0.08).max(0.15);
-        (10f64.powf(l - pad), 10f64.powf(h + pad))
+        (
+            10f64.powf(l - pad).max(f64::MIN_POSITIVE),
+            10f64.powf(h + pad).min(f64::MAX),
+        )
     } else {
-        let pad = ((hi - lo) * 0.08).max(1e-3 * hi.abs().max(1e-12));
-        (lo - pad, hi + pad)
+        let pad = (hi * 0.08 - lo * 0.08).max(1e-3 * hi.abs().max(1e-12));
+        ((lo - pad).max(f64::MIN), (hi + pad).min(f64::MAX))
     }
 }
 
@@ -459,7 +464,8 @@ fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
     let at = |mantissas: &[f64]| -> Vec<f64> {
         let mut out = Vec::new();
         let mut e = lo.log10().floor() as i32;
-        while 10f64.powi(e) <= hi {
+        // a decade past f64's range is infinite, and always <= an infinite hi
+        while e <= f64::MAX_10_EXP && 10f64.powi(e) <= hi {
             for &m in mantissas {
                 let v = m * 10f64.powi(e);
                 if (lo..=hi).contains(&v) {
@@ -530,41 +536,68 @@ fn write_both(stem: &Path, c: &Chart<'_>) -> Result<Vec<PathBuf>, CliError> {
     write_panels(stem, std::slice::from_ref(c), 1)
 }
 
-/// Write charts side by side, `cols` a row, as `stem.png` and `stem.svg`
-/// (1000 by 750 pixels a panel).
-fn write_panels(stem: &Path, charts: &[Chart<'_>], cols: usize) -> Result<Vec<PathBuf>, CliError> {
-    fn draw<DB: DrawingBackend>(
-        root: DrawingArea<DB, Shift>,
-        charts: &[Chart<'_>],
-        cols: usize,
-    ) -> Result<(), CliError>
+/// What a figure draws into the drawing area of any backend, so that one
+/// routine renders it as PNG and SVG.
+trait Figure {
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), CliError>
+    where
+        DB::ErrorType: 'static;
+}
+
+/// Render `fig` at `size` pixels in memory and write it as `stem.png` and
+/// `stem.svg` through the safe writer (never through a link, whole or not
+/// at all).
+fn save(stem: &Path, size: (u32, u32), fig: &impl Figure) -> Result<Vec<PathBuf>, CliError> {
+    use image::ImageEncoder;
+    let (png, svg) = (with_ext(stem, "png"), with_ext(stem, "svg"));
+    let mut rgb = vec![0u8; 3 * size.0 as usize * size.1 as usize];
+    fig.draw(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area())?;
+    let mut encoded = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut encoded)
+        .write_image(&rgb, size.0, size.1, image::ColorType::Rgb8)
+        .map_err(|e| {
+            CliError::Failed(format!("{}: cannot encode the figure: {e}", png.display()))
+        })?;
+    cg_sim::atomic::write(&png, &encoded)?;
+    let mut text = String::new();
+    fig.draw(SVGBackend::with_string(&mut text, size).into_drawing_area())?;
+    cg_sim::atomic::write(&svg, text.as_bytes())?;
+    Ok(vec![png, svg])
+}
+
+/// Charts side by side, `cols` a row.
+struct Panels<'a, 'b> {
+    charts: &'a [Chart<'b>],
+    cols: usize,
+}
+
+impl Figure for Panels<'_, '_> {
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), CliError>
     where
         DB::ErrorType: 'static,
     {
-        let rows = charts.len().div_ceil(cols);
-        for (area, c) in root.split_evenly((rows, cols)).into_iter().zip(charts) {
+        let rows = self.charts.len().div_ceil(self.cols);
+        for (area, c) in root
+            .split_evenly((rows, self.cols))
+            .into_iter()
+            .zip(self.charts)
+        {
             draw_chart(area, c)?;
         }
         root.present().map_err(plot_err)
     }
+}
+
+/// Write charts side by side, `cols` a row, as `stem.png` and `stem.svg`
+/// (1000 by 750 pixels a panel).
+fn write_panels(stem: &Path, charts: &[Chart<'_>], cols: usize) -> Result<Vec<PathBuf>, CliError> {
     register_font();
     let cols = cols.clamp(1, charts.len().max(1));
     let size = (
         1000 * cols as u32,
         750 * charts.len().div_ceil(cols).max(1) as u32,
     );
-    let (png, svg) = (with_ext(stem, "png"), with_ext(stem, "svg"));
-    draw(
-        BitMapBackend::new(&png, size).into_drawing_area(),
-        charts,
-        cols,
-    )?;
-    draw(
-        SVGBackend::new(&svg, size).into_drawing_area(),
-        charts,
-        cols,
-    )?;
-    Ok(vec![png, svg])
+    save(stem, size, &Panels { charts, cols })
 }
 
 /// The dense-rheology curve across one volume fraction's runs: 60 points
@@ -616,13 +649,11 @@ fn model_curve(rows: &[usize], x: &[f64], p_star: &[f64]) -> Vec<(f64, f64)> {
 /// one model share a volume fraction and shear rate (seeds, or a run
 /// repeated longer), the longest is drawn (of equals, the first listed).
 pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, CliError> {
-    let (first, rest) = summaries
-        .split_first()
-        .ok_or_else(|| CliError::Usage("no summary to plot".into()))?;
-    let mut rows = cg_analysis::table::read(first)?;
-    for path in rest {
-        rows.extend(cg_analysis::table::read(path)?);
+    if summaries.is_empty() {
+        return Err(CliError::Usage("no summary to plot".into()));
     }
+    // a run given twice is drawn once
+    let (rows, _) = cg_analysis::table::read_all(summaries)?;
     std::fs::create_dir_all(out).map_err(|e| CliError::io(out, e))?;
     let t = FlowTable::of(&rows);
     let dense_note = if t.models.len() > 1 {
@@ -1186,30 +1217,38 @@ pub fn snapshot(run: &Path, strain: Option<f64>, out: &Path) -> Result<Vec<PathB
     let (snaps, table) = cg_sim::read::read_snapshots(&paths.particles)?;
     let first = &snaps[0];
     let last = match strain {
-        Some(s) => snaps
-            .iter()
-            .min_by(|a, b| (a.strain - s).abs().total_cmp(&(b.strain - s).abs()))
-            .expect("non-empty"),
+        Some(s) => cg_sim::read::nearest_snapshot(&snaps, s, "--strain")?,
         None => snaps.last().expect("non-empty"),
     };
     let title = table.params().map_or_else(String::new, |p| {
         format!("φ = {}, dγ/dt = {:e}", p.system.phi, p.shear.rate)
     });
-    let (png, svg) = (with_ext(out, "png"), with_ext(out, "svg"));
-    if let Some(parent) = png.parent().filter(|p| !p.as_os_str().is_empty()) {
+    if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).map_err(|e| CliError::io(parent, e))?;
     }
-    draw_snapshots(
-        BitMapBackend::new(&png, (1400, 760)).into_drawing_area(),
-        &[first, last],
-        &title,
-    )?;
-    draw_snapshots(
-        SVGBackend::new(&svg, (1400, 760)).into_drawing_area(),
-        &[first, last],
-        &title,
-    )?;
-    Ok(vec![png, svg])
+    save(
+        out,
+        (1400, 760),
+        &Snapshots {
+            snaps: [first, last],
+            title,
+        },
+    )
+}
+
+/// Two snapshots side by side, coloured by height.
+struct Snapshots<'a> {
+    snaps: [&'a cg_sim::read::Snapshot; 2],
+    title: String,
+}
+
+impl Figure for Snapshots<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), CliError>
+    where
+        DB::ErrorType: 'static,
+    {
+        draw_snapshots(root, &self.snaps, &self.title)
+    }
 }
 
 /// Colour of height `t` in [0, 1] (a blue-green-yellow ramp).
@@ -1323,21 +1362,25 @@ pub fn profiles(file: &Path, out: &Path) -> Result<Vec<PathBuf>, CliError> {
             vec![("T", get("temperature")?)],
         ),
     ];
-    let (png, svg) = (with_ext(out, "png"), with_ext(out, "svg"));
-    draw_profiles(
-        BitMapBackend::new(&png, (1400, 900)).into_drawing_area(),
-        &y,
-        &panels,
-    )?;
-    draw_profiles(
-        SVGBackend::new(&svg, (1400, 900)).into_drawing_area(),
-        &y,
-        &panels,
-    )?;
-    Ok(vec![png, svg])
+    save(out, (1400, 900), &Profiles { y, panels })
 }
 
 type Panel<'a> = (&'a str, Vec<(&'a str, Vec<f64>)>);
+
+/// Profiles against height, one panel a quantity.
+struct Profiles<'a> {
+    y: Vec<f64>,
+    panels: Vec<Panel<'a>>,
+}
+
+impl Figure for Profiles<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), CliError>
+    where
+        DB::ErrorType: 'static,
+    {
+        draw_profiles(root, &self.y, &self.panels)
+    }
+}
 
 fn draw_profiles<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
@@ -1439,6 +1482,28 @@ mod tests {
             PathBuf::from("a/fig.png")
         );
         assert_eq!(with_ext(Path::new("fig"), "svg"), PathBuf::from("fig.svg"));
+    }
+
+    #[test]
+    fn extreme_values_give_finite_axes_and_few_ticks() {
+        for log in [false, true] {
+            for v in [
+                vec![1e308, 1.0],
+                vec![f64::MAX, f64::MIN_POSITIVE],
+                vec![-f64::MAX, f64::MAX],
+                vec![5e-324, 1e-300],
+            ] {
+                let (lo, hi) = range_of(v.iter().copied(), log);
+                assert!(
+                    lo.is_finite() && hi.is_finite() && lo < hi,
+                    "{v:?}, log {log}: {lo} {hi}"
+                );
+                if log {
+                    assert!(log_ticks(lo, hi).len() <= 700, "{v:?}");
+                }
+            }
+        }
+        assert!(log_ticks(1e-300, f64::INFINITY).len() <= 700);
     }
 
     #[test]

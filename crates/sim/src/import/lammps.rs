@@ -19,8 +19,9 @@ use std::path::Path;
 
 use glam::DVec3;
 
-use super::{ContactFrame, Cursor, DumpFrame, SourceContact};
+use super::{ContactFrame, Cursor, DumpFrame, RESERVE, SourceContact};
 use crate::error::SimError;
+use crate::excerpt::quote;
 
 /// Parse a LAMMPS text dump (`dump ... custom`), every frame. `path` names
 /// the file in errors, which also give the line.
@@ -30,9 +31,9 @@ pub fn parse_lammps_dump(text: &str, path: &Path) -> Result<Vec<DumpFrame>, SimE
     while let Some(step) = next_step(&mut c, "text dump")? {
         c.expect("ITEM: NUMBER OF ATOMS")?;
         let s = c.line("the atom count")?;
-        let n: usize = s
-            .parse()
-            .map_err(|_| c.bad(format!("'{s}' is not an atom count")))?;
+        // an atom's line holds at least 8 numbers (id, radius, position,
+        // velocity), each with its separator
+        let n = c.count(&s, "atoms", 16)?;
         let (lo, sides, xy) = read_box(&mut c)?;
         let columns = Columns::of(&mut c)?;
         let mut f = DumpFrame {
@@ -40,10 +41,10 @@ pub fn parse_lammps_dump(text: &str, path: &Path) -> Result<Vec<DumpFrame>, SimE
             lo,
             sides,
             xy,
-            id: Vec::with_capacity(n),
-            radius: Vec::with_capacity(n),
-            pos: Vec::with_capacity(n),
-            vel: Vec::with_capacity(n),
+            id: Vec::with_capacity(n.min(RESERVE)),
+            radius: Vec::with_capacity(n.min(RESERVE)),
+            pos: Vec::with_capacity(n.min(RESERVE)),
+            vel: Vec::with_capacity(n.min(RESERVE)),
             contacts: None,
         };
         for _ in 0..n {
@@ -65,13 +66,13 @@ pub fn parse_lammps_dump(text: &str, path: &Path) -> Result<Vec<DumpFrame>, SimE
 fn read_box(c: &mut Cursor<'_>) -> Result<(DVec3, DVec3, f64), SimError> {
     let s = c.line("BOX BOUNDS")?;
     let Some(kind) = s.strip_prefix("ITEM: BOX BOUNDS") else {
-        return Err(c.bad(format!("expected 'ITEM: BOX BOUNDS', found '{s}'")));
+        return Err(c.bad(format!("expected 'ITEM: BOX BOUNDS', found {}", quote(&s))));
     };
     let flags: Vec<&str> = kind.split_whitespace().rev().take(3).collect();
     if flags.len() != 3 || flags.iter().any(|f| *f != "pp") {
         return Err(c.bad(format!(
-            "the box is not periodic in every direction ('{}'): a Lees-Edwards box is",
-            kind.trim()
+            "the box is not periodic in every direction ({}): a Lees-Edwards box is",
+            quote(kind.trim())
         )));
     }
     let width = if kind.split_whitespace().next() == Some("xy") {
@@ -84,7 +85,10 @@ fn read_box(c: &mut Cursor<'_>) -> Result<(DVec3, DVec3, f64), SimError> {
         let s = c.line("the box bounds")?;
         let v: Vec<&str> = s.split_whitespace().collect();
         if v.len() != width {
-            return Err(c.bad(format!("a box bound line needs {width} numbers: '{s}'")));
+            return Err(c.bad(format!(
+                "a box bound line needs {width} numbers: {}",
+                quote(&s)
+            )));
         }
         for (j, x) in v.iter().enumerate() {
             row[j] = c.number(x)?;
@@ -118,13 +122,14 @@ fn next_step(c: &mut Cursor<'_>, kind: &str) -> Result<Option<u64>, SimError> {
     };
     if l != "ITEM: TIMESTEP" {
         return Err(c.bad(format!(
-            "expected 'ITEM: TIMESTEP', found '{l}': not a LAMMPS {kind}"
+            "expected 'ITEM: TIMESTEP', found {}: not a LAMMPS {kind}",
+            quote(&l)
         )));
     }
     let s = c.line("the step")?;
     s.parse()
         .map(Some)
-        .map_err(|_| c.bad(format!("'{s}' is not a step (a count from 0)")))
+        .map_err(|_| c.bad_token(&s, "is not a step (a count from 0)"))
 }
 
 /// Where the columns the import reads sit in an `ITEM: ATOMS` line.
@@ -144,7 +149,7 @@ impl Columns {
     fn of(c: &mut Cursor<'_>) -> Result<Self, SimError> {
         let s = c.line("ITEM: ATOMS")?;
         let Some(names) = s.strip_prefix("ITEM: ATOMS") else {
-            return Err(c.bad(format!("expected 'ITEM: ATOMS', found '{s}'")));
+            return Err(c.bad(format!("expected 'ITEM: ATOMS', found {}", quote(&s))));
         };
         let names: Vec<&str> = names.split_whitespace().collect();
         let col = |options: &[&str]| {
@@ -204,7 +209,7 @@ impl Columns {
         f.id.push(
             v[self.id]
                 .parse()
-                .map_err(|_| c.bad(format!("'{}' is not an atom id", v[self.id])))?,
+                .map_err(|_| c.bad_token(v[self.id], "is not an atom id"))?,
         );
         let r = at(self.radius)?;
         f.radius.push(if self.diameter { 0.5 * r } else { r });
@@ -245,16 +250,16 @@ pub fn parse_lammps_local(
         let s = c.line("ITEM: NUMBER OF ENTRIES")?;
         if s != "ITEM: NUMBER OF ENTRIES" {
             return Err(c.bad(format!(
-                "expected 'ITEM: NUMBER OF ENTRIES', found '{s}': not a LAMMPS local dump (a particle dump?)"
+                "expected 'ITEM: NUMBER OF ENTRIES', found {}: not a LAMMPS local dump (a particle dump?)",
+                quote(&s)
             )));
         }
         let s = c.line("the entry count")?;
-        let n: usize = s
-            .parse()
-            .map_err(|_| c.bad(format!("'{s}' is not an entry count")))?;
+        // an entry's line holds at least 5 numbers (two ids, a force)
+        let n = c.count(&s, "entries", 10)?;
         let (_, sides, _) = read_box(&mut c)?;
         let at = entry_columns(&mut c, names)?;
-        let mut contacts = Vec::with_capacity(n);
+        let mut contacts = Vec::with_capacity(n.min(RESERVE));
         for _ in 0..n {
             let s = c.line("every entry of the frame")?;
             let v: Vec<&str> = s.split_whitespace().collect();
@@ -270,7 +275,7 @@ pub fn parse_lammps_local(
                 c.number(v[k]).and_then(|x| {
                     (x.fract() == 0.0)
                         .then_some(x as i64)
-                        .ok_or_else(|| c.bad(format!("'{}' is not an atom id", v[k])))
+                        .ok_or_else(|| c.bad_token(v[k], "is not an atom id"))
                 })
             };
             contacts.push(SourceContact {
@@ -308,7 +313,7 @@ struct EntryColumns {
 fn entry_columns(c: &mut Cursor<'_>, names: Option<&[String]>) -> Result<EntryColumns, SimError> {
     let s = c.line("ITEM: ENTRIES")?;
     let Some(own) = s.strip_prefix("ITEM: ENTRIES") else {
-        return Err(c.bad(format!("expected 'ITEM: ENTRIES', found '{s}'")));
+        return Err(c.bad(format!("expected 'ITEM: ENTRIES', found {}", quote(&s))));
     };
     let own: Vec<&str> = own.split_whitespace().collect();
     let names: Vec<&str> = match names {
@@ -409,7 +414,7 @@ ITEM: ATOMS vx type id x y z radius vy vz
             ),
             (
                 &DUMP.replace("0 1 2 3.0", "0 1 2 nan"),
-                "line 11: 'nan' is not a finite number",
+                "line 11, column 7: 'nan' is not a finite number",
             ),
             ("", "holds no frame"),
             (&DUMP.replace("pp pp pp", "pp ff pp"), "not periodic"),

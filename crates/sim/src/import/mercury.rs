@@ -6,7 +6,7 @@ use std::path::Path;
 
 use glam::DVec3;
 
-use super::{ContactFrame, Cursor, DumpFrame, SourceContact};
+use super::{ContactFrame, Cursor, DumpFrame, RESERVE, SourceContact};
 use crate::boundary::wrap_centered;
 use crate::contact::LinearSpringDashpot;
 use crate::error::SimError;
@@ -37,9 +37,9 @@ pub fn parse_mercury_data(
                 head.len()
             )));
         }
-        let n: usize = head[0]
-            .parse()
-            .map_err(|_| c.bad(format!("'{}' is not a particle count", head[0])))?;
+        // each particle has a line of its own (whose 14 numbers are checked
+        // as it is read)
+        let n = c.count(head[0], "particles", 2)?;
         let v: Vec<f64> = head[1..]
             .iter()
             .map(|x| c.number(x))
@@ -61,9 +61,9 @@ pub fn parse_mercury_data(
             sides,
             xy: rate * sides.y * time,
             id: (0..n as i64).collect(),
-            radius: Vec::with_capacity(n),
-            pos: Vec::with_capacity(n),
-            vel: Vec::with_capacity(n),
+            radius: Vec::with_capacity(n.min(RESERVE)),
+            pos: Vec::with_capacity(n.min(RESERVE)),
+            vel: Vec::with_capacity(n.min(RESERVE)),
             contacts: None,
         };
         for _ in 0..n {
@@ -152,7 +152,7 @@ pub fn parse_mercury_fstat(
         }
         let index = |k: usize| {
             w[k].parse::<i64>()
-                .map_err(|_| c.bad(format!("'{}' is not a particle index", w[k])))
+                .map_err(|_| c.bad_token(w[k], "is not a particle index"))
         };
         let (p, i) = (index(1)?, index(2)?);
         if p < 0 {

@@ -43,6 +43,7 @@ pub use mercury::{
 
 use crate::boundary::{LeesEdwardsBox, wrap_centered};
 use crate::error::SimError;
+use crate::excerpt::quote;
 use crate::folder::files;
 use crate::integrate::Stepper;
 use crate::narrow_phase::{ForceSummary, PairContact};
@@ -210,11 +211,18 @@ fn checked_contacts(
     Ok(kept)
 }
 
-/// The lines of a text file, with the number of the last one read for
-/// errors.
+/// The most records of a frame reserved for before they are read: a
+/// count in a header is the file's word, not yet a fact.
+const RESERVE: usize = 1 << 20;
+
+/// The lines of a text file, with the number and text of the last one
+/// read for errors, which quote at most a short excerpt of it
+/// ([`crate::excerpt`]).
 struct Cursor<'a> {
     lines: std::iter::Enumerate<std::str::Lines<'a>>,
     at: usize,
+    raw: &'a str,
+    size: usize,
     path: &'a Path,
 }
 
@@ -223,6 +231,8 @@ impl<'a> Cursor<'a> {
         Self {
             lines: text.lines().enumerate(),
             at: 0,
+            raw: "",
+            size: text.len(),
             path,
         }
     }
@@ -230,6 +240,7 @@ impl<'a> Cursor<'a> {
     fn next_line(&mut self) -> Option<String> {
         let (k, l) = self.lines.next()?;
         self.at = k + 1;
+        self.raw = l;
         Some(l.trim().to_string())
     }
 
@@ -245,7 +256,7 @@ impl<'a> Cursor<'a> {
         if s == item {
             Ok(())
         } else {
-            Err(self.bad(format!("expected '{item}', found '{s}'")))
+            Err(self.bad(format!("expected '{item}', found {}", quote(&s))))
         }
     }
 
@@ -253,11 +264,45 @@ impl<'a> Cursor<'a> {
         SimError::format(self.path, format!("line {}: {what}", self.at))
     }
 
+    /// An error about `token` of the current line: where it is, and a short
+    /// excerpt of it.
+    fn bad_token(&self, token: &str, what: &str) -> SimError {
+        SimError::format(
+            self.path,
+            format!(
+                "line {}, column {}: {} {what}",
+                self.at,
+                crate::excerpt::column(self.raw, token),
+                quote(token)
+            ),
+        )
+    }
+
     fn number(&self, s: &str) -> Result<f64, SimError> {
         s.parse::<f64>()
             .ok()
             .filter(|v| v.is_finite())
-            .ok_or_else(|| self.bad(format!("'{s}' is not a finite number")))
+            .ok_or_else(|| self.bad_token(s, "is not a finite number"))
+    }
+
+    /// A count of `what` read from the file, each of which takes at least
+    /// `bytes_each` bytes of it: a count the file cannot hold is refused
+    /// before anything is allocated for it.
+    fn count(&self, s: &str, what: &str, bytes_each: usize) -> Result<usize, SimError> {
+        let n: usize = s
+            .parse()
+            .map_err(|_| self.bad_token(s, &format!("is not a count of {what}")))?;
+        if n.saturating_mul(bytes_each) > self.size {
+            return Err(self.bad_token(
+                s,
+                &format!(
+                    "{what}, more than the file's {} bytes can hold (each takes at least {bytes_each}): a \
+                     damaged or foreign header",
+                    self.size
+                ),
+            ));
+        }
+        Ok(n)
     }
 }
 

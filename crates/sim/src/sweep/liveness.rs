@@ -7,7 +7,10 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use super::{Point, run_dir};
-use crate::run::{self, Phase, Status};
+use crate::checkpoint;
+use crate::folder::files;
+use crate::params::Params;
+use crate::run::{self, Cadence, Phase, Status};
 
 /// Marker a running task leaves in its run folder: `pid host [slurm-job]`,
 /// its time stamp refreshed every [`HEARTBEAT`] while the run goes on.
@@ -34,6 +37,9 @@ pub enum PointState {
     Finished,
     /// Stopped by a guard or an error.
     Failed,
+    /// Its folder holds another run (other parameters than the point's),
+    /// or is not a folder (a file, a link): left alone, never summarised.
+    Foreign,
 }
 
 /// Whether process `pid` is alive: present and neither a zombie nor dead
@@ -116,31 +122,56 @@ fn slurm_job() -> Option<String> {
     std::env::var("SLURM_JOB_ID").ok().filter(|j| !j.is_empty())
 }
 
-/// The state of a point, from its folder.
+/// The state of a point, from its folder. Its checkpoint is the evidence:
+/// a point is finished when its checkpoint reaches the point's strain, and
+/// a folder whose checkpoint holds other parameters than the point's holds
+/// another run ([`PointState::Foreign`]), which is neither resumed nor
+/// summarised. `status.json` is only read for what a checkpoint cannot
+/// say (that a run failed, and the progress it reports).
 pub fn state(dir: &Path, p: &Point) -> (PointState, Option<Status>) {
     let rd = run_dir(dir, p);
     let status = Status::read(&rd).ok();
-    let running = Marker::read(&rd).is_some_and(|m| m.alive());
-    let st = match (&status, running) {
-        (_, true) => PointState::Running,
-        (None, _) if !rd.exists() => PointState::NotStarted,
-        (None, _) => PointState::Interrupted,
-        (Some(s), _) => match s.phase {
-            // a sweep whose strain grew extends its finished runs
-            Phase::Finished if s.strain_total < p.params.shear.strain => PointState::Interrupted,
-            Phase::Finished => PointState::Finished,
-            Phase::Failed => PointState::Failed,
-            _ => PointState::Interrupted,
-        },
+    if Marker::read(&rd).is_some_and(|m| m.alive()) {
+        return (PointState::Running, status);
+    }
+    match std::fs::symlink_metadata(&rd) {
+        Err(_) => return (PointState::NotStarted, status),
+        // a link would send the run's writes elsewhere
+        Ok(m) if !m.is_dir() => return (PointState::Foreign, status),
+        Ok(_) => {}
+    }
+    let failed = status.as_ref().is_some_and(|s| s.phase == Phase::Failed);
+    let ckpt = rd.join(files::CHECKPOINT);
+    let st = match checkpoint::read(&ckpt) {
+        Ok((h, _)) if !is_point(&h.params, &p.params) => PointState::Foreign,
+        Ok((h, _))
+            if p.params
+                .validate()
+                .is_ok_and(|v| h.step >= Cadence::of(&v).total) =>
+        {
+            PointState::Finished
+        }
+        // a task that fails is the only writer of a failed status; a
+        // resume that cannot be made fails again with the reason
+        _ if failed => PointState::Failed,
+        _ => PointState::Interrupted,
     };
     (st, status)
+}
+
+/// Whether a checkpoint's parameters are those of `point`, strain aside (a
+/// sweep whose strain grew extends its runs).
+fn is_point(theirs: &Params, point: &Params) -> bool {
+    let mut same = theirs.clone();
+    same.shear.strain = point.shear.strain;
+    same == *point
 }
 
 /// Refresh the marker's time stamp when `every` has passed since the last
 /// beat (its text stays as it is).
 pub fn heartbeat(marker: &Path, beat: &mut Instant, every: Duration) {
     if beat.elapsed() >= every {
-        let _ = std::fs::File::options()
+        let _ = crate::atomic::no_follow()
             .write(true)
             .open(marker)
             .and_then(|f| f.set_modified(std::time::SystemTime::now()));

@@ -83,12 +83,24 @@ pub struct Manifest {
 /// File name of the manifest inside a sweep folder.
 pub const MANIFEST: &str = "sweep.json";
 
-/// Parse a sweep file into its points.
-pub fn parse(text: &str, origin: &Path) -> Result<Vec<Point>, SimError> {
+/// File name of a sweep's summary table inside its folder.
+pub const SUMMARY: &str = "summary.parquet";
+
+/// The log a local sweep keeps of each task's messages, in its run folder.
+pub const LOG: &str = "log.txt";
+
+/// The most points a sweep may have unless asked for more
+/// (`max_points`): a manifest costs about a kilobyte a point, the paper's
+/// Table 2 is 91.
+pub const MAX_POINTS: usize = 10_000;
+
+/// Parse a sweep file into its points, refusing more than `max_points`
+/// before any is made.
+pub fn parse(text: &str, origin: &Path, max_points: usize) -> Result<Vec<Point>, SimError> {
     let bad = |m: String| SimError::Config(format!("{}: {m}", origin.display()));
     let mut table: toml::Table = text
         .parse()
-        .map_err(|e: toml::de::Error| bad(e.to_string()))?;
+        .map_err(|e: toml::de::Error| bad(crate::excerpt::toml_error(text, &e)))?;
     let sweep = table
         .remove("sweep")
         .ok_or_else(|| bad("no [sweep] section (see data/demo.toml)".into()))?;
@@ -124,6 +136,22 @@ pub fn parse(text: &str, origin: &Path) -> Result<Vec<Point>, SimError> {
     } else {
         spec.background_drag.clone()
     };
+    let count = [
+        spec.phi.len(),
+        spec.rate.len(),
+        seeds.len(),
+        drives.len(),
+        drags.len(),
+    ]
+    .iter()
+    .try_fold(1usize, |a, &b| a.checked_mul(b));
+    if count.is_none_or(|c| c > max_points) {
+        return Err(bad(format!(
+            "[sweep] makes {} points, more than the {max_points} allowed: split the sweep, or raise the \
+             limit with --max-points",
+            count.map_or_else(|| "too many".to_string(), |c| c.to_string())
+        )));
+    }
     let mut points = Vec::new();
     for &phi in &spec.phi {
         for &rate in &spec.rate {
@@ -146,10 +174,9 @@ pub fn parse(text: &str, origin: &Path) -> Result<Vec<Point>, SimError> {
                         }
                         p.validate()
                             .map_err(|e| bad(format!("point phi {phi}, rate {rate}: {e}")))?;
-                        points.push(Point {
-                            name: point_name(&p, drives.len() > 1, drags.len() > 1),
-                            params: p,
-                        });
+                        let name = point_name(&p, drives.len() > 1, drags.len() > 1);
+                        debug_assert!(plain_name(&name), "{name}");
+                        points.push(Point { name, params: p });
                     }
                 }
             }
@@ -180,12 +207,22 @@ fn point_name(p: &Params, with_drive: bool, with_drag: bool) -> String {
     name
 }
 
-/// Create (or reopen, if it holds the same sweep) the sweep folder `dir`.
-/// The same sweep file with some runs' strain raised reopens it too: those
-/// runs are extended.
-pub fn create(config: &Path, dir: &Path) -> Result<Manifest, SimError> {
+/// Whether `name` can name a folder inside the sweep folder and nothing
+/// else: one plain, visible path component.
+fn plain_name(name: &str) -> bool {
+    !name.is_empty()
+        && !name.starts_with('.')
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.' | '+'))
+}
+
+/// Create (or reopen, if it holds the same sweep) the sweep folder `dir`,
+/// with at most `max_points` points. The same sweep file with some runs'
+/// strain raised reopens it too: those runs are extended.
+pub fn create(config: &Path, dir: &Path, max_points: usize) -> Result<Manifest, SimError> {
     let text = std::fs::read_to_string(config).map_err(|e| SimError::io(config, e))?;
-    let points = parse(&text, config)?;
+    let points = parse(&text, config, max_points)?;
     let manifest = Manifest {
         config: text,
         points,
@@ -237,16 +274,45 @@ pub fn open(dir: &Path) -> Result<Manifest, SimError> {
             "not a sweep folder (no {MANIFEST}); start one with `cg sweep CONFIG.toml --out DIR`"
         ),
     })?;
-    serde_json::from_str(&text).map_err(|e| SimError::Format {
-        path,
+    let m: Manifest = serde_json::from_str(&text).map_err(|e| SimError::Format {
+        path: path.clone(),
         message: format!("damaged manifest: {e}"),
-    })
+    })?;
+    // the manifest is data: its points (their folder names above all) must
+    // be what its own sweep file makes, or a name could point anywhere
+    let bad = |message: String| SimError::Format {
+        path: path.clone(),
+        message: format!(
+            "{message}: the manifest was damaged or edited; start the sweep in a new folder"
+        ),
+    };
+    if let Some(p) = m.points.iter().find(|p| !plain_name(&p.name)) {
+        return Err(bad(format!(
+            "point name {} is not a plain folder name",
+            crate::excerpt::quote(&p.name)
+        )));
+    }
+    let made = parse(&m.config, &path, MAX_POINTS.max(m.points.len()))
+        .map_err(|e| bad(format!("its sweep file is refused now ({e})")))?;
+    if let Some(k) = (0..m.points.len().max(made.len())).find(|&k| m.points.get(k) != made.get(k)) {
+        return Err(bad(format!(
+            "point {k} ({}) is not what the manifest's own sweep file makes",
+            m.points
+                .get(k)
+                .map_or_else(|| "missing".to_string(), |p| crate::excerpt::quote(&p.name))
+        )));
+    }
+    Ok(m)
 }
 
 /// The sweep at `path`: a sweep folder to continue (`out` must then be
 /// `None`), or a sweep file to start, or continue, in the folder `out`.
 /// Returns the sweep folder and its manifest.
-pub fn open_or_create(path: &Path, out: Option<&Path>) -> Result<(PathBuf, Manifest), SimError> {
+pub fn open_or_create(
+    path: &Path,
+    out: Option<&Path>,
+    max_points: usize,
+) -> Result<(PathBuf, Manifest), SimError> {
     let refuse = |message: &str| SimError::Output {
         path: path.to_path_buf(),
         message: message.into(),
@@ -261,7 +327,7 @@ pub fn open_or_create(path: &Path, out: Option<&Path>) -> Result<(PathBuf, Manif
     } else if path.is_file() {
         let dir = out
             .ok_or_else(|| refuse("a new sweep needs an output folder for its runs (--out DIR)"))?;
-        Ok((dir.to_path_buf(), create(path, dir)?))
+        Ok((dir.to_path_buf(), create(path, dir, max_points)?))
     } else {
         Err(refuse("neither a sweep file nor a sweep folder"))
     }
@@ -311,11 +377,19 @@ pub fn run_point(
                 message: "is being run by another process".into(),
             });
         }
+        PointState::Foreign => {
+            return Err(SimError::Output {
+                path: rd,
+                message: "holds another run than this point's (other parameters), or is not a folder: move it \
+                          out of the sweep folder to run the point"
+                    .into(),
+            });
+        }
         _ => {}
     }
     std::fs::create_dir_all(&rd).map_err(|e| SimError::io(&rd, e))?;
     let marker = rd.join(RUNNING);
-    std::fs::write(&marker, Marker::text()).map_err(|e| SimError::io(&marker, e))?;
+    crate::atomic::write(&marker, Marker::text().as_bytes())?;
     let mut beat = std::time::Instant::now();
     let mut beating = |progress: &run::Progress| {
         heartbeat(&marker, &mut beat, HEARTBEAT);
@@ -342,7 +416,7 @@ mod tests {
     #[test]
     fn the_product_of_the_lists() {
         let text = "[system]\nn = 500\n[sweep]\nphi = [0.55, 0.6]\nrate = [0.01, 1.0]\nseed = [1, 2]\nstrain = 5\nstrain_by_rate = [[1.0, 12.0]]\n";
-        let pts = parse(text, Path::new("s.toml")).unwrap();
+        let pts = parse(text, Path::new("s.toml"), MAX_POINTS).unwrap();
         assert_eq!(pts.len(), 8);
         assert!(pts.iter().all(|p| p.params.system.n == 500));
         let fast = pts.iter().find(|p| p.params.shear.rate == 1.0).unwrap();
@@ -355,7 +429,7 @@ mod tests {
     #[test]
     fn drag_varies_under_every_drive() {
         let text = "[sweep]\nphi = [0.55]\nrate = [0.001]\ndrive = [\"boundary\", \"affine\"]\nbackground_drag = [0.0, 216.0]\n";
-        let pts = parse(text, Path::new("s.toml")).unwrap();
+        let pts = parse(text, Path::new("s.toml"), MAX_POINTS).unwrap();
         let names: Vec<&str> = pts.iter().map(|p| p.name.as_str()).collect();
         assert_eq!(
             names,
@@ -371,7 +445,7 @@ mod tests {
     #[test]
     fn close_rates_get_distinct_names() {
         let text = "[sweep]\nphi = [0.55]\nrate = [0.1, 0.12, 0.15, 5e-4]\n";
-        let pts = parse(text, Path::new("s.toml")).unwrap();
+        let pts = parse(text, Path::new("s.toml"), MAX_POINTS).unwrap();
         let names: Vec<&str> = pts.iter().map(|p| p.name.as_str()).collect();
         assert_eq!(
             names,
@@ -397,7 +471,9 @@ mod tests {
                 "sytem",
             ),
         ] {
-            let e = parse(text, Path::new("s.toml")).unwrap_err().to_string();
+            let e = parse(text, Path::new("s.toml"), MAX_POINTS)
+                .unwrap_err()
+                .to_string();
             assert!(e.contains(needle), "expected '{needle}' in: {e}");
         }
     }

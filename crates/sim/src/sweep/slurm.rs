@@ -42,11 +42,74 @@ pub struct Scripts {
     pub summary: String,
 }
 
+/// `s` as one word of a POSIX shell, whatever it holds: in single quotes,
+/// each single quote written as `'\''`.
+fn shell_word(s: &str) -> String {
+    format!("'{}'", s.replace('\'', "'\\''"))
+}
+
+/// `s` as one argument of an `#SBATCH` line, which sbatch splits at white
+/// space, cuts at a `#` and unquotes: each such character, and the
+/// backslash itself, escaped with a backslash (which sbatch then drops).
+fn sbatch_word(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        if c.is_whitespace() || matches!(c, '\\' | '"' | '\'' | '#') {
+            out.push('\\');
+        }
+        out.push(c);
+    }
+    out
+}
+
+/// `path` as text a script can carry, or why it cannot: it must be UTF-8
+/// and free of control characters (a newline would end the line it is on)
+/// and of `%`, which Slurm's output file names read as a pattern.
+fn scriptable<'a>(what: &str, path: &'a Path) -> Result<&'a str, SimError> {
+    let refuse = |why: &str| SimError::Output {
+        path: path.to_path_buf(),
+        message: format!(
+            "cannot go into a Slurm script as the {what}: {why}; choose a folder without it"
+        ),
+    };
+    let s = path.to_str().ok_or_else(|| refuse("it is not UTF-8"))?;
+    if let Some(c) = s.chars().find(|c| c.is_control()) {
+        return Err(refuse(&format!(
+            "it holds the control character {}",
+            c.escape_default()
+        )));
+    }
+    if s.contains('%') {
+        return Err(refuse(
+            "it holds '%', which Slurm's file names take for a pattern",
+        ));
+    }
+    Ok(s)
+}
+
 /// The scripts that run points `tasks` of the sweep in folder `dir` (an
 /// absolute path, as the nodes see it) with the `cg` binary `cg`, then
-/// summarise it.
-pub fn scripts(cg: &Path, dir: &Path, tasks: &[usize], o: &Options) -> Scripts {
-    let (cg, d) = (cg.display(), dir.display());
+/// summarise it. Every path is quoted for the shell (and escaped for
+/// sbatch in `#SBATCH` lines), so no folder name can add to a script; a
+/// path that cannot be carried at all is refused.
+pub fn scripts(cg: &Path, dir: &Path, tasks: &[usize], o: &Options) -> Result<Scripts, SimError> {
+    let (cg, d) = (
+        scriptable("cg binary", cg)?,
+        scriptable("sweep folder", dir)?,
+    );
+    for (flag, value) in [("--partition", &o.partition), ("--time", &o.time)] {
+        if let Some(v) = value
+            && (v.is_empty()
+                || !v
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || "_-.,:".contains(c)))
+        {
+            return Err(SimError::Config(format!(
+                "{flag} {}: only letters, digits and _ - . , : may go into a Slurm script",
+                crate::excerpt::quote(v)
+            )));
+        }
+    }
     let mut head = format!(
         "#!/bin/bash\n#SBATCH --job-name=cg-sweep\n#SBATCH --cpus-per-task={}\n",
         o.cpus_per_task.unwrap_or(1)
@@ -63,15 +126,19 @@ pub fn scripts(cg: &Path, dir: &Path, tasks: &[usize], o: &Options) -> Scripts {
         ""
     };
     let list: Vec<String> = tasks.iter().map(usize::to_string).collect();
-    Scripts {
+    let log = |name: &str| sbatch_word(&format!("{d}/{FOLDER}/{name}"));
+    let (cg, d) = (shell_word(cg), shell_word(d));
+    Ok(Scripts {
         array: (!tasks.is_empty()).then(|| format!(
-            "{head}#SBATCH --array={}\n#SBATCH --output={d}/{FOLDER}/task_%A_%a.out\n{requeue}{cg} sweep {d} --task \"$SLURM_ARRAY_TASK_ID\" --threads \"${{SLURM_CPUS_PER_TASK:-1}}\" &\nchild=$!\nwait \"$child\"\n",
-            list.join(",")
+            "{head}#SBATCH --array={}\n#SBATCH --output={}\n{requeue}{cg} sweep {d} --task \"$SLURM_ARRAY_TASK_ID\" --threads \"${{SLURM_CPUS_PER_TASK:-1}}\" &\nchild=$!\nwait \"$child\"\n",
+            list.join(","),
+            log("task_%A_%a.out")
         )),
         summary: format!(
-            "{head}#SBATCH --output={d}/{FOLDER}/summary_%j.out\nset -e\n{cg} sweep {d} --summarise\n"
+            "{head}#SBATCH --output={}\nset -e\n{cg} sweep {d} --summarise\n",
+            log("summary_%j.out")
         ),
-    }
+    })
 }
 
 /// Write `s` into `dir/slurm/` as `array.sh` (if it has tasks) and
@@ -109,7 +176,8 @@ mod tests {
             Path::new("/scratch/sw"),
             &[0, 3, 7],
             &o,
-        );
+        )
+        .unwrap();
         let array = s.array.unwrap();
         for text in [&array, &s.summary] {
             assert!(text.starts_with("#!/bin/bash\n"));
@@ -123,12 +191,17 @@ mod tests {
         }
         assert!(array.lines().any(|l| l == "#SBATCH --array=0,3,7"));
         assert!(array.contains(
-            "/opt/cg sweep /scratch/sw --task \"$SLURM_ARRAY_TASK_ID\" --threads \"${SLURM_CPUS_PER_TASK:-1}\""
+            "'/opt/cg' sweep '/scratch/sw' --task \"$SLURM_ARRAY_TASK_ID\" --threads \"${SLURM_CPUS_PER_TASK:-1}\""
         ));
+        assert!(
+            array
+                .lines()
+                .any(|l| l == "#SBATCH --output=/scratch/sw/slurm/task_%A_%a.out")
+        );
         assert!(!array.contains("--requeue"));
         assert!(
             s.summary
-                .ends_with("/opt/cg sweep /scratch/sw --summarise\n")
+                .ends_with("'/opt/cg' sweep '/scratch/sw' --summarise\n")
         );
         // requeue: the signal before the limit, and a trap that requeues
         let s = scripts(
@@ -139,21 +212,22 @@ mod tests {
                 requeue: true,
                 ..Options::default()
             },
-        );
+        )
+        .unwrap();
         let array = s.array.unwrap();
         assert!(array.contains("#SBATCH --requeue\n#SBATCH --signal=B:USR1@120\n"));
         assert!(array.contains("trap 'scontrol requeue"));
         assert!(array.lines().any(|l| l == "#SBATCH --cpus-per-task=1"));
         assert!(!array.contains("--partition") && !array.contains("--time"));
         // nothing to run: no array, still the summary
-        let s = scripts(Path::new("cg"), Path::new("/s"), &[], &Options::default());
+        let s = scripts(Path::new("cg"), Path::new("/s"), &[], &Options::default()).unwrap();
         assert!(s.array.is_none() && s.summary.contains("--summarise"));
     }
 
     #[test]
     fn written_scripts_land_in_the_slurm_folder_whole() {
         let tmp = tempfile::tempdir().unwrap();
-        let s = scripts(Path::new("cg"), tmp.path(), &[0], &Options::default());
+        let s = scripts(Path::new("cg"), tmp.path(), &[0], &Options::default()).unwrap();
         let (a, b) = write(tmp.path(), &s).unwrap();
         assert_eq!(std::fs::read_to_string(a.unwrap()).ok(), s.array);
         assert_eq!(std::fs::read_to_string(b).unwrap(), s.summary);
@@ -162,5 +236,103 @@ mod tests {
             .map(|e| e.unwrap().file_name())
             .collect();
         assert_eq!(left.len(), 2, "temporaries left: {left:?}");
+    }
+
+    /// The words sbatch makes of an `#SBATCH` line's argument, as its own
+    /// parser does: a backslash takes the next character as it is, quotes
+    /// group, white space splits, an unescaped `#` ends the line.
+    fn sbatch_split(line: &str) -> Vec<String> {
+        let (mut words, mut cur, mut quote, mut chars) =
+            (Vec::new(), None::<String>, None, line.chars());
+        while let Some(c) = chars.next() {
+            match (c, quote) {
+                ('\\', _) => cur.get_or_insert_default().extend(chars.next()),
+                (q, Some(open)) if q == open => quote = None,
+                (c, Some(_)) => cur.get_or_insert_default().push(c),
+                ('"' | '\'', None) => {
+                    quote = Some(c);
+                    cur.get_or_insert_default();
+                }
+                ('#', None) => break,
+                (c, None) if c.is_whitespace() => words.extend(cur.take()),
+                (c, None) => cur.get_or_insert_default().push(c),
+            }
+        }
+        words.extend(cur);
+        words
+    }
+
+    #[test]
+    fn hostile_folder_names_stay_one_word() {
+        let tmp = tempfile::tempdir().unwrap();
+        let pwned = tmp.path().join("PWNED");
+        for name in [
+            "x$(touch PWNED)y",
+            "with space",
+            "it's \"quoted\" `touch PWNED`",
+            "semi;touch PWNED;#hash",
+            "back\\slash",
+        ] {
+            let dir = tmp.path().join(name);
+            // the shell: a fake cg that prints each argument on its line
+            let s = scripts(
+                Path::new("/usr/bin/printf"),
+                &dir,
+                &[0],
+                &Options::default(),
+            )
+            .unwrap();
+            let body = s.summary.replacen(
+                "'/usr/bin/printf' sweep",
+                "'/usr/bin/printf' '%s\\n' sweep",
+                1,
+            );
+            let out = std::process::Command::new("bash")
+                .arg("-c")
+                .arg(&body)
+                .current_dir(tmp.path())
+                .output()
+                .unwrap();
+            let words: Vec<&str> = std::str::from_utf8(&out.stdout).unwrap().lines().collect();
+            assert_eq!(words.first().copied(), Some("sweep"), "{name}: {body}");
+            assert_eq!(words.get(1).copied(), dir.to_str(), "{name}: {body}");
+            assert!(!pwned.exists(), "{name} ran a command: {body}");
+            // sbatch: the output directive is one word, the folder whole
+            let array = s.array.unwrap();
+            let line = array
+                .lines()
+                .find(|l| l.starts_with("#SBATCH --output="))
+                .unwrap();
+            let words = sbatch_split(line.strip_prefix("#SBATCH ").unwrap());
+            assert_eq!(
+                words,
+                [format!("--output={}/slurm/task_%A_%a.out", dir.display())],
+                "{name}: {line}"
+            );
+        }
+        // what no script can carry is refused, naming the folder
+        for name in ["new\nline", "cr\rhere", "per%cent"] {
+            let e = scripts(
+                Path::new("cg"),
+                &tmp.path().join(name),
+                &[0],
+                &Options::default(),
+            )
+            .unwrap_err()
+            .to_string();
+            assert!(e.contains("Slurm script"), "{e}");
+        }
+        for (partition, time) in [
+            (Some("a\n#SBATCH --x"), None),
+            (None, Some("1:00 ; rm")),
+            (Some(""), None),
+        ] {
+            let o = Options {
+                partition: partition.map(str::to_string),
+                time: time.map(str::to_string),
+                ..Options::default()
+            };
+            assert!(scripts(Path::new("cg"), Path::new("/s"), &[0], &o).is_err());
+        }
     }
 }
