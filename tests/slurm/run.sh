@@ -41,8 +41,14 @@ if ! command -v slurmctld >/dev/null || ! command -v munged >/dev/null; then
     timeout 300 apt-get update -qq >/dev/null || true
     timeout 600 apt-get install -y -qq slurm-wlm munge >/dev/null || { say "FAILED: could not install slurm-wlm and munge with apt-get"; exit 1; }
     # the packages' own scripts may have started a munged of their own
-    # (there was none before, or we would have refused above)
-    pkill -x munged >/dev/null 2>&1 || true
+    # (there was none before, or we would have refused above): stop that
+    # one by the pid file it wrote, never by name
+    for pidfile in /run/munge/munged.pid /var/run/munge/munged.pid; do
+        if [ -f "$pidfile" ]; then
+            kill "$(cat "$pidfile")" >/dev/null 2>&1 || true
+            break
+        fi
+    done
 fi
 
 work=$(mktemp -d)
@@ -127,16 +133,27 @@ phi = [0.6]
 rate = [0.1, 0.3]
 strain = 1.0
 TOML
-"$cg" sweep "$work/tiny.toml" --out "$work/sweep" --slurm --cpus-per-task 1 --time 00:10:00 --requeue
+# a hostile folder name: spaces, quotes, a command substitution and a
+# comment sign must reach the jobs as one folder and run nothing
+sweep="$work/sw eep \$(touch PWNED) 'q' \"d\" #c"
+"$cg" sweep "$work/tiny.toml" --out "$sweep" --slurm --cpus-per-task 1 --time 00:10:00 --requeue
 for _ in $(seq 300); do
-    [ -f "$work/sweep/summary.parquet" ] && break
+    [ -f "$sweep/summary.parquet" ] && break
     sleep 1
 done
-[ -f "$work/sweep/summary.parquet" ] || { "$cg" sweep "$work/sweep" --status || true; squeue || true; fail "no summary within 300 s"; }
-status=$("$cg" sweep "$work/sweep" --status)
+[ -f "$sweep/summary.parquet" ] || { "$cg" sweep "$sweep" --status || true; squeue || true; fail "no summary within 300 s"; }
+status=$("$cg" sweep "$sweep" --status)
 echo "$status" | tail -n 1
 echo "$status" | grep -q "2 finished" || fail "not every run finished"
-[ -f "$work/sweep/figures/viscosity.png" ] || fail "the summary job drew no figures"
+[ -f "$sweep/figures/viscosity.png" ] || fail "the summary job drew no figures"
+ls "$sweep"/slurm/task_*.out >/dev/null 2>&1 || fail "the array's logs are not in the sweep's slurm folder"
+if find "$work" "$PWD" "$HOME" -maxdepth 4 -name PWNED 2>/dev/null | grep -q .; then
+    fail "a folder name ran a command (PWNED was created)"
+fi
 # a second submission finds nothing left to do
-"$cg" sweep "$work/sweep" --slurm | grep -q "nothing to submit" || fail "resubmission should send nothing"
+"$cg" sweep "$sweep" --slurm | grep -q "nothing to submit" || fail "resubmission should send nothing"
+# flags that would add a line to a script are refused before anything is written
+if "$cg" sweep "$sweep" --slurm --dry-run --partition "$(printf 'debug\n#SBATCH --x')" >/dev/null 2>&1; then
+    fail "a partition with a newline was accepted"
+fi
 say "passed"

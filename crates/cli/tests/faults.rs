@@ -106,10 +106,9 @@ fn landed_in(dir: &Path) -> String {
                 out.push(if table.ends_with(".parquet") {
                     format!("writing a {table} part")
                 } else {
-                    format!(
-                        "writing {}",
-                        name.trim_start_matches('.').trim_end_matches(".tmp")
-                    )
+                    // `.NAME.RANDOM.tmp`
+                    let bare = name.trim_start_matches('.').trim_end_matches(".tmp");
+                    format!("writing {}", bare.rsplit_once('.').map_or(bare, |(n, _)| n))
                 });
             }
         }
@@ -940,4 +939,582 @@ fn requests_a_run_cannot_answer_exit_2() {
         let lines = err.trim().lines().filter(|l| !l.is_empty()).count();
         assert!(lines <= 2, "{args:?}: {err}");
     }
+}
+
+// ---------------------------------------------------------------------------
+// The hostile-input family (docs/validation.md): inputs a careless or
+// malicious file, folder name or flag can hand `cg`. Each case asserts its
+// exit code, that nothing outside the folder it names changed, and that a
+// refused folder is left as it was.
+
+/// What a tree holds: every path under it (links not followed) with its
+/// kind and a hash of its bytes, or of a link's target. The lock is left
+/// out: taking it rewrites its holder line, which is not a change of the
+/// run.
+fn tree(root: &Path) -> Vec<(PathBuf, &'static str, u64)> {
+    use std::hash::{DefaultHasher, Hash, Hasher};
+    let hash = |b: &[u8]| {
+        let mut h = DefaultHasher::new();
+        b.hash(&mut h);
+        h.finish()
+    };
+    let mut out = Vec::new();
+    let Ok(entries) = std::fs::read_dir(root) else {
+        return out;
+    };
+    for e in entries.flatten() {
+        let (p, t) = (e.path(), e.file_type().unwrap());
+        if e.file_name() == "run.lock" {
+            continue;
+        }
+        if t.is_symlink() {
+            let target = std::fs::read_link(&p).unwrap();
+            out.push((p, "link", hash(target.as_os_str().as_encoded_bytes())));
+        } else if t.is_dir() {
+            out.push((p.clone(), "dir", 0));
+            out.extend(tree(&p));
+        } else {
+            out.push((p.clone(), "file", hash(&std::fs::read(&p).unwrap())));
+        }
+    }
+    out.sort();
+    out
+}
+
+/// Runs `args`, asserts the exit code and, when it fails, a message
+/// without a panic; returns stderr.
+fn exits(code: i32, args: &[&str]) -> String {
+    let o = cg().args(args).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(code), "{args:?}: {err}");
+    if code != 0 {
+        fails(o);
+    }
+    err
+}
+
+const TINY_SWEEP: &str = "[system]\nn = 100\n[prepare]\nrelax_time = 5.0\n[output]\nsnapshot_every = 0.2\n[sweep]\nphi = [0.6]\nrate = [0.1]\nstrain = 0.4\n";
+
+/// A finished one-point sweep in `root/name`.
+fn tiny_sweep(root: &Path, name: &str) -> PathBuf {
+    let file = root.join(format!("{name}.toml"));
+    std::fs::write(&file, TINY_SWEEP).unwrap();
+    let dir = root.join(name);
+    ok(cg()
+        .args([
+            "sweep",
+            file.to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+            "--jobs",
+            "1",
+        ])
+        .output()
+        .unwrap());
+    dir
+}
+
+/// A manifest's point names are data: one naming a folder elsewhere, or
+/// another run, is refused before anything is made, and nothing outside
+/// the sweep folder (nor inside) changes.
+#[test]
+fn hostile_manifest_names_write_nothing_anywhere() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = tmp.path().join("root");
+    std::fs::create_dir(&root).unwrap();
+    let sweep = tiny_sweep(&root, "s");
+    let other = root.join("other");
+    ok(cg().args(base_case().args(&other)).output().unwrap());
+    let manifest = sweep.join("sweep.json");
+    let pristine = std::fs::read_to_string(&manifest).unwrap();
+    let point = "phi0.600_rate1em1_seed1";
+    for name in [
+        "../../escape",
+        "/tmp/cg-hostile-absolute",
+        "../other",
+        "other",
+        ".hidden",
+        "a/b",
+    ] {
+        std::fs::write(&manifest, pristine.replace(point, name)).unwrap();
+        // the point's own folder moved away, so an accepted name would run
+        let before = tree(tmp.path());
+        for args in [
+            vec!["sweep", sweep.to_str().unwrap(), "--jobs", "1"],
+            vec!["sweep", sweep.to_str().unwrap(), "--summarise"],
+            vec!["sweep", sweep.to_str().unwrap(), "--task", "0"],
+        ] {
+            let err = exits(1, &args);
+            assert!(err.contains("sweep.json"), "{name}: {err}");
+        }
+        assert_eq!(tree(tmp.path()), before, "{name}: something changed");
+        assert!(!Path::new("/tmp/cg-hostile-absolute").exists());
+    }
+}
+
+/// Folder names and flags that would add to a Slurm script reach it as
+/// one word or are refused; running the written scripts runs nothing else.
+#[test]
+fn hostile_names_cannot_inject_into_slurm_scripts() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("s.toml");
+    std::fs::write(&file, TINY_SWEEP).unwrap();
+    let f = file.to_str().unwrap();
+    for name in [
+        "x$(touch PWNED)y",
+        "with space",
+        "q'uote\"d`touch PWNED`",
+        "semi;touch PWNED #c",
+    ] {
+        let dir = tmp.path().join(name);
+        ok(cg()
+            .args([
+                "sweep",
+                f,
+                "--out",
+                dir.to_str().unwrap(),
+                "--slurm",
+                "--dry-run",
+            ])
+            .output()
+            .unwrap());
+        // the summary script, run by hand: one folder, nothing executed
+        let o = Command::new("bash")
+            .arg(dir.join("slurm/summary.sh"))
+            .current_dir(tmp.path())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            err.contains(&format!("{}: no run has data", dir.display())),
+            "{name}: {err}"
+        );
+        assert!(!tmp.path().join("PWNED").exists(), "{name} ran a command");
+    }
+    let dir = tmp.path().join("s");
+    let d = dir.to_str().unwrap();
+    let before = tree(tmp.path());
+    for bad in [
+        ["--partition", "debug\n#SBATCH --mem=1T"],
+        ["--partition", "a b"],
+        ["--time", "1:00\nrm -rf /"],
+        ["--time", "$(reboot)"],
+    ] {
+        exits(
+            2,
+            &[
+                "sweep",
+                f,
+                "--out",
+                d,
+                "--slurm",
+                "--dry-run",
+                bad[0],
+                bad[1],
+            ],
+        );
+    }
+    let newline = tmp.path().join("new\nline");
+    exits(
+        2,
+        &[
+            "sweep",
+            f,
+            "--out",
+            newline.to_str().unwrap(),
+            "--slurm",
+            "--dry-run",
+        ],
+    );
+    // the refused newline folder may hold its manifest, nothing of Slurm's
+    assert!(!newline.join("slurm").exists());
+    let _ = std::fs::remove_dir_all(&newline);
+    assert_eq!(tree(tmp.path()), before);
+}
+
+/// Links planted where `cg` writes are never followed: not at an output,
+/// nor at its old fixed temporary name, nor at a run's lock, log, status or
+/// checkpoint; `cg check` names each one.
+#[test]
+fn planted_links_are_never_followed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let victim = tmp.path().join("victim");
+    std::fs::write(&victim, b"precious").unwrap();
+    let run = tmp.path().join("r");
+    ok(cg().args(base_case().args(&run)).output().unwrap());
+    let r = run.to_str().unwrap();
+    let link = |at: &Path| std::os::unix::fs::symlink(&victim, at).unwrap();
+    // outputs: a link at the output is refused, one at the old temporary
+    // name is passed by
+    let out = tmp.path().join("a.xyz");
+    link(&tmp.path().join(".a.xyz.tmp"));
+    ok(cg()
+        .args([
+            "export",
+            r,
+            "--format",
+            "xyz",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap());
+    assert!(std::fs::symlink_metadata(&out).unwrap().is_file());
+    let out = tmp.path().join("p.parquet");
+    link(&out);
+    exits(2, &["profile", r, "--out", out.to_str().unwrap()]);
+    let sweep = tiny_sweep(tmp.path(), "s");
+    let summary = sweep.join("summary.parquet");
+    std::fs::remove_file(&summary).unwrap();
+    link(&summary);
+    exits(2, &["sweep", sweep.to_str().unwrap(), "--summarise"]);
+    assert_eq!(std::fs::read(&victim).unwrap(), b"precious");
+    // a run's own files: each link named by `cg check`, no write through it
+    for file in [
+        "run.lock",
+        "status.json",
+        "checkpoint.bin",
+        "series.parquet/part-000001.parquet",
+    ] {
+        let copy = tmp.path().join(format!("copy-{}", file.replace('/', "-")));
+        copy_dir(&run, &copy);
+        let at = copy.join(file);
+        let _ = std::fs::remove_file(&at);
+        link(&at);
+        let c = copy.to_str().unwrap();
+        let err =
+            String::from_utf8_lossy(&cg().args(["check", c]).output().unwrap().stdout).into_owned();
+        assert!(err.contains("symbolic link"), "{file}: {err}");
+        let before = tree(&copy);
+        let o = cg()
+            .args(["run", "--resume", c, "--strain", "1.4"])
+            .output()
+            .unwrap();
+        assert!(
+            !o.status.success(),
+            "{file}: a resume through a link went ahead"
+        );
+        fails(o);
+        assert_eq!(std::fs::read(&victim).unwrap(), b"precious", "{file}");
+        let after: Vec<_> = tree(&copy)
+            .into_iter()
+            .filter(|(p, ..)| !crate_temporary(p))
+            .collect();
+        assert_eq!(after, before, "{file}: the refused run changed");
+    }
+    // a sweep task's log and marker
+    let sweep = tmp.path().join("s2");
+    let file = tmp.path().join("s2.toml");
+    std::fs::write(&file, TINY_SWEEP).unwrap();
+    exits(
+        0,
+        &[
+            "sweep",
+            file.to_str().unwrap(),
+            "--out",
+            sweep.to_str().unwrap(),
+            "--status",
+        ],
+    );
+    let point = sweep.join("phi0.600_rate1em1_seed1");
+    std::fs::create_dir(&point).unwrap();
+    link(&point.join("log.txt"));
+    exits(2, &["sweep", sweep.to_str().unwrap(), "--jobs", "1"]);
+    std::fs::remove_file(point.join("log.txt")).unwrap();
+    link(&point.join("running.pid"));
+    exits(2, &["sweep", sweep.to_str().unwrap(), "--task", "0"]);
+    assert_eq!(std::fs::read(&victim).unwrap(), b"precious");
+}
+
+/// A temporary a refused command may have left (none should be).
+fn crate_temporary(p: &Path) -> bool {
+    p.file_name()
+        .is_some_and(|n| cg_sim::atomic::is_temporary(&n.to_string_lossy()))
+}
+
+/// Files that say what they are not: a status.json that claims the end, a
+/// foreign run in a sweep's point folder, another run's part in a run
+/// without a checkpoint. None is believed.
+#[test]
+fn what_a_file_says_of_itself_is_not_evidence() {
+    let tmp = tempfile::tempdir().unwrap();
+    // an unfinished run whose status claims the end
+    let run = tmp.path().join("r");
+    let mut case = base_case();
+    case.strain = 3.0;
+    let landed = spawn_and_kill(&case.args(&run), Kill::At("write", 12), &run);
+    assert!(
+        landed.is_some() && run.join("checkpoint.bin").exists(),
+        "{landed:?}"
+    );
+    let mut st = status(&run);
+    st["phase"] = "finished".into();
+    std::fs::write(run.join("status.json"), st.to_string()).unwrap();
+    let json = ok(cg()
+        .args(["analyse", run.to_str().unwrap(), "--json", "--no-structure"])
+        .output()
+        .unwrap());
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(v["status"], "shearing", "{json}");
+    assert!(
+        v["steady_note"]
+            .as_str()
+            .unwrap()
+            .contains("run not finished"),
+        "{json}"
+    );
+    // in a sweep: the point is resumed, not skipped
+    let sweep = tiny_sweep(tmp.path(), "s");
+    let point = sweep.join("phi0.600_rate1em1_seed1");
+    let s = sweep.to_str().unwrap();
+    std::fs::remove_dir_all(&point).unwrap();
+    let mut p = base_case();
+    p.n = 100;
+    p.strain = 0.4;
+    // a foreign run in the point's folder: left alone, left out, named
+    let mut foreign = p.clone();
+    foreign.seed = 7;
+    ok(cg().args(foreign.args(&point)).output().unwrap());
+    let before = tree(&point);
+    let out = ok(cg().args(["sweep", s, "--status"]).output().unwrap());
+    assert!(out.contains("foreign"), "{out}");
+    let err = exits(1, &["sweep", s, "--jobs", "1"]);
+    assert!(
+        err.contains("phi0.600_rate1em1_seed1") && err.contains("another run"),
+        "{err}"
+    );
+    exits(1, &["sweep", s, "--summarise"]);
+    assert_eq!(tree(&point), before, "the foreign run was touched");
+    // without a checkpoint, a part of another run is named
+    let a = tmp.path().join("a");
+    let b = tmp.path().join("b");
+    ok(cg().args(p.args(&a)).output().unwrap());
+    ok(cg().args(foreign.args(&b)).output().unwrap());
+    std::fs::remove_file(a.join("checkpoint.bin")).unwrap();
+    std::fs::remove_file(a.join("run.toml")).unwrap();
+    std::fs::copy(part(&b, "series.parquet", 1), part(&a, "series.parquet", 1)).unwrap();
+    let before = tree(&a);
+    let o = cg().args(["check", a.to_str().unwrap()]).output().unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let said = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        said.contains("part-000001") && said.contains("another run"),
+        "{said}"
+    );
+    let err = exits(1, &["analyse", a.to_str().unwrap()]);
+    assert!(err.contains("another run"), "{err}");
+    assert_eq!(tree(&a), before);
+}
+
+/// What a file quotes back is short and escaped, and counts in a header
+/// are checked against the file before anything is allocated for them.
+#[test]
+fn hostile_files_get_short_messages_and_no_huge_allocations() {
+    let tmp = tempfile::tempdir().unwrap();
+    let t = |name: &str, text: &[u8]| {
+        let p = tmp.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let out = tmp.path().join("o");
+    let o = out.to_str().unwrap();
+    let head = "ITEM: TIMESTEP\n0\nITEM: NUMBER OF ATOMS\n";
+    let bounds = "ITEM: BOX BOUNDS xy xz yz pp pp pp\n0 10 0\n0 10 0\n0 10 0\nITEM: ATOMS id radius x y z vx vy vz\n";
+    let long = format!("{head}1\n{bounds}1 0.5 {} 1 1 0 0 0\n", "9".repeat(1 << 20));
+    let huge = format!("{head}1000000000000\n{bounds}1 0.5 1 1 1 0 0 0\n");
+    for (file, says) in [
+        (t("long.dump", long.as_bytes()), "bytes in all"),
+        (t("huge.dump", huge.as_bytes()), "more than the file's"),
+    ] {
+        let err = exits(
+            1,
+            &[
+                "import", "lammps", &file, "--out", o, "--rate", "0.1", "--dt", "1e-4",
+            ],
+        );
+        assert!(
+            err.contains(says) && err.len() < 600,
+            "{} bytes: {}",
+            err.len(),
+            &err[..err.len().min(600)]
+        );
+        assert!(!out.exists());
+    }
+    let mercury = t(
+        "m.data",
+        b"1000000000000 0 0 0 0 10 10 10\n1 1 1 0 0 0 0.5 0 0 0 0 0 0 1\n",
+    );
+    let err = exits(
+        1,
+        &["import", "mercury", &mercury, "--out", o, "--rate", "0.1"],
+    );
+    assert!(err.contains("more than the file's"), "{err}");
+    let binary = t(
+        "b.toml",
+        b"\x7fELF\x02\x01\x01\x1b[2J\x00\x00garbage = = =\n",
+    );
+    let err = exits(2, &["run", "--config", &binary, "--out", o]);
+    assert!(!err.contains('\u{1b}') && err.len() < 400, "{err}");
+    let text = t(
+        "l.toml",
+        format!("[system]\nn = \"{}\"\n", "x".repeat(1 << 20)).as_bytes(),
+    );
+    let err = exits(2, &["run", "--config", &text, "--out", o]);
+    assert!(
+        err.len() < 400 && err.contains("line 2"),
+        "{} bytes",
+        err.len()
+    );
+    // a sweep of a million points is refused before its folder is made
+    let list = |k: usize, step: f64| {
+        (1..=k)
+            .map(|i| format!("{}", 0.5 + step * i as f64))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let big = t(
+        "big.toml",
+        format!(
+            "[sweep]\nphi = [{}]\nrate = [{}]\n",
+            list(1000, 1e-5),
+            list(1000, 1e-3)
+        )
+        .as_bytes(),
+    );
+    let err = exits(2, &["sweep", &big, "--out", o, "--status"]);
+    assert!(err.contains("--max-points"), "{err}");
+    assert!(!out.exists());
+}
+
+/// Odd but legal requests get the answer asked for or a refusal: a
+/// summary given twice counts once, a strain beyond the run is refused,
+/// a summary with an extreme value is drawn in bounded time.
+#[test]
+fn odd_requests_get_right_answers_or_refusals() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data");
+    let summary = data.join("mercury_reproduction_summary.parquet");
+    let s = summary.to_str().unwrap();
+    let once = cg()
+        .args(["fit", s, "--model", "bagnold", "--json"])
+        .output()
+        .unwrap();
+    let twice = cg()
+        .args(["fit", s, s, "--model", "bagnold", "--json"])
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&twice.stderr).contains("counted once"));
+    assert_eq!(
+        twice.stdout, once.stdout,
+        "a repeated summary changed the fit"
+    );
+    assert_eq!(twice.status.code(), once.status.code());
+    assert!(once.stdout.len() > 100);
+    let run = tmp.path().join("r");
+    ok(cg().args(base_case().args(&run)).output().unwrap());
+    let r = run.to_str().unwrap();
+    for strain in ["1e6", "3", "1e300"] {
+        let err = exits(2, &["layers", r, "--at-strain", strain]);
+        assert!(err.contains("span strain"), "{err}");
+    }
+    exits(0, &["layers", r, "--at-strain", "0.5"]);
+    // tau = 1e308 in one row
+    let mut rows = cg_analysis::table::read(&summary).unwrap();
+    rows[0].tau = 1e308;
+    rows[1].p = 1e-300;
+    let extreme = tmp.path().join("extreme.parquet");
+    cg_analysis::table::write(&extreme, &rows).unwrap();
+    let mut child = cg()
+        .args([
+            "plot",
+            "flow-curves",
+            extreme.to_str().unwrap(),
+            "--out",
+            tmp.path().join("f").to_str().unwrap(),
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    // a plot of a few dozen rows takes seconds; a minute means it runs on
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > Duration::from_secs(60) {
+            let _ = child.kill();
+            panic!("plot flow-curves ran on past a minute on tau = 1e308");
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+/// Outputs aimed at a sweep's own files are refused; folders that hold
+/// no run are bad requests for every reader; a summary that leaves a
+/// damaged run out fails, naming it.
+#[test]
+fn sweep_files_are_guarded_and_exit_codes_are_one_classification() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("s.toml");
+    std::fs::write(
+        &file,
+        TINY_SWEEP.replace("rate = [0.1]", "rate = [0.1, 0.3]"),
+    )
+    .unwrap();
+    let sweep = tmp.path().join("s");
+    let s = sweep.to_str().unwrap();
+    ok(cg()
+        .args(["sweep", file.to_str().unwrap(), "--out", s])
+        .output()
+        .unwrap());
+    let point = sweep.join("phi0.600_rate1em1_seed1");
+    let pt = point.to_str().unwrap();
+    let before = tree(&sweep);
+    exits(
+        2,
+        &[
+            "export",
+            pt,
+            "--format",
+            "xyz",
+            "--out",
+            &format!("{s}/sweep.json"),
+        ],
+    );
+    exits(
+        2,
+        &["profile", pt, "--out", &format!("{s}/summary.parquet")],
+    );
+    exits(
+        2,
+        &[
+            "export",
+            pt,
+            "--format",
+            "xyz",
+            "--out",
+            &format!("{s}/slurm/array.sh"),
+        ],
+    );
+    assert_eq!(tree(&sweep), before);
+    let empty = tmp.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    let out = tmp.path().join("x");
+    for dir in [s, empty.to_str().unwrap()] {
+        exits(2, &["profile", dir, "--out", out.to_str().unwrap()]);
+        exits(2, &["layers", dir]);
+        exits(2, &["plot", "order", dir, "--out", out.to_str().unwrap()]);
+        exits(2, &["analyse", dir]);
+    }
+    truncate(&part(&point, "series.parquet", 1));
+    let err = exits(1, &["sweep", s, "--summarise"]);
+    assert!(
+        err.contains("phi0.600_rate1em1_seed1") && err.contains("1 of 2 runs"),
+        "{err}"
+    );
+    // the rest is summarised all the same
+    assert_eq!(
+        cg_analysis::table::read(&sweep.join("summary.parquet"))
+            .unwrap()
+            .len(),
+        1
+    );
 }
