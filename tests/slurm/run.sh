@@ -133,9 +133,9 @@ phi = [0.6]
 rate = [0.1, 0.3]
 strain = 1.0
 TOML
-# a hostile folder name: spaces, quotes, a command substitution and a
+# a hostile folder name: spaces, a quote, a command substitution and a
 # comment sign must reach the jobs as one folder and run nothing
-sweep="$work/sw eep \$(touch PWNED) 'q' \"d\" #c"
+sweep="$work/sw eep \$(touch PWNED) 'q' #c"
 "$cg" sweep "$work/tiny.toml" --out "$sweep" --slurm --cpus-per-task 1 --time 00:10:00 --requeue
 for _ in $(seq 300); do
     [ -f "$sweep/summary.parquet" ] && break

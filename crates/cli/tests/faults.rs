@@ -1063,7 +1063,7 @@ fn hostile_names_cannot_inject_into_slurm_scripts() {
     for name in [
         "x$(touch PWNED)y",
         "with space",
-        "q'uote\"d`touch PWNED`",
+        "q'uote`touch PWNED`",
         "semi;touch PWNED #c",
     ] {
         let dir = tmp.path().join(name);
@@ -1114,21 +1114,14 @@ fn hostile_names_cannot_inject_into_slurm_scripts() {
             ],
         );
     }
-    let newline = tmp.path().join("new\nline");
-    exits(
-        2,
-        &[
-            "sweep",
-            f,
-            "--out",
-            newline.to_str().unwrap(),
-            "--slurm",
-            "--dry-run",
-        ],
-    );
-    // the refused newline folder may hold its manifest, nothing of Slurm's
-    assert!(!newline.join("slurm").exists());
-    let _ = std::fs::remove_dir_all(&newline);
+    for name in ["new\nline", "dou\"ble"] {
+        let refused = tmp.path().join(name);
+        let r = refused.to_str().unwrap();
+        exits(2, &["sweep", f, "--out", r, "--slurm", "--dry-run"]);
+        // the refused folder may hold its manifest, nothing of Slurm's
+        assert!(!refused.join("slurm").exists());
+        let _ = std::fs::remove_dir_all(&refused);
+    }
     assert_eq!(tree(tmp.path()), before);
 }
 

@@ -49,22 +49,18 @@ fn shell_word(s: &str) -> String {
 }
 
 /// `s` as one argument of an `#SBATCH` line, which sbatch splits at white
-/// space, cuts at a `#` and unquotes: each such character, and the
-/// backslash itself, escaped with a backslash (which sbatch then drops).
+/// space and cuts at a `#` outside quotes: in double quotes. (Slurm 22's
+/// parser takes no backslash escapes, so `s` must hold no `"` or `\`,
+/// which [`scriptable`] refuses.)
 fn sbatch_word(s: &str) -> String {
-    let mut out = String::with_capacity(s.len());
-    for c in s.chars() {
-        if c.is_whitespace() || matches!(c, '\\' | '"' | '\'' | '#') {
-            out.push('\\');
-        }
-        out.push(c);
-    }
-    out
+    debug_assert!(!s.contains(['"', '\\']), "{s}");
+    format!("\"{s}\"")
 }
 
 /// `path` as text a script can carry, or why it cannot: it must be UTF-8
-/// and free of control characters (a newline would end the line it is on)
-/// and of `%`, which Slurm's output file names read as a pattern.
+/// and free of control characters (a newline would end the line it is on),
+/// of `%`, which Slurm's output file names read as a pattern, and of `"`
+/// and `\`, which an `#SBATCH` line cannot quote.
 fn scriptable<'a>(what: &str, path: &'a Path) -> Result<&'a str, SimError> {
     let refuse = |why: &str| SimError::Output {
         path: path.to_path_buf(),
@@ -83,6 +79,11 @@ fn scriptable<'a>(what: &str, path: &'a Path) -> Result<&'a str, SimError> {
         return Err(refuse(
             "it holds '%', which Slurm's file names take for a pattern",
         ));
+    }
+    if let Some(c) = s.chars().find(|c| matches!(c, '"' | '\\')) {
+        return Err(refuse(&format!(
+            "it holds '{c}', which an #SBATCH line cannot quote"
+        )));
     }
     Ok(s)
 }
@@ -196,7 +197,7 @@ mod tests {
         assert!(
             array
                 .lines()
-                .any(|l| l == "#SBATCH --output=/scratch/sw/slurm/task_%A_%a.out")
+                .any(|l| l == "#SBATCH --output=\"/scratch/sw/slurm/task_%A_%a.out\"")
         );
         assert!(!array.contains("--requeue"));
         assert!(
@@ -269,9 +270,8 @@ mod tests {
         for name in [
             "x$(touch PWNED)y",
             "with space",
-            "it's \"quoted\" `touch PWNED`",
+            "it's `touch PWNED`",
             "semi;touch PWNED;#hash",
-            "back\\slash",
         ] {
             let dir = tmp.path().join(name);
             // the shell: a fake cg that prints each argument on its line
@@ -311,7 +311,13 @@ mod tests {
             );
         }
         // what no script can carry is refused, naming the folder
-        for name in ["new\nline", "cr\rhere", "per%cent"] {
+        for name in [
+            "new\nline",
+            "cr\rhere",
+            "per%cent",
+            "dou\"ble",
+            "back\\slash",
+        ] {
             let e = scripts(
                 Path::new("cg"),
                 &tmp.path().join(name),
