@@ -7,11 +7,13 @@
 //! faer's QR. The parameters' covariance is `(J^T J)^-1` scaled by the
 //! reduced chi-square (the points' own error bars set the weights, the
 //! residual variance their overall scale: scipy's `curve_fit` with
-//! `absolute_sigma=False`). A fit is refused, with the reason, when there
-//! are no more points than parameters, when the data do not determine the
-//! parameters (a near-singular `J^T J`), when it does not converge, and
-//! when the residuals lie far beyond the error bars (chi-square above its
-//! 0.1 % tail: the model does not describe the data).
+//! `absolute_sigma=False`). A fit is refused, with the reason, when it
+//! cannot be made: no more points than parameters, data that do not
+//! determine the parameters (a near-singular `J^T J`), no convergence.
+//! Where the residuals lie far beyond the error bars (chi-square above its
+//! 0.1 % tail) the fit is still given, its errors scaled as above, with the
+//! verdict that the model does not describe the data within their errors
+//! ([`Fitted::misfit`]).
 
 use serde::Serialize;
 
@@ -33,6 +35,11 @@ pub struct Fitted {
     pub dof: usize,
     /// Residuals `(y - f) / sigma` of each point, in order.
     pub residuals: Vec<f64>,
+    /// `None` where the model describes the data within their errors; else
+    /// the verdict that it does not (chi-square above its 0.1 % tail, the
+    /// largest residual), beside parameters that are then a description
+    /// of the data's trend, not of a law they follow.
+    pub misfit: Option<String>,
 }
 
 impl Fitted {
@@ -127,10 +134,10 @@ pub fn least_squares(
     let cov = covariance(&j, names)?;
     let dof = n - k;
     let red = c / dof as f64;
-    if chi2_tail_z(c, dof) > 3.09 {
-        return Err(AnalysisError::NoFit(format!(
-            "the model does not describe the data: chi-square {c:.4e} for {dof} degrees of freedom \
-             (reduced {red:.3e}; above its 0.1 % tail), the largest residual {:.3e} error bars at {}",
+    let misfit = (chi2_tail_z(c, dof) > 3.09).then(|| {
+        format!(
+            "the model does not describe the data within their errors: chi-square {c:.4e} for {dof} degrees \
+             of freedom (reduced {red:.3e}; above its 0.1 % tail), the largest residual {:.3e} error bars at {}",
             r.iter().fold(0.0f64, |m, v| m.max(v.abs())),
             point(
                 r.iter()
@@ -138,8 +145,8 @@ pub fn least_squares(
                     .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
                     .map_or(0, |(i, _)| i)
             )
-        )));
-    }
+        )
+    });
     Ok(Fitted {
         names: names.iter().map(|s| s.to_string()).collect(),
         errors: (0..k).map(|a| (cov[a][a] * red).sqrt()).collect(),
@@ -147,6 +154,7 @@ pub fn least_squares(
         chi2: c,
         dof,
         residuals: r,
+        misfit,
     })
 }
 
@@ -583,8 +591,12 @@ mod tests {
                 let rows = synthetic(model, &truth, &mut rng, 0.03);
                 let fits = model.fit(&rows);
                 assert_eq!(fits.len(), 1);
-                // the chi-square test refuses 0.1 % of honest data sets
-                let Ok(f) = &fits[0].fit else { continue };
+                // every honest data set is fitted; the chi-square test
+                // calls 0.1 % of them a misfit
+                let f = fits[0].fit.as_ref().unwrap();
+                if f.misfit.is_some() {
+                    continue;
+                }
                 fitted += 1;
                 // the minimum found is at least as good as the truth: the
                 // iteration reached the right basin
@@ -607,7 +619,7 @@ mod tests {
             }
             assert!(
                 seeds - fitted <= 3,
-                "{model:?}: {} of {seeds} refused",
+                "{model:?}: {} of {seeds} called misfits",
                 seeds - fitted
             );
             for a in 0..k {
@@ -668,18 +680,6 @@ mod tests {
                 "a and b trade off",
             ),
             (
-                // a line through a parabola's points, with tight error bars
-                least_squares(
-                    &|p, k| p[0] * x[k],
-                    &[1.0, 4.0, 9.0],
-                    &ok_sigma,
-                    &[1.0],
-                    &["a"],
-                    &label,
-                ),
-                "does not describe the data",
-            ),
-            (
                 least_squares(
                     &|p, k| p[0] * x[k],
                     &[1.0, 2.0, 3.0],
@@ -695,5 +695,43 @@ mod tests {
             let e = result.unwrap_err().to_string();
             assert!(e.contains(needle), "expected '{needle}' in: {e}");
         }
+    }
+
+    #[test]
+    fn a_misfit_is_fitted_and_called_one() {
+        // a line through a parabola's points, with tight error bars: the
+        // slope is the weighted least-squares one (36/14 for y = x^2 at
+        // x = 1, 2, 3), its error scaled by the reduced chi-square as
+        // curve_fit scales it, and the verdict says the line does not
+        // describe the points
+        let x = [1.0, 2.0, 3.0];
+        let f = least_squares(
+            &|p, k| p[0] * x[k],
+            &[1.0, 4.0, 9.0],
+            &[0.1; 3],
+            &[1.0],
+            &["a"],
+            &label,
+        )
+        .unwrap();
+        assert!((f.values[0] - 36.0 / 14.0).abs() < 1e-9, "{}", f.values[0]);
+        let chi2: f64 = (0..3)
+            .map(|k| ((x[k] * x[k] - f.values[0] * x[k]) / 0.1).powi(2))
+            .sum();
+        let sxx: f64 = x.iter().map(|v| v * v / 0.01).sum();
+        assert!((f.errors[0] / (chi2 / 2.0 / sxx).sqrt() - 1.0).abs() < 1e-6);
+        let verdict = f.misfit.unwrap();
+        assert!(verdict.contains("does not describe the data"), "{verdict}");
+        // data the model does describe get no verdict
+        let f = least_squares(
+            &|p, k| p[0] * x[k],
+            &[1.02, 1.97, 3.05],
+            &[0.1; 3],
+            &[1.0],
+            &["a"],
+            &label,
+        )
+        .unwrap();
+        assert!(f.misfit.is_none());
     }
 }

@@ -532,6 +532,11 @@ pub struct FitArgs {
     /// residuals, as PLOT.png and PLOT.svg.
     #[arg(long, value_name = "PLOT")]
     pub plot: Option<PathBuf>,
+    /// Fail (exit 1) where the model does not describe a group's data
+    /// within their errors; by default such a fit is printed with that
+    /// verdict beside its parameters.
+    #[arg(long)]
+    pub strict: bool,
 }
 
 /// `cg analyse`.

@@ -1072,11 +1072,12 @@ fn fits_agree_with_scipy_curve_fit() {
 /// `cg fit` on a summary whose shear stresses follow Bagnold's law
 /// exactly at one volume fraction (1 % error bars, no noise) and a
 /// parabola's worth of nonsense at another: the first fit gives back B
-/// (to 1e-6, the iteration's tolerance on exact data), the second says
-/// why there is no fit, and the JSON carries both; a missing summary is a
-/// bad request (2), a fit of nothing that fits a failure (1).
+/// (to 1e-6, the iteration's tolerance on exact data), the second gives
+/// its parameters with the verdict that the law does not describe the
+/// data, and the JSON carries both; a missing summary is a bad request
+/// (2), a misfit under --strict and a fit of nothing a failure (1).
 #[test]
-fn cg_fit_gives_back_a_known_law_and_refuses_what_does_not_fit() {
+fn cg_fit_gives_back_a_known_law_and_says_what_does_not_fit() {
     let tmp = tempfile::tempdir().unwrap();
     let rows: Vec<cg_analysis::Summary> = (0..16)
         .map(|k| {
@@ -1129,11 +1130,18 @@ fn cg_fit_gives_back_a_known_law_and_refuses_what_does_not_fit() {
             f.display()
         );
     }
+    assert!(fits[0]["fit"]["Ok"]["misfit"].is_null());
     assert!(
-        fits[1]["fit"]["Err"]
+        fits[1]["fit"]["Ok"]["misfit"]
             .as_str()
             .unwrap()
             .contains("does not describe the data")
+    );
+    assert!(
+        fits[1]["fit"]["Ok"]["values"][0]
+            .as_f64()
+            .unwrap()
+            .is_finite()
     );
     let text = ok(cg()
         .args([
@@ -1161,15 +1169,28 @@ fn cg_fit_gives_back_a_known_law_and_refuses_what_does_not_fit() {
         .unwrap(),
     );
     assert!(err.contains("no summary"), "{err}");
+    let misfit = [
+        "fit",
+        table.to_str().unwrap(),
+        "--model",
+        "bagnold",
+        "--phi",
+        "0.62",
+    ];
+    let text = ok(cg().args(misfit).output().unwrap());
+    assert!(
+        text.contains("B ") && text.contains("does not describe the data"),
+        "{text}"
+    );
+    let out = cg().args(misfit).arg("--strict").output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("phi 0.62 (--strict)"));
+    // one point for one parameter: nothing to fit
+    let one: Vec<cg_analysis::Summary> = rows.iter().take(1).cloned().collect();
+    let single = tmp.path().join("one.parquet");
+    cg_analysis::table::write(&single, &one).unwrap();
     let out = cg()
-        .args([
-            "fit",
-            table.to_str().unwrap(),
-            "--model",
-            "bagnold",
-            "--phi",
-            "0.62",
-        ])
+        .args(["fit", single.to_str().unwrap(), "--model", "bagnold"])
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(1));

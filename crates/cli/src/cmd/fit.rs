@@ -8,7 +8,8 @@ use clap::ValueEnum;
 use crate::args::{FitArgs, FitModel};
 use crate::error::CliError;
 
-/// Fit and print; fails (exit 1) when no group could be fitted.
+/// Fit and print; fails (exit 1) when no group could be fitted, and with
+/// `--strict` when a model does not describe a group within its errors.
 pub fn run(a: FitArgs) -> Result<(), CliError> {
     let mut files = Vec::new();
     for path in &a.summaries {
@@ -70,6 +71,20 @@ pub fn run(a: FitArgs) -> Result<(), CliError> {
             eprintln!("{}", f.display());
         }
     }
+    let misfits: Vec<String> = fits
+        .iter()
+        .filter(|g| g.fit.as_ref().is_ok_and(|f| f.misfit.is_some()))
+        .map(|g| {
+            g.phi
+                .map_or("all points".to_string(), |p| format!("phi {p}"))
+        })
+        .collect();
+    if a.strict && !misfits.is_empty() {
+        return Err(CliError::Failed(format!(
+            "the model does not describe the data within their errors at {} (--strict)",
+            misfits.join(", ")
+        )));
+    }
     if fits.iter().all(|g| g.fit.is_err()) {
         return Err(CliError::Failed(format!(
             "{}: no group of the summaries could be fitted (why is printed above)",
@@ -111,6 +126,11 @@ fn print(model: Model, fits: &[GroupFit]) {
                     println!(
                         "  {:<7} {:.6e} +- {:.2e}{paper}",
                         f.names[k], f.values[k], f.errors[k]
+                    );
+                }
+                if let Some(verdict) = &f.misfit {
+                    println!(
+                        "  {verdict}: the parameters describe the trend, not a law the data follow"
                     );
                 }
                 let worst = g
