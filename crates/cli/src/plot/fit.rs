@@ -172,21 +172,21 @@ fn curve(model: Model, values: &[f64], points: &[FitPoint]) -> Vec<(f64, f64)> {
 fn axes(model: Model) -> (&'static str, &'static str, bool, bool) {
     match model {
         Model::Bagnold => (
-            "shear rate dγ/dt  (1/t_u)",
-            "shear stress τ  (m_u / (x_u t_u²))",
+            "shear rate γ̇  (1/tᵤ)",
+            "shear stress τ  (mᵤ / (xᵤ tᵤ²))",
             true,
             true,
         ),
         Model::Shi => ("inertial number I", "bulk friction μ = τ / p", true, false),
         Model::Jamming => (
             "volume fraction φ",
-            "η at each φ's lowest rate  (m_u / (x_u t_u))",
+            "η at each φ's lowest rate  (mᵤ / (xᵤ tᵤ))",
             false,
             true,
         ),
         Model::DragPlateau => (
-            "drag coefficient C  (m_u / t_u)",
-            "viscosity η  (m_u / (x_u t_u))",
+            "drag coefficient C  (mᵤ / tᵤ)",
+            "viscosity η  (mᵤ / (xᵤ tᵤ))",
             true,
             true,
         ),

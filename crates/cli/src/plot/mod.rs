@@ -146,8 +146,13 @@ where
 {
     root.fill(&WHITE).map_err(plot_err)?;
     let (w, _) = root.dim_in_pixel();
-    let root = root.titled(c.title, ("sans-serif", 26)).map_err(plot_err)?;
-    let (plot_area, legend_area) = root.split_horizontally(w as i32 - 190);
+    // a figure's caption is its title: a title only where one is asked for
+    let root = if c.title.is_empty() {
+        root
+    } else {
+        root.titled(c.title, ("sans-serif", 26)).map_err(plot_err)?
+    };
+    let (plot_area, legend_area) = root.split_horizontally(w as i32 - legend_width(c));
     let ((x0, x1), (y0, y1)) = extent(c);
     let mut builder = ChartBuilder::on(&plot_area);
     builder
@@ -237,8 +242,8 @@ where
         .light_line_style(RGBColor(235, 235, 235))
         .x_labels(8)
         .y_labels(8)
-        .x_label_formatter(&|v| format_tick(*v))
-        .y_label_formatter(&|v| format_tick(*v))
+        .x_label_formatter(&|v| tick_label(*v, c.log_x))
+        .y_label_formatter(&|v| tick_label(*v, c.log_y))
         .draw()
         .map_err(plot_err)?;
     if let Some(top) = c.band {
@@ -353,6 +358,22 @@ where
 
 /// The legend beside the plot, where it hides no data: a marker per
 /// colour, a line per style, the open and crossed markers, the note.
+/// The legend column's width, pixels: its longest line (about 9 pixels a
+/// character at its 16-pixel font) past the marker, so that a short legend
+/// leaves the plot its room.
+fn legend_width(c: &Chart<'_>) -> i32 {
+    let lines = c
+        .series
+        .iter()
+        .map(|s| s.label.as_str())
+        .chain(c.styles.iter().flat_map(|m| m.split(", ")))
+        .chain(c.open.iter().copied())
+        .chain(c.note.split('\n'))
+        .chain(["no steady"]);
+    let longest = lines.map(|l| l.chars().count()).max().unwrap_or(0) as i32;
+    (46 + 9 * longest).clamp(110, 230)
+}
+
 fn draw_legend<DB: DrawingBackend>(
     legend_area: &DrawingArea<DB, Shift>,
     c: &Chart<'_>,
@@ -485,6 +506,41 @@ fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
     .map(|m| at(m))
     .find(|t| t.len() >= 3)
     .unwrap_or_else(|| at(&[1.0, 1.5, 2.0, 3.0, 5.0, 7.0]))
+}
+
+/// A tick's label: on a logarithmic axis a power of ten (`10⁻³`, `2×10⁻³`;
+/// 1 and 10 as they are), so that every label of the axis reads alike; on a
+/// linear one [`format_tick`].
+fn tick_label(v: f64, log: bool) -> String {
+    if !log || v <= 0.0 || !v.is_finite() {
+        return format_tick(v);
+    }
+    let e = v.log10().floor() as i32;
+    // a mantissa within rounding of 10 belongs to the next decade
+    let (m, e) = match v / 10f64.powi(e) {
+        m if m > 9.9995 => (1.0, e + 1),
+        m => (m, e),
+    };
+    let m = format_tick((m * 1000.0).round() / 1000.0);
+    match (m.as_str(), e) {
+        ("1", 0) => "1".into(),
+        ("1", 1) => "10".into(),
+        ("1", _) => format!("10{}", superscript(e)),
+        (_, 0) => m,
+        _ => format!("{m}×10{}", superscript(e)),
+    }
+}
+
+/// An integer in superscript digits.
+fn superscript(e: i32) -> String {
+    e.to_string()
+        .chars()
+        .map(|c| match c {
+            '-' => '⁻',
+            d => ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹']
+                [d.to_digit(10).expect("a digit") as usize],
+        })
+        .collect()
 }
 
 fn format_tick(v: f64) -> String {
@@ -665,17 +721,17 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
     let charts = [
         (
             "viscosity",
-            "Apparent viscosity against shear rate",
-            "shear rate dγ/dt  (1/t_u)",
-            "viscosity η = τ / (dγ/dt)  (m_u / (x_u t_u))",
+            "",
+            "shear rate γ̇  (1/tᵤ)",
+            "viscosity η = τ / γ̇  (mᵤ / (xᵤ tᵤ))",
             true,
             t.series(&t.eta, &t.eta_err, &t.rate, false, true),
             "",
         ),
         (
             "friction",
-            "Bulk friction against inertial number",
-            "inertial number I = (dγ/dt) d / √(p/ρ)",
+            "",
+            "inertial number I = γ̇ d / √(p/ρ)",
             "bulk friction μ = τ / p",
             false,
             t.series(&t.mu, &t.mu_err, &t.inertial, true, false),
@@ -683,7 +739,7 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
         ),
         (
             "temperature",
-            "Granular temperature against inertial number",
+            "",
             "inertial number I",
             "T* = T ρ d / k",
             true,
@@ -692,8 +748,8 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
         ),
         (
             "softness",
-            "Softness against shear rate",
-            "shear rate dγ/dt  (1/t_u)",
+            "",
+            "shear rate γ̇  (1/tᵤ)",
             "p* = p d / k",
             true,
             t.series(&t.p_star, &no_error, &t.rate, false, true),
@@ -804,7 +860,7 @@ fn tensor_charts(t: &FlowTable, out: &Path) -> Result<Vec<PathBuf>, CliError> {
         files.extend(write_panels(
             &out.join(name),
             &[
-                panel(&by_rate, "shear rate dγ/dt  (1/t_u)", &t.rate),
+                panel(&by_rate, "shear rate γ̇  (1/tᵤ)", &t.rate),
                 panel(&by_i, "inertial number I", &t.inertial),
             ],
             2,
@@ -1139,8 +1195,8 @@ pub fn width_plateau(rows: &[WidthRow], stem: &Path) -> Result<Vec<PathBuf>, Cli
         stem,
         &Chart {
             title: "Coarse-graining width plateau",
-            x_label: "kernel width w (x_u)",
-            y_label: "stress (m_u / (x_u t_u²))",
+            x_label: "kernel width w (xᵤ)",
+            y_label: "stress (mᵤ / (xᵤ tᵤ²))",
             log_x: true,
             log_y: true,
             series,
@@ -1221,7 +1277,7 @@ pub fn snapshot(run: &Path, strain: Option<f64>, out: &Path) -> Result<Vec<PathB
         None => snaps.last().expect("non-empty"),
     };
     let title = table.params().map_or_else(String::new, |p| {
-        format!("φ = {}, dγ/dt = {:e}", p.system.phi, p.shear.rate)
+        format!("φ = {}, γ̇ = {:e}", p.system.phi, p.shear.rate)
     });
     if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent).map_err(|e| CliError::io(parent, e))?;
@@ -1352,13 +1408,13 @@ pub fn profiles(file: &Path, out: &Path) -> Result<Vec<PathBuf>, CliError> {
     let y = get("y")?;
     let panels: Vec<Panel<'_>> = vec![
         ("volume fraction", vec![("φ", get("volume_fraction")?)]),
-        ("velocity v_x (x_u/t_u)", vec![("v_x", get("vx")?)]),
+        ("velocity vₓ (xᵤ/tᵤ)", vec![("v_x", get("vx")?)]),
         (
-            "stress (m_u/(x_u t_u²))",
+            "stress (mᵤ/(xᵤ tᵤ²))",
             vec![("p", get("p")?), ("τ", get("tau")?)],
         ),
         (
-            "granular temperature ((x_u/t_u)²)",
+            "granular temperature ((xᵤ/tᵤ)²)",
             vec![("T", get("temperature")?)],
         ),
     ];
@@ -1407,7 +1463,7 @@ where
         chart
             .configure_mesh()
             .x_desc(*label)
-            .y_desc("height y (x_u)")
+            .y_desc("height y (xᵤ)")
             .label_style(("sans-serif", 15))
             .axis_desc_style(("sans-serif", 18))
             .x_label_formatter(&|v| format_tick(*v))
@@ -1482,6 +1538,28 @@ mod tests {
             PathBuf::from("a/fig.png")
         );
         assert_eq!(with_ext(Path::new("fig"), "svg"), PathBuf::from("fig.svg"));
+    }
+
+    #[test]
+    fn log_ticks_read_as_powers_of_ten() {
+        for (v, label) in [
+            (1e-3, "10⁻³"),
+            (2e-3, "2×10⁻³"),
+            (0.5, "5×10⁻¹"),
+            (1.0, "1"),
+            (2.0, "2"),
+            (10.0, "10"),
+            (100.0, "10²"),
+            (1.5e4, "1.5×10⁴"),
+            // a decade computed with rounding error is still the decade
+            (0.1 * 3.0 / 3.0000000001, "10⁻¹"),
+            (9.99999e-4, "10⁻³"),
+            (1e-300, "10⁻³⁰⁰"),
+        ] {
+            assert_eq!(tick_label(v, true), label, "{v:e}");
+        }
+        // linear axes keep plain numbers
+        assert_eq!(tick_label(0.25, false), "0.25");
     }
 
     #[test]
