@@ -81,13 +81,14 @@ def ingredients():
     if df is None:
         return
     df = df.filter((pl.col("shear_rate") == 1e-3) & (pl.col("phi").is_in([0.55, 0.62])))
-    print("\nThe ingredient table (shear rate 1e-3, N = 1000, 20 strain units)\n")
+    print("\nThe ingredient table (shear rate 1e-3, N = 1000, 20 strain units; (u): error unreliable)\n")
     print("| phi | model | C / gamma_n | eta | mu | T* | drag share | layer order | layered |")
     print("|---|---|---|---|---|---|---|---|---|")
     for row in df.sort(["phi", "sweep", "background_drag"]).iter_rows(named=True):
         print(
             f"| {row['phi']:.2f} | {row['model']} | {row['background_drag'] / GAMMA_N:.2f} | "
-            f"{fmt(row['eta'])} +- {fmt(row['eta_err'])}{'' if row['steady'] else '*'} | {row['mu']:.3f} | "
+            f"{fmt(row['eta'])} +- {fmt(row['eta_err'])}{'' if row['errors_reliable'] else ' (u)'}"
+            f"{'' if row['steady'] else '*'} | {row['mu']:.3f} | "
             f"{row['T_star']:.2e} | {fmt(row['drag_share'])} | {row['layer_order']:.3f} | "
             f"{'yes' if row['layered'] else 'no'} |"
         )
@@ -114,6 +115,49 @@ def collapse():
         )
 
 
+SHI = (0.15, 0.42, 0.06, 0.9)  # Shi et al.'s mu_0, mu_inf, I_0, p*_0
+
+
+def shi_mu(i, p_star):
+    mu0, muinf, i0, ps0 = SHI
+    return (mu0 + (muinf - mu0) / (1 + i0 / i)) * (1 - math.sqrt(p_star / ps0))
+
+
+def verdicts():
+    """The numbers behind the verdict table's rows that the data decide:
+    Shi et al.'s mu against the measured mu in relative terms, and whether
+    T* grows with phi at each rate. Steady runs only; the runs are named."""
+    for name, df in [("our model", ours()), ("the paper's model", papers())]:
+        if df is None:
+            continue
+        df = df.filter(pl.col("steady"))
+        print(f"\nShi et al.'s mu over the measured mu, {name} (steady runs, rates up to 1e-2)\n")
+        print("| phi | runs | I | ratio min | ratio max |")
+        print("|---|---|---|---|---|")
+        for phi in sorted(df["phi"].unique().to_list()):
+            sel = df.filter((pl.col("phi") == phi) & (pl.col("shear_rate") <= 1e-2))
+            r = [shi_mu(i, ps) / m for i, ps, m in zip(sel["I"], sel["p_star"], sel["mu"]) if m > 0]
+            if r:
+                print(
+                    f"| {phi:.2f} | {sel.height} | {min(sel['I']):.3g} to {max(sel['I']):.3g} | "
+                    f"{min(r):.2f} | {max(r):.2f} |"
+                )
+        print(f"\nT* against phi at each rate, {name}: rises (+) or falls (-) from the lowest to the highest phi\n")
+        print("| rate | phi range | T* at lowest phi | T* at highest phi | trend |")
+        print("|---|---|---|---|---|")
+        for rate in sorted(df["shear_rate"].unique().to_list()):
+            sel = df.filter(pl.col("shear_rate") == rate).sort("phi")
+            if sel.height < 2:
+                continue
+            a, b = sel.row(0, named=True), sel.row(sel.height - 1, named=True)
+            print(
+                f"| {rate:g} | {a['phi']:.2f} to {b['phi']:.2f} | {a['T_star']:.3g} | {b['T_star']:.3g} | "
+                f"{'+' if b['T_star'] > a['T_star'] else '-'} |"
+            )
+        unreliable = df.filter(~pl.col("errors_reliable")).height
+        print(f"\n{name}: {unreliable} of {df.height} steady runs have errors_reliable false")
+
+
 def residuals():
     for name, df in [("ours", ours()), ("the paper's", papers())]:
         if df is None or "energy_residual" not in df.columns:
@@ -137,4 +181,5 @@ if __name__ == "__main__":
         grid(p, "T_star", "T*, the paper's model")
     ingredients()
     collapse()
+    verdicts()
     residuals()
