@@ -143,24 +143,57 @@ const ADDED_LATER: &[(&str, Older)] = &[
     ("blocks_of", |r| r.blocks_of = String::new()),
 ];
 
-/// Read several summary tables as one list of rows, dropping every row
-/// that repeats one read before (the same run given twice, through two
-/// paths or two copies of a table): a repeated row would count twice in
-/// a fit and shrink its errors. Returns the rows and how many were
-/// dropped. Rows are compared by their JSON form, where a missing value
-/// equals a missing value.
+/// Read several summary tables as one list of rows, each run once: a row
+/// given twice (two paths to one table, a copy) would count twice in a fit
+/// and shrink its errors. A row equal to one read before in every value
+/// but its name and folder is dropped (returned in the count). A row of
+/// the same run folder and parameters as one read before with other
+/// values is refused, naming both: one run has one result. Rows of other
+/// folders that differ are other runs: a summary does not record the time
+/// step or the precision, so two runs of one point may differ there.
 pub fn read_all(paths: &[impl AsRef<Path>]) -> Result<(Vec<Summary>, usize), AnalysisError> {
-    let mut seen = std::collections::HashSet::new();
+    let run = |r: &Summary| {
+        serde_json::to_string(&(
+            &r.dir,
+            r.n,
+            r.phi,
+            r.shear_rate,
+            r.seed,
+            &r.model,
+            r.strain_total,
+        ))
+        .expect("serialises")
+    };
+    // the values, in JSON where a missing value equals a missing value
+    let values = |r: &Summary| {
+        let mut v = r.clone();
+        v.name.clear();
+        v.dir.clear();
+        serde_json::to_string(&v).expect("a summary serialises")
+    };
+    let mut same_values = std::collections::HashSet::new();
+    let mut same_run: std::collections::HashMap<String, String> = Default::default();
     let (mut rows, mut dropped) = (Vec::new(), 0);
     for path in paths {
-        for row in read(path.as_ref())? {
-            let mut key = row.clone();
-            key.name.clear();
-            if seen.insert(serde_json::to_string(&key).expect("a summary serialises")) {
-                rows.push(row);
-            } else {
+        let path = path.as_ref();
+        for row in read(path)? {
+            let here = format!("{} ({})", row.name, path.display());
+            if !same_values.insert(values(&row)) {
                 dropped += 1;
+                continue;
             }
+            if !row.dir.is_empty()
+                && let Some(first) = same_run.insert(run(&row), here.clone())
+            {
+                return Err(AnalysisError::Table {
+                    path: path.display().to_string(),
+                    message: format!(
+                        "row {here} is the run of {first} (same folder, parameters and strain) with other \
+                         values: one run has one result; leave one of the two out"
+                    ),
+                });
+            }
+            rows.push(row);
         }
     }
     Ok((rows, dropped))

@@ -180,17 +180,15 @@ impl ParamFlags {
     pub fn params(&self) -> Result<Valid, CliError> {
         let mut p = match &self.config {
             Some(path) => {
-                let text = std::fs::read_to_string(path).map_err(|e| {
-                    if e.kind() == std::io::ErrorKind::InvalidData {
+                // a --config that cannot be read is a bad request
+                let text = cg_sim::atomic::read_text(path, cg_sim::atomic::MAX_TEXT)
+                    .map_err(|e| CliError::Usage(format!("--config {e}")))?
+                    .map_err(|_| {
                         CliError::Usage(format!(
                             "{}: not a text file (TOML is UTF-8 text; see data/paper.toml)",
                             path.display()
                         ))
-                    } else {
-                        // a --config that cannot be read is a bad request
-                        CliError::Usage(format!("--config {}: {e}", path.display()))
-                    }
-                })?;
+                    })?;
                 Params::from_toml(&text)
                     .map_err(|e| CliError::Usage(format!("{}: {e}", path.display())))?
             }
@@ -611,7 +609,7 @@ pub struct SweepArgs {
     #[arg(long, value_parser = time_value)]
     pub time: Option<String>,
     /// Slurm CPUs per task (also the threads each run uses).
-    #[arg(long)]
+    #[arg(long, value_parser = count_value)]
     pub cpus_per_task: Option<usize>,
     /// Requeue tasks that reach the wall-time limit (they resume from their
     /// checkpoint).
@@ -807,16 +805,45 @@ fn partition_value(s: &str) -> Result<String, String> {
     }
 }
 
-/// A Slurm time limit: digits with `-` and `:` (`2:00:00`, `1-12:00:00`,
-/// `90`).
+/// A Slurm time limit in one of sbatch's forms: `M`, `M:S`, `H:M:S`,
+/// `D-H`, `D-H:M`, `D-H:M:S`, with minutes and seconds below 60 and hours
+/// below 24 after a day count.
 fn time_value(s: &str) -> Result<String, String> {
-    if s.starts_with(|c: char| c.is_ascii_digit())
-        && s.chars()
-            .all(|c| c.is_ascii_digit() || matches!(c, ':' | '-'))
-    {
+    let bad = || {
+        format!(
+            "{}: give the limit as minutes, M:S, H:M:S, D-H, D-H:M or D-H:M:S",
+            cg_sim::excerpt::quote(s)
+        )
+    };
+    let number = |t: &str| -> Result<u64, String> {
+        if !t.is_empty() && t.len() <= 6 && t.chars().all(|c| c.is_ascii_digit()) {
+            t.parse().map_err(|_| bad())
+        } else {
+            Err(bad())
+        }
+    };
+    let (days, rest) = match s.split_once('-') {
+        Some((d, r)) => (Some(number(d)?), r),
+        None => (None, s),
+    };
+    let parts = rest
+        .split(':')
+        .map(number)
+        .collect::<Result<Vec<u64>, String>>()?;
+    // the bound of each field, by form
+    let limits: &[u64] = match (days.is_some(), parts.len()) {
+        (false, 1) => &[u64::MAX],
+        (false, 2) => &[u64::MAX, 60],
+        (false, 3) => &[u64::MAX, 60, 60],
+        (true, 1) => &[24],
+        (true, 2) => &[24, 60],
+        (true, 3) => &[24, 60, 60],
+        _ => return Err(bad()),
+    };
+    if parts.iter().zip(limits).all(|(v, l)| v < l) {
         Ok(s.to_string())
     } else {
-        Err("give the limit as [D-]HH:MM:SS, HH:MM:SS or minutes (digits, ':' and '-' only)".into())
+        Err(bad())
     }
 }
 
@@ -831,6 +858,38 @@ fn count_value(s: &str) -> Result<usize, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn slurm_time_limits_take_sbatchs_forms_only() {
+        for ok in [
+            "90",
+            "0",
+            "30:00",
+            "2:00:00",
+            "1-0",
+            "1-12",
+            "1-12:30",
+            "2-23:59:59",
+        ] {
+            assert!(time_value(ok).is_ok(), "{ok}");
+        }
+        for bad in [
+            "",
+            "1-",
+            "1-2-3",
+            "1-99:99:99",
+            "1:60",
+            "1:00:60",
+            "1-24",
+            "1:2:3:4",
+            "-5",
+            "a",
+            "1 :00",
+            "1234567",
+        ] {
+            assert!(time_value(bad).is_err(), "{bad}");
+        }
+    }
 
     /// clap's own consistency checks (unique names, valid defaults), which
     /// a release build skips and a debug build turns into a panic at run

@@ -38,7 +38,8 @@ fn main() -> ExitCode {
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            // a path or an excerpt may hold terminal control sequences
+            eprintln!("error: {}", cg_sim::excerpt::printable(&e.to_string()));
             ExitCode::from(e.exit_code())
         }
     }

@@ -1511,3 +1511,171 @@ fn sweep_files_are_guarded_and_exit_codes_are_one_classification() {
         1
     );
 }
+
+/// The cases an independent probe found after the first round of fixes:
+/// links at a sweep's figures and slurm folders and at a new run's table
+/// folders, a hard-linked lock, inputs that are not ordinary files, a
+/// snapshot interval below one step, runs and sweeps in each other's
+/// folders, a refused Slurm folder left empty, outputs aimed at a task's
+/// log, one run's row twice with other values.
+#[test]
+fn the_probes_second_round_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = tmp.path();
+    let elsewhere = root.join("elsewhere");
+    std::fs::create_dir(&elsewhere).unwrap();
+    let victim = root.join("victim");
+    std::fs::write(&victim, b"precious").unwrap();
+    let untouched = |what: &str| {
+        assert_eq!(
+            std::fs::read_dir(&elsewhere).unwrap().count(),
+            0,
+            "{what} wrote elsewhere"
+        );
+        assert_eq!(
+            std::fs::read(&victim).unwrap(),
+            b"precious",
+            "{what} changed the victim"
+        );
+    };
+    // a sweep's figures/ and slurm/ as links
+    let sweep = tiny_sweep(root, "s");
+    let s = sweep.to_str().unwrap();
+    std::fs::remove_dir_all(sweep.join("figures")).unwrap();
+    std::os::unix::fs::symlink(&elsewhere, sweep.join("figures")).unwrap();
+    exits(2, &["sweep", s, "--summarise"]);
+    std::os::unix::fs::symlink(&elsewhere, sweep.join("slurm")).unwrap();
+    exits(2, &["sweep", s, "--slurm", "--dry-run"]);
+    untouched("a linked sweep folder");
+    // a new run whose table folder is a link
+    let n1 = root.join("n1");
+    std::fs::create_dir(&n1).unwrap();
+    std::os::unix::fs::symlink(&elsewhere, n1.join("run.parquet")).unwrap();
+    let mut small = base_case();
+    small.n = 100;
+    small.strain = 0.4;
+    let o = cg().args(small.args(&n1)).output().unwrap();
+    assert!(!o.status.success());
+    fails(o);
+    untouched("a linked table folder");
+    // a hard-linked lock
+    let n2 = root.join("n2");
+    std::fs::create_dir(&n2).unwrap();
+    std::fs::hard_link(&victim, n2.join("run.lock")).unwrap();
+    exits(
+        2,
+        &small
+            .args(&n2)
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+    );
+    untouched("a hard-linked lock");
+    // inputs that are not ordinary files: no read without end, no hang
+    let fifo = root.join("fifo");
+    assert!(
+        Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    for input in ["/dev/zero", fifo.to_str().unwrap(), root.to_str().unwrap()] {
+        let err = exits(
+            2,
+            &[
+                "run",
+                "--config",
+                input,
+                "--out",
+                root.join("x").to_str().unwrap(),
+            ],
+        );
+        assert!(err.contains("not an ordinary file"), "{input}: {err}");
+    }
+    // a snapshot a step is refused before any work
+    let err = exits(
+        2,
+        &[
+            "run",
+            "--out",
+            root.join("y").to_str().unwrap(),
+            "--snapshot-every",
+            "1e-300",
+        ],
+    );
+    assert!(err.contains("output.snapshot_every"), "{err}");
+    // runs and sweeps keep to folders of their own
+    let run = root.join("r");
+    ok(cg().args(small.args(&run)).output().unwrap());
+    let file = root.join("s.toml");
+    let before = tree(&run);
+    exits(
+        2,
+        &[
+            "sweep",
+            file.to_str().unwrap(),
+            "--out",
+            run.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(tree(&run), before);
+    let before = tree(&sweep);
+    for into in [
+        sweep.clone(),
+        sweep.join("phi0.600_rate1em1_seed1/../figures"),
+    ] {
+        let mut case = small.clone();
+        case.seed = 5;
+        let o = cg().args(case.args(&into)).output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{}", into.display());
+    }
+    assert_eq!(tree(&sweep), before);
+    // an output aimed at a task's log or marker
+    let point = sweep.join("phi0.600_rate1em1_seed1");
+    for own in ["log.txt", "running.pid"] {
+        let out = point.join(own);
+        exits(
+            2,
+            &[
+                "export",
+                point.to_str().unwrap(),
+                "--format",
+                "xyz",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+        );
+    }
+    // a Slurm folder refused before anything is made in it
+    let refused = root.join("per%cent");
+    exits(
+        2,
+        &[
+            "sweep",
+            file.to_str().unwrap(),
+            "--out",
+            refused.to_str().unwrap(),
+            "--slurm",
+            "--dry-run",
+        ],
+    );
+    assert!(!refused.exists());
+    // the same run's row twice with another value is refused
+    let summary = sweep.join("summary.parquet");
+    let mut rows = cg_analysis::table::read(&summary).unwrap();
+    rows[0].tau *= 1.0 + 1e-12;
+    let other = root.join("moved.parquet");
+    cg_analysis::table::write(&other, &rows).unwrap();
+    let err = exits(
+        1,
+        &[
+            "fit",
+            summary.to_str().unwrap(),
+            other.to_str().unwrap(),
+            "--model",
+            "bagnold",
+        ],
+    );
+    assert!(err.contains("one run has one result"), "{err}");
+}

@@ -14,6 +14,87 @@ use std::path::{Path, PathBuf};
 
 use crate::error::SimError;
 
+/// The most bytes a configuration, a sweep file, a status or a study
+/// table may have: text a person writes or a run reports, far below this.
+pub const MAX_TEXT: u64 = 16 << 20;
+
+/// The most bytes a sweep's manifest may have (about a kilobyte a point).
+pub const MAX_MANIFEST: u64 = 1 << 30;
+
+/// Open `path` for reading, only where it is an ordinary file (a link to
+/// one is followed: an input is the user's to name). A FIFO, a device or a
+/// folder is refused at once: the open does not block (`O_NONBLOCK`), and
+/// nothing is read from it.
+pub fn open_input(path: &Path) -> Result<File, SimError> {
+    let file = OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_NONBLOCK)
+        .open(path)
+        .map_err(|e| SimError::io(path, e))?;
+    let meta = file.metadata().map_err(|e| SimError::io(path, e))?;
+    if !meta.is_file() {
+        return Err(SimError::Output {
+            path: path.to_path_buf(),
+            message: "is not an ordinary file (a folder, a pipe or a device): give a file".into(),
+        });
+    }
+    Ok(file)
+}
+
+/// Read the ordinary file `path` whole ([`open_input`]), refusing one of
+/// more than `max` bytes before reading any.
+pub fn read_input(path: &Path, max: u64) -> Result<Vec<u8>, SimError> {
+    use std::io::Read;
+    let file = open_input(path)?;
+    let len = file.metadata().map_err(|e| SimError::io(path, e))?.len();
+    if len > max {
+        return Err(SimError::Output {
+            path: path.to_path_buf(),
+            message: format!(
+                "is {len} bytes, more than the {max} such a file may have: give the right file"
+            ),
+        });
+    }
+    let mut buf = Vec::with_capacity(len as usize);
+    // a file that grows while read is cut at the bound all the same
+    file.take(max.saturating_add(1))
+        .read_to_end(&mut buf)
+        .map_err(|e| SimError::io(path, e))?;
+    if buf.len() as u64 > max {
+        return Err(SimError::Output {
+            path: path.to_path_buf(),
+            message: format!("grew past {max} bytes while it was read"),
+        });
+    }
+    Ok(buf)
+}
+
+/// [`read_input`] as UTF-8 text; `None` inside the error's place where the
+/// bytes are not text (the caller says what text was expected).
+pub fn read_text(
+    path: &Path,
+    max: u64,
+) -> Result<Result<String, std::string::FromUtf8Error>, SimError> {
+    read_input(path, max).map(String::from_utf8)
+}
+
+/// Create the folder `dir` (and its parents) where it is absent, and
+/// refuse it where it is a link or not a folder: a run's table folders, a
+/// sweep's `figures/` and `slurm/` are written into, and a planted link
+/// would take those writes elsewhere.
+pub fn create_dir(dir: &Path) -> Result<(), SimError> {
+    fs::create_dir_all(dir).map_err(|e| SimError::io(dir, e))?;
+    match fs::symlink_metadata(dir) {
+        Ok(m) if m.is_dir() => Ok(()),
+        _ => Err(SimError::Output {
+            path: dir.to_path_buf(),
+            message:
+                "is a symbolic link or not a folder, where a folder is written into: remove it"
+                    .into(),
+        }),
+    }
+}
+
 /// Whether `name` is the name of a temporary that [`write_with`] makes (a
 /// process killed mid-write leaves one behind).
 pub fn is_temporary(name: &str) -> bool {
@@ -56,6 +137,34 @@ pub fn no_follow() -> OpenOptions {
     let mut o = OpenOptions::new();
     o.custom_flags(libc::O_NOFOLLOW);
     o
+}
+
+/// Open (creating it where absent) a file that is locked, appended to or
+/// truncated where it is: never through a symbolic link ([`no_follow`]),
+/// and only an ordinary file with one name, since a hard link would carry
+/// what is written there into another file. The file is opened for
+/// writing (and reading with `read`) and not changed.
+pub fn open_in_place(path: &Path, read: bool) -> Result<File, SimError> {
+    use std::os::unix::fs::MetadataExt;
+    let file = no_follow()
+        .read(read)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        // a FIFO planted there must not block the open
+        .custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK)
+        .open(path)
+        .map_err(|e| open_error(path, e))?;
+    let meta = file.metadata().map_err(|e| SimError::io(path, e))?;
+    if !meta.is_file() || meta.nlink() > 1 {
+        return Err(SimError::Output {
+            path: path.to_path_buf(),
+            message: "is not an ordinary file of its own (a pipe, a device, or a hard link to another file), which \
+                      a write in place would reach through: remove it"
+                .into(),
+        });
+    }
+    Ok(file)
 }
 
 /// The error for a file that [`no_follow`] refused to open, or another

@@ -7,7 +7,6 @@
 //! Written under a temporary name and renamed, so the previous checkpoint
 //! survives a crash during the write.
 
-use std::fs;
 use std::path::Path;
 
 use glam::DVec3;
@@ -85,7 +84,7 @@ pub fn write(path: &Path, header: &Header, state: &State) -> Result<(), SimError
 
 /// Read a checkpoint back, verifying its checksum.
 pub fn read(path: &Path) -> Result<(Header, State), SimError> {
-    let buf = fs::read(path).map_err(|e| SimError::io(path, e))?;
+    let buf = crate::atomic::read_input(path, u64::MAX)?;
     let bad = |m: &str| SimError::format(path, format!("not a usable checkpoint: {m}"));
     if buf.len() < 24 || &buf[..8] != MAGIC {
         return Err(bad("wrong magic number (not a cg checkpoint)"));

@@ -45,6 +45,21 @@ pub fn clip(text: &str, max: usize) -> String {
     out
 }
 
+/// `text` with every control character but the newline and the tab
+/// escaped, so that a message naming a hostile path cannot drive the
+/// terminal it is printed on.
+pub fn printable(text: &str) -> String {
+    text.chars()
+        .map(|c| {
+            if c.is_control() && c != '\n' && c != '\t' {
+                c.escape_default().collect()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
+}
+
 /// The 1-based column of `token` in `line`: where it starts when it is a
 /// slice of `line`, else where it is first found, else 1.
 pub fn column(line: &str, token: &str) -> usize {
@@ -130,6 +145,14 @@ mod tests {
         let e = toml::from_str::<toml::Table>("\u{7f}ELF\u{1b}[2J binary").unwrap_err();
         let m = toml_error("\u{7f}ELF\u{1b}[2J binary", &e);
         assert!(!m.contains('\u{1b}'), "{m}");
+    }
+
+    #[test]
+    fn printable_text_drives_no_terminal() {
+        assert_eq!(
+            printable("a\u{1b}]0;X\u{7}b\nc\td"),
+            "a\\u{1b}]0;X\\u{7}b\nc\td"
+        );
     }
 
     #[test]

@@ -39,6 +39,17 @@ pub mod files {
     pub const LOCK: &str = "run.lock";
     /// The three tables, in the order the run writes a snapshot's parts.
     pub const TABLES: [&str; 3] = [PARTICLES, CONTACTS, SERIES];
+    /// The run's files beside its tables, a sweep task's log and marker
+    /// among them: no other command's output may replace one, and none may
+    /// be a link.
+    pub const OWN: [&str; 6] = [
+        CONFIG,
+        CHECKPOINT,
+        STATUS,
+        LOCK,
+        crate::sweep::liveness::RUNNING,
+        crate::sweep::LOG,
+    ];
 }
 
 /// How much of every part [`check`] reads.
@@ -121,12 +132,23 @@ pub fn holds_a_run(dir: &Path) -> bool {
         .any(|f| dir.join(f).exists())
 }
 
+/// Whether `dir` is a sweep folder, or its `figures/` or `slurm/` folder:
+/// a place for the sweep's own files, not for a run.
+pub fn is_sweep_folder(dir: &Path) -> bool {
+    let is_sweep = |d: &Path| d.join(crate::sweep::MANIFEST).is_file();
+    is_sweep(dir)
+        || dir
+            .file_name()
+            .is_some_and(|n| n == "figures" || n == crate::sweep::slurm::FOLDER)
+            && dir.parent().is_some_and(is_sweep)
+}
+
 /// Refuse `path` as an output of another command where it is one of a
 /// run's own files (its checkpoint, a table, a part) or a sweep's (its
 /// manifest, summary, Slurm scripts): writing there would destroy them.
 pub fn refuse_run_file(path: &Path) -> Result<(), SimError> {
     let name = |p: &Path| p.file_name().map(|n| n.to_string_lossy().into_owned());
-    let own = [files::CONFIG, files::CHECKPOINT, files::STATUS, files::LOCK];
+    let own = files::OWN;
     let parent = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
@@ -338,14 +360,7 @@ fn check_embedded(dir: &Path, params: &Params, r: &mut Report) {
 /// symbolic link: a write through it would land in another file, and a
 /// read would take another run's data for this one's.
 fn check_links(dir: &Path, r: &mut Report) {
-    let own = [
-        files::CONFIG,
-        files::CHECKPOINT,
-        files::STATUS,
-        files::LOCK,
-        crate::sweep::liveness::RUNNING,
-        crate::sweep::LOG,
-    ];
+    let own = files::OWN;
     let mut paths: Vec<PathBuf> = own
         .iter()
         .chain(files::TABLES.iter())
@@ -449,8 +464,8 @@ fn check_copy(dir: &Path, params: Option<&Params>, from_checkpoint: bool, r: &mu
         );
         return;
     }
-    let written = std::fs::read_to_string(&path)
-        .map_err(|e| e.to_string())
+    let written = crate::read::text_of(&path)
+        .map_err(|e| reason(&e, &path))
         .and_then(|t| Params::from_toml(&t).map_err(|e| e.to_string()));
     let source = if from_checkpoint {
         files::CHECKPOINT
@@ -811,7 +826,7 @@ fn check_part(
         None
     };
     let open = || -> Result<ParquetRecordBatchReaderBuilder<File>, String> {
-        let file = File::open(path).map_err(|e| e.to_string())?;
+        let file = crate::atomic::open_input(path).map_err(|e| reason(&e, path))?;
         ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| {
             format!("not a readable Parquet file ({e}): truncated, or written by another program")
         })

@@ -9,7 +9,7 @@
 //! its name (DuckDB with `'run.parquet/*.parquet'`).
 
 use std::collections::BTreeMap;
-use std::fs::{self, File};
+use std::fs;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -110,7 +110,7 @@ impl PartWriter {
         metadata: Vec<(String, String)>,
     ) -> Result<Self, SimError> {
         let dir = dir.into();
-        fs::create_dir_all(&dir).map_err(|e| SimError::io(&dir, e))?;
+        crate::atomic::create_dir(&dir)?;
         Ok(Self {
             dir,
             metadata: metadata
@@ -211,7 +211,7 @@ pub fn check_parts(path: &Path) -> Result<Vec<PathBuf>, SimError> {
     use std::io::{Read, Seek, SeekFrom};
     let all = parts(path)?;
     for p in &all {
-        let mut f = File::open(p).map_err(|e| SimError::io(p, e))?;
+        let mut f = crate::atomic::open_input(p)?;
         let (mut head, mut tail) = ([0u8; 4], [0u8; 4]);
         let whole = f.read_exact(&mut head).is_ok()
             && f.seek(SeekFrom::End(-4)).is_ok()

@@ -555,6 +555,20 @@ impl Params {
                 ),
             ));
         }
+        // a snapshot is a part of each table and a checkpoint: one a step
+        // is no more data, only a hundred times the disk (series rows, a
+        // few numbers each, are simply taken every step at most)
+        let every = self.output.snapshot_every;
+        if self.shear.strain > 0.0 && every < strain_per_step {
+            return Err(bad(
+                "output.snapshot_every",
+                every,
+                &format!(
+                    "is less than the strain of one time step ({strain_per_step:.3e}): give at least that, or lower \
+                     numerics.steps_per_contact"
+                ),
+            ));
+        }
         // Work no machine finishes is refused before it starts: 1e10 steps
         // is ten times the paper's slowest runs (rate 1e-6 to strain 10) and
         // about two weeks at 1e4 steps per second.

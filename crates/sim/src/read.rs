@@ -3,7 +3,6 @@
 //! problem reported against the file it was found in.
 
 use std::collections::HashMap;
-use std::fs::File;
 use std::path::{Path, PathBuf};
 
 use arrow_array::{Array, Float64Array, Int64Array, RecordBatch, UInt32Array};
@@ -111,7 +110,7 @@ pub fn read_table(path: &Path) -> Result<Table, SimError> {
     let mut batches = Vec::new();
     let mut metadata = HashMap::new();
     for (k, part) in parts(path)?.iter().enumerate() {
-        let file = File::open(part).map_err(|e| SimError::io(part, e))?;
+        let file = crate::atomic::open_input(part)?;
         let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| {
             SimError::format(
                 part,
@@ -286,7 +285,7 @@ pub(crate) fn embedded_params(table: &Path) -> Result<Option<Params>, SimError> 
 
 /// The parameters embedded in one part file (`cg.config`), if it has them.
 pub(crate) fn part_params(part: &Path) -> Result<Option<Params>, SimError> {
-    let file = File::open(part).map_err(|e| SimError::io(part, e))?;
+    let file = crate::atomic::open_input(part)?;
     let builder = ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| {
         SimError::format(
             part,
@@ -312,7 +311,7 @@ pub(crate) fn part_params(part: &Path) -> Result<Option<Params>, SimError> {
 /// that is its only difference: an extension (`cg run --resume DIR --strain
 /// S`) stopped before its first checkpoint, which a resume completes.
 pub fn pending_extension(dir: &Path, params: &Params) -> Option<f64> {
-    let text = std::fs::read_to_string(dir.join(files::CONFIG)).ok()?;
+    let text = text_of(&dir.join(files::CONFIG)).ok()?;
     let written = Params::from_toml(&text).ok()?;
     let diff = differences(&written, params);
     (diff.len() == 1 && diff[0].0 == "shear.strain" && written.shear.strain > params.shear.strain)
@@ -411,6 +410,13 @@ pub fn phase(dir: &Path, params: &Params, series_strain: f64) -> Phase {
     }
 }
 
+/// A small text file of a run (run.toml, status.json): an ordinary file of
+/// at most [`crate::atomic::MAX_TEXT`] bytes, UTF-8.
+pub fn text_of(path: &Path) -> Result<String, SimError> {
+    crate::atomic::read_text(path, crate::atomic::MAX_TEXT)?
+        .map_err(|_| SimError::format(path, "is not text (UTF-8)"))
+}
+
 /// Check that the run's `run.toml`, where there is one, says what its
 /// authority `params` (read from `source`) says.
 pub fn check_copy(dir: &Path, params: &Params, source: &Path) -> Result<(), SimError> {
@@ -418,7 +424,7 @@ pub fn check_copy(dir: &Path, params: &Params, source: &Path) -> Result<(), SimE
     if !copy.exists() {
         return Ok(());
     }
-    let text = std::fs::read_to_string(&copy).map_err(|e| SimError::io(&copy, e))?;
+    let text = text_of(&copy)?;
     let written = Params::from_toml(&text).map_err(|e| SimError::format(&copy, e.to_string()))?;
     let diff = differences(&written, params);
     if diff.is_empty() || pending_extension(dir, params).is_some() {

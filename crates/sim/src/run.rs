@@ -92,7 +92,7 @@ impl Status {
     /// Read a run folder's status.
     pub fn read(dir: &Path) -> Result<Self, SimError> {
         let path = dir.join(files::STATUS);
-        let text = fs::read_to_string(&path).map_err(|e| SimError::io(&path, e))?;
+        let text = crate::read::text_of(&path)?;
         serde_json::from_str(&text).map_err(|e| SimError::format(&path, e.to_string()))
     }
 
@@ -232,6 +232,13 @@ pub fn start(
                 .into(),
         });
     }
+    if crate::folder::is_sweep_folder(dir) {
+        return Err(SimError::Output {
+            path: dir.to_path_buf(),
+            message: "is a sweep folder or one of its figures or slurm folders: give the run a folder of its own"
+                .into(),
+        });
+    }
     fs::create_dir_all(dir).map_err(|e| SimError::io(dir, e))?;
     let _lock = RunLock::acquire(dir)?;
     // a folder without a checkpoint holds nothing to keep when it was
@@ -326,13 +333,7 @@ impl RunLock {
     pub fn acquire(dir: &Path) -> Result<Self, SimError> {
         use std::io::{Read, Seek, Write};
         let path = dir.join(files::LOCK);
-        let mut file = crate::atomic::no_follow()
-            .read(true)
-            .write(true)
-            .create(true)
-            .truncate(false)
-            .open(&path)
-            .map_err(|e| crate::atomic::open_error(&path, e))?;
+        let mut file = crate::atomic::open_in_place(&path, true)?;
         match file.try_lock() {
             Ok(()) => {
                 let me = format!("pid {} on {}", std::process::id(), hostname());
@@ -407,7 +408,7 @@ pub fn resume(
         }
         // killed before its first checkpoint: nothing was kept, so it starts
         // again from its own parameters
-        let text = fs::read_to_string(&config).map_err(|e| SimError::io(&config, e))?;
+        let text = crate::read::text_of(&config)?;
         let mut params =
             Params::from_toml(&text).map_err(|e| SimError::format(&config, e.to_string()))?;
         if let Some(strain) = extend_to {

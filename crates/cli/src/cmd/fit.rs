@@ -87,10 +87,11 @@ pub fn run(a: FitArgs) -> Result<(), CliError> {
     }
     if fits.iter().all(|g| g.fit.is_err()) {
         return Err(CliError::Failed(format!(
-            "{}: no group of the summaries could be fitted (why is printed above)",
+            "{}: no group of the summaries could be fitted (why is said for each group above{})",
             a.model
                 .to_possible_value()
-                .map_or("model".into(), |v| v.get_name().to_string())
+                .map_or("model".into(), |v| v.get_name().to_string()),
+            if a.json { ", as its \"Err\"" } else { "" }
         )));
     }
     Ok(())

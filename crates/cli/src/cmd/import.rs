@@ -184,7 +184,7 @@ fn read(path: &Path, what: &str) -> Result<String, CliError> {
             path.display()
         )));
     }
-    let bytes = std::fs::read(path).map_err(|e| CliError::io(path, e))?;
+    let bytes = cg_sim::atomic::read_input(path, u64::MAX)?;
     String::from_utf8(bytes).map_err(|_| {
         CliError::Sim(cg_sim::SimError::format(
             path,

@@ -150,7 +150,12 @@ pub fn replot(
     json: &std::path::Path,
     stem: &std::path::Path,
 ) -> Result<Vec<std::path::PathBuf>, CliError> {
-    let text = std::fs::read_to_string(json).map_err(|e| CliError::io(json, e))?;
+    let text = cg_sim::atomic::read_text(json, cg_sim::atomic::MAX_TEXT)?.map_err(|_| {
+        CliError::Usage(format!(
+            "{}: not text, so not a cg study timestep table",
+            json.display()
+        ))
+    })?;
     let rows: Vec<Row> = serde_json::from_str(&text).map_err(|e| {
         CliError::Usage(format!(
             "{}: not a cg study timestep table: {e}",

@@ -30,6 +30,13 @@ const FOREIGN: &str = "its folder holds another run (its checkpoint has other pa
 
 /// Dispatch on the flags.
 pub fn run(a: SweepArgs) -> Result<(), CliError> {
+    if a.slurm {
+        // before the folder is made: a refused folder gets nothing
+        let exe = std::env::current_exe().map_err(|e| CliError::io("cg", e))?;
+        let dir = a.out.as_deref().unwrap_or(&a.path);
+        let abs = std::path::absolute(dir).map_err(|e| CliError::io(dir, e))?;
+        slurm::check_paths(&exe, &abs)?;
+    }
     let (dir, manifest) = sweep::open_or_create(&a.path, a.out.as_deref(), a.max_points)?;
     if a.status {
         return print_status(&dir, &manifest);
@@ -226,12 +233,8 @@ pub fn run_local(
             let rd = sweep::run_dir(dir, &m.points[k]);
             std::fs::create_dir_all(&rd).map_err(|e| CliError::io(&rd, e))?;
             let log_path = rd.join(cg_sim::sweep::LOG);
-            let log = cg_sim::atomic::no_follow()
-                .write(true)
-                .create(true)
-                .truncate(true)
-                .open(&log_path)
-                .map_err(|e| cg_sim::atomic::open_error(&log_path, e))?;
+            let log = cg_sim::atomic::open_in_place(&log_path, false)?;
+            log.set_len(0).map_err(|e| CliError::io(&log_path, e))?;
             let child = Command::new(&exe)
                 .args([
                     "sweep",
@@ -362,8 +365,9 @@ pub fn summarise(dir: &Path, m: &Manifest) -> Result<(), CliError> {
         )));
     }
     let path = dir.join(sweep::SUMMARY);
-    cg_analysis::table::write(&path, &summaries)?;
     let figures = dir.join("figures");
+    cg_sim::atomic::create_dir(&figures)?;
+    cg_analysis::table::write(&path, &summaries)?;
     let written = crate::plot::flow_curves(std::slice::from_ref(&path), &figures)?;
     println!("{}: {} runs summarised", path.display(), summaries.len());
     for f in written {

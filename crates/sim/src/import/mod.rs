@@ -485,6 +485,23 @@ fn check_frames(frames: &[DumpFrame], rate: f64, dt: f64, source: &Path) -> Resu
         if let Some(w) = ids.windows(2).find(|w| w[0] == w[1]) {
             return Err(bad(f, format!("particle id {} appears twice", w[0])));
         }
+        // folding a position from far away loses its digits (1e300 folds
+        // to 0): a million box lengths keep 1e-10 of a side
+        let far = 1e6 * f.sides.max_element();
+        if let Some(k) = f
+            .pos
+            .iter()
+            .position(|p| (*p - f.lo).abs().max_element() > far)
+        {
+            return Err(bad(
+                f,
+                format!(
+                    "particle id {} is at ({:.6e}, {:.6e}, {:.6e}), more than a million box lengths from the box: \
+                     its position cannot be folded into the box without losing its digits",
+                    f.id[k], f.pos[k].x, f.pos[k].y, f.pos[k].z
+                ),
+            ));
+        }
         if let Some(r) = f.radius.iter().find(|r| **r <= 0.0) {
             return Err(bad(f, format!("a radius of {r}: radii must be positive")));
         }
@@ -726,6 +743,9 @@ mod tests {
         let mut twice = frame(0, 0.0);
         twice.id = vec![4, 4];
         cases.push((vec![twice], "id 4 appears twice"));
+        let mut far = frame(0, 0.0);
+        far.pos[1].x = 1e300;
+        cases.push((vec![far], "more than a million box lengths"));
         let mut flat = frame(0, 0.0);
         flat.radius[1] = 0.0;
         cases.push((vec![flat], "radii must be positive"));

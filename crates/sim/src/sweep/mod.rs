@@ -221,13 +221,24 @@ fn plain_name(name: &str) -> bool {
 /// with at most `max_points` points. The same sweep file with some runs'
 /// strain raised reopens it too: those runs are extended.
 pub fn create(config: &Path, dir: &Path, max_points: usize) -> Result<Manifest, SimError> {
-    let text = std::fs::read_to_string(config).map_err(|e| SimError::io(config, e))?;
+    let text = crate::atomic::read_text(config, crate::atomic::MAX_TEXT)?.map_err(|_| {
+        SimError::Config(format!(
+            "{}: not a text file (a sweep file is TOML, UTF-8 text)",
+            config.display()
+        ))
+    })?;
     let points = parse(&text, config, max_points)?;
     let manifest = Manifest {
         config: text,
         points,
     };
     let path = dir.join(MANIFEST);
+    if crate::folder::holds_a_run(dir) {
+        return Err(SimError::Output {
+            path: dir.to_path_buf(),
+            message: "holds a run: a sweep needs a folder of its own (--out)".into(),
+        });
+    }
     if path.exists() {
         let old = open(dir)?;
         if old.points == manifest.points {
@@ -268,12 +279,16 @@ fn longer_runs_of(old: &Manifest, new: &Manifest) -> bool {
 /// Open an existing sweep folder.
 pub fn open(dir: &Path) -> Result<Manifest, SimError> {
     let path = dir.join(MANIFEST);
-    let text = std::fs::read_to_string(&path).map_err(|_| SimError::Output {
-        path: dir.to_path_buf(),
-        message: format!(
-            "not a sweep folder (no {MANIFEST}); start one with `cg sweep CONFIG.toml --out DIR`"
-        ),
-    })?;
+    if std::fs::symlink_metadata(&path).is_err() {
+        return Err(SimError::Output {
+            path: dir.to_path_buf(),
+            message: format!(
+                "not a sweep folder (no {MANIFEST}); start one with `cg sweep CONFIG.toml --out DIR`"
+            ),
+        });
+    }
+    let text = crate::atomic::read_text(&path, crate::atomic::MAX_MANIFEST)?
+        .map_err(|_| SimError::format(&path, "damaged manifest: not text"))?;
     let m: Manifest = serde_json::from_str(&text).map_err(|e| SimError::Format {
         path: path.clone(),
         message: format!("damaged manifest: {e}"),

@@ -88,6 +88,14 @@ fn scriptable<'a>(what: &str, path: &'a Path) -> Result<&'a str, SimError> {
     Ok(s)
 }
 
+/// Refuse, before anything is written, a `cg` binary or a sweep folder
+/// (as an absolute path) that no script can carry.
+pub fn check_paths(cg: &Path, dir: &Path) -> Result<(), SimError> {
+    scriptable("cg binary", cg)?;
+    scriptable("sweep folder", dir)?;
+    Ok(())
+}
+
 /// The scripts that run points `tasks` of the sweep in folder `dir` (an
 /// absolute path, as the nodes see it) with the `cg` binary `cg`, then
 /// summarise it. Every path is quoted for the shell (and escaped for
@@ -146,7 +154,7 @@ pub fn scripts(cg: &Path, dir: &Path, tasks: &[usize], o: &Options) -> Result<Sc
 /// `summary.sh`, each atomically. Returns their paths, array first.
 pub fn write(dir: &Path, s: &Scripts) -> Result<(Option<PathBuf>, PathBuf), SimError> {
     let sdir = dir.join(FOLDER);
-    std::fs::create_dir_all(&sdir).map_err(|e| SimError::io(&sdir, e))?;
+    crate::atomic::create_dir(&sdir)?;
     let summary = sdir.join("summary.sh");
     crate::atomic::write(&summary, s.summary.as_bytes())?;
     let array = match &s.array {
