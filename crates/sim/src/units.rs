@@ -1,7 +1,8 @@
 //! The unit system, stated once.
 //!
 //! Every quantity in this workspace is in the scaled units of the paper
-//! (Table 1 of `shared/paper.md`): length in millimetres (so the mean particle
+//! (Table 1 of *(Dis)continuous shear thickening in frictionless granular
+//! media?*): length in millimetres (so the mean particle
 //! radius is 1 and the mean diameter 2), mass in 1e-9 kg and time in
 //! microseconds. Derived units follow:
 //!
