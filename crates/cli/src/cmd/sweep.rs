@@ -25,8 +25,8 @@ use crate::error::CliError;
 
 /// What `--status` and the summary say of a point folder that holds
 /// another run.
-const FOREIGN: &str = "its folder holds another run (its checkpoint has other parameters than the point's): \
-                       left alone and not summarised; move it out to run the point";
+const FOREIGN: &str = "its folder holds another run (a checkpoint of other parameters than the point's) or is \
+                       a link or a file: left alone and not summarised; move it out to run the point";
 
 /// Dispatch on the flags.
 pub fn run(a: SweepArgs) -> Result<(), CliError> {
