@@ -1631,6 +1631,38 @@ fn the_probes_second_round_is_refused() {
         assert_eq!(o.status.code(), Some(2), "{}", into.display());
     }
     assert_eq!(tree(&sweep), before);
+    // an output into a run's table folder through a link to it, or from a
+    // working folder inside it
+    let table_link = root.join("t");
+    std::os::unix::fs::symlink(run.join("run.parquet"), &table_link).unwrap();
+    let before = tree(&run);
+    let into = table_link.join("part-000002.parquet");
+    let r = run.to_str().unwrap();
+    exits(
+        2,
+        &[
+            "export",
+            r,
+            "--format",
+            "xyz",
+            "--out",
+            into.to_str().unwrap(),
+        ],
+    );
+    let o = cg()
+        .args([
+            "export",
+            "..",
+            "--format",
+            "xyz",
+            "--out",
+            "part-000002.parquet",
+        ])
+        .current_dir(run.join("run.parquet"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(tree(&run), before);
     // an output aimed at a task's log or marker
     let point = sweep.join("phi0.600_rate1em1_seed1");
     for own in ["log.txt", "running.pid"] {

@@ -45,13 +45,13 @@ pub fn clip(text: &str, max: usize) -> String {
     out
 }
 
-/// `text` with every control character but the newline and the tab
-/// escaped, so that a message naming a hostile path cannot drive the
-/// terminal it is printed on.
+/// `text` with every control character escaped, the newline included, so
+/// that a message naming a hostile path stays one line and cannot drive
+/// the terminal it is printed on.
 pub fn printable(text: &str) -> String {
     text.chars()
         .map(|c| {
-            if c.is_control() && c != '\n' && c != '\t' {
+            if c.is_control() {
                 c.escape_default().collect()
             } else {
                 c.to_string()
@@ -151,7 +151,7 @@ mod tests {
     fn printable_text_drives_no_terminal() {
         assert_eq!(
             printable("a\u{1b}]0;X\u{7}b\nc\td"),
-            "a\\u{1b}]0;X\\u{7}b\nc\td"
+            "a\\u{1b}]0;X\\u{7}b\\nc\\td"
         );
     }
 

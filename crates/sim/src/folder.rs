@@ -146,13 +146,25 @@ pub fn is_sweep_folder(dir: &Path) -> bool {
 /// Refuse `path` as an output of another command where it is one of a
 /// run's own files (its checkpoint, a table, a part) or a sweep's (its
 /// manifest, summary, Slurm scripts): writing there would destroy them.
+/// The folder it goes into is judged as it really is (links and `.`
+/// resolved), so a link to a table folder, or a working folder inside one,
+/// is no way around it.
 pub fn refuse_run_file(path: &Path) -> Result<(), SimError> {
-    let name = |p: &Path| p.file_name().map(|n| n.to_string_lossy().into_owned());
-    let own = files::OWN;
     let parent = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
+    refuse_in(path, parent)?;
+    match std::fs::canonicalize(parent) {
+        Ok(real) => refuse_in(path, &real),
+        Err(_) => Ok(()),
+    }
+}
+
+/// [`refuse_run_file`] for `path` written into the folder `parent`.
+fn refuse_in(path: &Path, parent: &Path) -> Result<(), SimError> {
+    let name = |p: &Path| p.file_name().map(|n| n.to_string_lossy().into_owned());
+    let own = files::OWN;
     let in_run = name(path)
         .is_some_and(|n| own.contains(&n.as_str()) || files::TABLES.contains(&n.as_str()))
         && holds_a_run(parent);
