@@ -1,10 +1,12 @@
-//! Safe file writes: the one way every file of a run (and of a sweep, a
-//! figure or an export) reaches the disk, and the one way a file that is
-//! appended to or locked in place is opened. A file appears whole or not at
-//! all, a failed write (a full disk, say) leaves neither a half-written file
-//! nor its temporary, and no symbolic link is ever followed: a link planted
-//! where a file or its temporary will go makes the write fail, it never
-//! redirects it.
+//! Safe file access: the one way every file of a run (and of a sweep, a
+//! figure or an export) reaches the disk, the one way a file that is
+//! appended to or locked in place is opened, the one way a folder that is
+//! written into is made, and the one way an input is read. A file appears
+//! whole or not at all, a failed write (a full disk, say) leaves neither a
+//! half-written file nor its temporary, and no symbolic link is ever
+//! followed on the way out: a link planted where a file or its temporary
+//! will go makes the write fail, it never redirects it. Inputs are read
+//! only from ordinary files, without blocking, up to a bound.
 
 use std::fs::{self, File, OpenOptions};
 use std::hash::{BuildHasher, RandomState};
@@ -69,8 +71,9 @@ pub fn read_input(path: &Path, max: u64) -> Result<Vec<u8>, SimError> {
     Ok(buf)
 }
 
-/// [`read_input`] as UTF-8 text; `None` inside the error's place where the
-/// bytes are not text (the caller says what text was expected).
+/// [`read_input`] as UTF-8 text: the outer error where the file cannot be
+/// read, the inner one where its bytes are not text (the caller says what
+/// text was expected).
 pub fn read_text(
     path: &Path,
     max: u64,
