@@ -5,7 +5,8 @@
 # each (outputs embed their folder, so both runs use one scratch path) and
 # diff the two sums.txt. The set: two runs (boundary drive with drag,
 # affine), cg analyse --json, cg profile, cg layers, a four-point sweep with
-# its summary and figures, cg check --json, cg plot order and snapshot.
+# its summary and figures, cg check --json, cg plot order and snapshot, exports in
+# three formats and a LAMMPS dump imported back.
 # Usage: tests/identical.sh target/release/cg /tmp/new && diff /tmp/old/sums.txt /tmp/new/sums.txt
 set -e
 CG=$1; DEST=$2; O=${TMPDIR:-/tmp}/cg-identical-scratch; rm -rf "$O" "$DEST"; mkdir -p "$O"
@@ -32,6 +33,11 @@ $CG plot order $O/run $O/runb $O/sw/phi0.600_rate1em1_seed1 --out $O/order > /de
 $CG plot snapshot $O/run --out $O/snap > /dev/null
 $CG layers $O/sw/phi0.600_rate1em1_seed1 > $O/sw.layers.txt 2>&1 || true
 $CG analyse $O/sw/phi0.600_rate1em1_seed1 --json > $O/sw.analyse.json
+for f in xyz lammps gsd; do $CG export $O/runb --format $f --out $O/runb.$f > /dev/null; done
+$CG import lammps $O/runb.lammps --out $O/imported --rate 0.01 --frame centre > /dev/null 2>&1
+$CG profile $O/imported --out $O/imported.profile.parquet > /dev/null
+$CG check $O/imported --json > $O/imported.check.json || true
+$CG layers $O/imported > $O/imported.layers.txt 2>&1 || true
 cd $O
 find . -type f ! -name "*.log" ! -name log.txt ! -name sums.txt ! -name run.lock | sort | xargs sha256sum > $O/sums.txt
 mv $O $DEST

@@ -5,7 +5,7 @@
 pub enum AnalysisError {
     /// Reading the run's files.
     #[error(transparent)]
-    Sim(#[from] cg_sim::SimError),
+    Format(#[from] cg_format::FormatError),
     /// The structure analysis of its snapshots.
     #[error(transparent)]
     Structure(#[from] cg_structure::StructureError),
@@ -19,11 +19,27 @@ pub enum AnalysisError {
     #[error("{0}")]
     NoFit(String),
     /// A file that is not a summary table, or not this version's.
-    #[error("{path}: {message}")]
+    #[error("{}: {message}", path.display())]
     Table {
         /// The file.
-        path: String,
+        path: std::path::PathBuf,
         /// What is wrong with it.
         message: String,
     },
+}
+
+impl AnalysisError {
+    /// Whether the request is at fault (a window past the run's end, a
+    /// folder of the wrong kind) rather than the work failing (a damaged
+    /// file, data that support no fit).
+    pub fn is_request(&self) -> bool {
+        match self {
+            Self::Format(e) => e.is_request(),
+            Self::Structure(e) => e.is_request(),
+            // a table that is not a summary of a version this build reads,
+            // or two tables that disagree about one run: another input
+            Self::Request(_) | Self::Table { .. } => true,
+            Self::NoFit(_) => false,
+        }
+    }
 }

@@ -324,7 +324,7 @@ impl Model {
     pub fn fit(self, rows: &[Summary]) -> Vec<GroupFit> {
         let usable: Vec<&Summary> = rows
             .iter()
-            .filter(|r| r.status == "finished" && r.steady)
+            .filter(|r| r.status == cg_format::status::Phase::Finished && r.steady)
             .collect();
         match self {
             Model::Shi | Model::Jamming => vec![self.fit_group(None, &usable)],
@@ -482,7 +482,7 @@ fn unzip3(it: impl Iterator<Item = (f64, f64, f64)>) -> (Vec<f64>, Vec<f64>, Vec
 #[cfg(test)]
 mod tests {
     use super::*;
-    use cg_sim::rng::Rng;
+    use cg_model::rng::Rng;
 
     #[test]
     fn shi_at_the_papers_constants_has_its_limits() {
@@ -512,7 +512,7 @@ mod tests {
         let mut rows = Vec::new();
         for k in 0..24 {
             let mut r = Summary {
-                status: "finished".into(),
+                status: cg_format::status::Phase::Finished,
                 steady: true,
                 ..Summary::default()
             };

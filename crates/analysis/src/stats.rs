@@ -184,7 +184,7 @@ pub fn ratio(num: &[f64], den: &[f64]) -> Estimate {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use cg_sim::rng::Rng;
+    use cg_model::rng::Rng;
 
     /// An AR(1) series x_k = a x_{k-1} + e_k with unit-variance noise: its
     /// variance is 1/(1-a^2), its integrated autocorrelation time

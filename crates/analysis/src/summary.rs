@@ -10,8 +10,11 @@
 
 use std::path::Path;
 
-use cg_sim::read::{RunPaths, Table};
-use cg_sim::run::Phase;
+use cg_format::open::RunPaths;
+use cg_format::read::Table;
+use cg_format::status::Phase;
+use cg_model::drag::DragLaw;
+use cg_model::params::{AffineDashpot, DriveKind};
 use serde::{Deserialize, Serialize};
 
 use cg_structure::tensor::Sym3;
@@ -35,22 +38,22 @@ pub struct Summary {
     /// Seed.
     pub seed: i64,
     /// Drive (boundary or affine).
-    pub drive: String,
+    pub drive: DriveKind,
     /// What the dashpot sees under the affine drive (full or fluctuating;
     /// "full" under the boundary drive, where it sees everything).
-    pub affine_dashpot: String,
+    pub affine_dashpot: AffineDashpot,
     /// Background drag coefficient C, mass/time.
     pub background_drag: f64,
     /// Drag law (uniform or mass).
-    pub drag_law: String,
+    pub drag_law: DragLaw,
     /// The model in a few words, from drive, dashpot and drag
-    /// ([`cg_sim::Params::model_label`]): the flow-curve figures draw one
+    /// ([`cg_model::Params::model_label`]): the flow-curve figures draw one
     /// line style per model.
     pub model: String,
     /// Where the run stands: finished (its checkpoint, or without one its
     /// series, reaches the run's strain), failed, or shearing (unfinished);
-    /// `cg_sim::read::phase`.
-    pub status: String,
+    /// `cg_format::read::phase`.
+    pub status: Phase,
     /// Strain reached.
     pub strain_total: f64,
     /// Strain discarded as transient.
@@ -185,9 +188,31 @@ fn energy_account(series: &Table, from: f64) -> Option<Balance> {
     let d = |k: usize| c[k][b] - c[k][a];
     let (de, w, dc, dd) = (d(1) + d(2), d(3), d(4), d(5));
     (b > a && w != 0.0).then(|| Balance {
-        residual: cg_sim::observe::balance_residual(de, w, dc, dd),
+        residual: cg_model::observe::balance_residual(de, w, dc, dd),
         drag_share: dd / (dc + dd),
     })
+}
+
+/// The run at `path`, its series table and the series' columns.
+fn open_series(path: &Path) -> Result<(RunPaths, Table, Vec<Vec<f64>>), AnalysisError> {
+    let paths = RunPaths::open(path)?;
+    if !paths.series.exists() {
+        return Err(AnalysisError::Request(format!(
+            "{}: the run has no series table ({}); was it started?",
+            paths.dir.display(),
+            paths.series.display()
+        )));
+    }
+    let (series, cols) = read_series(&paths)?;
+    Ok((paths, series, cols))
+}
+
+/// Where the steady window of the run at `path` starts, strain: the rule
+/// of [`analyse`] (MSER on p and on T_g over the series), so that every
+/// command that reports a run's steady state reports one window.
+pub fn steady_from(path: &Path) -> Result<f64, AnalysisError> {
+    let (_, _, cols) = open_series(path)?;
+    Ok(cols[0][window_start(&cols[0], &cols[1], &cols[3], None)?])
 }
 
 /// Analyse the run at `path` (its folder or one of its tables).
@@ -203,19 +228,11 @@ pub fn analyse(
             "--from-strain {s}: give a finite strain (where the steady window starts)"
         )));
     }
-    let paths = RunPaths::open(path)?;
-    if !paths.series.exists() {
-        return Err(AnalysisError::Request(format!(
-            "{}: the run has no series table ({}); was it started?",
-            paths.dir.display(),
-            paths.series.display()
-        )));
-    }
-    let params = cg_sim::read::run_params(&paths.dir)?;
-    let (series, cols) = read_series(&paths)?;
+    let (paths, series, cols) = open_series(path)?;
+    let params = cg_format::read::run_params(&paths.dir)?;
     let (strain, p, tau, temp, coord) = (&cols[0], &cols[1], &cols[2], &cols[3], &cols[4]);
     let strain_total = *strain.last().expect("rows");
-    let phase = cg_sim::read::phase(&paths.dir, &params, strain_total);
+    let phase = cg_format::read::phase(&paths.dir, &params, strain_total);
     let cut = window_start(strain, p, temp, from_strain)?;
     let (p_w, tau_w, t_w) = (&p[cut..], &tau[cut..], &temp[cut..]);
     let notes = unsteadiness(strain, cut, p_w, t_w, phase);
@@ -242,12 +259,12 @@ pub fn analyse(
         shear_rate: rate,
         n: params.system.n as i64,
         seed: params.system.seed as i64,
-        drive: format!("{:?}", params.shear.drive).to_lowercase(),
-        affine_dashpot: format!("{:?}", params.shear.affine_dashpot).to_lowercase(),
+        drive: params.shear.drive,
+        affine_dashpot: params.shear.affine_dashpot,
         background_drag: params.shear.background_drag,
-        drag_law: format!("{:?}", params.shear.drag_law).to_lowercase(),
+        drag_law: params.shear.drag_law,
         model: params.model_label(),
-        status: format!("{phase:?}").to_lowercase(),
+        status: phase,
         strain_total,
         strain_discarded: strain[cut],
         steady: notes.is_empty(),
@@ -347,7 +364,7 @@ fn add_fabric(
 /// The run's series table, and its columns strain, p, tau, temperature
 /// and coordination; refused when it has fewer than 8 rows.
 fn read_series(paths: &RunPaths) -> Result<(Table, Vec<Vec<f64>>), AnalysisError> {
-    let series = cg_sim::read::read_table(&paths.series)?;
+    let series = cg_format::read::read_table(&paths.series)?;
     let cols: Vec<Vec<f64>> = ["strain", "p", "tau", "temperature", "coordination"]
         .iter()
         .map(|n| series.f64s(n))

@@ -7,8 +7,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use arrow_array::{
-    Array, ArrayRef, BooleanArray, Float64Array, Int64Array, LargeStringArray, RecordBatch,
-    StringArray, StringViewArray,
+    Array, ArrayRef, BooleanArray, Float64Array, Int64Array, RecordBatch, StringArray,
 };
 use arrow_schema::{DataType, Field, Schema};
 
@@ -19,19 +18,43 @@ use crate::summary::Summary;
 #[derive(Clone, Copy)]
 pub enum Value {
     /// A number.
-    F(fn(&Summary) -> f64, fn(&mut Summary, f64)),
+    Number(fn(&Summary) -> f64, fn(&mut Summary, f64)),
     /// A number that may be missing.
-    OF(fn(&Summary) -> Option<f64>, fn(&mut Summary, Option<f64>)),
+    MaybeNumber(fn(&Summary) -> Option<f64>, fn(&mut Summary, Option<f64>)),
     /// An integer.
-    I(fn(&Summary) -> i64, fn(&mut Summary, i64)),
+    Integer(fn(&Summary) -> i64, fn(&mut Summary, i64)),
     /// An integer that may be missing.
-    OI(fn(&Summary) -> Option<i64>, fn(&mut Summary, Option<i64>)),
+    MaybeInteger(fn(&Summary) -> Option<i64>, fn(&mut Summary, Option<i64>)),
     /// A flag.
-    B(fn(&Summary) -> bool, fn(&mut Summary, bool)),
+    Flag(fn(&Summary) -> bool, fn(&mut Summary, bool)),
     /// A flag that may be missing.
-    OB(fn(&Summary) -> Option<bool>, fn(&mut Summary, Option<bool>)),
+    MaybeFlag(fn(&Summary) -> Option<bool>, fn(&mut Summary, Option<bool>)),
     /// Text.
-    S(fn(&Summary) -> String, fn(&mut Summary, String)),
+    Text(fn(&Summary) -> String, fn(&mut Summary, String)),
+    /// One of a few words (a drive, a drag law, a run's stage): written as
+    /// text, read back refusing a word that is not one of them.
+    Choice(
+        fn(&Summary) -> String,
+        fn(&mut Summary, &str) -> Result<(), String>,
+    ),
+}
+
+/// The word an enum is written as (its serde name).
+fn word<T: serde::Serialize>(v: &T) -> String {
+    match serde_json::to_value(v) {
+        Ok(serde_json::Value::String(s)) => s,
+        _ => unreachable!("the summary's choices serialise as words"),
+    }
+}
+
+/// The enum a word names, or why not.
+fn parse<T: serde::de::DeserializeOwned>(s: &str) -> Result<T, String> {
+    serde_json::from_value(serde_json::Value::String(s.into())).map_err(|_| {
+        format!(
+            "holds '{}', which is not one of its words",
+            cg_model::excerpt::clip(s, 40)
+        )
+    })
 }
 
 /// One column of the summary table.
@@ -52,23 +75,24 @@ macro_rules! columns {
             value: columns!(@ $kind $field),
         }),*];
     };
-    (@ S $f:ident) => { Value::S(|r| r.$f.clone(), |r, v| r.$f = v) };
+    (@ Text $f:ident) => { Value::Text(|r| r.$f.clone(), |r, v| r.$f = v) };
+    (@ Choice $f:ident) => { Value::Choice(|r| word(&r.$f), |r, v| parse(v).map(|x| r.$f = x)) };
     (@ $kind:ident $f:ident) => { Value::$kind(|r| r.$f, |r, v| r.$f = v) };
 }
 
 columns! {
-    name: S, phi: F, shear_rate: F, n: I, seed: I, drive: S, affine_dashpot: S,
-    background_drag: F, drag_law: S, model: S, status: S, strain_total: F,
-    strain_discarded: F, steady: B, steady_note: S, p: F, p_err: F, tau: F,
-    tau_err: F, eta: F, eta_err: F, mu: F, mu_err: F, I: F, I_err: F, p_star: F,
-    temperature: F, T_star: F, T_star_err: F, coordination: F,
-    n1: OF, n1_err: OF, n2: OF, n2_err: OF, s1: OF, s2: OF, s3: OF, stress_angle: OF,
-    fabric_anisotropy: OF, fabric_anisotropy_err: OF, fabric_angle: OF,
-    stress_fabric_alignment: OF,
-    energy_residual: OF, drag_share: OF, block: I, blocks: I, blocks_of: S,
-    errors_reliable: B, layered: OB, layer_count: OI, layer_order: OF,
-    onset_strain: OF, shear_band: OB, localisation: OF, band_noise_floor: OF,
-    dir: S,
+    name: Text, phi: Number, shear_rate: Number, n: Integer, seed: Integer, drive: Choice, affine_dashpot: Choice,
+    background_drag: Number, drag_law: Choice, model: Text, status: Choice, strain_total: Number,
+    strain_discarded: Number, steady: Flag, steady_note: Text, p: Number, p_err: Number, tau: Number,
+    tau_err: Number, eta: Number, eta_err: Number, mu: Number, mu_err: Number, I: Number, I_err: Number, p_star: Number,
+    temperature: Number, T_star: Number, T_star_err: Number, coordination: Number,
+    n1: MaybeNumber, n1_err: MaybeNumber, n2: MaybeNumber, n2_err: MaybeNumber, s1: MaybeNumber, s2: MaybeNumber, s3: MaybeNumber, stress_angle: MaybeNumber,
+    fabric_anisotropy: MaybeNumber, fabric_anisotropy_err: MaybeNumber, fabric_angle: MaybeNumber,
+    stress_fabric_alignment: MaybeNumber,
+    energy_residual: MaybeNumber, drag_share: MaybeNumber, block: Integer, blocks: Integer, blocks_of: Text,
+    errors_reliable: Flag, layered: MaybeFlag, layer_count: MaybeInteger, layer_order: MaybeNumber,
+    onset_strain: MaybeNumber, shear_band: MaybeFlag, localisation: MaybeNumber, band_noise_floor: MaybeNumber,
+    dir: Text,
 }
 
 /// The summaries as one record batch, columns in [`COLUMNS`] order.
@@ -77,37 +101,37 @@ pub fn batch(rows: &[Summary]) -> RecordBatch {
         .iter()
         .map(|c| {
             let (kind, nullable, array): (DataType, bool, ArrayRef) = match c.value {
-                Value::F(get, _) => (
+                Value::Number(get, _) => (
                     DataType::Float64,
                     false,
                     Arc::new(Float64Array::from_iter_values(rows.iter().map(get))),
                 ),
-                Value::OF(get, _) => (
+                Value::MaybeNumber(get, _) => (
                     DataType::Float64,
                     true,
                     Arc::new(rows.iter().map(get).collect::<Float64Array>()),
                 ),
-                Value::I(get, _) => (
+                Value::Integer(get, _) => (
                     DataType::Int64,
                     false,
                     Arc::new(Int64Array::from_iter_values(rows.iter().map(get))),
                 ),
-                Value::OI(get, _) => (
+                Value::MaybeInteger(get, _) => (
                     DataType::Int64,
                     true,
                     Arc::new(rows.iter().map(get).collect::<Int64Array>()),
                 ),
-                Value::B(get, _) => (
+                Value::Flag(get, _) => (
                     DataType::Boolean,
                     false,
                     Arc::new(rows.iter().map(|r| Some(get(r))).collect::<BooleanArray>()),
                 ),
-                Value::OB(get, _) => (
+                Value::MaybeFlag(get, _) => (
                     DataType::Boolean,
                     true,
                     Arc::new(rows.iter().map(get).collect::<BooleanArray>()),
                 ),
-                Value::S(get, _) => (
+                Value::Text(get, _) | Value::Choice(get, _) => (
                     DataType::Utf8,
                     false,
                     Arc::new(StringArray::from_iter_values(rows.iter().map(get))),
@@ -121,27 +145,13 @@ pub fn batch(rows: &[Summary]) -> RecordBatch {
 
 /// Write the summaries to `path` as Parquet, atomically.
 pub fn write(path: &Path, rows: &[Summary]) -> Result<(), AnalysisError> {
-    let meta = cg_sim::output::key_values(vec![
+    let meta = cg_format::output::key_values(vec![
         ("cg.kind".into(), "summary".into()),
-        ("cg.schema".into(), cg_sim::schema::SCHEMA_VERSION.into()),
+        ("cg.schema".into(), cg_format::migrate::summary_tag().into()),
     ]);
-    cg_sim::output::write_file(path, &batch(rows), &meta)?;
+    cg_format::output::write_file(path, &batch(rows), &meta)?;
     Ok(())
 }
-
-/// Sets a column a table was written without.
-type Older = fn(&mut Summary);
-
-/// Columns added after the first summaries were written, with what the
-/// runs of those summaries had (the `model` is named after reading, from
-/// the drive and the old rate drag `background_damping`).
-const ADDED_LATER: &[(&str, Older)] = &[
-    ("affine_dashpot", |r| r.affine_dashpot = "full".into()),
-    ("background_drag", |r| r.background_drag = 0.0),
-    ("drag_law", |r| r.drag_law = "uniform".into()),
-    ("model", |_| {}),
-    ("blocks_of", |r| r.blocks_of = String::new()),
-];
 
 /// Read several summary tables as one list of rows, each run once: a row
 /// given twice (two paths to one table, a copy) would count twice in a fit
@@ -186,7 +196,7 @@ pub fn read_all(paths: &[impl AsRef<Path>]) -> Result<(Vec<Summary>, usize), Ana
                 && let Some(first) = same_run.insert(run(&row), here.clone())
             {
                 return Err(AnalysisError::Table {
-                    path: path.display().to_string(),
+                    path: path.to_path_buf(),
                     message: format!(
                         "row {here} is the run of {first} (same folder, parameters and strain) with other \
                          values: one run has one result; leave one of the two out"
@@ -200,48 +210,30 @@ pub fn read_all(paths: &[impl AsRef<Path>]) -> Result<(Vec<Summary>, usize), Ana
 }
 
 /// Read a summary table back, one [`Summary`] per row. Tables written by
-/// earlier versions load too: a missing optional column reads as missing
-/// values, the columns [`ADDED_LATER`] as what those runs had.
+/// earlier versions load too: [`cg_format::migrate`] brings them to
+/// today's columns first.
 pub fn read(path: &Path) -> Result<Vec<Summary>, AnalysisError> {
     let bad = |message: String| AnalysisError::Table {
-        path: path.display().to_string(),
+        path: path.to_path_buf(),
         message,
     };
-    let table = cg_sim::read::read_table(path)?;
+    cg_format::open::expect(path, cg_format::open::Kind::Summary)?;
+    let table = cg_format::read::read_table(path)?;
+    let version = cg_format::migrate::summary_version(&table.metadata).map_err(bad)?;
     let mut out = Vec::new();
-    for b in &table.batches {
+    for b in table.batches {
+        let b = cg_format::migrate::summary(b, version).map_err(bad)?;
         let mut rows = vec![Summary::default(); b.num_rows()];
         for c in COLUMNS {
             let Some(col) = b.column_by_name(c.name) else {
-                let optional = matches!(c.value, Value::OF(..) | Value::OI(..) | Value::OB(..));
-                if optional {
-                    continue;
-                }
-                if let Some((_, older)) = ADDED_LATER.iter().find(|(n, _)| *n == c.name) {
-                    rows.iter_mut().for_each(older);
-                    continue;
-                }
                 return Err(bad(format!(
-                    "no column '{}': not a sweep summary, or one too old; summarise the sweep again \
-                     (`cg sweep DIR --summarise`)",
+                    "no column '{}': not a sweep summary; give a summary.parquet that \
+                     `cg sweep DIR --summarise` wrote",
                     c.name
                 )));
             };
             fill(&mut rows, col.as_ref(), c)
                 .map_err(|m| bad(format!("column '{}' {m}", c.name)))?;
-        }
-        if b.column_by_name("model").is_none() {
-            let damping = b
-                .column_by_name("background_damping")
-                .and_then(|c| c.as_any().downcast_ref::<Float64Array>().cloned());
-            for (k, r) in rows.iter_mut().enumerate() {
-                let z = damping.as_ref().map_or(0.0, |d| d.value(k));
-                r.model = if z > 0.0 && r.drive == "affine" {
-                    format!("{}, rate drag {z}", r.drive)
-                } else {
-                    r.drive.clone()
-                };
-            }
         }
         out.extend(rows);
     }
@@ -255,19 +247,6 @@ fn fill(rows: &mut [Summary], col: &dyn Array, c: &Column) -> Result<(), String>
             .downcast_ref::<T>()
             .ok_or_else(|| format!("has type {}, expected {want}", col.data_type()))
     }
-    let texts = |col: &dyn Array| -> Result<Vec<String>, String> {
-        let any = col.as_any();
-        let v: Vec<Option<&str>> = if let Some(a) = any.downcast_ref::<StringArray>() {
-            a.iter().collect()
-        } else if let Some(a) = any.downcast_ref::<LargeStringArray>() {
-            a.iter().collect()
-        } else if let Some(a) = any.downcast_ref::<StringViewArray>() {
-            a.iter().collect()
-        } else {
-            return Err(format!("has type {}, expected text", col.data_type()));
-        };
-        Ok(v.into_iter().map(|s| s.unwrap_or("").to_string()).collect())
-    };
     // every row's value (None where missing), handed to `set`; a missing
     // value in a column that must have one is an error
     fn each<T>(
@@ -300,33 +279,42 @@ fn fill(rows: &mut [Summary], col: &dyn Array, c: &Column) -> Result<(), String>
         || typed::<BooleanArray>(col, "Boolean"),
     );
     match c.value {
-        Value::F(_, set) => {
+        Value::Number(_, set) => {
             let a = floats()?;
             required(rows, col, |k| a.value(k), set)?;
         }
-        Value::OF(_, set) => {
+        Value::MaybeNumber(_, set) => {
             let a = floats()?;
             each(rows, col, |k| a.value(k), false, set)?;
         }
-        Value::I(_, set) => {
+        Value::Integer(_, set) => {
             let a = ints()?;
             required(rows, col, |k| a.value(k), set)?;
         }
-        Value::OI(_, set) => {
+        Value::MaybeInteger(_, set) => {
             let a = ints()?;
             each(rows, col, |k| a.value(k), false, set)?;
         }
-        Value::B(_, set) => {
+        Value::Flag(_, set) => {
             let a = flags()?;
             required(rows, col, |k| a.value(k), set)?;
         }
-        Value::OB(_, set) => {
+        Value::MaybeFlag(_, set) => {
             let a = flags()?;
             each(rows, col, |k| a.value(k), false, set)?;
         }
-        Value::S(_, set) => {
-            for (r, v) in rows.iter_mut().zip(texts(col)?) {
+        Value::Text(_, set) => {
+            for (r, v) in rows.iter_mut().zip(cg_format::read::texts(col)?) {
                 set(r, v);
+            }
+        }
+        Value::Choice(_, set) => {
+            for (k, (r, v)) in rows
+                .iter_mut()
+                .zip(cg_format::read::texts(col)?)
+                .enumerate()
+            {
+                set(r, &v).map_err(|m| format!("{m} (row {k})"))?;
             }
         }
     }
@@ -371,25 +359,43 @@ mod tests {
         assert_eq!(fields, names);
     }
 
-    /// Every summary shipped in data/, the oldest included, reads, and
-    /// names a model for each run.
+    /// Every summary shipped in data/ reads, of both versions: the first
+    /// (untagged) through its migration, with the values its runs had and
+    /// the measures it lacked missing. Written back, each reads as the same
+    /// rows: the migration ends in today's contract.
     #[test]
-    fn the_shipped_summaries_read() {
+    fn the_shipped_summaries_of_every_version_read_as_todays() {
         let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data");
-        let mut seen = 0;
+        let tmp = tempfile::tempdir().unwrap();
+        let mut seen = [0; cg_format::migrate::SUMMARY_VERSION as usize + 1];
         for e in std::fs::read_dir(data).unwrap() {
             let p = e.unwrap().path();
-            if p.to_string_lossy().ends_with("_summary.parquet") {
-                let rows = read(&p).unwrap_or_else(|e| panic!("{e}"));
-                assert!(
-                    !rows.is_empty() && rows.iter().all(|r| !r.model.is_empty()),
-                    "{}",
-                    p.display()
-                );
-                seen += 1;
+            if !p.to_string_lossy().ends_with("_summary.parquet") {
+                continue;
             }
+            let meta = cg_format::read::read_table(&p).unwrap().metadata;
+            let version = cg_format::migrate::summary_version(&meta).unwrap();
+            let rows = read(&p).unwrap_or_else(|e| panic!("{e}"));
+            assert!(
+                !rows.is_empty() && rows.iter().all(|r| !r.model.is_empty()),
+                "{}",
+                p.display()
+            );
+            if version == 0 {
+                assert!(rows.iter().all(|r| r.n1.is_none()
+                    && r.energy_residual.is_none()
+                    && r.background_drag == 0.0
+                    && r.drag_law == cg_model::drag::DragLaw::Uniform));
+            }
+            let again = tmp.path().join(p.file_name().unwrap());
+            write(&again, &rows).unwrap();
+            assert_eq!(format!("{:?}", read(&again).unwrap()), format!("{rows:?}"));
+            seen[version as usize] += 1;
         }
-        assert!(seen >= 4, "{seen} summaries");
+        assert!(
+            seen.iter().all(|&n| n >= 1),
+            "summaries per version: {seen:?}"
+        );
     }
 
     /// Summaries come back bit for bit (NaN, -0.0 and missing values

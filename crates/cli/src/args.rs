@@ -3,8 +3,9 @@
 
 use std::path::PathBuf;
 
-use cg_sim::Params;
-use cg_sim::params::{AffineDashpot, DragLaw, DriveKind, Valid};
+use cg_model::Params;
+use cg_model::drag::DragLaw;
+use cg_model::params::{AffineDashpot, DriveKind, Valid};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use crate::error::CliError;
@@ -69,33 +70,6 @@ pub enum Command {
     Study(StudyCommand),
 }
 
-/// The drive flag's values.
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum DriveFlag {
-    /// Shear enters through the moving Lees-Edwards images only (default).
-    Boundary,
-    /// Every particle is advected by the mean profile (MercuryDPM-style).
-    Affine,
-}
-
-/// The affine dashpot flag's values.
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum DashpotFlag {
-    /// The dashpot sees the true relative velocity (default).
-    Full,
-    /// The dashpot sees only the fluctuating relative velocity.
-    Fluctuating,
-}
-
-/// The drag law flag's values.
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum DragLawFlag {
-    /// The same coefficient for every particle (default; the paper's drivers).
-    Uniform,
-    /// Proportional to the mass at the same mean: one drag rate for all.
-    Mass,
-}
-
 /// Parameter overrides shared by every command that builds a run
 /// configuration: a TOML file first, then the flags on top.
 #[derive(Debug, Args, Clone, Default)]
@@ -120,10 +94,10 @@ pub struct ParamFlags {
     pub seed: Option<u64>,
     /// How the shear is driven.
     #[arg(long, value_enum)]
-    pub drive: Option<DriveFlag>,
+    pub drive: Option<DriveKind>,
     /// Under the affine drive, what the dashpot sees.
     #[arg(long, value_enum)]
-    pub affine_dashpot: Option<DashpotFlag>,
+    pub affine_dashpot: Option<AffineDashpot>,
     /// Background drag coefficient C on each particle's velocity relative
     /// to the imposed profile (force -C c), mass/time units, under either
     /// drive. The paper's drivers: 0.1 gamma_n (about 216). Default 0.
@@ -132,7 +106,7 @@ pub struct ParamFlags {
     /// How the drag depends on the particle: the same C for all (uniform,
     /// default) or C m/<m> (mass, one rate for all).
     #[arg(long, value_enum)]
-    pub drag_law: Option<DragLawFlag>,
+    pub drag_law: Option<DragLaw>,
     /// Strain between snapshots (and checkpoints).
     #[arg(long, value_name = "STRAIN")]
     pub snapshot_every: Option<f64>,
@@ -181,7 +155,7 @@ impl ParamFlags {
         let mut p = match &self.config {
             Some(path) => {
                 // a --config that cannot be read is a bad request
-                let text = cg_sim::atomic::read_text(path, cg_sim::atomic::MAX_TEXT)
+                let text = cg_format::atomic::read_text(path, cg_format::atomic::MAX_TEXT)
                     .map_err(|e| CliError::Usage(format!("--config {e}")))?
                     .map_err(|_| {
                         CliError::Usage(format!(
@@ -210,25 +184,16 @@ impl ParamFlags {
             p.system.seed = v;
         }
         if let Some(v) = self.drive {
-            p.shear.drive = match v {
-                DriveFlag::Boundary => DriveKind::Boundary,
-                DriveFlag::Affine => DriveKind::Affine,
-            };
+            p.shear.drive = v;
         }
         if let Some(v) = self.affine_dashpot {
-            p.shear.affine_dashpot = match v {
-                DashpotFlag::Full => AffineDashpot::Full,
-                DashpotFlag::Fluctuating => AffineDashpot::Fluctuating,
-            };
+            p.shear.affine_dashpot = v;
         }
         if let Some(v) = self.background_drag {
             p.shear.background_drag = v;
         }
         if let Some(v) = self.drag_law {
-            p.shear.drag_law = match v {
-                DragLawFlag::Uniform => DragLaw::Uniform,
-                DragLawFlag::Mass => DragLaw::Mass,
-            };
+            p.shear.drag_law = v;
         }
         if let Some(v) = self.snapshot_every {
             p.output.snapshot_every = v;
@@ -359,7 +324,8 @@ pub struct ProfileArgs {
 pub struct LayersArgs {
     /// The run: its folder or DIR/run.parquet.
     pub run: PathBuf,
-    /// Start of the steady-state window (default: the second half of the run).
+    /// Start of the steady-state window (default: where `cg analyse` puts
+    /// it, the end of the transient of p and T_g by MSER).
     #[arg(long, allow_negative_numbers = true, value_parser = strain_value)]
     pub from_strain: Option<f64>,
     /// Instead of the run's verdict, the order parameters of the one
@@ -620,7 +586,7 @@ pub struct SweepArgs {
     pub dry_run: bool,
     /// The most points a new sweep may have (a manifest costs about a
     /// kilobyte a point).
-    #[arg(long, value_name = "N", value_parser = count_value, default_value_t = cg_sim::sweep::MAX_POINTS)]
+    #[arg(long, value_name = "N", value_parser = count_value, default_value_t = cg_sweep::MAX_POINTS)]
     pub max_points: usize,
 }
 
@@ -812,7 +778,7 @@ fn time_value(s: &str) -> Result<String, String> {
     let bad = || {
         format!(
             "{}: give the limit as minutes, M:S, H:M:S, D-H, D-H:M or D-H:M:S",
-            cg_sim::excerpt::quote(s)
+            cg_model::excerpt::quote(s)
         )
     };
     let number = |t: &str| -> Result<u64, String> {

@@ -3,9 +3,18 @@
 /// Anything a subcommand can fail with.
 #[derive(Debug, thiserror::Error)]
 pub enum CliError {
-    /// From the simulator.
+    /// From the model (parameters, configuration).
     #[error(transparent)]
-    Sim(#[from] cg_sim::SimError),
+    Model(#[from] cg_model::ModelError),
+    /// From the run-folder format (reading, writing, checking files).
+    #[error(transparent)]
+    Format(#[from] cg_format::FormatError),
+    /// From the engine (preparing, running, importing).
+    #[error(transparent)]
+    Engine(#[from] cg_engine::EngineError),
+    /// From the sweeps.
+    #[error(transparent)]
+    Sweep(#[from] cg_sweep::SweepError),
     /// From the coarse-graining.
     #[error(transparent)]
     Fields(#[from] cg_fields::FieldsError),
@@ -16,10 +25,10 @@ pub enum CliError {
     #[error(transparent)]
     Analysis(#[from] cg_analysis::AnalysisError),
     /// A file the CLI itself reads or writes.
-    #[error("{path}: {source}")]
+    #[error("{}: {source}", path.display())]
     Io {
         /// The file.
-        path: String,
+        path: std::path::PathBuf,
         /// What went wrong.
         source: std::io::Error,
     },
@@ -38,57 +47,31 @@ pub enum CliError {
     Interrupted(String),
 }
 
-/// Whether an I/O error says the place asked for cannot be used at all (no
-/// permission, a read-only file system): the request must name another,
-/// so it is a bad request, not failed work.
-fn unusable(e: &std::io::Error) -> bool {
-    matches!(
-        e.kind(),
-        std::io::ErrorKind::PermissionDenied | std::io::ErrorKind::ReadOnlyFilesystem
-    )
-}
-
 impl CliError {
     /// 2 for mistakes in the request, 1 for failures while doing the work,
     /// 130 for work stopped by a signal (resumable), as shells report it.
+    /// Each library's error says itself which it is.
     pub fn exit_code(&self) -> u8 {
-        use cg_analysis::AnalysisError as A;
-        // what the simulator's readers call a bad request, whichever crate
-        // passed it on
-        let bad = |e: &cg_sim::SimError| match e {
-            cg_sim::SimError::InvalidParam { .. }
-            | cg_sim::SimError::Config(_)
-            | cg_sim::SimError::Output { .. } => true,
-            cg_sim::SimError::Io { source, .. } => unusable(source),
-            _ => false,
+        let request = match self {
+            CliError::Interrupted(_) => return 130,
+            CliError::Model(e) => e.is_request(),
+            CliError::Format(e) => e.is_request(),
+            CliError::Engine(e) => e.is_request(),
+            CliError::Sweep(e) => e.is_request(),
+            CliError::Fields(e) => e.is_request(),
+            CliError::Structure(e) => e.is_request(),
+            CliError::Analysis(e) => e.is_request(),
+            CliError::Io { source, .. } => cg_format::error::unusable(source),
+            CliError::Usage(_) => true,
+            CliError::Failed(_) | CliError::Unsound(_) => false,
         };
-        match self {
-            CliError::Interrupted(_) => 130,
-            CliError::Io { source, .. } if unusable(source) => 2,
-            CliError::Usage(_)
-            | CliError::Analysis(A::Request(_))
-            | CliError::Fields(cg_fields::FieldsError::Invalid(_))
-            | CliError::Structure(
-                cg_structure::StructureError::Invalid(_)
-                | cg_structure::StructureError::Fields(cg_fields::FieldsError::Invalid(_)),
-            ) => 2,
-            CliError::Sim(e)
-            | CliError::Analysis(A::Sim(e))
-            | CliError::Fields(cg_fields::FieldsError::Sim(e))
-            | CliError::Structure(cg_structure::StructureError::Sim(e))
-            | CliError::Analysis(A::Structure(cg_structure::StructureError::Sim(e)))
-                if bad(e) =>
-            {
-                2
-            }
-            _ => 1,
-        }
+        if request { 2 } else { 1 }
     }
 
     /// Wrap an I/O error with its path.
     pub fn io(path: impl AsRef<std::path::Path>, source: std::io::Error) -> Self {
         Self::Io {
-            path: path.as_ref().display().to_string(),
+            path: path.as_ref().to_path_buf(),
             source,
         }
     }
@@ -106,7 +89,7 @@ mod tests {
     /// are built here rather than provoked.
     #[test]
     fn unusable_places_are_bad_requests_and_other_failures_failed_work() {
-        let sim = |kind| cg_sim::SimError::Io {
+        let sim = |kind| cg_format::FormatError::Io {
             path: "/x".into(),
             source: Error::from(kind),
         };
@@ -118,7 +101,7 @@ mod tests {
         ] {
             assert_eq!(CliError::from(sim(kind)).exit_code(), code, "{kind:?}");
             assert_eq!(
-                CliError::Analysis(cg_analysis::AnalysisError::Sim(sim(kind))).exit_code(),
+                CliError::Analysis(cg_analysis::AnalysisError::Format(sim(kind))).exit_code(),
                 code,
                 "{kind:?} through cg-analysis"
             );

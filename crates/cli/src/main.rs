@@ -39,7 +39,7 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             // a path or an excerpt may hold terminal control sequences
-            eprintln!("error: {}", cg_sim::excerpt::printable(&e.to_string()));
+            eprintln!("error: {}", cg_model::excerpt::printable(&e.to_string()));
             ExitCode::from(e.exit_code())
         }
     }

@@ -2,7 +2,8 @@
 
 use std::time::Duration;
 
-use cg_sim::run::{Control, Phase, Progress};
+use cg_engine::run::{Control, Progress};
+use cg_format::status::Phase;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 /// A progress bar for one run; hidden when stderr is not a terminal.

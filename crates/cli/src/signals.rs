@@ -37,13 +37,16 @@ pub fn terminate(pid: u32) {
 /// a run shearing stops at once (resumable from its last checkpoint); a
 /// run still preparing has nothing to keep, so the process ends here (the
 /// folder is started again by the next `cg run --resume` or sweep).
-pub fn control(p: &cg_sim::run::Progress, otherwise: cg_sim::run::Control) -> cg_sim::run::Control {
+pub fn control(
+    p: &cg_engine::run::Progress,
+    otherwise: cg_engine::run::Control,
+) -> cg_engine::run::Control {
     if !requested() {
         return otherwise;
     }
-    if p.phase == cg_sim::run::Phase::Preparing {
+    if p.phase == cg_format::status::Phase::Preparing {
         eprintln!("stopped by a signal during the preparation; nothing to keep");
         std::process::exit(130);
     }
-    cg_sim::run::Control::Stop
+    cg_engine::run::Control::Stop
 }

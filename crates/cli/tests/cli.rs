@@ -315,7 +315,7 @@ fn kill_nine_then_resume_equals_uninterrupted() {
 
     // everything on disk is readable as it stands
     for table in ["run.parquet", "contacts.parquet", "series.parquet"] {
-        cg_sim::read::read_table(&killed.join(table))
+        cg_format::read::read_table(&killed.join(table))
             .unwrap_or_else(|e| panic!("{table} unreadable after kill: {e}"));
     }
     assert!(killed.join("checkpoint.bin").exists());
@@ -542,11 +542,11 @@ fn a_tiny_sweep_ends_in_a_summary_and_figures() {
         .output()
         .unwrap());
     let summary = out.join("summary.parquet");
-    let t = cg_sim::read::read_table(&summary).unwrap();
+    let t = cg_format::read::read_table(&summary).unwrap();
     assert_eq!(t.rows(), 2);
     // every number column the summary declares, finite in a finished run
     for col in cg_analysis::table::COLUMNS {
-        if let cg_analysis::table::Value::F(..) = col.value {
+        if let cg_analysis::table::Value::Number(..) = col.value {
             let v = t
                 .f64s(col.name)
                 .unwrap_or_else(|e| panic!("{}: {e}", col.name));
@@ -705,7 +705,7 @@ fn an_interrupted_sweep_loses_no_finished_run() {
     assert_eq!(parts(&first, "run.parquet"), kept);
     assert_eq!(stamp, std::fs::metadata(&part).unwrap().modified().unwrap());
     assert!(finished(&second));
-    let t = cg_sim::read::read_table(&out.join("summary.parquet")).unwrap();
+    let t = cg_format::read::read_table(&out.join("summary.parquet")).unwrap();
     assert_eq!(t.rows(), 2);
 }
 
@@ -961,7 +961,7 @@ fn homogeneous_flow_at_the_paper_parameters() {
             ])
             .output()
             .unwrap());
-        let t = cg_sim::read::read_table(&prof).unwrap();
+        let t = cg_format::read::read_table(&prof).unwrap();
         let (win, y, vx) = (
             t.i64s("window").unwrap(),
             t.f64s("y").unwrap(),
@@ -1002,7 +1002,7 @@ fn fits_agree_with_scipy_curve_fit() {
         return;
     }
     let tmp = tempfile::tempdir().unwrap();
-    let mut rng = cg_sim::rng::Rng::new(17);
+    let mut rng = cg_model::rng::Rng::new(17);
     let mut noisy = |v: f64| {
         let e = 0.02 * v.abs();
         (v + e * rng.normal(), e)
@@ -1010,7 +1010,7 @@ fn fits_agree_with_scipy_curve_fit() {
     let run = |phi: f64, rate: f64| cg_analysis::Summary {
         phi,
         shear_rate: rate,
-        status: "finished".into(),
+        status: cg_format::status::Phase::Finished,
         steady: true,
         ..Default::default()
     };
@@ -1092,7 +1092,7 @@ fn cg_fit_gives_back_a_known_law_and_says_what_does_not_fit() {
                 shear_rate: rate,
                 tau,
                 tau_err: 0.01 * tau,
-                status: "finished".into(),
+                status: cg_format::status::Phase::Finished,
                 steady: true,
                 ..Default::default()
             }

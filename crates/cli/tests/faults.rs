@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use cg_sim::rng::Rng;
+use cg_model::rng::Rng;
 
 /// One run of the suite: its seed, size, model and length.
 #[derive(Debug, Clone)]
@@ -78,7 +78,7 @@ impl Case {
 /// parts of the three tables and the final checkpoint.
 fn fingerprint(dir: &Path) -> Vec<Vec<u8>> {
     let mut all = Vec::new();
-    for t in cg_sim::folder::files::TABLES {
+    for t in cg_format::files::TABLES {
         all.extend(parts(dir, t));
     }
     all.push(std::fs::read(dir.join("checkpoint.bin")).unwrap());
@@ -136,7 +136,7 @@ fn spawn_and_kill(args: &[String], kill: Kill, dir: &Path) -> Option<String> {
     let mut child: Child = match kill {
         Kill::After(_) => cmd.stderr(Stdio::null()).spawn().unwrap(),
         Kill::At(point, n) => cmd
-            .env(cg_sim::fault::VAR, format!("{point}:{n}"))
+            .env(cg_format::fault::VAR, format!("{point}:{n}"))
             .stderr(Stdio::piped())
             .spawn()
             .unwrap(),
@@ -753,7 +753,7 @@ fn a_second_writer_is_refused() {
     let dir = tmp.path().join("r");
     let mut first = cg()
         .args(case.args(&dir))
-        .env(cg_sim::fault::VAR, "write:12")
+        .env(cg_format::fault::VAR, "write:12")
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()
@@ -1222,7 +1222,7 @@ fn planted_links_are_never_followed() {
 /// A temporary a refused command may have left (none should be).
 fn crate_temporary(p: &Path) -> bool {
     p.file_name()
-        .is_some_and(|n| cg_sim::atomic::is_temporary(&n.to_string_lossy()))
+        .is_some_and(|n| cg_format::atomic::is_temporary(&n.to_string_lossy()))
 }
 
 /// Files that say what they are not: a status.json that claims the end, a
@@ -1693,14 +1693,15 @@ fn the_probes_second_round_is_refused() {
         ],
     );
     assert!(!refused.exists());
-    // the same run's row twice with another value is refused
+    // the same run's row twice with another value is refused, as a bad
+    // request: the inputs given disagree, and the fix is to leave one out
     let summary = sweep.join("summary.parquet");
     let mut rows = cg_analysis::table::read(&summary).unwrap();
     rows[0].tau *= 1.0 + 1e-12;
     let other = root.join("moved.parquet");
     cg_analysis::table::write(&other, &rows).unwrap();
     let err = exits(
-        1,
+        2,
         &[
             "fit",
             summary.to_str().unwrap(),

@@ -40,8 +40,8 @@ fn export(run: &Path, format: &str, extra: &[&str], out: &Path) {
 /// Every Float64 column of the profile tables `a` and `b`, paired.
 fn profile_columns(a: &Path, b: &Path) -> Vec<(String, Vec<f64>, Vec<f64>)> {
     let (ta, tb) = (
-        cg_sim::read::read_table(a).unwrap(),
-        cg_sim::read::read_table(b).unwrap(),
+        cg_format::read::read_table(a).unwrap(),
+        cg_format::read::read_table(b).unwrap(),
     );
     let schema = ta.batches[0].schema();
     schema
@@ -75,7 +75,7 @@ fn tables_rewritten_by_pyarrow_polars_and_duckdb_read_the_same() {
     let run = tmp.path().join("r");
     small_run(&run, 200, 0.6, 1.5, 0.25);
     let density =
-        cg_sim::Params::from_toml(&std::fs::read_to_string(run.join("run.toml")).unwrap())
+        cg_model::Params::from_toml(&std::fs::read_to_string(run.join("run.toml")).unwrap())
             .unwrap()
             .system
             .density
@@ -175,7 +175,7 @@ fn exports_read_in_ase_as_the_run() {
     export(&run, "gsd", &[], &gsd);
     export(&run, "xyz", &[], &xyz);
     export(&run, "lammps", &["--every", "2"], &dump);
-    let (snaps, _) = cg_sim::read::read_snapshots(&run.join("run.parquet")).unwrap();
+    let (snaps, _) = cg_format::read::read_snapshots(&run.join("run.parquet")).unwrap();
     assert!(
         snaps.iter().any(|s| s.sim_box.offset.abs() > 0.1),
         "no sheared cell to test"
@@ -230,7 +230,7 @@ fn ovito_imports_and_renders_the_exports() {
     let tmp = tempfile::tempdir().unwrap();
     let run = tmp.path().join("r");
     small_run(&run, 300, 0.55, 0.9, 0.3);
-    let (snaps, _) = cg_sim::read::read_snapshots(&run.join("run.parquet")).unwrap();
+    let (snaps, _) = cg_format::read::read_snapshots(&run.join("run.parquet")).unwrap();
     let last = snaps.last().unwrap();
     let script = concat!(
         env!("CARGO_MANIFEST_DIR"),
@@ -311,8 +311,8 @@ fn a_lammps_dump_imports_as_the_run_it_came_from() {
         ])
         .output()
         .unwrap());
-    let (a, _) = cg_sim::read::read_snapshots(&run.join("run.parquet")).unwrap();
-    let (b, _) = cg_sim::read::read_snapshots(&imported.join("run.parquet")).unwrap();
+    let (a, _) = cg_format::read::read_snapshots(&run.join("run.parquet")).unwrap();
+    let (b, _) = cg_format::read::read_snapshots(&imported.join("run.parquet")).unwrap();
     assert_eq!(a.len(), b.len());
     for (s, t) in a.iter().zip(&b) {
         assert_eq!(s.step, t.step);
@@ -339,7 +339,7 @@ fn a_lammps_dump_imports_as_the_run_it_came_from() {
         }
     }
     let pairs = |dir: &Path| {
-        let t = cg_sim::read::read_table(&dir.join("contacts.parquet")).unwrap();
+        let t = cg_format::read::read_table(&dir.join("contacts.parquet")).unwrap();
         let (step, i, j) = (
             t.i64s("step").unwrap(),
             t.u32s("i").unwrap(),
@@ -409,7 +409,7 @@ fn a_lammps_dump_imports_as_the_run_it_came_from() {
 }
 
 /// `snaps` in MercuryDPM's documented 3D `.data` layout, at `path`.
-fn write_mercury_data(snaps: &[cg_sim::read::Snapshot], path: &Path) {
+fn write_mercury_data(snaps: &[cg_format::read::Snapshot], path: &Path) {
     let mut text = String::new();
     for s in snaps {
         let b = s.sim_box;
@@ -445,9 +445,12 @@ fn a_mercury_run_imports_with_its_own_contacts_and_species() {
     let tmp = tempfile::tempdir().unwrap();
     let run = tmp.path().join("r");
     small_run(&run, 300, 0.6, 1.0, 0.25);
-    let (snaps, _) = cg_sim::read::read_snapshots(&run.join("run.parquet")).unwrap();
+    let (snaps, _) = cg_format::read::read_snapshots(&run.join("run.parquet")).unwrap();
     write_mercury_data(&snaps, &tmp.path().join("shear.data"));
-    let p = cg_sim::read::run_params(&run).unwrap().validate().unwrap();
+    let p = cg_format::read::run_params(&run)
+        .unwrap()
+        .validate()
+        .unwrap();
     let last = snaps.last().unwrap();
     let b = last.sim_box;
     let dt = last.time / last.step as f64;
@@ -482,7 +485,7 @@ fn a_mercury_run_imports_with_its_own_contacts_and_species() {
         .args(["--out", rebuilt.to_str().unwrap()])
         .output()
         .unwrap());
-    let contacts = cg_sim::read::read_contacts(&rebuilt.join("contacts.parquet")).unwrap();
+    let contacts = cg_format::read::read_contacts(&rebuilt.join("contacts.parquet")).unwrap();
     let mut fstat = String::new();
     for (s, c) in snaps.iter().zip(&contacts) {
         let b = s.sim_box;
@@ -510,7 +513,7 @@ fn a_mercury_run_imports_with_its_own_contacts_and_species() {
         .output()
         .unwrap());
     assert!(said.contains("contacts from"), "{said}");
-    let series = |dir: &Path| cg_sim::read::read_table(&dir.join("series.parquet")).unwrap();
+    let series = |dir: &Path| cg_format::read::read_table(&dir.join("series.parquet")).unwrap();
     let (a, c) = (series(&rebuilt), series(&own));
     for col in ["p", "tau", "coordination"] {
         // the same contacts through text at full precision: round-off
@@ -522,7 +525,7 @@ fn a_mercury_run_imports_with_its_own_contacts_and_species() {
         }
     }
     // the .restart's contact law and rate became the run's
-    let q = cg_sim::read::run_params(&rebuilt).unwrap();
+    let q = cg_format::read::run_params(&rebuilt).unwrap();
     assert_eq!(
         (q.shear.rate, q.contact.stiffness),
         (0.1, p.contact.stiffness)
@@ -555,7 +558,7 @@ fn a_mercury_data_file_imports_as_the_run_it_came_from() {
     let tmp = tempfile::tempdir().unwrap();
     let run = tmp.path().join("r");
     small_run(&run, 300, 0.6, 1.0, 0.25);
-    let (snaps, _) = cg_sim::read::read_snapshots(&run.join("run.parquet")).unwrap();
+    let (snaps, _) = cg_format::read::read_snapshots(&run.join("run.parquet")).unwrap();
     write_mercury_data(&snaps, &tmp.path().join("shear.data"));
 
     let dt = (snaps[1].time / snaps[1].step as f64).to_string();
@@ -573,7 +576,7 @@ fn a_mercury_data_file_imports_as_the_run_it_came_from() {
         ])
         .output()
         .unwrap());
-    let (back, _) = cg_sim::read::read_snapshots(&imported.join("run.parquet")).unwrap();
+    let (back, _) = cg_format::read::read_snapshots(&imported.join("run.parquet")).unwrap();
     assert_eq!(back.len(), snaps.len());
     for (s, t) in snaps.iter().zip(&back) {
         assert_eq!(s.step, t.step);
@@ -591,7 +594,7 @@ fn a_mercury_data_file_imports_as_the_run_it_came_from() {
         }
     }
     let pairs = |dir: &Path| {
-        cg_sim::read::read_table(&dir.join("contacts.parquet"))
+        cg_format::read::read_table(&dir.join("contacts.parquet"))
             .unwrap()
             .rows()
     };

@@ -58,7 +58,7 @@ impl Fabric {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use cg_sim::rng::Rng;
+    use cg_model::rng::Rng;
 
     /// A unit vector drawn uniformly on the sphere.
     fn isotropic(rng: &mut Rng) -> DVec3 {

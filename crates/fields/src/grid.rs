@@ -10,14 +10,14 @@
 //! kinetic stress uses fluctuations about the local linear fit of the
 //! velocity along y, so simple shear does not inflate the temperature.
 
-use cg_sim::read::{ContactSnapshot, Snapshot};
+use cg_format::read::{ContactSnapshot, Snapshot};
 use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use crate::error::FieldsError;
 use crate::kernel::Kernel;
 use crate::profile::{Sym, linear_fit, outer};
-use cg_sim::state::sphere_volume;
+use cg_model::state::sphere_volume;
 
 /// Gauss-Legendre nodes and weights on [0, 1], for 4 nodes.
 const GL4: [(f64, f64); 4] = [
@@ -60,7 +60,7 @@ struct Layout {
     h: [f64; 3],
     kernel: Kernel,
     reach: i32,
-    sim_box: cg_sim::LeesEdwardsBox,
+    sim_box: cg_model::LeesEdwardsBox,
 }
 
 impl Layout {

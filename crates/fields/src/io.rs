@@ -6,8 +6,9 @@ use std::sync::Arc;
 
 use arrow_array::{ArrayRef, Float64Array, Int64Array, RecordBatch};
 use arrow_schema::{DataType, Field, Schema};
-use cg_sim::Params;
-use cg_sim::read::{ContactSnapshot, RunPaths, Snapshot, read_contacts, read_snapshots};
+use cg_format::open::RunPaths;
+use cg_format::read::{ContactSnapshot, Snapshot, read_contacts, read_snapshots};
+use cg_model::Params;
 use serde::{Deserialize, Serialize};
 
 use crate::error::FieldsError;
@@ -262,10 +263,10 @@ pub fn write_profiles(
     if let Some(p) = run_config {
         meta.push(("cg.config".to_string(), p.to_json()));
     }
-    cg_sim::output::write_file(
+    cg_format::output::write_file(
         path,
         &profile_batch(windows, m),
-        &cg_sim::output::key_values(meta),
+        &cg_format::output::key_values(meta),
     )?;
     Ok(())
 }

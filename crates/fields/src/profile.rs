@@ -24,8 +24,8 @@
 //! of fluctuations about the imposed profile is available
 //! ([`Fluctuation::Imposed`]) and matches the simulator's series.
 
-use cg_sim::read::{ContactSnapshot, Snapshot};
-use cg_sim::state::sphere_volume;
+use cg_format::read::{ContactSnapshot, Snapshot};
+use cg_model::state::sphere_volume;
 use glam::DVec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -56,8 +56,8 @@ pub struct ProfileSpec {
 }
 
 /// A symmetric tensor `[xx, yy, zz, xy, xz, yz]`.
-pub use cg_sim::observe::Sym;
-pub(crate) use cg_sim::observe::outer;
+pub use cg_model::observe::Sym;
+pub(crate) use cg_model::observe::outer;
 
 /// Coarse-grained fields on the bins along y, for one snapshot or averaged
 /// over a window of snapshots. Densities are per unit volume.

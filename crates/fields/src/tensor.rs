@@ -30,7 +30,7 @@ pub struct Principal {
 impl Sym3 {
     /// The outer product `a a` of a vector with itself.
     pub fn outer(a: DVec3) -> Self {
-        Self(cg_sim::observe::outer(a, a))
+        Self(cg_model::observe::outer(a, a))
     }
 
     /// The component-wise mean of `tensors` (None for none).
@@ -131,7 +131,7 @@ impl Principal {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use cg_sim::rng::Rng;
+    use cg_model::rng::Rng;
 
     /// The tensor `R diag(l) R^T` with `R` the rotation by `theta`
     /// (radians) about z, from +x towards +y.

@@ -1,13 +1,13 @@
 //! Coarse-graining tests with answers known in advance.
 
+use cg_engine::run::{self, Control};
 use cg_fields::grid::{GridSpec, snapshot_grid};
 use cg_fields::io::{load_run, window};
 use cg_fields::profile::{average, profiles, snapshot_profile};
 use cg_fields::{Fluctuation, Kernel, KernelKind, ProfileSpec};
-use cg_sim::LeesEdwardsBox;
-use cg_sim::read::{ContactSnapshot, Snapshot, read_table};
-use cg_sim::rng::Rng;
-use cg_sim::run::{self, Control};
+use cg_format::read::{ContactSnapshot, Snapshot, read_table};
+use cg_model::LeesEdwardsBox;
+use cg_model::rng::Rng;
 use glam::DVec3;
 
 const KINDS: [KernelKind; 3] = [KernelKind::Lucy, KernelKind::Gauss, KernelKind::Heaviside];
@@ -190,7 +190,7 @@ fn local_fluctuations_do_not_count_the_mean_shear() {
 #[test]
 fn the_y_average_of_the_stress_is_the_virial_stress() {
     let tmp = tempfile::tempdir().unwrap();
-    let mut params = cg_sim::Params::default();
+    let mut params = cg_model::Params::default();
     params.system.n = 300;
     params.system.phi = 0.62;
     params.shear.rate = 0.2;
@@ -409,7 +409,7 @@ fn bad_requests_are_refused() {
         std::sync::Arc::new(arrow_array::Float64Array::from(vec![1.0])) as arrow_array::ArrayRef,
     )])
     .unwrap();
-    cg_sim::output::write_file(&foreign, &batch, &[]).unwrap();
+    cg_format::output::write_file(&foreign, &batch, &[]).unwrap();
     let e = load_run(&foreign).unwrap_err();
     assert!(e.to_string().contains("missing column"), "{e}");
     // a truncated one

@@ -13,8 +13,8 @@
 //! i's bonds of the Legendre polynomial of the angle between them: no
 //! spherical harmonics needed, and exactly rotation invariant.
 
-use cg_sim::broad_phase::pairs_within;
-use cg_sim::read::Snapshot;
+use cg_engine::broad_phase::pairs_within;
+use cg_format::read::Snapshot;
 use glam::DVec3;
 use rayon::prelude::*;
 
@@ -160,7 +160,7 @@ pub fn rdf(snap: &Snapshot, r_max: f64, bins: usize) -> (Vec<f64>, Vec<f64>) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use cg_sim::LeesEdwardsBox;
+    use cg_model::LeesEdwardsBox;
 
     fn lattice_snapshot(fcc: bool) -> Snapshot {
         // a cubic box of 6^3 unit cells of side a; fcc adds face centres

@@ -27,7 +27,7 @@ pub struct WindowFabric {
 /// The fabric of the contact table at `contacts` over its snapshots from
 /// step `from_step` on. None when no snapshot there has a contact.
 pub fn window(contacts: &Path, from_step: i64) -> Result<Option<WindowFabric>, StructureError> {
-    let snaps = cg_sim::read::read_contacts(contacts)?;
+    let snaps = cg_format::read::read_contacts(contacts)?;
     let each: Vec<Fabric> = snaps
         .iter()
         .filter(|s| s.step >= from_step)

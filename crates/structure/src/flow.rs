@@ -22,8 +22,8 @@
 //! localisation that 1 % of these resampled uniform flows fall below; a band
 //! must lie below it as well as below the threshold.
 
-use cg_sim::read::Snapshot;
-use cg_sim::rng::Rng;
+use cg_format::read::Snapshot;
+use cg_model::rng::Rng;
 use serde::{Deserialize, Serialize};
 
 /// Threshold on the localisation below which a profile is a shear band.

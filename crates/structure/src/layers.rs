@@ -11,7 +11,7 @@
 
 use std::f64::consts::TAU;
 
-use cg_sim::read::Snapshot;
+use cg_format::read::Snapshot;
 use serde::{Deserialize, Serialize};
 
 /// The layering of one snapshot.
@@ -173,8 +173,8 @@ pub fn density_profile(snap: &Snapshot, bins: usize) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use cg_sim::LeesEdwardsBox;
-    use cg_sim::rng::Rng;
+    use cg_model::LeesEdwardsBox;
+    use cg_model::rng::Rng;
     use glam::DVec3;
 
     fn snapshot(pos: Vec<DVec3>, side: f64) -> Snapshot {

@@ -15,7 +15,8 @@ use std::path::Path;
 
 use cg_fields::profile::{average, snapshot_profile};
 use cg_fields::{Fluctuation, Kernel, KernelKind, ProfileSpec};
-use cg_sim::read::{RunPaths, Snapshot, Table, read_snapshots};
+use cg_format::open::RunPaths;
+use cg_format::read::{Snapshot, Table, read_snapshots};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -372,7 +373,7 @@ mod tests {
     #[test]
     fn the_mean_diameter_is_the_runs() {
         let snap = Snapshot::new(
-            cg_sim::LeesEdwardsBox::cubic(10.0),
+            cg_model::LeesEdwardsBox::cubic(10.0),
             vec![1.0, 1.2, 1.4],
             vec![glam::DVec3::ZERO; 3],
             vec![glam::DVec3::ZERO; 3],
@@ -383,7 +384,7 @@ mod tests {
             metadata: Default::default(),
         };
         assert!((mean_diameter(&table, std::slice::from_ref(&snap)) - 2.4).abs() < 1e-12);
-        let mut p = cg_sim::Params::default();
+        let mut p = cg_model::Params::default();
         p.system.mean_diameter = 3.0;
         table.metadata.insert("cg.config".into(), p.to_json());
         assert_eq!(mean_diameter(&table, &[snap]), 3.0);

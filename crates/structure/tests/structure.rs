@@ -1,8 +1,8 @@
 //! Structure verdicts on configurations made for the purpose.
 
-use cg_sim::LeesEdwardsBox;
-use cg_sim::read::Snapshot;
-use cg_sim::rng::Rng;
+use cg_format::read::Snapshot;
+use cg_model::LeesEdwardsBox;
+use cg_model::rng::Rng;
 use cg_structure::Options;
 use cg_structure::report::analyse_snapshots;
 use glam::DVec3;

@@ -1,6 +1,6 @@
 //! `cg bench`: particle-steps per second of the shear loop.
 
-use cg_sim::bench::Bench;
+use cg_engine::bench::Bench;
 
 use crate::args::BenchArgs;
 use crate::error::CliError;

@@ -1,6 +1,6 @@
 //! `cg check`: the state of every file of one or more run folders.
 
-use cg_sim::folder::{self, Depth, Health};
+use cg_format::folder::{self, Depth, Health};
 
 use crate::args::CheckArgs;
 use crate::error::CliError;
@@ -59,11 +59,17 @@ pub fn run(a: CheckArgs) -> Result<(), CliError> {
     if bad.is_empty() && unusable.is_empty() {
         Ok(())
     } else if bad.is_empty() {
+        let sound = a.runs.len() - unusable.len();
         Err(CliError::Usage(format!(
-            "{} of {} folders hold no run ({}); the others are sound",
+            "{} of {} folders hold no run ({}){}",
             unusable.len(),
             a.runs.len(),
-            unusable.join(", ")
+            unusable.join(", "),
+            match sound {
+                0 => String::new(),
+                1 => "; the other is sound".into(),
+                _ => "; the others are sound".into(),
+            }
         )))
     } else {
         Err(CliError::Unsound(format!(

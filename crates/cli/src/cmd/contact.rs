@@ -1,6 +1,6 @@
 //! `cg contact`: the contact law's constants, analytic and measured.
 
-use cg_sim::collision;
+use cg_engine::collision;
 
 use crate::args::ContactArgs;
 use crate::error::CliError;

@@ -4,7 +4,7 @@
 
 use std::time::Instant;
 
-use cg_sim::sweep::{MANIFEST, open_or_create, run_dir};
+use cg_sweep::{MANIFEST, open_or_create, run_dir};
 
 use crate::args::DemoArgs;
 use crate::cmd::sweep;
@@ -31,9 +31,9 @@ pub fn run(a: DemoArgs) -> Result<(), CliError> {
     );
     // a demo run again continues its sweep
     let (runs, manifest) = if runs.join(MANIFEST).exists() {
-        open_or_create(&runs, None, cg_sim::sweep::MAX_POINTS)?
+        open_or_create(&runs, None, cg_sweep::MAX_POINTS)?
     } else {
-        open_or_create(&config, Some(&runs), cg_sim::sweep::MAX_POINTS)?
+        open_or_create(&config, Some(&runs), cg_sweep::MAX_POINTS)?
     };
     sweep::run_local(&runs, &manifest, Some(a.jobs.unwrap_or(cores)), Some(1))?;
     sweep::summarise(&runs, &manifest)?;

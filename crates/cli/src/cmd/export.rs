@@ -1,10 +1,10 @@
 //! `cg export`: a run's snapshots as extended XYZ, a LAMMPS text dump or
-//! GSD (`cg_sim::export`), each particle's y-layer index in the XYZ and the
+//! GSD (`cg_format::export`), each particle's y-layer index in the XYZ and the
 //! GSD.
 
 use std::io::{BufWriter, Write};
 
-use cg_sim::export::{gsd, write_lammps, write_xyz};
+use cg_format::export::{gsd, write_lammps, write_xyz};
 use cg_structure::layers::{assign, layering};
 
 use crate::args::{ExportArgs, ExportFormat};
@@ -12,7 +12,7 @@ use crate::error::CliError;
 
 /// Write every `--every`-th snapshot of the run into `--out`, atomically.
 pub fn run(a: ExportArgs) -> Result<(), CliError> {
-    cg_sim::folder::refuse_run_file(&a.out)?;
+    cg_format::folder::refuse_run_file(&a.out)?;
     if a.out.is_dir() {
         return Err(CliError::Usage(format!(
             "{}: --out is a folder; give a file name",
@@ -27,11 +27,11 @@ pub fn run(a: ExportArgs) -> Result<(), CliError> {
             parent.display()
         )));
     }
-    let paths = cg_sim::read::RunPaths::open(&a.run)?;
-    let (snaps, table) = cg_sim::read::read_snapshots(&paths.particles)?;
+    let paths = cg_format::open::RunPaths::open(&a.run)?;
+    let (snaps, table) = cg_format::read::read_snapshots(&paths.particles)?;
     let d = cg_structure::report::mean_diameter(&table, &snaps);
     let frames: Vec<_> = snaps.iter().step_by(a.every).collect();
-    let layers = |s: &cg_sim::read::Snapshot| assign(s, &layering(s, d));
+    let layers = |s: &cg_format::read::Snapshot| assign(s, &layering(s, d));
     if a.format == ExportFormat::Gsd {
         let layer: Vec<Vec<usize>> = frames.iter().map(|s| layers(s)).collect();
         let with: Vec<_> = frames
@@ -39,10 +39,10 @@ pub fn run(a: ExportArgs) -> Result<(), CliError> {
             .zip(&layer)
             .map(|(s, l)| (*s, Some(&l[..])))
             .collect();
-        cg_sim::atomic::write(&a.out, &gsd(&with))?;
+        cg_format::atomic::write(&a.out, &gsd(&with))?;
     } else {
-        cg_sim::atomic::write_with(&a.out, |file, tmp| {
-            let io = |e| cg_sim::SimError::io(tmp, e);
+        cg_format::atomic::write_with(&a.out, |file, tmp| {
+            let io = |e| cg_format::FormatError::io(tmp, e);
             let mut w = BufWriter::new(file);
             for s in &frames {
                 match a.format {

@@ -13,18 +13,7 @@ use crate::error::CliError;
 pub fn run(a: FitArgs) -> Result<(), CliError> {
     let mut files = Vec::new();
     for path in &a.summaries {
-        let file = if path.is_dir() {
-            path.join(cg_sim::sweep::SUMMARY)
-        } else {
-            path.clone()
-        };
-        if !file.is_file() {
-            return Err(CliError::Usage(format!(
-                "{}: no summary; summarise the sweep first (`cg sweep DIR --summarise`)",
-                file.display()
-            )));
-        }
-        files.push(file);
+        files.push(super::summary_of(path)?);
     }
     let (rows, repeated) = cg_analysis::table::read_all(&files)?;
     if repeated > 0 {

@@ -1,9 +1,9 @@
-//! `cg import`: another code's output as a run folder (`cg_sim::import`).
+//! `cg import`: another code's output as a run folder (`cg_engine::import`).
 
 use std::path::{Path, PathBuf};
 
-use cg_sim::import::{self, DumpFrame, Frame};
-use cg_sim::params::{Params, Valid};
+use cg_engine::import::{self, DumpFrame, Frame};
+use cg_model::params::{Params, Valid};
 
 use crate::args::{FrameFlag, ImportLammpsArgs, ImportMercuryArgs};
 use crate::error::CliError;
@@ -184,9 +184,9 @@ fn read(path: &Path, what: &str) -> Result<String, CliError> {
             path.display()
         )));
     }
-    let bytes = cg_sim::atomic::read_input(path, u64::MAX)?;
+    let bytes = cg_format::atomic::read_input(path, u64::MAX)?;
     String::from_utf8(bytes).map_err(|_| {
-        CliError::Sim(cg_sim::SimError::format(
+        CliError::Format(cg_format::FormatError::format(
             path,
             format!("not text, so not {what}"),
         ))

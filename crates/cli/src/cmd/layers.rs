@@ -25,10 +25,10 @@ struct SnapshotMetrics {
 
 fn snapshot_metrics(a: &LayersArgs, strain: f64) -> Result<(), CliError> {
     use cg_structure::{bond_order, layers};
-    let paths = cg_sim::read::RunPaths::open(&a.run)?;
-    let (snaps, table) = cg_sim::read::read_snapshots(&paths.particles)?;
+    let paths = cg_format::open::RunPaths::open(&a.run)?;
+    let (snaps, table) = cg_format::read::read_snapshots(&paths.particles)?;
     let d = cg_structure::report::mean_diameter(&table, &snaps);
-    let s = cg_sim::read::nearest_snapshot(&snaps, strain, "--at-strain")?;
+    let s = cg_format::read::nearest_snapshot(&snaps, strain, "--at-strain")?;
     let r_cut = 1.4 * d;
     let (q4, q6) = bond_order::mean_steinhardt(s, &bond_order::neighbour_pairs(s, r_cut));
     let l = layers::layering(s, d);
@@ -70,10 +70,24 @@ pub fn run(a: LayersArgs) -> Result<(), CliError> {
     if let Some(strain) = a.at_strain {
         return snapshot_metrics(&a, strain);
     }
+    // the window `cg analyse` reports, unless one is given; a series too
+    // short for its rule (an import of a few frames) leaves the structure's
+    // own, the second half of the snapshots
+    let from = match a.from_strain {
+        Some(s) => Some(s),
+        None => match cg_analysis::summary::steady_from(&a.run) {
+            Ok(s) => Some(s),
+            Err(cg_analysis::AnalysisError::Request(why)) => {
+                eprintln!("cg layers: {why}: the window is the second half of the snapshots");
+                None
+            }
+            Err(e) => return Err(e.into()),
+        },
+    };
     let r = analyse(
         &a.run,
         &Options {
-            from_strain: a.from_strain,
+            from_strain: from,
             r_cut: None,
         },
     )?;

@@ -14,3 +14,28 @@ pub mod profile;
 pub mod run;
 pub mod study;
 pub mod sweep;
+
+use std::path::{Path, PathBuf};
+
+use cg_format::open::Kind;
+
+use crate::error::CliError;
+
+/// The summary table a command that reads summaries was given: a sweep
+/// folder's `summary.parquet` (which must have been written), or a table
+/// itself. Any other kind of path is refused with what to give instead.
+pub fn summary_of(path: &Path) -> Result<PathBuf, CliError> {
+    if cg_format::open::kind_of(path) == Kind::Sweep {
+        let file = path.join(cg_sweep::SUMMARY);
+        if !file.is_file() {
+            return Err(CliError::Usage(format!(
+                "{}: no summary yet; summarise the sweep first (`cg sweep {} --summarise`)",
+                file.display(),
+                path.display()
+            )));
+        }
+        return Ok(file);
+    }
+    cg_format::open::expect(path, Kind::Summary)?;
+    Ok(path.to_path_buf())
+}

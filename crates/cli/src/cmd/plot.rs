@@ -10,18 +10,7 @@ pub fn run(c: PlotCommand) -> Result<(), CliError> {
         PlotCommand::FlowCurves { sweeps, out } => {
             let mut summaries = Vec::with_capacity(sweeps.len());
             for sweep in sweeps {
-                let summary = if sweep.is_dir() {
-                    sweep.join(cg_sim::sweep::SUMMARY)
-                } else {
-                    sweep
-                };
-                if !summary.exists() {
-                    return Err(CliError::Usage(format!(
-                        "{} does not exist: summarise the sweep first (`cg sweep DIR --summarise`)",
-                        summary.display()
-                    )));
-                }
-                summaries.push(summary);
+                summaries.push(super::summary_of(&sweep)?);
             }
             plot::flow_curves(&summaries, &out)?
         }
@@ -33,8 +22,8 @@ pub fn run(c: PlotCommand) -> Result<(), CliError> {
             let mut n = 0;
             for r in &runs {
                 // the layer measures only: no bond order, no profiles
-                let paths = cg_sim::read::RunPaths::open(r)?;
-                let (snaps, table) = cg_sim::read::read_snapshots(&paths.particles)?;
+                let paths = cg_format::open::RunPaths::open(r)?;
+                let (snaps, table) = cg_format::read::read_snapshots(&paths.particles)?;
                 let d = cg_structure::report::mean_diameter(&table, &snaps);
                 let rep = cg_structure::report::layer_evolution(&snaps, d, None)?;
                 let params = table.params();
@@ -51,8 +40,8 @@ pub fn run(c: PlotCommand) -> Result<(), CliError> {
                             p.system.n,
                             p.system.seed,
                             match p.shear.drive {
-                                cg_sim::params::DriveKind::Boundary => "B",
-                                cg_sim::params::DriveKind::Affine => "A",
+                                cg_model::params::DriveKind::Boundary => "B",
+                                cg_model::params::DriveKind::Affine => "A",
                             }
                         )
                     },

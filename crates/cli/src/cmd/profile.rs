@@ -12,7 +12,7 @@ use crate::error::CliError;
 /// Read the run, coarse-grain the window, write the table.
 pub fn run(a: ProfileArgs) -> Result<(), CliError> {
     let kind: KernelKind = a.kernel.parse().map_err(CliError::Usage)?;
-    cg_sim::folder::refuse_run_file(&a.out)?;
+    cg_format::folder::refuse_run_file(&a.out)?;
     let t = Instant::now();
     let data = load_run(&a.run)?;
     let material = match (&data.params, a.density) {
@@ -49,7 +49,7 @@ pub fn run(a: ProfileArgs) -> Result<(), CliError> {
     } else {
         2
     };
-    cg_sim::limits::check_memory(
+    cg_engine::limits::check_memory(
         a.points as f64 * 40.0 * 8.0 * kept as f64,
         "--points",
         a.points,

@@ -1,6 +1,6 @@
 //! `cg run`: one simulation into a folder, or the continuation of one.
 
-use cg_sim::run::{self, RunReport};
+use cg_engine::run::{self, RunReport};
 
 use crate::args::{ParamFlags, RunArgs};
 use crate::error::CliError;
@@ -49,7 +49,7 @@ pub fn run(a: RunArgs) -> Result<(), CliError> {
             .out
             .as_ref()
             .expect("clap requires --out without --resume");
-        cg_sim::folder::refuse_run_file(dir)?;
+        cg_format::folder::refuse_run_file(dir)?;
         let params = a.params.params()?;
         let mut bar = RunBar::new(&dir.display().to_string());
         let r = run::start(&params, dir, a.threads, &mut |p| {

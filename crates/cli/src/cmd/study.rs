@@ -3,10 +3,10 @@
 
 use std::fmt::Write as _;
 
-use cg_sim::Params;
-use cg_sim::bench::{prepared, sheared_series, sheared_steps};
-use cg_sim::params::{Precision, Valid};
-use cg_sim::state::State;
+use cg_engine::bench::{prepared, sheared_series, sheared_steps};
+use cg_model::Params;
+use cg_model::params::{Precision, Valid};
+use cg_model::state::State;
 
 use crate::args::{TimestepArgs, WidthArgs};
 use crate::error::CliError;
@@ -43,7 +43,7 @@ struct Row {
     #[serde(default)]
     vs_double: Option<[f64; 3]>,
     /// The energy balance of the measured window
-    /// ([`cg_sim::observe::balance_residual`]): the scheme's own error, no
+    /// ([`cg_model::observe::balance_residual`]): the scheme's own error, no
     /// difference of two noisy means. None: a window of fewer than two
     /// rows, or a table written before it.
     #[serde(default)]
@@ -150,7 +150,7 @@ pub fn replot(
     json: &std::path::Path,
     stem: &std::path::Path,
 ) -> Result<Vec<std::path::PathBuf>, CliError> {
-    let text = cg_sim::atomic::read_text(json, cg_sim::atomic::MAX_TEXT)?.map_err(|_| {
+    let text = cg_format::atomic::read_text(json, cg_format::atomic::MAX_TEXT)?.map_err(|_| {
         CliError::Usage(format!(
             "{}: not text, so not a cg study timestep table",
             json.display()
@@ -226,7 +226,7 @@ pub fn timestep(a: TimestepArgs) -> Result<(), CliError> {
         })
         .expect("the settings hold every step at the first skin in f64");
     let plan = trajectory_plan(&a, &settings, at)?;
-    cg_sim::folder::refuse_run_file(&a.out)?;
+    cg_format::folder::refuse_run_file(&a.out)?;
     std::fs::create_dir_all(&a.out).map_err(|e| CliError::io(&a.out, e))?;
     eprintln!("preparing the packing (N = {}, phi = {})", a.n, a.phi);
     let start = prepared(&valid)?;
@@ -402,7 +402,7 @@ fn measure(p: &Valid, start: &State, a: &TimestepArgs) -> Result<(Row, State), C
         (Some(first), Some(last)) if kept.len() > 1 => Some(last.energy_residual_since(first)),
         _ => None,
     };
-    let series = |f: &dyn Fn(&cg_sim::observe::SeriesRow) -> f64| {
+    let series = |f: &dyn Fn(&cg_model::observe::SeriesRow) -> f64| {
         kept.iter().map(|r| f(r)).collect::<Vec<f64>>()
     };
     let (pe, te, ge) = (
@@ -631,7 +631,7 @@ pub fn width(a: WidthArgs) -> Result<(), CliError> {
     .into_iter()
     .cloned()
     .collect();
-    cg_sim::folder::refuse_run_file(&a.out)?;
+    cg_format::folder::refuse_run_file(&a.out)?;
     std::fs::create_dir_all(&a.out).map_err(|e| CliError::io(&a.out, e))?;
     let mut md = format!(
         "Width plateau: {} ({} snapshots from strain {:.2}), {kind:?} kernel, {} bins. Mean over y and spread (standard deviation over the bins) of the time-averaged p(y) and tau(y).\n\n| width w | cutoff c | mean p | spread of p(y) | mean tau | spread of tau(y) |\n|---|---|---|---|---|---|\n",

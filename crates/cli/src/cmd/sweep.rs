@@ -6,7 +6,7 @@
 //! Each point runs as its own process (`cg sweep DIR --task K`), locally or
 //! as an array task, so a crash stays with its run and the cluster and the
 //! laptop share one code path. The sweep model (points, manifest, liveness,
-//! the Slurm scripts) is `cg_sim::sweep`; this module runs processes,
+//! the Slurm scripts) is `cg_sweep`; this module runs processes,
 //! submits jobs and prints.
 
 use std::path::Path;
@@ -14,9 +14,10 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use cg_analysis::Summary;
-use cg_sim::run::{Control, Status};
-use cg_sim::sweep::liveness::{Marker, PointState, state};
-use cg_sim::sweep::{self, Manifest, slurm};
+use cg_engine::run::Control;
+use cg_format::status::Status;
+use cg_sweep::liveness::{Marker, PointState, state};
+use cg_sweep::{self as sweep, Manifest, slurm};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 
@@ -110,7 +111,7 @@ fn print_status(dir: &Path, m: &Manifest) -> Result<(), CliError> {
 /// checkpoint on SIGINT or SIGTERM.
 fn run_task(dir: &Path, m: &Manifest, k: usize, threads: usize) -> Result<(), CliError> {
     crate::signals::catch()?;
-    let mut quiet = |p: &cg_sim::run::Progress| crate::signals::control(p, Control::Continue);
+    let mut quiet = |p: &cg_engine::run::Progress| crate::signals::control(p, Control::Continue);
     match sweep::run_point(dir, m, k, threads, &mut quiet)? {
         Some(report) if !report.finished => Err(CliError::Interrupted(format!(
             "{}: stopped by a signal; it resumes from its last checkpoint",
@@ -232,8 +233,8 @@ pub fn run_local(
             let Some(k) = queue.next() else { break };
             let rd = sweep::run_dir(dir, &m.points[k]);
             std::fs::create_dir_all(&rd).map_err(|e| CliError::io(&rd, e))?;
-            let log_path = rd.join(cg_sim::sweep::LOG);
-            let log = cg_sim::atomic::open_in_place(&log_path, false)?;
+            let log_path = rd.join(cg_sweep::LOG);
+            let log = cg_format::atomic::open_in_place(&log_path, false)?;
             log.set_len(0).map_err(|e| CliError::io(&log_path, e))?;
             let child = Command::new(&exe)
                 .args([
@@ -284,7 +285,7 @@ pub fn run_local(
         start.elapsed().as_secs_f64()
     );
     for name in &failed {
-        let log = dir.join(name).join(cg_sim::sweep::LOG);
+        let log = dir.join(name).join(cg_sweep::LOG);
         let why = std::fs::read_to_string(&log).unwrap_or_default();
         eprintln!(
             "  failed: {name}: {}",
@@ -328,7 +329,7 @@ pub fn summarise(dir: &Path, m: &Manifest) -> Result<(), CliError> {
         .par_iter()
         .filter(|p| {
             sweep::run_dir(dir, p)
-                .join(cg_sim::folder::files::SERIES)
+                .join(cg_format::files::SERIES)
                 .exists()
         })
         .map(|p| {
@@ -366,7 +367,7 @@ pub fn summarise(dir: &Path, m: &Manifest) -> Result<(), CliError> {
     }
     let path = dir.join(sweep::SUMMARY);
     let figures = dir.join("figures");
-    cg_sim::atomic::create_dir(&figures)?;
+    cg_format::atomic::create_dir(&figures)?;
     cg_analysis::table::write(&path, &summaries)?;
     let written = crate::plot::flow_curves(std::slice::from_ref(&path), &figures)?;
     println!("{}: {} runs summarised", path.display(), summaries.len());

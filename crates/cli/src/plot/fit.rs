@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use cg_analysis::fit::{FitPoint, GroupFit, Model};
 
-use super::{Chart, Mark, Pt, Series, write_panels};
+use super::chart::{Chart, Mark, Pt, Series, write_panels};
 use crate::error::CliError;
 
 /// Points of a smooth model curve across a group's range.

@@ -1,0 +1,417 @@
+//! The paper's flow curves (Figures 2, 4 and 5) from sweep summaries read
+//! through cg-analysis: viscosity, friction, temperature and the
+//! structure's measures against the rate or the inertial number, with the
+//! dense-rheology model's curves, and the tensor measures.
+
+use std::path::{Path, PathBuf};
+
+use super::chart::*;
+use crate::error::CliError;
+use cg_analysis::fit::{Model, SHI_PAPER};
+use cg_format::status::Phase;
+
+/// The dense-rheology curve across one volume fraction's runs: 60 points
+/// evenly spaced in log I, with p* interpolated (log-log) between the runs.
+fn model_curve(rows: &[usize], x: &[f64], p_star: &[f64]) -> Vec<(f64, f64)> {
+    let mut pts: Vec<(f64, f64)> = rows
+        .iter()
+        .map(|&k| (x[k].ln(), p_star[k].max(1e-300).ln()))
+        .filter(|p| p.0.is_finite())
+        .collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    if pts.is_empty() {
+        return Vec::new();
+    }
+    let (lo, hi) = (pts[0].0, pts[pts.len() - 1].0);
+    (0..60)
+        .map(|k| {
+            let li = if hi > lo {
+                lo + (hi - lo) * k as f64 / 59.0
+            } else {
+                lo
+            };
+            let j = pts
+                .partition_point(|p| p.0 < li)
+                .clamp(1, pts.len().max(2) - 1);
+            let lps = if pts.len() < 2 {
+                pts[0].1
+            } else {
+                let (a, b) = (pts[j - 1], pts[j.min(pts.len() - 1)]);
+                if b.0 > a.0 {
+                    a.1 + (b.1 - a.1) * (li - a.0) / (b.0 - a.0)
+                } else {
+                    a.1
+                }
+            };
+            (
+                li.exp(),
+                Model::Shi.value(&SHI_PAPER, [li.exp(), lps.exp()]),
+            )
+        })
+        .filter(|m| m.1 > 0.0)
+        .collect()
+}
+
+/// Figures 2, 4 and 5 of the paper from one or more sweeps'
+/// `summary.parquet` (their rows drawn together), into `out` (created).
+/// Colour is the volume fraction, line style the model (drive, dashpot,
+/// drag); layered or banded runs are open circles. Where several runs of
+/// one model share a volume fraction and shear rate (seeds, or a run
+/// repeated longer), the longest is drawn (of equals, the first listed).
+pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, CliError> {
+    if summaries.is_empty() {
+        return Err(CliError::Usage("no summary to plot".into()));
+    }
+    // a run given twice is drawn once
+    let (rows, _) = cg_analysis::table::read_all(summaries)?;
+    std::fs::create_dir_all(out).map_err(|e| CliError::io(out, e))?;
+    let t = FlowTable::of(&rows);
+    let dense_note = if t.models.len() > 1 {
+        "dashed: μ(I, p*),\nShi et al. 2020,\nat the p* of the\nsolid-line runs"
+    } else {
+        "dashed: μ(I, p*),\nShi et al. 2020,\nat the runs' p*"
+    };
+    let no_error = vec![f64::NAN; rows.len()];
+    let charts = [
+        (
+            "viscosity",
+            "",
+            "shear rate γ̇  (1/tᵤ)",
+            "viscosity η = τ / γ̇  (mᵤ / (xᵤ tᵤ))",
+            true,
+            t.series(&t.eta, &t.eta_err, &t.rate, false, true),
+            "",
+        ),
+        (
+            "friction",
+            "",
+            "inertial number I = γ̇ d / √(p/ρ)",
+            "bulk friction μ = τ / p",
+            false,
+            t.series(&t.mu, &t.mu_err, &t.inertial, true, false),
+            dense_note,
+        ),
+        (
+            "temperature",
+            "",
+            "inertial number I",
+            "T* = T ρ d / k",
+            true,
+            t.series(&t.t_star, &t.t_err, &t.inertial, false, true),
+            "",
+        ),
+        (
+            "softness",
+            "",
+            "shear rate γ̇  (1/tᵤ)",
+            "p* = p d / k",
+            true,
+            t.series(&t.p_star, &no_error, &t.rate, false, true),
+            "",
+        ),
+    ];
+    let mut files = Vec::new();
+    for (name, title, x_label, y_label, log_y, series, note) in charts {
+        files.extend(write_both(
+            &out.join(name),
+            &Chart {
+                title,
+                x_label,
+                y_label,
+                log_x: true,
+                log_y,
+                series,
+                note,
+                levels: &[],
+                band: None,
+                styles: &t.models,
+                open: &["layered or", "banded"],
+            },
+        )?);
+    }
+    files.extend(tensor_charts(&t, out)?);
+    Ok(files)
+}
+
+/// The tensor measures of the summaries (`cg_structure::tensor`), each
+/// against the shear rate and the inertial number side by side: the fabric
+/// anisotropy, the principal angles of stress and fabric (45 degrees for a
+/// Newtonian fluid), and the normal-stress differences over the pressure.
+/// Summaries without them (written before them, or runs without contact
+/// snapshots for the fabric) give empty panels.
+fn tensor_charts(t: &FlowTable, out: &Path) -> Result<Vec<PathBuf>, CliError> {
+    let no_error = vec![f64::NAN; t.phi.len()];
+    let measures = [
+        (
+            "fabric_anisotropy",
+            "Contact-fabric anisotropy",
+            "anisotropy |R′| of the fabric R = ⟨n n⟩",
+            true,
+            &t.anisotropy,
+            &t.anisotropy_err,
+            &[][..],
+        ),
+        (
+            "stress_angle",
+            "Major principal stress direction",
+            "angle from +x toward −y  (degrees)",
+            false,
+            &t.stress_angle,
+            &no_error,
+            &[45.0][..],
+        ),
+        (
+            "fabric_angle",
+            "Major principal fabric direction",
+            "angle from +x toward −y  (degrees)",
+            false,
+            &t.fabric_angle,
+            &no_error,
+            &[45.0][..],
+        ),
+        (
+            "n1",
+            "First normal-stress difference",
+            "N1 / p = (σxx − σyy) / p,  compression positive",
+            false,
+            &t.n1_p,
+            &t.n1_p_err,
+            &[0.0][..],
+        ),
+        (
+            "n2",
+            "Second normal-stress difference",
+            "N2 / p = (σyy − σzz) / p,  compression positive",
+            false,
+            &t.n2_p,
+            &t.n2_p_err,
+            &[0.0][..],
+        ),
+    ];
+    let mut files = Vec::new();
+    for (name, what, y_label, log_y, y, e, levels) in measures {
+        let (by_rate, by_i) = (
+            format!("{what} against shear rate"),
+            format!("{what} against inertial number"),
+        );
+        let panel = |title, x_label, x: &[f64]| Chart {
+            title,
+            x_label,
+            y_label,
+            log_x: true,
+            log_y,
+            series: t.series(y, e, x, false, log_y),
+            note: if levels == [45.0] {
+                "dashed: 45°,\na Newtonian\nfluid's"
+            } else {
+                ""
+            },
+            levels,
+            band: None,
+            styles: &t.models,
+            open: &["layered or", "banded"],
+        };
+        files.extend(write_panels(
+            &out.join(name),
+            &[
+                panel(&by_rate, "shear rate γ̇  (1/tᵤ)", &t.rate),
+                panel(&by_i, "inertial number I", &t.inertial),
+            ],
+            2,
+        )?);
+    }
+    Ok(files)
+}
+
+/// The columns of the sweep summaries that the flow curves draw, with
+/// which rows are points of a curve.
+struct FlowTable {
+    phi: Vec<f64>,
+    rate: Vec<f64>,
+    eta: Vec<f64>,
+    eta_err: Vec<f64>,
+    mu: Vec<f64>,
+    mu_err: Vec<f64>,
+    inertial: Vec<f64>,
+    t_star: Vec<f64>,
+    t_err: Vec<f64>,
+    p_star: Vec<f64>,
+    /// `N1 / p`, `N2 / p` and their errors (the error of p left out: it is
+    /// the smaller by far).
+    n1_p: Vec<f64>,
+    n1_p_err: Vec<f64>,
+    n2_p: Vec<f64>,
+    n2_p_err: Vec<f64>,
+    anisotropy: Vec<f64>,
+    anisotropy_err: Vec<f64>,
+    stress_angle: Vec<f64>,
+    fabric_angle: Vec<f64>,
+    /// Layered or banded: drawn open.
+    structured: Vec<bool>,
+    steady: Vec<bool>,
+    model: Vec<String>,
+    /// Whether the row is a point of a flow curve (see [`Self::of`]).
+    finished: Vec<bool>,
+    /// The models, in order of first appearance: one line style each.
+    models: Vec<String>,
+    /// The volume fractions, sorted: one colour each.
+    phis: Vec<f64>,
+}
+
+impl FlowTable {
+    fn of(rows: &[cg_analysis::Summary]) -> Self {
+        let col =
+            |get: fn(&cg_analysis::Summary) -> f64| -> Vec<f64> { rows.iter().map(get).collect() };
+        // null in summaries written before the tensor measures
+        let opt = |get: fn(&cg_analysis::Summary) -> Option<f64>| -> Vec<f64> {
+            rows.iter().map(|r| get(r).unwrap_or(f64::NAN)).collect()
+        };
+        let (phi, rate) = (col(|r| r.phi), col(|r| r.shear_rate));
+        let model: Vec<String> = rows.iter().map(|r| r.model.clone()).collect();
+        // only finished runs are points of a flow curve, and of several runs
+        // of one point (a run repeated longer in another sweep) the longest,
+        // of equals the first
+        let strain_total = col(|r| r.strain_total);
+        let status: Vec<Phase> = rows.iter().map(|r| r.status).collect();
+        let finished: Vec<bool> = (0..phi.len())
+            .map(|k| {
+                status[k] == Phase::Finished
+                    && !(0..phi.len()).any(|j| {
+                        j != k
+                            && status[j] == Phase::Finished
+                            && model[j] == model[k]
+                            && phi[j] == phi[k]
+                            && rate[j] == rate[k]
+                            && (strain_total[j] > strain_total[k]
+                                || (strain_total[j] == strain_total[k] && j < k))
+                    })
+            })
+            .collect();
+        let mut models: Vec<String> = Vec::new();
+        for m in &model {
+            if !models.contains(m) {
+                models.push(m.clone());
+            }
+        }
+        let mut phis: Vec<f64> = phi.clone();
+        phis.sort_by(f64::total_cmp);
+        phis.dedup();
+        Self {
+            eta: col(|r| r.eta),
+            eta_err: col(|r| r.eta_err),
+            mu: col(|r| r.mu),
+            mu_err: col(|r| r.mu_err),
+            inertial: col(|r| r.I),
+            t_star: col(|r| r.T_star),
+            t_err: col(|r| r.T_star_err),
+            p_star: col(|r| r.p_star),
+            n1_p: opt(|r| r.n1.map(|n| n / r.p)),
+            n1_p_err: opt(|r| r.n1_err.map(|n| n / r.p)),
+            n2_p: opt(|r| r.n2.map(|n| n / r.p)),
+            n2_p_err: opt(|r| r.n2_err.map(|n| n / r.p)),
+            anisotropy: opt(|r| r.fabric_anisotropy),
+            anisotropy_err: opt(|r| r.fabric_anisotropy_err),
+            stress_angle: opt(|r| r.stress_angle),
+            fabric_angle: opt(|r| r.fabric_angle),
+            structured: rows
+                .iter()
+                .map(|r| r.layered.unwrap_or(false) || r.shear_band.unwrap_or(false))
+                .collect(),
+            steady: rows.iter().map(|r| r.steady).collect(),
+            phi,
+            rate,
+            model,
+            finished,
+            models,
+            phis,
+        }
+    }
+
+    /// One series per model and volume fraction of `y` (error `e`)
+    /// against `x`, over the rows that are points of a curve with `x`
+    /// positive, and `y` too for a logarithmic axis (`log_y`). With `dense`, the first model's series carry the
+    /// dense-rheology curve at their p*.
+    fn series(&self, y: &[f64], e: &[f64], x: &[f64], dense: bool, log_y: bool) -> Vec<Series> {
+        let mut out = Vec::new();
+        for (style, m) in self.models.iter().enumerate() {
+            for (colour, &f) in self.phis.iter().enumerate() {
+                let rows: Vec<usize> = (0..self.phi.len())
+                    .filter(|&k| {
+                        self.finished[k]
+                            && self.model[k] == *m
+                            && self.phi[k] == f
+                            && y[k].is_finite()
+                            && (!log_y || y[k] > 0.0)
+                            && x[k] > 0.0
+                    })
+                    .collect();
+                if rows.is_empty() {
+                    continue;
+                }
+                out.push(Series {
+                    label: format!("φ = {f:.2}"),
+                    points: rows.iter().map(|&k| self.point(k, x, y, e)).collect(),
+                    model: if dense && style == 0 {
+                        model_curve(&rows, x, &self.p_star)
+                    } else {
+                        Vec::new()
+                    },
+                    colour,
+                    style,
+                    joined: true,
+                });
+            }
+        }
+        out
+    }
+
+    /// Row `k` as a point, marked by its state.
+    fn point(&self, k: usize, x: &[f64], y: &[f64], e: &[f64]) -> Pt {
+        Pt {
+            x: x[k],
+            y: y[k],
+            // the error of a mean that drifts means nothing
+            err: if self.steady[k] { e[k] } else { f64::NAN },
+            mark: if !self.steady[k] {
+                Mark::Cross
+            } else if self.structured[k] {
+                Mark::Open
+            } else {
+                Mark::Filled
+            },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn signed_measures_keep_their_negative_points_on_a_linear_axis() {
+        // N1 changes sign across a flow curve: a linear axis shows every
+        // point, a logarithmic one only the positive
+        let rows: Vec<cg_analysis::Summary> = [-0.02, 0.0, 0.03]
+            .iter()
+            .enumerate()
+            .map(|(k, &n1)| cg_analysis::Summary {
+                phi: 0.6,
+                shear_rate: 10f64.powi(-(k as i32)),
+                p: 2.0,
+                n1: Some(n1),
+                status: cg_format::status::Phase::Finished,
+                steady: true,
+                ..Default::default()
+            })
+            .collect();
+        let t = FlowTable::of(&rows);
+        let ys = |log_y| -> Vec<f64> {
+            t.series(&t.n1_p, &t.n1_p_err, &t.rate, false, log_y)
+                .iter()
+                .flat_map(|s| s.points.iter().map(|p| p.y))
+                .collect()
+        };
+        assert_eq!(ys(false), vec![-0.01, 0.0, 0.015]);
+        assert_eq!(ys(true), vec![0.015]);
+    }
+}

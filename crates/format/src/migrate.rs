@@ -1,0 +1,217 @@
+//! The one home of old table layouts: each version of a table's contract,
+//! and one step from every version to the next. Readers migrate what they
+//! read to today's layout before they look at a column, so nothing else
+//! knows what older files held. A contract that changes (a column added,
+//! renamed or given another meaning) gets a new version here, with its
+//! step, and the writers tag their files with it.
+//!
+//! Run folders have had one contract, `cg-run/1` ([`crate::schema`]);
+//! sweep summaries have had two:
+//!
+//! | version | tag (`cg.schema`) | what changed |
+//! |---|---|---|
+//! | 0 | none | the first summaries: a rate drag `background_damping`, no drag coefficient, dashpot, model, tensor measures, energy account or block source |
+//! | 1 | `cg-run/1` | today's columns (docs/analysis.md) |
+
+use std::collections::HashMap;
+use std::sync::Arc;
+
+use arrow_array::{Array, ArrayRef, Float64Array, RecordBatch, StringArray, new_null_array};
+use arrow_schema::{DataType, Field, Schema};
+
+/// The summary contract's version today.
+pub const SUMMARY_VERSION: u32 = 1;
+
+/// The `cg.schema` tag of each tagged summary version.
+const SUMMARY_TAGS: [(&str, u32); 1] = [(crate::schema::SCHEMA_VERSION, 1)];
+
+/// The tag a summary of today's version is written with.
+pub fn summary_tag() -> &'static str {
+    SUMMARY_TAGS
+        .iter()
+        .find(|(_, v)| *v == SUMMARY_VERSION)
+        .map(|(t, _)| *t)
+        .expect("today's version has a tag")
+}
+
+/// Which summary version a table's metadata names: untagged tables are the
+/// first version (0); a tag this build does not know is refused (a newer
+/// toolkit wrote it, or another tool).
+pub fn summary_version(metadata: &HashMap<String, String>) -> Result<u32, String> {
+    match metadata.get("cg.schema") {
+        None => Ok(0),
+        Some(tag) => SUMMARY_TAGS
+            .iter()
+            .find(|(t, _)| t == tag)
+            .map(|(_, v)| *v)
+            .ok_or_else(|| {
+                format!(
+                    "is tagged {} (cg.schema), a summary version this build does not know: read it with the \
+                     version of cg that wrote it",
+                    cg_model::excerpt::quote(tag)
+                )
+            }),
+    }
+}
+
+/// `batch`, a summary table's rows of version `from`, in today's layout.
+pub fn summary(batch: RecordBatch, from: u32) -> Result<RecordBatch, String> {
+    let mut b = batch;
+    for v in from..SUMMARY_VERSION {
+        b = match v {
+            0 => summary_0_to_1(&b)?,
+            _ => unreachable!("one step per version below today's"),
+        };
+    }
+    Ok(b)
+}
+
+/// Columns version 1 added that have a value in every row: what the runs
+/// of version-0 summaries had (no drag coefficient, the full dashpot, the
+/// uniform law, no record of the blocks' source).
+const ADDED_IN_1: [(&str, Added); 4] = [
+    ("affine_dashpot", Added::Text("full")),
+    ("background_drag", Added::Number(0.0)),
+    ("drag_law", Added::Text("uniform")),
+    ("blocks_of", Added::Text("")),
+];
+
+/// Columns version 1 added that version-0 runs did not measure: missing.
+const MEASURED_FROM_1: [&str; 14] = [
+    "n1",
+    "n1_err",
+    "n2",
+    "n2_err",
+    "s1",
+    "s2",
+    "s3",
+    "stress_angle",
+    "fabric_anisotropy",
+    "fabric_anisotropy_err",
+    "fabric_angle",
+    "stress_fabric_alignment",
+    "energy_residual",
+    "drag_share",
+];
+
+/// A column added with one value in every row.
+#[derive(Clone, Copy)]
+enum Added {
+    Text(&'static str),
+    Number(f64),
+}
+
+/// Version 0 to 1: the columns version 1 added, and the `model` named from
+/// the drive and the old rate drag `background_damping`, which is dropped
+/// (a rate drag acted only under the affine drive).
+fn summary_0_to_1(b: &RecordBatch) -> Result<RecordBatch, String> {
+    let rows = b.num_rows();
+    let text = |name: &str| -> Result<Vec<String>, String> {
+        let col = b
+            .column_by_name(name)
+            .ok_or_else(|| format!("has no column '{name}': not a sweep summary"))?;
+        crate::read::texts(col.as_ref()).map_err(|m| format!("column '{name}' {m}"))
+    };
+    let drive = text("drive")?;
+    let damping = b
+        .column_by_name("background_damping")
+        .and_then(|c| c.as_any().downcast_ref::<Float64Array>().cloned());
+    let model: Vec<String> = (0..rows)
+        .map(|k| {
+            let z = damping.as_ref().map_or(0.0, |d| d.value(k));
+            if z > 0.0 && drive[k] == "affine" {
+                format!("{}, rate drag {z}", drive[k])
+            } else {
+                drive[k].clone()
+            }
+        })
+        .collect();
+    let mut fields: Vec<Field> = Vec::new();
+    let mut columns: Vec<ArrayRef> = Vec::new();
+    for (f, c) in b.schema().fields().iter().zip(b.columns()) {
+        if f.name() != "background_damping" {
+            fields.push(f.as_ref().clone());
+            columns.push(c.clone());
+        }
+    }
+    let mut add = |name: &str, array: ArrayRef| {
+        if b.column_by_name(name).is_none() {
+            fields.push(Field::new(
+                name,
+                array.data_type().clone(),
+                array.null_count() > 0,
+            ));
+            columns.push(array);
+        }
+    };
+    for (name, value) in ADDED_IN_1 {
+        add(
+            name,
+            match value {
+                Added::Text(t) => Arc::new(StringArray::from_iter_values((0..rows).map(|_| t))),
+                Added::Number(x) => Arc::new(Float64Array::from_iter_values((0..rows).map(|_| x))),
+            },
+        );
+    }
+    add("model", Arc::new(StringArray::from_iter_values(model)));
+    for name in MEASURED_FROM_1 {
+        add(name, new_null_array(&DataType::Float64, rows));
+    }
+    RecordBatch::try_new(Arc::new(Schema::new(fields)), columns).map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn v0(drive: &[&str], damping: &[f64]) -> RecordBatch {
+        RecordBatch::try_from_iter([
+            (
+                "drive",
+                Arc::new(StringArray::from_iter_values(drive.iter().copied())) as ArrayRef,
+            ),
+            (
+                "background_damping",
+                Arc::new(Float64Array::from(damping.to_vec())) as ArrayRef,
+            ),
+        ])
+        .unwrap()
+    }
+
+    /// The step adds what version 1 added, names the model as version 0's
+    /// runs were (a rate drag under the affine drive only) and drops the old
+    /// column; a version-1 table passes unchanged.
+    #[test]
+    fn a_first_version_summary_reads_as_todays() {
+        let b = summary(v0(&["affine", "boundary", "affine"], &[1e-4, 1e-4, 0.0]), 0).unwrap();
+        assert!(b.column_by_name("background_damping").is_none());
+        let text = |n: &str| {
+            let a = b.column_by_name(n).unwrap();
+            let a = a.as_any().downcast_ref::<StringArray>().unwrap();
+            (0..a.len())
+                .map(|k| a.value(k).to_string())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(
+            text("model"),
+            ["affine, rate drag 0.0001", "boundary", "affine"]
+        );
+        assert_eq!(text("drag_law"), ["uniform"; 3]);
+        assert_eq!(text("affine_dashpot"), ["full"; 3]);
+        assert_eq!(b.column_by_name("n1").unwrap().null_count(), 3);
+        let drag = b.column_by_name("background_drag").unwrap();
+        let drag = drag.as_any().downcast_ref::<Float64Array>().unwrap();
+        assert_eq!(drag.values().to_vec(), vec![0.0; 3]);
+        let today = summary(b.clone(), SUMMARY_VERSION).unwrap();
+        assert_eq!(today, b);
+    }
+
+    #[test]
+    fn versions_come_from_the_tag() {
+        let tagged = |t: &str| HashMap::from([("cg.schema".to_string(), t.to_string())]);
+        assert_eq!(summary_version(&HashMap::new()), Ok(0));
+        assert_eq!(summary_version(&tagged(summary_tag())), Ok(SUMMARY_VERSION));
+        let e = summary_version(&tagged("cg-run/9")).unwrap_err();
+        assert!(e.contains("cg-run/9") && e.contains("does not know"), "{e}");
+    }
+}

@@ -1,0 +1,63 @@
+//! The background drag on the fluctuating velocity (the velocity relative
+//! to the imposed profile, whatever the drive): its law, as the parameters
+//! name it, and the drag it resolves to.
+
+use serde::{Deserialize, Serialize};
+
+/// How the background drag depends on the particle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "lowercase")]
+pub enum DragLaw {
+    /// Force `-C c`, the same coefficient for every particle.
+    #[default]
+    Uniform,
+    /// Force `-C (m_i / <m>) c`: the same rate for every particle.
+    Mass,
+}
+
+/// A background drag on each particle's fluctuating velocity `c`: the
+/// force `-zeta_i m_i c`, with the rate `zeta_i` as the law says.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Drag {
+    /// No drag.
+    #[default]
+    None,
+    /// The same coefficient `C` (mass/time) for every particle: force `-C
+    /// c`, so light particles are damped faster (rate `C / m_i`). The
+    /// paper's drivers do this.
+    Coefficient(f64),
+    /// The same rate `zeta` (1/time) for every particle: force `-zeta m_i
+    /// c`, proportional to the mass.
+    Rate(f64),
+}
+
+impl Drag {
+    /// The drag of coefficient `c` (mass/time) under `law`; the mass law at
+    /// the rate that gives a particle of mass `mean_mass` that coefficient.
+    pub fn new(law: DragLaw, c: f64, mean_mass: f64) -> Self {
+        if c == 0.0 {
+            return Self::None;
+        }
+        match law {
+            DragLaw::Uniform => Self::Coefficient(c),
+            DragLaw::Mass => Self::Rate(c / mean_mass),
+        }
+    }
+
+    /// The drag rate on a particle of inverse mass `inv_mass`, 1/time.
+    #[inline(always)]
+    pub fn rate(&self, inv_mass: f64) -> f64 {
+        match *self {
+            Self::None => 0.0,
+            Self::Coefficient(c) => c * inv_mass,
+            Self::Rate(z) => z,
+        }
+    }
+
+    /// Whether there is any drag.
+    #[inline(always)]
+    pub fn is_some(&self) -> bool {
+        *self != Self::None
+    }
+}
