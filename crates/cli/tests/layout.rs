@@ -126,9 +126,8 @@ fn depends_on(krate: &str) -> BTreeSet<String> {
 }
 
 /// The data flow: the model depends on no workspace crate, the format on
-/// the model alone, the engine on both; the coarse-graining and the
-/// analysis read runs through the format without the engine (structure
-/// uses the engine's cell grid for its pair searches, and nothing else).
+/// the model alone, the engine on both; the coarse-graining, structure and
+/// analysis crates read runs through the format, without the engine.
 #[test]
 fn crates_depend_in_the_direction_of_the_data_flow() {
     let allowed: [(&str, &[&str]); 8] = [
@@ -137,7 +136,7 @@ fn crates_depend_in_the_direction_of_the_data_flow() {
         ("engine", &["model", "format"]),
         ("sweep", &["model", "format", "engine"]),
         ("fields", &["model", "format"]),
-        ("structure", &["model", "format", "fields", "engine"]),
+        ("structure", &["model", "format", "fields"]),
         ("analysis", &["model", "format", "structure"]),
         (
             "cli",
@@ -168,6 +167,11 @@ fn crates_depend_in_the_direction_of_the_data_flow() {
             .map(|f| f.file_name().unwrap().to_string_lossy().into_owned())
             .collect::<Vec<_>>()
     };
-    assert_eq!(uses_engine("structure"), ["bond_order.rs"]);
-    assert!(uses_engine("fields").is_empty() && uses_engine("analysis").is_empty());
+    for krate in ["fields", "structure", "analysis"] {
+        assert!(
+            uses_engine(krate).is_empty(),
+            "cg-{krate}: {:?}",
+            uses_engine(krate)
+        );
+    }
 }

@@ -44,6 +44,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use cg_model::boundary::LeesEdwardsBox;
+use cg_model::cells::{Grid, counting_sort, image_code};
 use cg_model::state::State;
 
 /// Particles per parallel work item in the list build; fixed so the list (and
@@ -60,13 +61,6 @@ const INDEX_BITS: u32 = 27;
 
 /// Most particles a list can index.
 pub const MAX_PARTICLES: usize = 1 << INDEX_BITS;
-
-/// The image code of a y image `sy` and periodic copies `kx`, `kz`, each in
-/// {-1, 0, 1}: `(sy + 1) * 9 + (kx + 1) * 3 + (kz + 1)`, so 13 is "no shift".
-#[inline(always)]
-fn image_code(sy: i64, kx: i64, kz: i64) -> u32 {
-    ((sy + 1) * 9 + (kx + 1) * 3 + (kz + 1)) as u32
-}
 
 /// Whether slot `i` owns (lists, and computes the force of) its pair with
 /// slot `j`, of `n` slots: when `j` is among the `n / 2` slots that follow
@@ -170,18 +164,6 @@ pub struct NeighborList {
     built_time: f64,
     /// The work items' output of the last build, reused by the next.
     pieces: Vec<Piece>,
-}
-
-/// The cell grid of one build.
-struct Grid {
-    n: [usize; 3],
-    width: [f64; 3],
-    /// First slot of each cell in `members`; one more entry than cells.
-    cell_start: Vec<u32>,
-    /// Particle slots ordered by cell.
-    members: Vec<u32>,
-    /// Whether `members` is the identity (particles sorted into cell order).
-    sorted: bool,
 }
 
 impl NeighborList {
@@ -362,7 +344,7 @@ impl NeighborList {
         let skin = self.skin;
         let r_max = self.r_max;
         // each pair once: the owned partners of every i, with the image of j
-        let by_cell = grid.by_cell();
+        let by_cell = by_cell(&grid);
         let [_, ny, nz] = grid.n;
         let rows = ny * nz;
         let items = if by_cell {
@@ -381,7 +363,8 @@ impl NeighborList {
                     // whole rows of cells at a time, in slot order
                     let rows = c * ROWS..((c + 1) * ROWS).min(rows);
                     CANDIDATES.with_borrow_mut(|buffer| {
-                        grid.pairs_by_cell(
+                        pairs_by_cell(
+                            &grid,
                             b,
                             &p.pos,
                             &p.radius,
@@ -453,366 +436,125 @@ impl NeighborList {
     }
 }
 
-/// Sort the items `0..len` by `key` (each below `buckets`), stably: `out`
-/// becomes the items in key order, ties in item order, and `starts` the
-/// `buckets + 1` bounds, bucket `k` holding `out[starts[k]..starts[k + 1]]`.
-/// Both buffers are cleared and refilled, keeping their storage.
-fn counting_sort(
-    len: usize,
-    key: impl Fn(usize) -> usize,
-    buckets: usize,
-    starts: &mut Vec<u32>,
-    out: &mut Vec<u32>,
+/// Whether [`pairs_by_cell`] applies: slots sorted into cell order
+/// and at least four cells a side, so that the window of a cell (which
+/// spans up to four cells in x across the sheared boundary, where cell
+/// edges do not line up) meets no cell twice.
+fn by_cell(grid: &Grid) -> bool {
+    grid.sorted && grid.n.iter().all(|&k| k >= 4)
+}
+
+/// The half list of the particles in the rows of cells `rows` (a row:
+/// the `nx` cells of one y and z), as (partner count of each particle,
+/// entries), slots sorted into cell order. Pairs are kept when closer
+/// than `r_i + r_j + skin`; `reach` bounds that.
+///
+/// Per cell, not per particle: the runs of the cell's 27 neighbours are
+/// found once, and their particles copied, at their images, into one
+/// buffer in slot order; each particle of the cell then tests the two
+/// runs of the buffer whose pairs it owns ([`owns`]: the slots above its
+/// own up to half the array, and those that follow it round the end),
+/// each in one straight loop. Searching per particle spends most of its
+/// time on the bookkeeping of nine rows of cells.
+#[allow(clippy::too_many_arguments)]
+fn pairs_by_cell(
+    grid: &Grid,
+    b: &LeesEdwardsBox,
+    pos: &[DVec3],
+    radius: &[f64],
+    skin: f64,
+    reach: f64,
+    rows: std::ops::Range<usize>,
+    buffer: &mut Candidates,
+    out: &mut Piece,
 ) {
-    starts.clear();
-    starts.resize(buckets + 1, 0);
-    for i in 0..len {
-        starts[key(i) + 1] += 1;
-    }
-    for k in 0..buckets {
-        starts[k + 1] += starts[k];
-    }
-    let mut fill = starts.clone();
-    out.clear();
-    out.resize(len, 0);
-    for i in 0..len {
-        let k = key(i);
-        out[fill[k] as usize] = i as u32;
-        fill[k] += 1;
-    }
-}
-
-/// Every pair `(i, j)`, `i < j`, closer than `cutoff` in the Lees-Edwards
-/// minimum image, found with the same cell grid as the Verlet list (for the
-/// analysis crates: bond order, radial distribution). Positions must lie in
-/// the box and `cutoff` below half the smallest box side.
-pub fn pairs_within(b: &LeesEdwardsBox, pos: &[DVec3], cutoff: f64) -> Vec<(u32, u32)> {
-    let grid = Grid::new(b, cutoff, pos);
+    let [nx, ny, _] = grid.n;
+    let [wx, wy, wz] = grid.width;
     let n = pos.len();
-    let chunks: Vec<Vec<(u32, u32)>> = (0..n.div_ceil(CHUNK))
-        .into_par_iter()
-        .map(|c| {
-            let mut out = Vec::new();
-            for i in c * CHUNK..((c + 1) * CHUNK).min(n) {
-                grid.for_each_candidate(b, pos, pos[i], cutoff, Some(i), |j, shift, _| {
-                    if (pos[i] - pos[j] - shift).length_squared() < cutoff * cutoff {
-                        out.push((i as u32, j as u32));
-                    }
-                });
+    let Candidates {
+        runs,
+        image,
+        rad,
+        entry,
+    } = buffer;
+    let Piece { counts, list } = out;
+    for row in rows {
+        let (cy, cz) = (row % ny, row / ny);
+        for cx in 0..nx {
+            let cell = grid.cell_start[row * nx + cx] as usize
+                ..grid.cell_start[row * nx + cx + 1] as usize;
+            if cell.is_empty() {
+                continue;
             }
-            out
-        })
-        .collect();
-    chunks.concat()
-}
-
-impl Grid {
-    fn new(b: &LeesEdwardsBox, cutoff: f64, pos: &[DVec3]) -> Self {
-        let sides = [b.lx, b.ly, b.lz];
-        // Cells at least one cutoff wide, and at least three per side so
-        // that the three cells visited per direction are distinct; a box too
-        // small for that gets a single cell and an all-pairs search.
-        let mut n = sides.map(|l| ((l / cutoff).floor() as usize).max(1));
-        if n.iter().any(|&k| k < 3) {
-            n = [1, 1, 1];
-        }
-        let width = [
-            sides[0] / n[0] as f64,
-            sides[1] / n[1] as f64,
-            sides[2] / n[2] as f64,
-        ];
-        let ncells = n[0] * n[1] * n[2];
-        let cell_of: Vec<u32> = pos
-            .iter()
-            .map(|p| {
-                let c = |k: usize, v: f64| ((v / width[k]) as usize).min(n[k] - 1);
-                (c(0, p.x) + n[0] * (c(1, p.y) + n[1] * c(2, p.z))) as u32
-            })
-            .collect();
-        let (mut cell_start, mut members) = (Vec::new(), Vec::new());
-        counting_sort(
-            pos.len(),
-            |i| cell_of[i] as usize,
-            ncells,
-            &mut cell_start,
-            &mut members,
-        );
-        Self {
-            n,
-            width,
-            cell_start,
-            members,
-            sorted: false,
-        }
-    }
-
-    /// Call `f(j, shift, code)` for every slot `j` (above `after`, if
-    /// given) in the cells that can hold a partner within `reach` of a point
-    /// at `p`, each slot once, with
-    /// the shift that carries `j` to the image meant and its image code.
-    /// Along y the cells past the top and bottom are the sheared images:
-    /// there the x range searched is shifted by the image's offset.
-    fn for_each_candidate(
-        &self,
-        b: &LeesEdwardsBox,
-        pos: &[DVec3],
-        p: DVec3,
-        reach: f64,
-        after: Option<usize>,
-        mut f: impl FnMut(usize, DVec3, u32),
-    ) {
-        if self.n[0] == 1 {
-            // a box too small for cells: every slot, at the image the
-            // minimum-image rule picks
-            for &j in &self.members {
-                let j = j as usize;
-                if after.is_some_and(|a| j <= a) {
-                    continue;
-                }
-                let raw = p - pos[j];
-                let im = b.minimum_image(raw);
-                let shift = raw - im.d;
-                let sy = i64::from(im.shift);
-                let kx = ((shift.x - sy as f64 * b.offset) / b.lx).round() as i64;
-                let kz = (shift.z / b.lz).round() as i64;
-                f(j, shift, image_code(sy, kx, kz));
+            let corner = DVec3::new(cx as f64 * wx, cy as f64 * wy, cz as f64 * wz);
+            runs.clear();
+            grid.for_each_run(
+                b,
+                corner - DVec3::splat(reach),
+                corner + DVec3::new(wx, wy, wz) + DVec3::splat(reach),
+                |run, shift, code| runs.push((run, shift, code)),
+            );
+            runs.sort_unstable_by_key(|r| r.0.start);
+            image.clear();
+            rad.clear();
+            entry.clear();
+            for (run, shift, code) in runs.iter() {
+                // one reservation a run and array, not a check a push
+                image.extend(pos[run.clone()].iter().map(|&p| p + *shift));
+                rad.extend(radius[run.clone()].iter().map(|&r| r + skin));
+                entry.extend(run.clone().map(|j| j as u32 | (code << INDEX_BITS)));
             }
-            return;
-        }
-        self.for_each_run(
-            b,
-            p - DVec3::splat(reach),
-            p + DVec3::splat(reach),
-            |run, shift, code| {
-                let run = &self.members[run];
-                // sorted slots rise along a run: skip those at or below `after`
-                // at once; unsorted ones are filtered one by one
-                let start = match after {
-                    Some(i) if self.sorted => run.partition_point(|&m| m as usize <= i),
-                    _ => 0,
-                };
-                for &j in &run[start..] {
-                    let j = j as usize;
-                    if !self.sorted && after.is_some_and(|i| j <= i) {
-                        continue;
+            // slices, whose addresses and lengths stay in registers
+            // through the pushes below (through the vectors they were
+            // reloaded for every candidate)
+            let (image, rad, entry) = (&image[..], &rad[..], &entry[..]);
+            // the buffer is in slot order, and the partners a slot owns
+            // (`owns`) are two runs of it: those below `i - n + (n - 1)
+            // / 2` from the start, and those above `i` up to `i + n / 2`;
+            // in a cell away from the ends of the array (most of them)
+            // the first run is empty and the second the whole tail
+            let slot = |k: usize| decode(entry[k]).0;
+            let len = entry.len();
+            let wraps = slot(len - 1) - cell.start > n / 2 || slot(0) + n - (n - 1) / 2 < cell.end;
+            let (mut low, mut above, mut high) = (0, 0, if wraps { 0 } else { len });
+            for i in cell.clone() {
+                while above < len && slot(above) <= i {
+                    above += 1;
+                }
+                if wraps {
+                    while low < len && slot(low) + n - (n - 1) / 2 <= i {
+                        low += 1;
                     }
-                    f(j, shift, code);
-                }
-            },
-        );
-    }
-
-    /// Call `f(run, shift, code)` for every run of `members` (positions
-    /// `run`) that lies in one row of cells and one periodic copy, over the
-    /// cells that can hold a point of the window `lo..hi` (no wider than
-    /// the box less one cell), with the shift that carries the run's
-    /// particles to the image meant and its code. Each cell comes once.
-    /// Along y the cells past the top and bottom are the sheared images:
-    /// there the x range searched is shifted by the image's offset.
-    fn for_each_run(
-        &self,
-        b: &LeesEdwardsBox,
-        lo: DVec3,
-        hi: DVec3,
-        mut f: impl FnMut(std::ops::Range<usize>, DVec3, u32),
-    ) {
-        let [nx, ny, nz] = self.n;
-        let [wx, wy, wz] = self.width;
-        for cz_raw in floor(lo.z / wz)..=floor(hi.z / wz) {
-            let (cz, kz) = fold(cz_raw, nz);
-            for cy_raw in floor(lo.y / wy)..=floor(hi.y / wy) {
-                // the row above the top is the image one box up, whose
-                // particles sit at x + offset: search x - offset there
-                let (cy, sy) = fold(cy_raw, ny);
-                let so = sy as f64 * b.offset;
-                let row = nx * (cy + ny * cz);
-                let (x0, x1) = (floor((lo.x - so) / wx), floor((hi.x - so) / wx));
-                // consecutive cells of a row are consecutive in `members`:
-                // visit each run of the x range that shares one periodic
-                // copy as one slice (fewer, longer loops: the short per-cell
-                // loops cost more in mispredicted exits than in arithmetic)
-                for kx in -1..=1i64 {
-                    let first = x0.max(kx * nx as i64);
-                    let last = x1.min((kx + 1) * nx as i64 - 1);
-                    if first > last {
-                        continue;
+                    high = high.max(above);
+                    while high < len && slot(high) - i <= n / 2 {
+                        high += 1;
                     }
-                    let (c0, c1) = (fold(first, nx).0, fold(last, nx).0);
-                    let shift = b.image_shift(kx as i32, sy as i32, kz as i32);
-                    let run =
-                        self.cell_start[row + c0] as usize..self.cell_start[row + c1 + 1] as usize;
-                    f(run, shift, image_code(sy, kx, kz));
                 }
-            }
-        }
-    }
-
-    /// Whether [`Self::pairs_by_cell`] applies: slots sorted into cell order
-    /// and at least four cells a side, so that the window of a cell (which
-    /// spans up to four cells in x across the sheared boundary, where cell
-    /// edges do not line up) meets no cell twice.
-    fn by_cell(&self) -> bool {
-        self.sorted && self.n.iter().all(|&k| k >= 4)
-    }
-
-    /// The half list of the particles in the rows of cells `rows` (a row:
-    /// the `nx` cells of one y and z), as (partner count of each particle,
-    /// entries), slots sorted into cell order. Pairs are kept when closer
-    /// than `r_i + r_j + skin`; `reach` bounds that.
-    ///
-    /// Per cell, not per particle: the runs of the cell's 27 neighbours are
-    /// found once, and their particles copied, at their images, into one
-    /// buffer in slot order; each particle of the cell then tests the two
-    /// runs of the buffer whose pairs it owns ([`owns`]: the slots above its
-    /// own up to half the array, and those that follow it round the end),
-    /// each in one straight loop. Searching per particle spends most of its
-    /// time on the bookkeeping of nine rows of cells.
-    #[allow(clippy::too_many_arguments)]
-    fn pairs_by_cell(
-        &self,
-        b: &LeesEdwardsBox,
-        pos: &[DVec3],
-        radius: &[f64],
-        skin: f64,
-        reach: f64,
-        rows: std::ops::Range<usize>,
-        buffer: &mut Candidates,
-        out: &mut Piece,
-    ) {
-        let [nx, ny, _] = self.n;
-        let [wx, wy, wz] = self.width;
-        let n = pos.len();
-        let Candidates {
-            runs,
-            image,
-            rad,
-            entry,
-        } = buffer;
-        let Piece { counts, list } = out;
-        for row in rows {
-            let (cy, cz) = (row % ny, row / ny);
-            for cx in 0..nx {
-                let cell = self.cell_start[row * nx + cx] as usize
-                    ..self.cell_start[row * nx + cx + 1] as usize;
-                if cell.is_empty() {
-                    continue;
-                }
-                let corner = DVec3::new(cx as f64 * wx, cy as f64 * wy, cz as f64 * wz);
-                runs.clear();
-                self.for_each_run(
-                    b,
-                    corner - DVec3::splat(reach),
-                    corner + DVec3::new(wx, wy, wz) + DVec3::splat(reach),
-                    |run, shift, code| runs.push((run, shift, code)),
-                );
-                runs.sort_unstable_by_key(|r| r.0.start);
-                image.clear();
-                rad.clear();
-                entry.clear();
-                for (run, shift, code) in runs.iter() {
-                    // one reservation a run and array, not a check a push
-                    image.extend(pos[run.clone()].iter().map(|&p| p + *shift));
-                    rad.extend(radius[run.clone()].iter().map(|&r| r + skin));
-                    entry.extend(run.clone().map(|j| j as u32 | (code << INDEX_BITS)));
-                }
-                // slices, whose addresses and lengths stay in registers
-                // through the pushes below (through the vectors they were
-                // reloaded for every candidate)
-                let (image, rad, entry) = (&image[..], &rad[..], &entry[..]);
-                // the buffer is in slot order, and the partners a slot owns
-                // (`owns`) are two runs of it: those below `i - n + (n - 1)
-                // / 2` from the start, and those above `i` up to `i + n / 2`;
-                // in a cell away from the ends of the array (most of them)
-                // the first run is empty and the second the whole tail
-                let slot = |k: usize| decode(entry[k]).0;
-                let len = entry.len();
-                let wraps =
-                    slot(len - 1) - cell.start > n / 2 || slot(0) + n - (n - 1) / 2 < cell.end;
-                let (mut low, mut above, mut high) = (0, 0, if wraps { 0 } else { len });
-                for i in cell.clone() {
-                    while above < len && slot(above) <= i {
-                        above += 1;
-                    }
-                    if wraps {
-                        while low < len && slot(low) + n - (n - 1) / 2 <= i {
-                            low += 1;
-                        }
-                        high = high.max(above);
-                        while high < len && slot(high) - i <= n / 2 {
-                            high += 1;
+                let before = list.len();
+                let (pi, ri) = (pos[i], radius[i]);
+                for run in [0..low, above..high] {
+                    let candidates = image[run.clone()]
+                        .iter()
+                        .zip(&rad[run.clone()])
+                        .zip(&entry[run]);
+                    for ((im, &rk), &e) in candidates {
+                        let reach = ri + rk;
+                        if (pi - *im).length_squared() < reach * reach {
+                            list.push(e);
                         }
                     }
-                    let before = list.len();
-                    let (pi, ri) = (pos[i], radius[i]);
-                    for run in [0..low, above..high] {
-                        let candidates = image[run.clone()]
-                            .iter()
-                            .zip(&rad[run.clone()])
-                            .zip(&entry[run]);
-                        for ((im, &rk), &e) in candidates {
-                            let reach = ri + rk;
-                            if (pi - *im).length_squared() < reach * reach {
-                                list.push(e);
-                            }
-                        }
-                    }
-                    counts.push((list.len() - before) as u32);
                 }
+                counts.push((list.len() - before) as u32);
             }
         }
-    }
-}
-
-/// Floor by truncation: `f64::floor` is a libm call on baseline x86-64.
-#[inline(always)]
-fn floor(x: f64) -> i64 {
-    let t = x as i64;
-    t - i64::from(x < t as f64)
-}
-
-/// Fold a raw cell index, at most one box away, into the box, with the box
-/// crossed (-1, 0, 1): by comparison, since an integer division here cost
-/// more than the whole distance test.
-#[inline(always)]
-fn fold(raw: i64, n: usize) -> (usize, i64) {
-    if raw < 0 {
-        ((raw + n as i64) as usize, -1)
-    } else if raw >= n as i64 {
-        ((raw - n as i64) as usize, 1)
-    } else {
-        (raw as usize, 0)
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use cg_model::cells::pairs_within;
     use cg_model::rng::Rng;
-
-    #[test]
-    fn counting_sort_is_a_stable_sort_with_its_bucket_bounds() {
-        // against the standard library's stable sort, at awkward sizes and
-        // with empty buckets (more buckets than items)
-        let mut rng = Rng::new(7);
-        let (mut starts, mut out) = (vec![9; 3], vec![9; 5]);
-        for len in [0, 1, 2, 3, 255, 256, 257] {
-            for buckets in [1, 2, 7, 300] {
-                let keys: Vec<usize> = (0..len)
-                    .map(|_| (rng.range(0.0, buckets as f64) as usize).min(buckets - 1))
-                    .collect();
-                counting_sort(len, |i| keys[i], buckets, &mut starts, &mut out);
-                let mut expect: Vec<u32> = (0..len as u32).collect();
-                expect.sort_by_key(|&i| keys[i as usize]);
-                assert_eq!(out, expect, "len {len}, {buckets} buckets");
-                assert_eq!(starts.len(), buckets + 1);
-                for k in 0..buckets {
-                    let bucket = &out[starts[k] as usize..starts[k + 1] as usize];
-                    assert!(bucket.iter().all(|&i| keys[i as usize] == k));
-                }
-                assert_eq!(starts[buckets] as usize, len);
-            }
-        }
-    }
 
     /// A random (overlapping) configuration of `n` particles in a box.
     fn random_state(n: usize, side: [f64; 3], offset: f64, seed: u64) -> State {

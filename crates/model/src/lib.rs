@@ -3,7 +3,8 @@
 //! parameters and their validation; [`contact`] the contact law and what a
 //! contact records; [`drive`] how the shear enters (the streaming profile),
 //! [`drag`] the background drag; [`state`] the particles in their [`boundary`] box, which owns
-//! the Lees-Edwards image rule every crate of the workspace uses; [`observe`]
+//! the Lees-Edwards image rule every crate of the workspace uses, and
+//! [`cells`] its cell grid for pair searches; [`observe`]
 //! the quantities a run measures; [`protocol`] what the preparation did;
 //! [`cadence`] when a run records; [`rng`] the seeded generator; [`excerpt`]
 //! how messages quote what they refuse.
@@ -14,6 +15,7 @@
 
 pub mod boundary;
 pub mod cadence;
+pub mod cells;
 pub mod contact;
 pub mod drag;
 pub mod drive;

@@ -13,8 +13,8 @@
 //! i's bonds of the Legendre polynomial of the angle between them: no
 //! spherical harmonics needed, and exactly rotation invariant.
 
-use cg_engine::broad_phase::pairs_within;
 use cg_format::read::Snapshot;
+use cg_model::cells::pairs_within;
 use glam::DVec3;
 use rayon::prelude::*;
 
