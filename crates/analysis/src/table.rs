@@ -217,7 +217,7 @@ pub fn read(path: &Path) -> Result<Vec<Summary>, AnalysisError> {
         path: path.to_path_buf(),
         message,
     };
-    cg_format::open::expect(path, cg_format::open::Kind::Summary)?;
+    cg_format::files::expect(path, cg_format::files::Kind::Summary)?;
     let table = cg_format::read::read_table(path)?;
     let version = cg_format::migrate::summary_version(&table.metadata).map_err(bad)?;
     let mut out = Vec::new();

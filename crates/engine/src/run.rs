@@ -246,6 +246,9 @@ pub fn resume(
     extend_to: Option<f64>,
     monitor: &mut Monitor<'_>,
 ) -> Result<RunReport, EngineError> {
+    if dir.exists() {
+        files::expect(dir, files::Kind::Other)?;
+    }
     let path = dir.join(files::CHECKPOINT);
     if !path.exists() {
         let config = dir.join(files::CONFIG);

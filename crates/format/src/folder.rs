@@ -180,12 +180,11 @@ impl Report {
 /// Check every file of the run in `dir`. Fails only when `dir` is not a
 /// folder holding a run; everything found inside is reported, not raised.
 pub fn check(dir: &Path, depth: Depth) -> Result<FolderCheck, FormatError> {
-    if !dir.is_dir() || !holds_a_run(dir) {
+    files::expect(dir, files::Kind::Other)?;
+    if !holds_a_run(dir) {
         return Err(FormatError::Output {
             path: dir.to_path_buf(),
-            message: "holds no run (no checkpoint.bin, run.toml, status.json or tables): give a folder made by \
-                      `cg run`"
-                .into(),
+            message: files::Kind::Other.refusal(files::Kind::Other),
         });
     }
     let mut r = Report { files: Vec::new() };
@@ -764,6 +763,9 @@ fn check_counted_part(
         });
         if values == Some(true) {
             let state = r.files.last_mut().expect("check_part added it");
+            if state.health == Health::Ok {
+                state.health = Health::Note;
+            }
             state
                 .what
                 .push_str(" (written again since, by another program or codec: its values are those the run wrote)");
@@ -774,17 +776,26 @@ fn check_counted_part(
                     .into(),
             );
         } else {
+            // a checkpoint from before the values' checksum cannot tell
+            // another program's rewrite from a change
+            let older = if want.values.is_none() {
+                " (this checkpoint predates the values' checksum, so a rewrite by another program with the same \
+                 values cannot be told from a change)"
+            } else {
+                ""
+            };
             r.damage_last(if found.bytes != want.bytes {
-            format!(
-                "is {} bytes, where the checkpoint recorded {} as written: changed since; restore it from a \
-                 copy, or run the run again",
-                found.bytes, want.bytes
-            )
-        } else {
-            "its bytes differ from the checksum the checkpoint recorded as written (a flipped bit, an edit): \
-             restore it from a copy, or run the run again"
-                .into()
-        });
+                format!(
+                    "is {} bytes, where the checkpoint recorded {} as written: changed since{older}; restore it \
+                     from a copy, or run the run again",
+                    found.bytes, want.bytes
+                )
+            } else {
+                format!(
+                    "its bytes differ from the checksum the checkpoint recorded as written (a flipped bit, an \
+                     edit){older}: restore it from a copy, or run the run again"
+                )
+            });
         }
     }
     if let (Some((first, _)), Some(before), Some(_)) = (s, before, header)

@@ -17,7 +17,7 @@ pub mod sweep;
 
 use std::path::{Path, PathBuf};
 
-use cg_format::open::Kind;
+use cg_format::files::Kind;
 
 use crate::error::CliError;
 
@@ -25,7 +25,7 @@ use crate::error::CliError;
 /// folder's `summary.parquet` (which must have been written), or a table
 /// itself. Any other kind of path is refused with what to give instead.
 pub fn summary_of(path: &Path) -> Result<PathBuf, CliError> {
-    if cg_format::open::kind_of(path) == Kind::Sweep {
+    if cg_format::files::kind_of(path) == Kind::Sweep {
         let file = path.join(cg_sweep::SUMMARY);
         if !file.is_file() {
             return Err(CliError::Usage(format!(
@@ -36,6 +36,6 @@ pub fn summary_of(path: &Path) -> Result<PathBuf, CliError> {
         }
         return Ok(file);
     }
-    cg_format::open::expect(path, Kind::Summary)?;
+    cg_format::files::expect(path, Kind::Summary)?;
     Ok(path.to_path_buf())
 }
