@@ -1712,3 +1712,85 @@ fn the_probes_second_round_is_refused() {
     );
     assert!(err.contains("one run has one result"), "{err}");
 }
+
+/// The third probe's findings: every command answers a path of the wrong
+/// kind with what it is and what to give (exit 2), and no figure lands
+/// among a run's or a sweep's own files.
+#[test]
+fn wrong_kinds_are_named_and_figures_keep_out_of_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = tmp.path();
+    let sweep = tiny_sweep(root, "s");
+    let point = std::fs::read_dir(&sweep)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.join("checkpoint.bin").exists())
+        .expect("a point ran");
+    let (s, r) = (sweep.to_str().unwrap(), point.to_str().unwrap());
+    let summary = sweep.join("summary.parquet");
+    let text = root.join("notes.txt");
+    std::fs::write(&text, "not a table").unwrap();
+    let part = point.join("run.parquet/part-000001.parquet");
+    for (args, says) in [
+        (
+            vec!["analyse", summary.to_str().unwrap()],
+            "is a sweep's summary table, not a run",
+        ),
+        (
+            vec!["analyse", part.to_str().unwrap()],
+            "is one part of a run's table",
+        ),
+        (vec!["check", s], "is a sweep folder, not a run"),
+        (vec!["run", "--resume", s], "is a sweep folder, not a run"),
+        (
+            vec!["fit", "--model", "bagnold", r],
+            "is a run folder, not a sweep summary",
+        ),
+        (
+            vec!["fit", "--model", "bagnold", text.to_str().unwrap()],
+            "is not a sweep summary",
+        ),
+        (
+            vec!["analyse", text.to_str().unwrap()],
+            "is not a run's table",
+        ),
+    ] {
+        let err = exits(2, &args);
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+    // a Parquet file inside a run that is not one of its tables is no part of it
+    let stray = point.join("extra.parquet");
+    std::fs::copy(&summary, &stray).unwrap();
+    let err = exits(2, &["analyse", stray.to_str().unwrap()]);
+    assert!(
+        err.contains("is a sweep's summary table") || err.contains("is not a run's table"),
+        "{err}"
+    );
+    // figures: never into a table folder; a file is no figure folder; a
+    // missing folder is a bad request, not a failure naming a temporary
+    let before = std::fs::read_dir(point.join("run.parquet"))
+        .unwrap()
+        .count();
+    let inside = point.join("run.parquet/part-000001");
+    exits(
+        2,
+        &["plot", "snapshot", r, "--out", inside.to_str().unwrap()],
+    );
+    assert_eq!(
+        std::fs::read_dir(point.join("run.parquet"))
+            .unwrap()
+            .count(),
+        before
+    );
+    let err = exits(
+        2,
+        &["plot", "flow-curves", s, "--out", summary.to_str().unwrap()],
+    );
+    assert!(err.contains("is a file"), "{err}");
+    let nowhere = root.join("no/such/folder/p.parquet");
+    let err = exits(2, &["profile", r, "--out", nowhere.to_str().unwrap()]);
+    assert!(
+        err.contains("does not exist") && !err.contains(".p.parquet."),
+        "{err}"
+    );
+}

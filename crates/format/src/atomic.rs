@@ -86,6 +86,13 @@ pub fn read_text(
 /// sweep's `figures/` and `slurm/` are written into, and a planted link
 /// would take those writes elsewhere.
 pub fn create_dir(dir: &Path) -> Result<(), FormatError> {
+    if fs::symlink_metadata(dir).is_ok_and(|m| m.is_file()) {
+        return Err(FormatError::Output {
+            path: dir.to_path_buf(),
+            message: "is a file, where a folder is written into: give a folder (new or existing)"
+                .into(),
+        });
+    }
     fs::create_dir_all(dir).map_err(|e| FormatError::io(dir, e))?;
     match fs::symlink_metadata(dir) {
         Ok(m) if m.is_dir() => Ok(()),
@@ -230,6 +237,15 @@ pub fn write_with(
     fill: impl FnOnce(File, &Path) -> Result<File, FormatError>,
 ) -> Result<(), FormatError> {
     refuse_unless_ordinary(path)?;
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty())
+        && !parent.is_dir()
+    {
+        return Err(FormatError::Output {
+            path: parent.to_path_buf(),
+            message: "does not exist or is not a folder: make the folder first, or write elsewhere"
+                .into(),
+        });
+    }
     let (file, tmp) = create_temporary(path)?;
     let result = (|| {
         let file = fill(file, &tmp)?;

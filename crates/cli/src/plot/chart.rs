@@ -597,7 +597,7 @@ pub(crate) trait Figure {
 
 /// Render `fig` at `size` pixels in memory and write it as `stem.png` and
 /// `stem.svg` through the safe writer (never through a link, whole or not
-/// at all).
+/// at all, never among a run's or a sweep's own files).
 pub(crate) fn save(
     stem: &Path,
     size: (u32, u32),
@@ -605,6 +605,9 @@ pub(crate) fn save(
 ) -> Result<Vec<PathBuf>, CliError> {
     use image::ImageEncoder;
     let (png, svg) = (with_ext(stem, "png"), with_ext(stem, "svg"));
+    for file in [&png, &svg] {
+        cg_format::folder::refuse_run_file(file)?;
+    }
     let mut rgb = vec![0u8; 3 * size.0 as usize * size.1 as usize];
     fig.draw(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area())?;
     let mut encoded = Vec::new();

@@ -64,6 +64,12 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
     }
     // a run given twice is drawn once
     let (rows, _) = cg_analysis::table::read_all(summaries)?;
+    if out.is_file() {
+        return Err(CliError::Usage(format!(
+            "{}: is a file; give --out a folder for the figures (new or existing)",
+            out.display()
+        )));
+    }
     std::fs::create_dir_all(out).map_err(|e| CliError::io(out, e))?;
     let t = FlowTable::of(&rows);
     let dense_note = if t.models.len() > 1 {
