@@ -68,8 +68,8 @@ pub fn fnv1a(bytes: &[u8]) -> u64 {
 /// encoding, page layout or column order of the file that held them: the
 /// columns in the order of their names, each its name, its type and every
 /// row's validity and value (numbers and flags as their little-endian
-/// bits, text as its bytes and length). `None` for a column of a type no
-/// run writes.
+/// bits, text as its bytes and length, in any of Arrow's three text
+/// layouts). `None` for a column of a type no run writes.
 pub fn values_digest(batches: &[RecordBatch]) -> Option<u64> {
     use arrow_array::{Array, cast::AsArray, types};
     use arrow_schema::DataType as T;
@@ -84,52 +84,40 @@ pub fn values_digest(batches: &[RecordBatch]) -> Option<u64> {
         h.bytes(name.as_bytes());
         for b in batches {
             let col = b.column_by_name(name)?;
-            h.bytes(col.data_type().to_string().as_bytes());
+            // one name for text, whichever layout holds it
+            let kind = match col.data_type() {
+                T::LargeUtf8 | T::Utf8View => T::Utf8,
+                other => other.clone(),
+            };
+            h.bytes(kind.to_string().as_bytes());
             for k in 0..col.len() {
                 let valid = col.is_valid(k);
                 h.bytes(&[valid as u8]);
                 if !valid {
                     continue;
                 }
+                // a primitive value as its little-endian bits
+                macro_rules! bits {
+                    ($t:ty) => {
+                        h.bytes(&col.as_primitive::<$t>().value(k).to_le_bytes())
+                    };
+                }
                 match col.data_type() {
-                    T::Float64 => h.bytes(
-                        &col.as_primitive::<types::Float64Type>()
-                            .value(k)
-                            .to_le_bytes(),
-                    ),
-                    T::Float32 => h.bytes(
-                        &col.as_primitive::<types::Float32Type>()
-                            .value(k)
-                            .to_le_bytes(),
-                    ),
-                    T::Int64 => h.bytes(
-                        &col.as_primitive::<types::Int64Type>()
-                            .value(k)
-                            .to_le_bytes(),
-                    ),
-                    T::Int32 => h.bytes(
-                        &col.as_primitive::<types::Int32Type>()
-                            .value(k)
-                            .to_le_bytes(),
-                    ),
-                    T::UInt64 => h.bytes(
-                        &col.as_primitive::<types::UInt64Type>()
-                            .value(k)
-                            .to_le_bytes(),
-                    ),
-                    T::UInt32 => h.bytes(
-                        &col.as_primitive::<types::UInt32Type>()
-                            .value(k)
-                            .to_le_bytes(),
-                    ),
-                    T::UInt8 => h.bytes(
-                        &col.as_primitive::<types::UInt8Type>()
-                            .value(k)
-                            .to_le_bytes(),
-                    ),
+                    T::Float64 => bits!(types::Float64Type),
+                    T::Float32 => bits!(types::Float32Type),
+                    T::Int64 => bits!(types::Int64Type),
+                    T::Int32 => bits!(types::Int32Type),
+                    T::UInt64 => bits!(types::UInt64Type),
+                    T::UInt32 => bits!(types::UInt32Type),
+                    T::UInt8 => bits!(types::UInt8Type),
                     T::Boolean => h.bytes(&[col.as_boolean().value(k) as u8]),
-                    T::Utf8 => {
-                        let s = col.as_string::<i32>().value(k);
+                    // text whichever of Arrow's layouts the writer chose
+                    T::Utf8 | T::LargeUtf8 | T::Utf8View => {
+                        let s = match col.data_type() {
+                            T::Utf8 => col.as_string::<i32>().value(k),
+                            T::LargeUtf8 => col.as_string::<i64>().value(k),
+                            _ => col.as_string_view().value(k),
+                        };
                         h.bytes(&(s.len() as u64).to_le_bytes());
                         h.bytes(s.as_bytes());
                     }
@@ -470,5 +458,48 @@ impl BackgroundWriter {
             }),
             None => Ok(()),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use arrow_array::{ArrayRef, Float64Array, LargeStringArray, StringArray, StringViewArray};
+
+    /// The values' checksum sees values, not layout: columns in another
+    /// order or text in another of Arrow's layouts give the same checksum;
+    /// one changed value (-0.0 to 0.0) another.
+    #[test]
+    fn values_digest_sees_values_not_layout() {
+        let x: ArrayRef = Arc::new(Float64Array::from(vec![1.0, -0.0, f64::NAN]));
+        let words = vec!["a", "", "bc"];
+        let batch = |text: ArrayRef, x: ArrayRef, reversed: bool| {
+            let mut cols = vec![("x", x), ("t", text)];
+            if reversed {
+                cols.reverse();
+            }
+            RecordBatch::try_from_iter(cols).unwrap()
+        };
+        let plain = values_digest(&[batch(
+            Arc::new(StringArray::from(words.clone())),
+            x.clone(),
+            false,
+        )]);
+        assert!(plain.is_some());
+        for (text, reversed) in [
+            (
+                Arc::new(LargeStringArray::from(words.clone())) as ArrayRef,
+                false,
+            ),
+            (
+                Arc::new(StringViewArray::from(words.clone())) as ArrayRef,
+                true,
+            ),
+        ] {
+            assert_eq!(values_digest(&[batch(text, x.clone(), reversed)]), plain);
+        }
+        let changed: ArrayRef = Arc::new(Float64Array::from(vec![1.0, 0.0, f64::NAN]));
+        let other = values_digest(&[batch(Arc::new(StringArray::from(words)), changed, false)]);
+        assert_ne!(other, plain);
     }
 }
