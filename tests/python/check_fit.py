@@ -34,11 +34,16 @@ def drag_plateau(x, a):
     return a * x[0]
 
 
+def dilatancy(x, phi_c, i_phi, ps_phi):
+    return phi_c * (1.0 - x[0] / i_phi) * (1.0 + x[1] / ps_phi)
+
+
 MODELS = {
     "bagnold": bagnold,
     "shi": shi,
     "jamming": jamming,
     "drag-plateau": drag_plateau,
+    "dilatancy": dilatancy,
 }
 
 

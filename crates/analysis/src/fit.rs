@@ -258,6 +258,12 @@ pub enum Model {
     /// The drag-set plateau `eta = a C` at low rates, per volume fraction:
     /// the viscosity in units of the drag coefficient.
     DragPlateau,
+    /// The volume fraction of a flow at imposed pressure,
+    /// `phi = phi_c (1 - I / I_phi) (1 + p* / p*_phi)`: the first-order dilatancy with the
+    /// inertial number (the linear `phi_max - b I` of da Cruz et al., PRE
+    /// 72, 021309 (2005)) and compaction with the softness, over the
+    /// pressure-controlled runs given (their phi has an error bar).
+    Dilatancy,
 }
 
 /// The constants Shi et al. fitted (docs/analysis.md), in [`Model::Shi`]'s
@@ -316,6 +322,7 @@ impl Model {
             Model::Shi => &["mu_0", "mu_inf", "I_0", "p*_0"],
             Model::Jamming => &["ln_A", "phi_J", "beta"],
             Model::DragPlateau => &["a"],
+            Model::Dilatancy => &["phi_c", "I_phi", "p*_phi"],
         }
     }
 
@@ -327,7 +334,7 @@ impl Model {
             .filter(|r| r.status == cg_format::status::Phase::Finished && r.steady)
             .collect();
         match self {
-            Model::Shi | Model::Jamming => vec![self.fit_group(None, &usable)],
+            Model::Shi | Model::Jamming | Model::Dilatancy => vec![self.fit_group(None, &usable)],
             Model::Bagnold | Model::DragPlateau => {
                 let mut phis: Vec<f64> = usable.iter().map(|r| r.phi).collect();
                 phis.sort_by(f64::total_cmp);
@@ -351,6 +358,11 @@ impl Model {
                 .copied()
                 .filter(|r| r.background_drag > 0.0)
                 .collect(),
+            Model::Dilatancy => rows
+                .iter()
+                .copied()
+                .filter(|r| r.phi_err.is_some())
+                .collect(),
             _ => rows.to_vec(),
         };
         // (x for drawing, y, sigma) and the model at a point
@@ -361,12 +373,16 @@ impl Model {
             Model::DragPlateau => {
                 unzip3(rows.iter().map(|r| (r.background_drag, r.eta, r.eta_err)))
             }
+            Model::Dilatancy => unzip3(
+                rows.iter()
+                    .map(|r| (r.I, r.phi, r.phi_err.unwrap_or(f64::NAN))),
+            ),
         };
         let feature: Vec<[f64; 2]> = rows
             .iter()
             .map(|r| match self {
                 Model::Bagnold => [r.shear_rate, 0.0],
-                Model::Shi => [r.I, r.p_star],
+                Model::Shi | Model::Dilatancy => [r.I, r.p_star],
                 Model::Jamming => [r.phi, 0.0],
                 Model::DragPlateau => [r.background_drag, 0.0],
             })
@@ -421,6 +437,12 @@ impl Model {
                 }
             }
             Model::DragPlateau => p[0] * x[0],
+            Model::Dilatancy => {
+                if !(p[1] > 0.0 && p[2] > 0.0) {
+                    return f64::NAN;
+                }
+                p[0] * (1.0 - x[0] / p[1]) * (1.0 + x[1] / p[2])
+            }
         }
     }
 
@@ -451,6 +473,9 @@ impl Model {
             Model::DragPlateau => vec![mean(
                 &y.iter().zip(x).map(|(e, c)| e / c).collect::<Vec<_>>(),
             )],
+            // near random close packing, dilating by half at I = 1,
+            // compacting by a tenth at p* = 0.1
+            Model::Dilatancy => vec![y.iter().copied().fold(0.0, f64::max), 2.0, 1.0],
         }
     }
 }
@@ -545,6 +570,16 @@ mod tests {
                     r.eta_err = noise * e;
                     r.eta = e + r.eta_err * normal(rng);
                 }
+                Model::Dilatancy => {
+                    r.I = 10f64.powf(-3.0 + 3.0 * (k % 12) as f64 / 11.0);
+                    r.p_star = if k < 12 { 1e-4 } else { 1e-2 };
+                    let f = model.value(truth, [r.I, r.p_star]);
+                    // a phi is known far better than a stress: a tenth of
+                    // the relative noise
+                    let err = 0.1 * noise * f;
+                    r.phi = f + err * normal(rng);
+                    r.phi_err = Some(err);
+                }
             }
             rows.push(r);
         }
@@ -567,6 +602,11 @@ mod tests {
                 r.eta_err,
                 model.value(truth, [r.background_drag, 0.0]),
             ),
+            Model::Dilatancy => (
+                r.phi,
+                r.phi_err.unwrap(),
+                model.value(truth, [r.I, r.p_star]),
+            ),
         };
         ((y - m) / s).powi(2)
     }
@@ -582,6 +622,7 @@ mod tests {
             (Model::Shi, vec![0.12, 0.45, 0.08, 0.8]),
             (Model::Jamming, vec![1.5, 0.64, 2.2]),
             (Model::DragPlateau, vec![0.7]),
+            (Model::Dilatancy, vec![0.64, 2.5, 0.5]),
         ] {
             let mut rng = Rng::new(17);
             let k = truth.len();

@@ -14,7 +14,7 @@ use cg_format::open::RunPaths;
 use cg_format::read::Table;
 use cg_format::status::Phase;
 use cg_model::drag::DragLaw;
-use cg_model::params::{AffineDashpot, DriveKind};
+use cg_model::params::{AffineDashpot, Control, DriveKind};
 use serde::{Deserialize, Serialize};
 
 use cg_structure::tensor::Sym3;
@@ -29,10 +29,27 @@ use crate::stats;
 pub struct Summary {
     /// Run folder name.
     pub name: String,
-    /// Volume fraction.
+    /// Volume fraction: the imposed one at fixed volume; under the
+    /// pressure control, the steady window's mean.
     pub phi: f64,
-    /// Imposed shear rate.
+    /// The standard error of `phi` under the pressure control (block
+    /// averaging, as p's); null at fixed volume, where phi is imposed.
+    pub phi_err: Option<f64>,
+    /// What held the box: `volume` (fixed) or `pressure` (a servo on the
+    /// box height).
+    pub control: Control,
+    /// The imposed pressure under the pressure control, stress units; null
+    /// at fixed volume.
+    pub pressure_target: Option<f64>,
+    /// Shear rate, 1/time: the imposed one, or under the shear-stress
+    /// control the steady window's mean.
     pub shear_rate: f64,
+    /// Its standard error under the shear-stress control; null where the
+    /// rate is imposed.
+    pub shear_rate_err: Option<f64>,
+    /// The imposed shear stress under the shear-stress control, stress
+    /// units; null where the rate is imposed.
+    pub shear_stress_target: Option<f64>,
     /// Particles.
     pub n: i64,
     /// Seed.
@@ -186,7 +203,9 @@ fn energy_account(series: &Table, from: f64) -> Option<Balance> {
     let a = c[0].partition_point(|&x| x < from);
     let b = c[0].len().checked_sub(1)?;
     let d = |k: usize| c[k][b] - c[k][a];
-    let (de, w, dc, dd) = (d(1) + d(2), d(3), d(4), d(5));
+    // series written before the pressure control have no box work
+    let control_work = series.f64s("control_work").map_or(0.0, |x| x[b] - x[a]);
+    let (de, w, dc, dd) = (d(1) + d(2), d(3) + control_work, d(4), d(5));
     (b > a && w != 0.0).then(|| Balance {
         residual: cg_model::observe::balance_residual(de, w, dc, dd),
         drag_share: dd / (dc + dd),
@@ -208,11 +227,33 @@ fn open_series(path: &Path) -> Result<(RunPaths, Table, Vec<Vec<f64>>), Analysis
 }
 
 /// Where the steady window of the run at `path` starts, strain: the rule
-/// of [`analyse`] (MSER on p and on T_g over the series), so that every
-/// command that reports a run's steady state reports one window.
+/// of [`analyse`] (MSER on p and on T_g over the series, and on phi under
+/// the pressure control), so that every command that reports a run's
+/// steady state reports one window.
 pub fn steady_from(path: &Path) -> Result<f64, AnalysisError> {
-    let (_, _, cols) = open_series(path)?;
-    Ok(cols[0][window_start(&cols[0], &cols[1], &cols[3], None)?])
+    let (paths, series, cols) = open_series(path)?;
+    // tables another tool rewrote may have lost the parameters: their
+    // window is then judged as at fixed volume and rate
+    let params = cg_format::read::run_params(&paths.dir).unwrap_or_default();
+    let watched = watched(&series, &cols, &params)?;
+    Ok(cols[0][window_start(&cols[0], &watched, None)?])
+}
+
+/// The series a steady state must have settled: p and T_g, and phi where
+/// the box height follows the pressure control.
+fn watched(
+    series: &Table,
+    cols: &[Vec<f64>],
+    params: &cg_model::Params,
+) -> Result<Vec<(&'static str, Vec<f64>)>, AnalysisError> {
+    let mut w = vec![("p", cols[1].clone()), ("T_g", cols[3].clone())];
+    if params.shear.control == Control::Pressure {
+        w.push(("phi", series.f64s("phi")?));
+    }
+    if params.shear.shear_stress > 0.0 {
+        w.push(("the shear rate", series.f64s("shear_rate")?));
+    }
+    Ok(w)
 }
 
 /// Analyse the run at `path` (its folder or one of its tables).
@@ -233,15 +274,37 @@ pub fn analyse(
     let (strain, p, tau, temp, coord) = (&cols[0], &cols[1], &cols[2], &cols[3], &cols[4]);
     let strain_total = *strain.last().expect("rows");
     let phase = cg_format::read::phase(&paths.dir, &params, strain_total);
-    let cut = window_start(strain, p, temp, from_strain)?;
+    let watched = watched(&series, &cols, &params)?;
+    let cut = window_start(strain, &watched, from_strain)?;
     let (p_w, tau_w, t_w) = (&p[cut..], &tau[cut..], &temp[cut..]);
-    let notes = unsteadiness(strain, cut, p_w, t_w, phase);
+    let notes = unsteadiness(strain, cut, &watched, phase);
     let account = energy_account(&series, strain[cut]);
     let pe = stats::estimate(p_w);
     let te = stats::estimate(tau_w);
     let tge = stats::estimate(t_w);
     let mu = stats::ratio(tau_w, p_w);
-    let rate = params.shear.rate;
+    // under the shear-stress control the rate is the response, measured
+    let measured_rate = (params.shear.shear_stress > 0.0)
+        .then(|| series.f64s("shear_rate"))
+        .transpose()?;
+    let (rate, eta) = match &measured_rate {
+        Some(r) => (
+            stats::estimate(&r[cut..]).mean,
+            stats::ratio(tau_w, &r[cut..]),
+        ),
+        None => {
+            let rate = params.shear.rate;
+            let e = stats::estimate(tau_w);
+            (
+                rate,
+                stats::Estimate {
+                    mean: e.mean / rate,
+                    err: e.err / rate,
+                    ..e
+                },
+            )
+        }
+    };
     let d = params.system.mean_diameter;
     let rho = params.system.density;
     let k = params.contact.stiffness;
@@ -256,7 +319,13 @@ pub fn analyse(
             .file_name()
             .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
         phi: params.system.phi,
+        phi_err: None,
+        control: params.shear.control,
+        pressure_target: (params.shear.control == Control::Pressure)
+            .then_some(params.shear.pressure),
         shear_rate: rate,
+        shear_rate_err: None,
+        shear_stress_target: (params.shear.shear_stress > 0.0).then_some(params.shear.shear_stress),
         n: params.system.n as i64,
         seed: params.system.seed as i64,
         drive: params.shear.drive,
@@ -273,8 +342,8 @@ pub fn analyse(
         p_err: pe.err,
         tau: te.mean,
         tau_err: te.err,
-        eta: te.mean / rate,
-        eta_err: te.err / rate,
+        eta: eta.mean,
+        eta_err: eta.err,
         mu: mu.mean,
         mu_err: mu.err,
         I: inertial,
@@ -311,6 +380,14 @@ pub fn analyse(
         band_noise_floor: None,
         dir: paths.dir.display().to_string(),
     };
+    if params.shear.control == Control::Pressure {
+        let phi = stats::estimate(&series.f64s("phi")?[cut..]);
+        (s.phi, s.phi_err) = (phi.mean, Some(phi.err));
+    }
+    if let Some(r) = &measured_rate {
+        s.shear_rate_err = Some(stats::estimate(&r[cut..]).err);
+        s.I_err = inertial * (s.shear_rate_err.unwrap_or(0.0) / rate).hypot(0.5 * pe.err / pe.mean);
+    }
     let stress = add_stress(&mut s, &series, cut)?;
     if paths.contacts.exists() {
         add_fabric(&mut s, &paths.contacts, &series, cut, stress)?;
@@ -381,15 +458,18 @@ fn read_series(paths: &RunPaths) -> Result<(Table, Vec<Vec<f64>>), AnalysisError
 
 /// The first series row of the steady window: the one at `from_strain`
 /// if given (at least 8 rows must follow), else where MSER finds the
-/// transient of p and of T_g over.
+/// transient of every watched series over (the latest).
 fn window_start(
     strain: &[f64],
-    p: &[f64],
-    temp: &[f64],
+    watched: &[(&str, Vec<f64>)],
     from_strain: Option<f64>,
 ) -> Result<usize, AnalysisError> {
     let Some(s) = from_strain else {
-        return Ok(stats::mser(p).max(stats::mser(temp)));
+        return Ok(watched
+            .iter()
+            .map(|(_, x)| stats::mser(x))
+            .max()
+            .unwrap_or(0));
     };
     let k = strain.partition_point(|&x| x < s);
     if k + 8 > strain.len() {
@@ -402,9 +482,15 @@ fn window_start(
 }
 
 /// Why the window from row `cut` is not a steady state, if it is not:
-/// under a strain unit long, p or T_g drifting between its halves by more
-/// than three standard errors, or the run not finished. Empty when steady.
-fn unsteadiness(strain: &[f64], cut: usize, p_w: &[f64], t_w: &[f64], phase: Phase) -> Vec<String> {
+/// under a strain unit long, a watched series (p, T_g, phi under the
+/// pressure control) drifting between its halves by more than three
+/// standard errors, or the run not finished. Empty when steady.
+fn unsteadiness(
+    strain: &[f64],
+    cut: usize,
+    watched: &[(&str, Vec<f64>)],
+    phase: Phase,
+) -> Vec<String> {
     let strain_total = *strain.last().expect("rows");
     let mut notes = Vec::new();
     if strain_total - strain[cut] < 1.0 {
@@ -413,7 +499,8 @@ fn unsteadiness(strain: &[f64], cut: usize, p_w: &[f64], t_w: &[f64], phase: Pha
             strain_total - strain[cut]
         ));
     }
-    for (name, x) in [("p", p_w), ("T_g", t_w)] {
+    for (name, x) in watched {
+        let x = &x[cut..];
         let h = x.len() / 2;
         let (a, b) = (stats::estimate(&x[..h]), stats::estimate(&x[h..]));
         let spread = (a.err.powi(2) + b.err.powi(2)).sqrt();

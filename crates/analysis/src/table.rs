@@ -81,7 +81,8 @@ macro_rules! columns {
 }
 
 columns! {
-    name: Text, phi: Number, shear_rate: Number, n: Integer, seed: Integer, drive: Choice, affine_dashpot: Choice,
+    name: Text, phi: Number, phi_err: MaybeNumber, control: Choice, pressure_target: MaybeNumber, shear_rate: Number,
+    shear_rate_err: MaybeNumber, shear_stress_target: MaybeNumber, n: Integer, seed: Integer, drive: Choice, affine_dashpot: Choice,
     background_drag: Number, drag_law: Choice, model: Text, status: Choice, strain_total: Number,
     strain_discarded: Number, steady: Flag, steady_note: Text, p: Number, p_err: Number, tau: Number,
     tau_err: Number, eta: Number, eta_err: Number, mu: Number, mu_err: Number, I: Number, I_err: Number, p_star: Number,

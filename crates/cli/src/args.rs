@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use cg_model::Params;
 use cg_model::drag::DragLaw;
-use cg_model::params::{AffineDashpot, DriveKind, Valid};
+use cg_model::params::{AffineDashpot, Control, DriveKind, Valid};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use crate::error::CliError;
@@ -107,6 +107,22 @@ pub struct ParamFlags {
     /// default) or C m/<m> (mass, one rate for all).
     #[arg(long, value_enum)]
     pub drag_law: Option<DragLaw>,
+    /// Impose the pressure p = tr(sigma)/3 instead of the volume: the box
+    /// height follows a servo to this target, stress units, starting from
+    /// --phi; the volume fraction becomes an output (shear.control =
+    /// "pressure").
+    #[arg(long, value_name = "P")]
+    pub pressure: Option<f64>,
+    /// Impose the shear stress tau = -sigma_xy, stress units: the shear
+    /// rate follows a servo to this target, starting from --rate (which
+    /// also sets the run's clock: it lasts --strain / --rate time units);
+    /// the rate becomes an output (shear.shear_stress).
+    #[arg(long, value_name = "TAU")]
+    pub shear_stress: Option<f64>,
+    /// The servos' time in strain units (default 5): larger settles slower
+    /// and steadier.
+    #[arg(long, value_name = "STRAIN")]
+    pub servo_strain: Option<f64>,
     /// Strain between snapshots (and checkpoints).
     #[arg(long, value_name = "STRAIN")]
     pub snapshot_every: Option<f64>,
@@ -132,6 +148,9 @@ impl ParamFlags {
             affine_dashpot,
             background_drag,
             drag_law,
+            pressure,
+            shear_stress,
+            servo_strain,
             snapshot_every,
             steps_per_contact,
             skin,
@@ -145,6 +164,9 @@ impl ParamFlags {
             || affine_dashpot.is_some()
             || background_drag.is_some()
             || drag_law.is_some()
+            || pressure.is_some()
+            || shear_stress.is_some()
+            || servo_strain.is_some()
             || snapshot_every.is_some()
             || steps_per_contact.is_some()
             || skin.is_some()
@@ -194,6 +216,16 @@ impl ParamFlags {
         }
         if let Some(v) = self.drag_law {
             p.shear.drag_law = v;
+        }
+        if let Some(v) = self.pressure {
+            p.shear.control = Control::Pressure;
+            p.shear.pressure = v;
+        }
+        if let Some(v) = self.shear_stress {
+            p.shear.shear_stress = v;
+        }
+        if let Some(v) = self.servo_strain {
+            p.shear.servo_strain = v;
         }
         if let Some(v) = self.snapshot_every {
             p.output.snapshot_every = v;
@@ -468,6 +500,9 @@ pub enum FitModel {
     Jamming,
     /// eta = a C per volume fraction, over runs with a background drag C.
     DragPlateau,
+    /// phi = phi_c (1 - I / I_phi) (1 + p* / p*_phi) over the
+    /// pressure-controlled runs given.
+    Dilatancy,
 }
 
 /// `cg fit`.

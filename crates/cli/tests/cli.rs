@@ -1053,6 +1053,18 @@ fn fits_agree_with_scipy_curve_fit() {
         rows.push(r);
     }
     tables.push(("drag-plateau", rows));
+    // the dilatancy over I and two softnesses, at imposed pressure
+    let mut rows = Vec::new();
+    for k in 0..16 {
+        let mut r = run(0.6, 1e-3);
+        r.I = 10f64.powf(-3.0 + 3.0 * (k % 8) as f64 / 7.0);
+        r.p_star = if k < 8 { 1e-4 } else { 1e-2 };
+        let phi = 0.64 * (1.0 - r.I / 2.5) * (1.0 + r.p_star / 0.4);
+        let (v, e) = noisy(phi);
+        (r.phi, r.phi_err) = (v, Some(0.1 * e));
+        rows.push(r);
+    }
+    tables.push(("dilatancy", rows));
     for (model, rows) in tables {
         let table = tmp.path().join(format!("{model}.parquet"));
         cg_analysis::table::write(&table, &rows).unwrap();

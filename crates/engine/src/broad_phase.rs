@@ -162,6 +162,11 @@ pub struct NeighborList {
     /// life the offset grows continuously from there.
     built_offset: f64,
     built_time: f64,
+    /// How far the image above has moved in x since the build, length
+    /// units, when the box height or rate changed since (see
+    /// [`Self::add_travel`]); `None` while both held still, and the
+    /// travel is `shear_rate ly (time - built_time)`.
+    travel: Option<f64>,
     /// The work items' output of the last build, reused by the next.
     pieces: Vec<Piece>,
 }
@@ -183,6 +188,7 @@ impl NeighborList {
             sort: true,
             built_offset: 0.0,
             built_time: 0.0,
+            travel: None,
             pieces: Vec::new(),
         }
     }
@@ -289,7 +295,10 @@ impl NeighborList {
         // the offset carried on from the build, not folded: the listed
         // image of a pair must not jump by lx while the list lives
         let carried = LeesEdwardsBox {
-            offset: self.built_offset + b.shear_rate * b.ly * (time - self.built_time),
+            offset: self.built_offset
+                + self
+                    .travel
+                    .unwrap_or(b.shear_rate * b.ly * (time - self.built_time)),
             ..*b
         };
         let mut shift = [DVec3::ZERO; 27];
@@ -317,6 +326,15 @@ impl NeighborList {
     /// dt`, or a compression's relative change of box side).
     pub fn add_affine_strain(&mut self, strain: f64) {
         self.affine_strain += strain.abs();
+    }
+
+    /// Record that the image above moved by `dx` in x (length units) over a
+    /// step in a box whose height changes: the listed images then follow
+    /// the sum of the steps' moves instead of the constant box's formula
+    /// (which a fixed box keeps, so its trajectories stay bitwise those of
+    /// earlier versions).
+    pub fn add_travel(&mut self, dx: f64) {
+        self.travel = Some(self.travel.unwrap_or(0.0) + dx);
     }
 
     /// Rebuild the list for the current positions, which must lie in the
@@ -405,6 +423,7 @@ impl NeighborList {
         self.affine_strain = 0.0;
         self.built_offset = state.sim_box.offset;
         self.built_time = state.time();
+        self.travel = None;
         self.builds += 1;
         order
     }

@@ -79,6 +79,7 @@ pub fn collide(params: &Params, r1: f64, r2: f64, speed: f64) -> Result<Collisio
         step: 0,
         dt,
         crossing_momentum: 0.0,
+        clock: Default::default(),
     };
     let drive = BoundaryDrive::default();
     let mut stepper = Stepper::for_numerics(&mut state, &params.numerics);

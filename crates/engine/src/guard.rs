@@ -23,13 +23,17 @@ pub struct Guard {
     overlap_limit: f64,
     /// Largest granular temperature allowed, velocity^2 units.
     temperature_limit: f64,
+    /// The elastic energy per unit mass of the largest allowed overlap,
+    /// velocity^2 units: the part of the temperature limit the flow does
+    /// not set.
+    elastic: f64,
     /// Smallest radius, length units (to quote an overlap as a fraction).
     r_min: f64,
     /// `numerics.max_overlap`: the limit as a fraction of `r_min`.
     max_overlap_fraction: f64,
     /// `numerics.steps_per_contact`, for the messages.
     steps_per_contact: f64,
-    /// `shear.rate`, 1/time units, for the messages.
+    /// The shear rate, 1/time units, for the messages.
     rate: f64,
     /// `contact.stiffness`, mass/time^2, for the messages.
     stiffness: f64,
@@ -51,18 +55,27 @@ impl Guard {
 
     fn with(params: &Params, d: &Derived, ly: f64) -> Self {
         let overlap_limit = params.numerics.max_overlap * d.r_min;
-        let wall_speed = params.shear.rate * ly;
-        Self {
+        let mut g = Self {
             overlap_limit,
-            temperature_limit: 100.0
-                * (wall_speed * wall_speed
-                    + params.contact.stiffness * overlap_limit * overlap_limit / d.min_mass),
+            temperature_limit: 0.0,
+            elastic: params.contact.stiffness * overlap_limit * overlap_limit / d.min_mass,
             r_min: d.r_min,
             max_overlap_fraction: params.numerics.max_overlap,
             steps_per_contact: params.numerics.steps_per_contact,
-            rate: params.shear.rate,
+            rate: 0.0,
             stiffness: params.contact.stiffness,
-        }
+        };
+        g.follow(params.shear.rate, ly);
+        g
+    }
+
+    /// Set the temperature limit for a flow at shear rate `rate` (1/time)
+    /// in a box of height `ly` (length units): for the servos, which move
+    /// them during a run.
+    pub fn follow(&mut self, rate: f64, ly: f64) {
+        let wall_speed = rate * ly;
+        self.rate = rate;
+        self.temperature_limit = 100.0 * (wall_speed * wall_speed + self.elastic);
     }
 
     /// Judge a step by its largest overlap (length units) and, on steps that
@@ -138,6 +151,9 @@ mod tests {
             kinetic_energy: 0.0,
             elastic_energy: 0.0,
             max_overlap: 0.0,
+            phi: 0.5,
+            box_y: 20.0,
+            shear_rate: 0.1,
             energy: Default::default(),
         }
     }

@@ -110,6 +110,11 @@ pub struct Stepper {
     following: Balance,
     /// The arithmetic of the pair forces (default f64).
     pub precision: Precision,
+    /// Whether the box height may change between steps (the pressure
+    /// control): the Lees-Edwards offset is then summed step by step,
+    /// `shear_rate ly dt` at each step's height, instead of following
+    /// `shear_rate ly t` (default false).
+    pub moving_box: bool,
     /// Stage timers, accumulated over all steps.
     pub timers: Timers,
     /// What the last force evaluation saw.
@@ -131,6 +136,7 @@ impl Stepper {
             scratch: Scratch::default(),
             following: Balance::default(),
             precision: Precision::Double,
+            moving_box: false,
             timers: Timers::default(),
             last: ForceSummary::default(),
         };
@@ -182,8 +188,14 @@ impl Stepper {
         let t0 = Instant::now();
         let dt = state.dt;
         state.step += 1;
-        let time = state.time();
-        state.sim_box.offset = state.sim_box.offset_after(time);
+        let b = &mut state.sim_box;
+        if self.moving_box {
+            let travel = b.shear_rate * b.ly * dt;
+            b.offset = cg_model::boundary::wrap_centered(b.offset + travel, b.lx);
+            self.list.add_travel(travel);
+        } else {
+            b.offset = b.offset_after(state.step as f64 * dt);
+        }
         let b = state.sim_box;
         let p = &mut state.particles;
         let disp = &mut self.list.disp;
@@ -220,6 +232,75 @@ impl Stepper {
             self.rebuild(state, drive);
         }
         self.forces(state, model, drive, observe, 0.5 * dt, 0.5 * dt)
+    }
+
+    /// Stretch the box and every position along y by the factor `f` (the
+    /// pressure control's move of the box height, applied between steps):
+    /// the images stay exact, each particle keeps its velocity relative to
+    /// the imposed profile (under the boundary drive its stored x velocity
+    /// follows the profile's change at its new height), and the list
+    /// counts the stretch as affine strain. Returns the work done on the
+    /// contacts, `-(f - 1) W_yy` with `W` the contact virial of the last
+    /// force evaluation (which must have been made observing), energy
+    /// units.
+    pub fn stretch_y<D: Drive>(&mut self, state: &mut State, f: f64, drive: &D) -> f64 {
+        let t = Instant::now();
+        let before = state.sim_box;
+        let mut after = before;
+        after.ly *= f;
+        let p = &mut state.particles;
+        p.pos
+            .par_chunks_mut(CHUNK)
+            .zip(p.vel.par_chunks_mut(CHUNK))
+            .for_each(|(pos, vel)| {
+                for (r, v) in pos.iter_mut().zip(vel) {
+                    let y = r.y;
+                    r.y *= f;
+                    *v += drive.on_profile(&after, r.y) - drive.on_profile(&before, y);
+                }
+            });
+        state.sim_box = after;
+        self.list.add_affine_strain(f - 1.0);
+        self.timers.integrate += t.elapsed();
+        -(f - 1.0) * self.last.virial[1]
+    }
+
+    /// Change the shear rate to `rate` (1/time) from this instant (the
+    /// shear-stress control's move). Returns the work this does on the
+    /// fluctuations, energy units: the change of their kinetic energy, as
+    /// the imposed profile changes under particles that keep their
+    /// velocities (the boundary drive; under the affine drive the stored
+    /// fluctuations are kept and the work is zero).
+    pub fn set_shear_rate<D: Drive>(&mut self, state: &mut State, rate: f64, drive: &D) -> f64 {
+        let t = Instant::now();
+        let before = state.sim_box;
+        let mut after = before;
+        after.shear_rate = rate;
+        let p = &state.particles;
+        let work: f64 = (
+            p.pos.par_chunks(CHUNK),
+            p.vel.par_chunks(CHUNK),
+            p.mass.par_chunks(CHUNK),
+        )
+            .into_par_iter()
+            .map(|(pos, vel, mass)| {
+                let mut w = 0.0;
+                for k in 0..pos.len() {
+                    let (y, v) = (pos[k].y, vel[k]);
+                    let (c0, c1) = (
+                        drive.fluctuation(&before, y, v),
+                        drive.fluctuation(&after, y, v),
+                    );
+                    w += 0.5 * mass[k] * (c1.length_squared() - c0.length_squared());
+                }
+                w
+            })
+            .collect::<Vec<_>>()
+            .into_iter()
+            .sum();
+        state.set_shear_rate(rate);
+        self.timers.integrate += t.elapsed();
+        work
     }
 
     /// Evaluate the accelerations at the current positions, with the dashpot
@@ -364,6 +445,7 @@ mod tests {
             step: (offset_time / 0.01).round() as u64,
             dt: 0.01,
             crossing_momentum: 0.0,
+            clock: Default::default(),
         };
         state.sim_box.offset = b.offset_after(state.time());
         state
@@ -422,6 +504,69 @@ mod tests {
         assert!((p.x - advected.rem_euclid(12.0)).abs() < 1e-12);
         assert_eq!(state.particles.vel[0], DVec3::new(0.3, 10.0, 0.0));
         assert_eq!(state.crossing_momentum, 0.0);
+    }
+
+    /// Under a moving box the listed images follow the summed offset:
+    /// after stretches both ways and steps with no rebuild between, the
+    /// contacts the list finds are exactly those of a brute-force
+    /// minimum-image search in the box as it now is, with the same
+    /// branches (to round-off: 1e-9 of a radius).
+    #[test]
+    fn a_stretched_box_keeps_its_images_exact() {
+        // soft enough that nothing moves far: the list must live throughout
+        let model = LinearSpringDashpot {
+            stiffness: 0.01,
+            damping: 0.0,
+        };
+        let drive = BoundaryDrive::default();
+        let mut total = 0;
+        for n in [2, 3, 255, 256, 257] {
+            let mut rng = cg_model::rng::Rng::new(n as u64);
+            let mut state = crate::test_support::random_state(&mut rng, n, [12.0, 10.0, 11.0], 3.7);
+            state.sim_box.shear_rate = 0.3;
+            let ly = state.sim_box.ly;
+            let mut stepper = Stepper::new(&mut state, 0.5);
+            stepper.moving_box = true;
+            // on the profile, so that only the stretches move them apart
+            let b = state.sim_box;
+            let p = &mut state.particles;
+            for (v, x) in p.vel.iter_mut().zip(&p.pos) {
+                *v = drive.on_profile(&b, x.y);
+            }
+            stepper.start_forces(&mut state, &model, &drive);
+            for k in 0..20 {
+                let f = if k % 3 == 0 { 0.998 } else { 1.002 };
+                stepper.stretch_y(&mut state, f, &drive);
+                stepper.step(&mut state, &model, &drive, true);
+            }
+            assert_eq!(stepper.list.builds(), 1, "n {n}: the list was rebuilt");
+            assert!((state.sim_box.ly / ly - 1.0).abs() > 1e-2, "n {n}");
+            let b = state.sim_box;
+            let p = &state.particles;
+            let folded: Vec<DVec3> = p.pos.iter().map(|&x| b.wrap(x).0).collect();
+            let mut expect = Vec::new();
+            for i in 0..n {
+                for j in i + 1..n {
+                    let d = b.minimum_image(folded[i] - folded[j]).d;
+                    if d.length() < p.radius[i] + p.radius[j] {
+                        expect.push((i, j, d));
+                    }
+                }
+            }
+            let mut found: Vec<(usize, usize, DVec3)> = stepper
+                .contacts(&state, &model, &drive)
+                .into_iter()
+                .map(|(i, j, c)| (i, j, c.branch))
+                .collect();
+            found.sort_by_key(|c| (c.0, c.1));
+            assert_eq!(found.len(), expect.len(), "n {n}");
+            for (a, e) in found.iter().zip(&expect) {
+                assert_eq!((a.0, a.1), (e.0, e.1), "n {n}");
+                assert!((a.2 - e.2).length() < 1e-9, "n {n}: {} vs {}", a.2, e.2);
+            }
+            total += found.len();
+        }
+        assert!(total > 500, "only {total} contacts");
     }
 
     /// A free particle's fluctuation under the drag decays as `exp(-C t /

@@ -106,6 +106,7 @@ pub fn prepare(
         step: 0,
         dt: d.dt,
         crossing_momentum: 0.0,
+        clock: Default::default(),
     };
     let model = params.contact_model();
     let drive = AffineDrive {

@@ -45,6 +45,7 @@ use cg_model::drive::Drive;
 use cg_model::observe::{EnergyAccount, Powers, SeriesRow};
 use cg_model::params::{Params, Valid};
 use cg_model::protocol::Protocol;
+use cg_model::servo::{PressureServo, RateServo};
 use cg_model::state::State;
 
 /// Progress of a run, handed to the monitor a few times a second.
@@ -214,6 +215,7 @@ pub fn start(
             list_builds: 0,
             energy: EnergyAccount::default(),
             digests: Digests::new(),
+            box_rate: 0.0,
         };
         let mut report = cg_model::with_drive!(params, |drive| fresh(origin, dir, drive, monitor))?;
         report.prepare_wall = prepare_wall;
@@ -323,6 +325,7 @@ pub fn resume(
         list_builds: header.list_builds,
         energy: header.energy,
         digests: header.digests,
+        box_rate: header.box_rate,
     };
     let mut report = on_threads(threads, || {
         cg_model::with_drive!(&origin.params, |drive| resumed(origin, dir, drive, monitor))
@@ -391,6 +394,8 @@ struct Origin {
     energy: EnergyAccount,
     /// The digests of the parts written so far.
     digests: Digests,
+    /// The pressure servo's rate for the next step (0 at fixed volume).
+    box_rate: f64,
 }
 
 struct Runner<D: Drive> {
@@ -416,6 +421,14 @@ struct Runner<D: Drive> {
     digests: Arc<Mutex<Digests>>,
     guard: Guard,
     energy: EnergyAccount,
+    /// The pressure control, if the run has one.
+    servo: Option<PressureServo>,
+    /// The shear-stress control, if the run has one.
+    rate_servo: Option<RateServo>,
+    /// The servo's `d ln L_y / dt` for the next step, 1/time.
+    box_rate: f64,
+    /// The lowest box height the neighbour search allows, length units.
+    min_height: f64,
 }
 
 impl<D: Drive> Runner<D> {
@@ -428,6 +441,7 @@ impl<D: Drive> Runner<D> {
             list_builds: builds,
             energy,
             mut digests,
+            box_rate,
         } = origin;
         let model = params.contact_model();
         let meta = |kind: &str| schema::metadata(kind, &params, &protocol);
@@ -436,8 +450,16 @@ impl<D: Drive> Runner<D> {
         let series = PartWriter::create(dir.join(files::SERIES), meta("series"))?;
         let mut stepper = Stepper::for_numerics(&mut state, &params.numerics);
         stepper.list.set_build_count(builds);
+        let servo = PressureServo::of(&params);
+        let rate_servo = RateServo::of(&params);
+        stepper.moving_box = servo.is_some() || rate_servo.is_some();
         let guard = Guard::new(&params, state.sim_box.ly);
+        let d = params.derived();
         Ok(Self {
+            servo,
+            rate_servo,
+            box_rate,
+            min_height: 2.0 * (2.0 * d.r_max + params.numerics.skin),
             cadence: Cadence::of(&params),
             params,
             protocol,
@@ -474,9 +496,15 @@ impl<D: Drive> Runner<D> {
         let forces = self
             .stepper
             .start_forces(&mut self.state, &self.model, &self.drive);
-        self.energy =
-            EnergyAccount::start(Powers::of(&forces, &self.drive, self.params.shear.rate));
+        self.energy = EnergyAccount::start(Powers::of(
+            &forces,
+            &self.drive,
+            self.state.sim_box.shear_rate,
+        ));
         let row = SeriesRow::measure(&self.state, &self.drive, &forces, &self.energy);
+        if let Some(servo) = self.servo {
+            self.box_rate = servo.rate(row.pressure());
+        }
         self.pending.push(row);
     }
 
@@ -517,11 +545,13 @@ impl<D: Drive> Runner<D> {
             dt: self.state.dt,
             sim_box: self.state.sim_box,
             crossing_momentum: self.state.crossing_momentum,
+            clock: self.state.clock,
             energy: self.energy,
             next_part: self.next_part,
             list_builds: self.stepper.list.builds(),
             digests: Digests::new(),
             n: self.state.particles.len(),
+            box_rate: self.box_rate,
         };
         let state = self.state.clone();
         let (ckpt, dir) = (self.dir.join(files::CHECKPOINT), self.dir.clone());
@@ -602,13 +632,18 @@ impl<D: Drive> Runner<D> {
         let mut last_report = (Instant::now(), first);
         while self.state.step < self.cadence.total {
             let next = self.state.step + 1;
-            let observe = self.cadence.is_series(next);
+            let record = self.cadence.is_series(next);
+            if self.servo.is_some() {
+                self.move_box()?;
+            }
+            // the servos read the stress of every step
+            let observe = record || self.servo.is_some() || self.rate_servo.is_some();
             let s = self
                 .stepper
                 .step(&mut self.state, &self.model, &self.drive, observe);
             self.energy.add(
                 self.state.dt,
-                Powers::of(&s, &self.drive, self.params.shear.rate),
+                Powers::of(&s, &self.drive, self.state.sim_box.shear_rate),
             );
             let row = observe.then(|| {
                 let t = Instant::now();
@@ -619,7 +654,18 @@ impl<D: Drive> Runner<D> {
             self.guard
                 .check(s.max_overlap, row.as_ref())
                 .map_err(|reason| self.fail(reason))?;
-            if let Some(r) = row {
+            if let (Some(servo), Some(r)) = (self.servo, &row) {
+                self.box_rate = servo.rate(r.pressure());
+            }
+            if let (Some(servo), Some(r)) = (self.rate_servo, &row) {
+                let b = self.state.sim_box;
+                let rate = servo.next_rate(b.shear_rate, r.shear_stress(), self.state.dt);
+                self.energy.control_work +=
+                    self.stepper
+                        .set_shear_rate(&mut self.state, rate, &self.drive);
+                self.guard.follow(rate, b.ly);
+            }
+            if let Some(r) = row.filter(|_| record) {
                 self.pending.push(r);
             }
             if self.cadence.is_snapshot(next) {
@@ -660,6 +706,24 @@ impl<D: Drive> Runner<D> {
             steps_per_second: 0.0,
         });
         Ok(self.report(t0, first, timers_before, true))
+    }
+
+    /// Stretch the box height by the servo's rate over one step; stop the
+    /// run where the box would grow too flat for the neighbour search.
+    fn move_box(&mut self) -> Result<(), EngineError> {
+        let f = PressureServo::stretch(self.box_rate, self.state.dt);
+        if self.state.sim_box.ly * f < self.min_height {
+            let message = format!(
+                "the pressure control squeezed the box height to {:.3}, under twice the neighbour cutoff \
+                 ({:.3}): shear.pressure = {} packs these particles denser than this box can hold; use more \
+                 particles (system.n) or a lower pressure",
+                self.state.sim_box.ly, self.min_height, self.params.shear.pressure
+            );
+            return Err(self.fail(message));
+        }
+        let work = self.stepper.stretch_y(&mut self.state, f, &self.drive);
+        self.energy.control_work += work;
+        Ok(())
     }
 
     fn report(&self, t0: Instant, first: u64, timers_before: Timers, finished: bool) -> RunReport {

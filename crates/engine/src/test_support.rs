@@ -28,5 +28,6 @@ pub fn random_state(rng: &mut Rng, n: usize, side: [f64; 3], offset: f64) -> Sta
         step: 0,
         dt: 0.01,
         crossing_momentum: 0.0,
+        clock: Default::default(),
     }
 }

@@ -12,6 +12,7 @@ use cg_format::status::{Phase, Status};
 use cg_model::drag::Drag;
 use cg_model::drive::{AffineDrive, BoundaryDrive, Drive};
 use cg_model::observe::SeriesRow;
+use cg_model::params::Control as BoxControl;
 use cg_model::params::{AffineDashpot, DriveKind, Precision};
 use cg_model::rng::Rng;
 use cg_model::{Params, State};
@@ -172,6 +173,44 @@ fn shear_params() -> Params {
 #[test]
 fn deterministic_across_threads_and_resume() {
     deterministic(&shear_params());
+}
+
+/// Under the servos too, under both drives: the pressure control's rate
+/// for the next step and the rate's clock are in the checkpoint; and the
+/// box height and the rate do move.
+#[test]
+fn deterministic_under_the_servos() {
+    // the pressure about half the fixed-volume run's, the stress about
+    // twice its; the fastest servo the validation allows at rate 0.2
+    for (drive, pressure, stress) in [
+        (DriveKind::Boundary, Some(500.0), None),
+        (DriveKind::Affine, Some(500.0), None),
+        (DriveKind::Boundary, None, Some(300.0)),
+        (DriveKind::Affine, Some(500.0), Some(300.0)),
+    ] {
+        let mut p = shear_params();
+        p.shear.drive = drive;
+        p.shear.servo_strain = 10.0;
+        if let Some(target) = pressure {
+            p.shear.control = BoxControl::Pressure;
+            p.shear.pressure = target;
+        }
+        p.shear.shear_stress = stress.unwrap_or(0.0);
+        let tmp = deterministic(&p);
+        let t = read_table(&tmp.path().join("a").join("series.parquet")).unwrap();
+        for (column, moves) in [
+            ("box_y", pressure.is_some()),
+            ("shear_rate", stress.is_some()),
+        ] {
+            let v = t.f64s(column).unwrap();
+            let (first, last) = (v[0], *v.last().unwrap());
+            assert_eq!(
+                (last / first - 1.0).abs() > 1e-3,
+                moves,
+                "{drive:?} {pressure:?} {stress:?}: {column} from {first} to {last}"
+            );
+        }
+    }
 }
 
 /// As [`deterministic_across_threads_and_resume`], in mixed precision; and
@@ -466,23 +505,54 @@ fn an_extended_run_is_the_longer_run() {
 }
 
 /// The energy account closes: over a window, the change of kinetic plus
-/// elastic energy equals the shear's work minus what the dashpots and the
-/// drag dissipated, under both drives, both dashpots, with and without the
-/// drag. The residual is the integrator's error, second order in dt: the
-/// test asserts it below 2e-3 of the work at 50 steps per contact (measured
-/// 8.2e-4 to 9.4e-4 in the four cases, 3.3e-3 to 3.8e-3 at 25) and that it
-/// falls at least threefold when dt halves, which a missing or misplaced
-/// term (each is 1 % to 100 % of the work) could not do.
+/// elastic energy equals the shear's work and the servos' (the box's
+/// stretches on the contacts, the rate's changes on the fluctuations)
+/// minus what the dashpots and the drag dissipated, under both drives,
+/// both dashpots, with and without the drag, at fixed volume and rate and
+/// under each servo. The residual is the integrator's error, second order
+/// in dt: the test asserts it below 2e-3 of the work at 50 steps per
+/// contact (measured 7.4e-4 to 1.1e-3 in the seven cases, 3.1e-3 to 3.9e-3
+/// at 25) and that it falls at least threefold when dt halves, which a
+/// missing or misplaced term could not do: each is 1 % to 100 % of the
+/// work, the box's stretches 4 to 7 % here; the rate's changes are only
+/// 3e-4 of it, which the residual's fall still catches (without them the
+/// stress case gave 1.3e-3 then 1.2e-3).
 #[test]
 fn the_energy_account_balances() {
     let tmp = tempfile::tempdir().unwrap();
+    // the pressure: 0.7 to 0.8 of the fixed-volume run's, so the box
+    // grows through the window
     let cases = [
-        (DriveKind::Boundary, AffineDashpot::Full, 0.0),
-        (DriveKind::Boundary, AffineDashpot::Full, 216.0),
-        (DriveKind::Affine, AffineDashpot::Full, 0.0),
-        (DriveKind::Affine, AffineDashpot::Fluctuating, 216.0),
+        (DriveKind::Boundary, AffineDashpot::Full, 0.0, Servo::None),
+        (DriveKind::Boundary, AffineDashpot::Full, 216.0, Servo::None),
+        (DriveKind::Affine, AffineDashpot::Full, 0.0, Servo::None),
+        (
+            DriveKind::Affine,
+            AffineDashpot::Fluctuating,
+            216.0,
+            Servo::None,
+        ),
+        (
+            DriveKind::Boundary,
+            AffineDashpot::Full,
+            0.0,
+            Servo::Pressure(300.0),
+        ),
+        (
+            DriveKind::Affine,
+            AffineDashpot::Fluctuating,
+            216.0,
+            Servo::Pressure(300.0),
+        ),
+        // about twice the fixed-rate run's stress: the rate rises
+        (
+            DriveKind::Boundary,
+            AffineDashpot::Full,
+            0.0,
+            Servo::Stress(150.0),
+        ),
     ];
-    for (k, (drive, dashpot, drag)) in cases.into_iter().enumerate() {
+    for (k, (drive, dashpot, drag, servo)) in cases.into_iter().enumerate() {
         let mut residuals = Vec::new();
         for spc in [25.0, 50.0] {
             let mut p = small(300, 0.6, 0.05);
@@ -492,6 +562,16 @@ fn the_energy_account_balances() {
             p.shear.background_drag = drag;
             p.numerics.steps_per_contact = spc;
             p.output.snapshot_every = 0.5;
+            // the fastest servo the validation allows at this rate
+            p.shear.servo_strain = 2.5;
+            match servo {
+                Servo::Pressure(target) => {
+                    p.shear.control = BoxControl::Pressure;
+                    p.shear.pressure = target;
+                }
+                Servo::Stress(target) => p.shear.shear_stress = target,
+                Servo::None => {}
+            }
             let dir = tmp.path().join(format!("e{k}_{spc}"));
             run_to_end(&p, &dir, 0);
             let t = read_table(&dir.join("series.parquet")).unwrap();
@@ -502,21 +582,46 @@ fn the_energy_account_balances() {
             let d = |v: Vec<f64>| v[b] - v[a];
             let de = d(col("kinetic_energy")) + d(col("elastic_energy"));
             let (w, dc, dd) = (
-                d(col("shear_work")),
+                d(col("shear_work")) + d(col("control_work")),
                 d(col("contact_dissipation")),
                 d(col("drag_dissipation")),
+            );
+            let (phi, rate) = (col("phi"), col("shear_rate"));
+            assert_eq!(
+                matches!(servo, Servo::Pressure(_)),
+                (phi[b] / phi[a] - 1.0).abs() > 1e-3,
+                "{drive:?}: the box moves under the pressure control only: phi {} to {}",
+                phi[a],
+                phi[b]
+            );
+            assert_eq!(
+                matches!(servo, Servo::Stress(_)),
+                (rate[b] / rate[a] - 1.0).abs() > 1e-3,
+                "{drive:?}: the rate moves under the shear-stress control only: {} to {}",
+                rate[a],
+                rate[b]
             );
             assert!(w > 0.0 && dc > 0.0, "{drive:?}: work {w}, dissipation {dc}");
             assert_eq!(dd > 0.0, drag > 0.0, "{drive:?}: drag dissipation {dd}");
             residuals.push(((de - w + dc + dd) / w).abs());
         }
-        let case = format!("{drive:?} {dashpot:?} drag {drag}");
+        let case = format!("{drive:?} {dashpot:?} drag {drag} {servo:?}");
         assert!(residuals[1] < 2e-3, "{case}: residuals {residuals:?}");
         assert!(
             residuals[0] > 3.0 * residuals[1],
             "{case}: residuals {residuals:?} should fall as dt^2"
         );
     }
+}
+
+/// Which servo a case of [`the_energy_account_balances`] runs with.
+#[derive(Debug, Clone, Copy)]
+enum Servo {
+    None,
+    /// The pressure control at this target.
+    Pressure(f64),
+    /// The shear-stress control at this target.
+    Stress(f64),
 }
 
 /// A second writer of a run folder is refused while the first runs, with

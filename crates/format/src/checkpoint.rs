@@ -18,7 +18,7 @@ use cg_model::boundary::LeesEdwardsBox;
 use cg_model::observe::EnergyAccount;
 use cg_model::params::Params;
 use cg_model::protocol::Protocol;
-use cg_model::state::{Particles, State};
+use cg_model::state::{Particles, ShearClock, State};
 
 const MAGIC: &[u8; 8] = b"CGCKPT01";
 
@@ -37,6 +37,10 @@ pub struct Header {
     pub sim_box: LeesEdwardsBox,
     /// Momentum handed out by boundary crossings so far.
     pub crossing_momentum: f64,
+    /// When the shear rate last changed (zeros at one rate, and in
+    /// checkpoints written before the shear-stress control).
+    #[serde(default)]
+    pub clock: ShearClock,
     /// The energy account so far (checkpoints written before it existed
     /// resume with an empty account).
     #[serde(default)]
@@ -51,6 +55,11 @@ pub struct Header {
     pub digests: Digests,
     /// Number of particles.
     pub n: usize,
+    /// The pressure servo's rate of extension of the box height for the
+    /// next step, `d ln L_y / dt`, 1/time (zero at fixed volume, and in
+    /// checkpoints written before the servo existed).
+    #[serde(default)]
+    pub box_rate: f64,
 }
 
 /// Write a checkpoint of `state` atomically to `path`.
@@ -140,6 +149,7 @@ pub fn read(path: &Path) -> Result<(Header, State), FormatError> {
         step: header.step,
         dt: header.dt,
         crossing_momentum: header.crossing_momentum,
+        clock: header.clock,
     };
     Ok((header, state))
 }
@@ -172,6 +182,7 @@ mod tests {
             step: 0,
             dt: 0.01,
             crossing_momentum: 0.0,
+            clock: Default::default(),
         };
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("c.bin");
@@ -205,10 +216,15 @@ mod tests {
                     shear_rate: any_double(&mut rng),
                 },
                 crossing_momentum: any_double(&mut rng),
+                clock: ShearClock {
+                    time: any_double(&mut rng),
+                    strain: any_double(&mut rng),
+                },
                 energy: EnergyAccount {
                     shear_work: any_double(&mut rng),
                     contact_dissipation: any_double(&mut rng),
                     drag_dissipation: any_double(&mut rng),
+                    control_work: any_double(&mut rng),
                     last: Default::default(),
                 },
                 next_part: 3,
@@ -225,6 +241,7 @@ mod tests {
                 )]
                 .into(),
                 n: 1,
+                box_rate: any_double(&mut rng),
             };
             header.energy.last.shear = any_double(&mut rng);
             write(&path, &header, &state).unwrap();

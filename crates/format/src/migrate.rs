@@ -6,12 +6,13 @@
 //! step, and the writers tag their files with it.
 //!
 //! Run folders have had one contract, `cg-run/1` ([`crate::schema`]);
-//! sweep summaries have had two:
+//! sweep summaries have had three:
 //!
 //! | version | tag (`cg.schema`) | what changed |
 //! |---|---|---|
 //! | 0 | none | the first summaries: a rate drag `background_damping`, no drag coefficient, dashpot, model, tensor measures, energy account or block source |
-//! | 1 | `cg-run/1` | today's columns (docs/analysis.md) |
+//! | 1 | `cg-run/1` | all of those; every run at fixed volume |
+//! | 2 | `cg-summary/2` | today's columns (docs/analysis.md): the controls (`control`, `pressure_target`, `shear_stress_target`) and the errors of a measured volume fraction and rate (`phi_err`, `shear_rate_err`) |
 
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -20,10 +21,10 @@ use arrow_array::{Array, ArrayRef, Float64Array, RecordBatch, StringArray, new_n
 use arrow_schema::{DataType, Field, Schema};
 
 /// The summary contract's version today.
-pub const SUMMARY_VERSION: u32 = 1;
+pub const SUMMARY_VERSION: u32 = 2;
 
 /// The `cg.schema` tag of each tagged summary version.
-const SUMMARY_TAGS: [(&str, u32); 1] = [(crate::schema::SCHEMA_VERSION, 1)];
+const SUMMARY_TAGS: [(&str, u32); 2] = [(crate::schema::SCHEMA_VERSION, 1), ("cg-summary/2", 2)];
 
 /// The tag a summary of today's version is written with.
 pub fn summary_tag() -> &'static str {
@@ -60,6 +61,7 @@ pub fn summary(batch: RecordBatch, from: u32) -> Result<RecordBatch, String> {
     for v in from..SUMMARY_VERSION {
         b = match v {
             0 => summary_0_to_1(&b)?,
+            1 => summary_1_to_2(&b)?,
             _ => unreachable!("one step per version below today's"),
         };
     }
@@ -126,15 +128,64 @@ fn summary_0_to_1(b: &RecordBatch) -> Result<RecordBatch, String> {
             }
         })
         .collect();
+    let mut added: Vec<(&str, ArrayRef)> = ADDED_IN_1
+        .iter()
+        .map(|&(name, value)| (name, value.column(rows)))
+        .collect();
+    added.push(("model", Arc::new(StringArray::from_iter_values(model))));
+    for name in MEASURED_FROM_1 {
+        added.push((name, new_null_array(&DataType::Float64, rows)));
+    }
+    with_columns(b, "background_damping", added)
+}
+
+/// Version 1 to 2: every version-1 run was at fixed volume and rate, so
+/// its `phi` and `shear_rate` were imposed, with no errors and no
+/// targets.
+fn summary_1_to_2(b: &RecordBatch) -> Result<RecordBatch, String> {
+    let rows = b.num_rows();
+    with_columns(
+        b,
+        "",
+        vec![
+            ("control", Added::Text("volume").column(rows)),
+            ("phi_err", new_null_array(&DataType::Float64, rows)),
+            ("pressure_target", new_null_array(&DataType::Float64, rows)),
+            ("shear_rate_err", new_null_array(&DataType::Float64, rows)),
+            (
+                "shear_stress_target",
+                new_null_array(&DataType::Float64, rows),
+            ),
+        ],
+    )
+}
+
+impl Added {
+    /// The column of `rows` rows that holds this value.
+    fn column(self, rows: usize) -> ArrayRef {
+        match self {
+            Added::Text(t) => Arc::new(StringArray::from_iter_values((0..rows).map(|_| t))),
+            Added::Number(x) => Arc::new(Float64Array::from_iter_values((0..rows).map(|_| x))),
+        }
+    }
+}
+
+/// `b` without its column `dropped` (if any) and with the columns `added`
+/// it does not hold yet, at the end.
+fn with_columns(
+    b: &RecordBatch,
+    dropped: &str,
+    added: Vec<(&str, ArrayRef)>,
+) -> Result<RecordBatch, String> {
     let mut fields: Vec<Field> = Vec::new();
     let mut columns: Vec<ArrayRef> = Vec::new();
     for (f, c) in b.schema().fields().iter().zip(b.columns()) {
-        if f.name() != "background_damping" {
+        if f.name() != dropped {
             fields.push(f.as_ref().clone());
             columns.push(c.clone());
         }
     }
-    let mut add = |name: &str, array: ArrayRef| {
+    for (name, array) in added {
         if b.column_by_name(name).is_none() {
             fields.push(Field::new(
                 name,
@@ -143,19 +194,6 @@ fn summary_0_to_1(b: &RecordBatch) -> Result<RecordBatch, String> {
             ));
             columns.push(array);
         }
-    };
-    for (name, value) in ADDED_IN_1 {
-        add(
-            name,
-            match value {
-                Added::Text(t) => Arc::new(StringArray::from_iter_values((0..rows).map(|_| t))),
-                Added::Number(x) => Arc::new(Float64Array::from_iter_values((0..rows).map(|_| x))),
-            },
-        );
-    }
-    add("model", Arc::new(StringArray::from_iter_values(model)));
-    for name in MEASURED_FROM_1 {
-        add(name, new_null_array(&DataType::Float64, rows));
     }
     RecordBatch::try_new(Arc::new(Schema::new(fields)), columns).map_err(|e| e.to_string())
 }
@@ -202,6 +240,10 @@ mod tests {
         let drag = b.column_by_name("background_drag").unwrap();
         let drag = drag.as_any().downcast_ref::<Float64Array>().unwrap();
         assert_eq!(drag.values().to_vec(), vec![0.0; 3]);
+        // and on through version 2: at fixed volume, phi imposed
+        assert_eq!(text("control"), ["volume"; 3]);
+        assert_eq!(b.column_by_name("phi_err").unwrap().null_count(), 3);
+        assert_eq!(b.column_by_name("pressure_target").unwrap().null_count(), 3);
         let today = summary(b.clone(), SUMMARY_VERSION).unwrap();
         assert_eq!(today, b);
     }

@@ -76,6 +76,10 @@ pub fn series_columns() -> Vec<String> {
         "shear_work",
         "contact_dissipation",
         "drag_dissipation",
+        "control_work",
+        "phi",
+        "box_y",
+        "shear_rate",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -213,6 +217,10 @@ pub fn series_batch(rows: &[SeriesRow]) -> RecordBatch {
         col(&|r| r.energy.shear_work),
         col(&|r| r.energy.contact_dissipation),
         col(&|r| r.energy.drag_dissipation),
+        col(&|r| r.energy.control_work),
+        col(&|r| r.phi),
+        col(&|r| r.box_y),
+        col(&|r| r.shear_rate),
     ];
     for part in 0..3 {
         for k in 0..6 {

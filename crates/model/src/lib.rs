@@ -6,7 +6,8 @@
 //! the Lees-Edwards image rule every crate of the workspace uses, and
 //! [`cells`] its cell grid for pair searches; [`observe`]
 //! the quantities a run measures; [`protocol`] what the preparation did;
-//! [`cadence`] when a run records; [`rng`] the seeded generator; [`excerpt`]
+//! [`cadence`] when a run records; [`servo`] how the box follows an imposed
+//! pressure; [`rng`] the seeded generator; [`excerpt`]
 //! how messages quote what they refuse.
 //!
 //! It must not depend on the engine, the run-folder format or any file
@@ -25,6 +26,7 @@ pub mod observe;
 pub mod params;
 pub mod protocol;
 pub mod rng;
+pub mod servo;
 pub mod state;
 pub mod units;
 

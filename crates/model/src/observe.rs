@@ -64,6 +64,14 @@ pub struct SeriesRow {
     pub elastic_energy: f64,
     /// Largest overlap, length units.
     pub max_overlap: f64,
+    /// Solid volume fraction `sum V_p / V_box`: fixed at fixed volume, the
+    /// controlled quantity's response under the pressure control.
+    pub phi: f64,
+    /// Box height `L_y`, length units.
+    pub box_y: f64,
+    /// The shear rate, 1/time: imposed, or the response under the
+    /// shear-stress control.
+    pub shear_rate: f64,
     /// The energy account since the shear started.
     pub energy: EnergyAccount,
 }
@@ -105,6 +113,15 @@ pub struct EnergyAccount {
     pub contact_dissipation: f64,
     /// Energy dissipated by the background drag.
     pub drag_dissipation: f64,
+    /// Work done by the servos: on the contacts by the box's stretches
+    /// under the pressure control (`-sum (f - 1) W_yy` over the stretches
+    /// by `f`, `W` the contact virial `sum f (x) b`), and on the
+    /// fluctuations by the rate's changes under the shear-stress control
+    /// (the change of their kinetic energy as the profile changes under
+    /// the particles). Zero with neither; accounts written before it read
+    /// as zero.
+    #[serde(default)]
+    pub control_work: f64,
     /// The powers of the last force evaluation.
     pub last: Powers,
 }
@@ -142,7 +159,7 @@ impl SeriesRow {
         let (a, b) = (&from.energy, &self.energy);
         balance_residual(
             self.kinetic_energy + self.elastic_energy - from.kinetic_energy - from.elastic_energy,
-            b.shear_work - a.shear_work,
+            b.shear_work - a.shear_work + b.control_work - a.control_work,
             b.contact_dissipation - a.contact_dissipation,
             b.drag_dissipation - a.drag_dissipation,
         )
@@ -220,6 +237,9 @@ impl SeriesRow {
             kinetic_energy: 0.5 * twice_ke,
             elastic_energy: forces.elastic_energy,
             max_overlap: forces.max_overlap,
+            phi: state.phi(),
+            box_y: b.ly,
+            shear_rate: b.shear_rate,
             energy: *energy,
         }
     }

@@ -112,6 +112,48 @@ pub struct ShearParams {
     /// the mass at the same mean (`C m_i / <m>`, `<m>` the expected mean
     /// mass), a drag of one rate `C / <m>` for all.
     pub drag_law: DragLaw,
+    /// What holds the box height `L_y`. Default `volume` (fixed, the
+    /// paper's ensemble); `pressure` lets a servo move it so that
+    /// `p = tr(sigma)/3` holds at `shear.pressure` (docs/physics.md,
+    /// "Imposed pressure"), and the volume fraction becomes an output.
+    pub control: Control,
+    /// Target pressure under `control = "pressure"`, stress units (the
+    /// paper's `p`, kinetic plus contact). Default 0 (unset; required, and
+    /// only allowed, with the pressure control). Starting from
+    /// `system.phi`, the box follows the servo to the volume fraction that
+    /// holds it.
+    pub pressure: f64,
+    /// Servo time of the pressure control, in strain units: the box height
+    /// changes at the rate `d ln L_y / dt = e / t_s` with `e = (p - P) /
+    /// P` clamped to [-1, 1] and `t_s = servo_strain / rate`. Default 5.
+    /// Larger is steadier and slower to settle: a packing whose pressure
+    /// changes by `G` times the relative volume change settles in about
+    /// `servo_strain / G` strain units, and rings when `t_s` is below
+    /// about `4 G` times the time its pressure takes to follow a volume
+    /// change (docs/physics.md has the measured settling). The
+    /// shear-stress control uses it too, in the same units: the rate
+    /// changes as `d ln rate / d strain = e / servo_strain`.
+    pub servo_strain: f64,
+    /// Target shear stress `tau = -sigma_xy`, stress units: a servo moves
+    /// the shear rate so that tau holds at it (docs/physics.md, "Imposed
+    /// shear stress"), at fixed volume or with the pressure control.
+    /// Default 0: the rate is imposed. With a target, `shear.rate` is the
+    /// starting rate and sets the run's clock: the run lasts `shear.strain
+    /// / shear.rate` time units with snapshots every `output.snapshot_every
+    /// / shear.rate`, and the strain it reaches and the rate are outputs.
+    pub shear_stress: f64,
+}
+
+/// What holds the box height.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "lowercase")]
+pub enum Control {
+    /// The box is fixed: volume-controlled shear at `system.phi`.
+    #[default]
+    Volume,
+    /// The box height follows a servo on the pressure `shear.pressure`.
+    Pressure,
 }
 
 /// The two shear drives.
@@ -252,6 +294,10 @@ impl Default for ShearParams {
             affine_dashpot: AffineDashpot::Full,
             background_drag: 0.0,
             drag_law: DragLaw::Uniform,
+            control: Control::Volume,
+            pressure: 0.0,
+            servo_strain: 5.0,
+            shear_stress: 0.0,
         }
     }
 }
@@ -480,7 +526,84 @@ impl Params {
         positive("shear.rate", self.shear.rate)?;
         nonnegative("shear.strain", self.shear.strain)?;
         nonnegative("shear.background_drag", self.shear.background_drag)?;
+        self.check_control()
+    }
+
+    /// The servos: targets the contacts can hold within the overlap guard,
+    /// and servos slower than the contacts.
+    fn check_control(&self) -> Result<(), ModelError> {
+        let sh = &self.shear;
+        nonnegative("shear.shear_stress", sh.shear_stress)?;
+        if sh.shear_stress > 0.0 {
+            positive("shear.servo_strain", sh.servo_strain)?;
+            self.check_servo_time()?;
+        }
+        match sh.control {
+            Control::Volume => {
+                if sh.pressure != 0.0 {
+                    return Err(bad(
+                        "shear.pressure",
+                        sh.pressure,
+                        "is a target for shear.control = \"pressure\" (flag --pressure); at fixed volume leave it \
+                         out, or set the control",
+                    ));
+                }
+                Ok(())
+            }
+            Control::Pressure => {
+                positive("shear.pressure", sh.pressure)?;
+                positive("shear.servo_strain", sh.servo_strain)?;
+                let d = self.derived();
+                let overlap = self.mean_overlap_at(sh.pressure);
+                // the largest overlap of a sheared packing runs to a few
+                // times the mean (3 to 5 near jamming)
+                let limit = self.numerics.max_overlap * d.r_min;
+                if 4.0 * overlap > limit {
+                    return Err(bad(
+                        "shear.pressure",
+                        sh.pressure,
+                        &format!(
+                            "needs a mean overlap of about {overlap:.3} (z = 6 contacts at phi 0.64), so its \
+                             largest would pass the guard's {limit:.3} (numerics.max_overlap of the smallest \
+                             radius): lower the pressure below {:.4e} or stiffen the contacts",
+                            sh.pressure * limit / (4.0 * overlap)
+                        ),
+                    ));
+                }
+                self.check_servo_time()
+            }
+        }
+    }
+
+    /// A servo time `servo_strain / rate` of at least 100 contact
+    /// durations.
+    fn check_servo_time(&self) -> Result<(), ModelError> {
+        let sh = &self.shear;
+        let t_c = self.derived().contact_time;
+        let servo_time = sh.servo_strain / sh.rate;
+        if servo_time < 100.0 * t_c {
+            return Err(bad(
+                "shear.servo_strain",
+                sh.servo_strain,
+                &format!(
+                    "makes the servo time {servo_time:.3} at rate {}, under 100 contact durations ({:.3}): \
+                     the servo would act faster than the contacts settle. Raise it to at least {:.3e}",
+                    sh.rate,
+                    100.0 * t_c,
+                    100.0 * t_c * sh.rate
+                ),
+            ));
+        }
         Ok(())
+    }
+
+    /// The mean overlap, length units, that a packing at volume fraction
+    /// 0.64 with six contacts a particle needs to hold the pressure `p`:
+    /// from `p = z phi k delta / (pi d^2)`, the contact virial of `z/2`
+    /// pairs a particle at separation `d`.
+    pub fn mean_overlap_at(&self, p: f64) -> f64 {
+        let d = self.system.mean_diameter;
+        std::f64::consts::PI * d * d * p / (6.0 * 0.64 * self.contact.stiffness)
     }
 
     /// `[numerics]`: a time step that can be stable, a skin and an overlap
@@ -694,6 +817,10 @@ struct ShearFile {
     drag_law: Option<DragLaw>,
     /// Before the drag was a coefficient: a rate, 1/time, affine drive only.
     background_damping: Option<f64>,
+    control: Control,
+    pressure: f64,
+    servo_strain: f64,
+    shear_stress: f64,
 }
 
 impl Default for ShearFile {
@@ -707,6 +834,10 @@ impl Default for ShearFile {
             background_drag: None,
             drag_law: None,
             background_damping: None,
+            control: d.control,
+            pressure: d.pressure,
+            servo_strain: d.servo_strain,
+            shear_stress: d.shear_stress,
         }
     }
 }
@@ -726,6 +857,10 @@ impl TryFrom<ParamsFile> for Params {
                 affine_dashpot: s.affine_dashpot,
                 background_drag: s.background_drag.unwrap_or(0.0),
                 drag_law: s.drag_law.unwrap_or_default(),
+                control: s.control,
+                pressure: s.pressure,
+                servo_strain: s.servo_strain,
+                shear_stress: s.shear_stress,
             },
             numerics: f.numerics,
             prepare: f.prepare,

@@ -2,6 +2,8 @@
 
 use glam::DVec3;
 
+use serde::{Deserialize, Serialize};
+
 use crate::boundary::LeesEdwardsBox;
 
 /// Volume of a sphere of radius `r`, length^3.
@@ -95,6 +97,19 @@ pub struct State {
     /// boundary drive (each crossing changes `v_x` by `-+ shear_rate * ly`),
     /// mass length/time. Total momentum minus this is conserved.
     pub crossing_momentum: f64,
+    /// When the shear rate last changed (the shear-stress control), so
+    /// that the strain is `clock.strain + shear_rate (time - clock.time)`:
+    /// zeros for a run at one rate.
+    pub clock: ShearClock,
+}
+
+/// The time (time units) and strain at which the shear rate last changed.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct ShearClock {
+    /// Time since the shear started.
+    pub time: f64,
+    /// Strain accumulated by then.
+    pub strain: f64,
 }
 
 impl State {
@@ -103,9 +118,20 @@ impl State {
         self.step as f64 * self.dt
     }
 
-    /// Accumulated shear strain `shear_rate * time`.
+    /// Accumulated shear strain: `shear_rate * time` at one rate, and the
+    /// integral of the rate when it changes ([`ShearClock`]).
     pub fn strain(&self) -> f64 {
-        self.sim_box.shear_rate * self.time()
+        self.clock.strain + self.sim_box.shear_rate * (self.time() - self.clock.time)
+    }
+
+    /// Change the shear rate to `rate` (1/time) from now on, keeping the
+    /// strain accumulated so far.
+    pub fn set_shear_rate(&mut self, rate: f64) {
+        self.clock = ShearClock {
+            time: self.time(),
+            strain: self.strain(),
+        };
+        self.sim_box.shear_rate = rate;
     }
 
     /// Solid volume fraction.
@@ -166,6 +192,7 @@ mod tests {
             step: 0,
             dt: 0.01,
             crossing_momentum: 0.0,
+            clock: Default::default(),
         }
     }
 

@@ -13,6 +13,8 @@
 //! seed = [1, 2]                 # optional (default: system.seed)
 //! drive = ["boundary"]          # optional: boundary, affine
 //! background_drag = [0.0, 216] # optional: drag coefficients C (mass/time), under every drive
+//! pressure = [5.0, 50.0]        # optional: imposed pressures (stress units); phi is then where each starts
+//! shear_stress = [0.5, 1.0]     # optional: imposed shear stresses (stress units); rate is then where each starts
 //! strain = 10.0                 # optional (default: shear.strain)
 //! strain_by_rate = [[1.0, 15.0]]  # optional: from rate 1 on, 15 strain units
 //! ```
@@ -37,7 +39,7 @@ use cg_engine::run::{self, Monitor, RunReport};
 use cg_format::FormatError;
 use cg_format::files;
 use cg_model::ModelError;
-use cg_model::params::{DriveKind, Params};
+use cg_model::params::{Control, DriveKind, Params};
 use liveness::{HEARTBEAT, Marker, PointState, RUNNING, heartbeat, state};
 
 /// The `[sweep]` section.
@@ -57,6 +59,14 @@ pub struct SweepSpec {
     /// Background drag coefficients, mass/time (default: the base's).
     #[serde(default)]
     pub background_drag: Vec<f64>,
+    /// Imposed pressures, stress units (default: the base's control): each
+    /// point holds its pressure with the box height, starting from its phi.
+    #[serde(default)]
+    pub pressure: Vec<f64>,
+    /// Imposed shear stresses, stress units (default: the base's): each
+    /// point holds its stress with the shear rate, starting from its rate.
+    #[serde(default)]
+    pub shear_stress: Vec<f64>,
     /// Total strain of every run (default: the base's).
     #[serde(default)]
     pub strain: Option<f64>,
@@ -134,12 +144,25 @@ pub fn parse(text: &str, origin: &Path, max_points: usize) -> Result<Vec<Point>,
     } else {
         spec.background_drag.clone()
     };
+    // None: the base's control, whatever it is
+    let pressures: Vec<Option<f64>> = if spec.pressure.is_empty() {
+        vec![None]
+    } else {
+        spec.pressure.iter().copied().map(Some).collect()
+    };
+    let stresses = if spec.shear_stress.is_empty() {
+        vec![base.shear.shear_stress]
+    } else {
+        spec.shear_stress.clone()
+    };
     let count = [
         spec.phi.len(),
         spec.rate.len(),
         seeds.len(),
         drives.len(),
         drags.len(),
+        pressures.len(),
+        stresses.len(),
     ]
     .iter()
     .try_fold(1usize, |a, &b| a.checked_mul(b));
@@ -155,13 +178,22 @@ pub fn parse(text: &str, origin: &Path, max_points: usize) -> Result<Vec<Point>,
         for &rate in &spec.rate {
             for &seed in &seeds {
                 for &drive in &drives {
-                    for &drag in &drags {
+                    for ((&drag, &pressure), &stress) in drags
+                        .iter()
+                        .flat_map(|d| pressures.iter().map(move |p| (d, p)))
+                        .flat_map(|dp| stresses.iter().map(move |s| (dp, s)))
+                    {
                         let mut p = base.clone();
                         p.system.phi = phi;
                         p.shear.rate = rate;
                         p.system.seed = seed;
                         p.shear.drive = drive;
                         p.shear.background_drag = drag;
+                        if let Some(target) = pressure {
+                            p.shear.control = Control::Pressure;
+                            p.shear.pressure = target;
+                        }
+                        p.shear.shear_stress = stress;
                         if let Some(s) = spec.strain {
                             p.shear.strain = s;
                         }
@@ -201,6 +233,12 @@ fn point_name(p: &Params, with_drive: bool, with_drag: bool) -> String {
     }
     if with_drag {
         name.push_str(&format!("_drag{}", p.shear.background_drag));
+    }
+    if p.shear.control == Control::Pressure {
+        name.push_str(&format!("_p{:e}", p.shear.pressure).replace("e-", "em"));
+    }
+    if p.shear.shear_stress > 0.0 {
+        name.push_str(&format!("_tau{:e}", p.shear.shear_stress).replace("e-", "em"));
     }
     name
 }
@@ -444,6 +482,38 @@ mod tests {
         let slow = pts.iter().find(|p| p.params.shear.rate == 0.01).unwrap();
         assert_eq!(slow.params.shear.strain, 5.0);
         assert_eq!(slow.name, "phi0.550_rate1em2_seed1");
+    }
+
+    /// A pressure axis makes pressure-controlled points, each starting
+    /// from its phi, named by their target; a target the contacts cannot
+    /// hold is refused with its point.
+    #[test]
+    fn pressures_are_an_axis() {
+        let text = "[sweep]\nphi = [0.6]\nrate = [0.01]\npressure = [5.0, 0.5]\n";
+        let pts = parse(text, Path::new("s.toml"), MAX_POINTS).unwrap();
+        let names: Vec<&str> = pts.iter().map(|p| p.name.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "phi0.600_rate1em2_seed1_p5e0",
+                "phi0.600_rate1em2_seed1_p5em1"
+            ]
+        );
+        for (p, target) in pts.iter().zip([5.0, 0.5]) {
+            assert_eq!(p.params.shear.control, Control::Pressure);
+            assert_eq!(p.params.shear.pressure, target);
+        }
+        let e = parse(
+            "[sweep]\nphi = [0.6]\nrate = [0.01]\npressure = [1e6]\n",
+            Path::new("s.toml"),
+            MAX_POINTS,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("shear.pressure") && e.contains("rate 0.01"),
+            "{e}"
+        );
     }
 
     #[test]

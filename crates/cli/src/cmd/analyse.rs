@@ -12,10 +12,25 @@ pub fn run(a: AnalyseArgs) -> Result<(), CliError> {
         return Ok(());
     }
     let pm = |v: f64, e: f64| format!("{v:.5e} +- {e:.1e}");
+    // what was imposed heads the report; what a servo made of it follows
+    let volume = match s.pressure_target {
+        Some(p) => format!("pressure {p}"),
+        None => format!("phi {}", s.phi),
+    };
+    let flow = match s.shear_stress_target {
+        Some(t) => format!("shear stress {t}"),
+        None => format!("shear rate {}", s.shear_rate),
+    };
     println!(
-        "{} (phi {}, shear rate {}, N {}, status {})",
-        s.dir, s.phi, s.shear_rate, s.n, s.status
+        "{} ({volume}, {flow}, N {}, status {})",
+        s.dir, s.n, s.status
     );
+    if let Some(err) = s.phi_err {
+        println!("  phi           {}", pm(s.phi, err));
+    }
+    if let Some(err) = s.shear_rate_err {
+        println!("  shear rate    {}", pm(s.shear_rate, err));
+    }
     println!("  model         {}", s.model);
     println!(
         "  window        strain {:.3} to {:.3}: {}",

@@ -41,6 +41,7 @@ pub fn run(a: FitArgs) -> Result<(), CliError> {
         FitModel::Shi => Model::Shi,
         FitModel::Jamming => Model::Jamming,
         FitModel::DragPlateau => Model::DragPlateau,
+        FitModel::Dilatancy => Model::Dilatancy,
     };
     let fits = model.fit(&rows);
     if a.json {

@@ -139,10 +139,11 @@ fn shown(model: Model, p: &FitPoint, fitted: bool) -> Pt {
 }
 
 /// The fitted model across the points' range: a smooth curve where the
-/// model is a function of x alone, else (Shi et al., whose friction also
-/// depends on each run's p*) the model at the points, joined in order of x.
+/// model is a function of x alone, else (Shi et al. and the dilatancy,
+/// which also depend on each run's p*) the model at the points, joined in
+/// order of x.
 fn curve(model: Model, values: &[f64], points: &[FitPoint]) -> Vec<(f64, f64)> {
-    if model == Model::Shi {
+    if matches!(model, Model::Shi | Model::Dilatancy) {
         let mut at: Vec<(f64, f64)> = points.iter().map(|p| (p.x, p.model)).collect();
         at.sort_by(|a, b| a.0.total_cmp(&b.0));
         return at;
@@ -190,6 +191,7 @@ fn axes(model: Model) -> (&'static str, &'static str, bool, bool) {
             true,
             true,
         ),
+        Model::Dilatancy => ("inertial number I", "volume fraction φ", true, false),
     }
 }
 
@@ -199,6 +201,7 @@ fn name(model: Model) -> &'static str {
         Model::Shi => "Shi et al.",
         Model::Jamming => "Jamming",
         Model::DragPlateau => "Drag plateau",
+        Model::Dilatancy => "Dilatancy",
     }
 }
 

@@ -53,9 +53,11 @@ fn model_curve(rows: &[usize], x: &[f64], p_star: &[f64]) -> Vec<(f64, f64)> {
 }
 
 /// Figures 2, 4 and 5 of the paper from one or more sweeps'
-/// `summary.parquet` (their rows drawn together), into `out` (created).
-/// Colour is the volume fraction, line style the model (drive, dashpot,
-/// drag); layered or banded runs are open circles. Where several runs of
+/// `summary.parquet` (their rows drawn together), into `out` (created),
+/// and the volume fraction against the inertial number (`phi(I)`, where
+/// runs at fixed volume and at imposed pressure meet). Colour is the
+/// curve (a volume fraction, or an imposed pressure), line style the
+/// model (drive, dashpot, drag); layered or banded runs are open circles. Where several runs of
 /// one model share a volume fraction and shear rate (seeds, or a run
 /// repeated longer), the longest is drawn (of equals, the first listed).
 pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, CliError> {
@@ -115,6 +117,15 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
             t.series(&t.p_star, &no_error, &t.rate, false, true),
             "",
         ),
+        (
+            "volume_fraction",
+            "",
+            "inertial number I",
+            "volume fraction φ",
+            false,
+            t.series(&t.phi, &t.phi_err, &t.inertial, false, false),
+            "bars: imposed\npressure's φ",
+        ),
     ];
     let mut files = Vec::new();
     for (name, title, x_label, y_label, log_y, series, note) in charts {
@@ -146,7 +157,7 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
 /// Summaries without them (written before them, or runs without contact
 /// snapshots for the fabric) give empty panels.
 fn tensor_charts(t: &FlowTable, out: &Path) -> Result<Vec<PathBuf>, CliError> {
-    let no_error = vec![f64::NAN; t.phi.len()];
+    let no_error = vec![f64::NAN; t.curve.len()];
     let measures = [
         (
             "fabric_anisotropy",
@@ -232,7 +243,12 @@ fn tensor_charts(t: &FlowTable, out: &Path) -> Result<Vec<PathBuf>, CliError> {
 /// The columns of the sweep summaries that the flow curves draw, with
 /// which rows are points of a curve.
 struct FlowTable {
+    /// The volume fraction, imposed or (under the pressure control)
+    /// measured, and its error (NaN where imposed).
     phi: Vec<f64>,
+    phi_err: Vec<f64>,
+    /// What each row's curve holds fixed.
+    curve: Vec<Curve>,
     rate: Vec<f64>,
     eta: Vec<f64>,
     eta_err: Vec<f64>,
@@ -260,8 +276,34 @@ struct FlowTable {
     finished: Vec<bool>,
     /// The models, in order of first appearance: one line style each.
     models: Vec<String>,
-    /// The volume fractions, sorted: one colour each.
-    phis: Vec<f64>,
+    /// The curves, sorted (fixed volume fractions, then imposed
+    /// pressures): one colour each.
+    curves: Vec<Curve>,
+}
+
+/// What a flow curve holds fixed.
+#[derive(Debug, Clone, Copy, PartialEq, PartialOrd)]
+enum Curve {
+    /// The volume fraction.
+    Phi(f64),
+    /// The imposed pressure, stress units.
+    Pressure(f64),
+}
+
+impl Curve {
+    fn of(r: &cg_analysis::Summary) -> Self {
+        match r.pressure_target {
+            Some(p) => Self::Pressure(p),
+            None => Self::Phi(r.phi),
+        }
+    }
+
+    fn label(&self) -> String {
+        match self {
+            Self::Phi(f) => format!("φ = {f:.2}"),
+            Self::Pressure(p) => format!("p = {p:.3}"),
+        }
+    }
 }
 
 impl FlowTable {
@@ -272,21 +314,22 @@ impl FlowTable {
         let opt = |get: fn(&cg_analysis::Summary) -> Option<f64>| -> Vec<f64> {
             rows.iter().map(|r| get(r).unwrap_or(f64::NAN)).collect()
         };
-        let (phi, rate) = (col(|r| r.phi), col(|r| r.shear_rate));
+        let (curve, rate): (Vec<Curve>, _) =
+            (rows.iter().map(Curve::of).collect(), col(|r| r.shear_rate));
         let model: Vec<String> = rows.iter().map(|r| r.model.clone()).collect();
         // only finished runs are points of a flow curve, and of several runs
         // of one point (a run repeated longer in another sweep) the longest,
         // of equals the first
         let strain_total = col(|r| r.strain_total);
         let status: Vec<Phase> = rows.iter().map(|r| r.status).collect();
-        let finished: Vec<bool> = (0..phi.len())
+        let finished: Vec<bool> = (0..curve.len())
             .map(|k| {
                 status[k] == Phase::Finished
-                    && !(0..phi.len()).any(|j| {
+                    && !(0..curve.len()).any(|j| {
                         j != k
                             && status[j] == Phase::Finished
                             && model[j] == model[k]
-                            && phi[j] == phi[k]
+                            && curve[j] == curve[k]
                             && rate[j] == rate[k]
                             && (strain_total[j] > strain_total[k]
                                 || (strain_total[j] == strain_total[k] && j < k))
@@ -299,9 +342,9 @@ impl FlowTable {
                 models.push(m.clone());
             }
         }
-        let mut phis: Vec<f64> = phi.clone();
-        phis.sort_by(f64::total_cmp);
-        phis.dedup();
+        let mut curves = curve.clone();
+        curves.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
+        curves.dedup();
         Self {
             eta: col(|r| r.eta),
             eta_err: col(|r| r.eta_err),
@@ -324,12 +367,14 @@ impl FlowTable {
                 .map(|r| r.layered.unwrap_or(false) || r.shear_band.unwrap_or(false))
                 .collect(),
             steady: rows.iter().map(|r| r.steady).collect(),
-            phi,
+            phi: col(|r| r.phi),
+            phi_err: opt(|r| r.phi_err),
+            curve,
             rate,
             model,
             finished,
             models,
-            phis,
+            curves,
         }
     }
 
@@ -340,12 +385,12 @@ impl FlowTable {
     fn series(&self, y: &[f64], e: &[f64], x: &[f64], dense: bool, log_y: bool) -> Vec<Series> {
         let mut out = Vec::new();
         for (style, m) in self.models.iter().enumerate() {
-            for (colour, &f) in self.phis.iter().enumerate() {
-                let rows: Vec<usize> = (0..self.phi.len())
+            for (colour, &c) in self.curves.iter().enumerate() {
+                let rows: Vec<usize> = (0..self.curve.len())
                     .filter(|&k| {
                         self.finished[k]
                             && self.model[k] == *m
-                            && self.phi[k] == f
+                            && self.curve[k] == c
                             && y[k].is_finite()
                             && (!log_y || y[k] > 0.0)
                             && x[k] > 0.0
@@ -355,7 +400,7 @@ impl FlowTable {
                     continue;
                 }
                 out.push(Series {
-                    label: format!("φ = {f:.2}"),
+                    label: c.label(),
                     points: rows.iter().map(|&k| self.point(k, x, y, e)).collect(),
                     model: if dense && style == 0 {
                         model_curve(&rows, x, &self.p_star)

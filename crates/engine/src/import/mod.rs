@@ -731,6 +731,7 @@ fn state_of(f: &DumpFrame, params: &Params, dt: f64, frame: Frame) -> State {
         step: f.step,
         dt,
         crossing_momentum: 0.0,
+        clock: Default::default(),
     }
 }
 
@@ -940,6 +941,7 @@ mod tests {
             step: 0,
             dt: 0.01,
             crossing_momentum: 0.0,
+            clock: Default::default(),
         };
         // the tilt 2.5 is rate ly step dt at step 250
         let mut frame = frame_of(&state, 250);
