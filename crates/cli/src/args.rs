@@ -119,6 +119,11 @@ pub struct ParamFlags {
     /// the rate becomes an output (shear.shear_stress).
     #[arg(long, value_name = "TAU")]
     pub shear_stress: Option<f64>,
+    /// Start from the last checkpoint of this run instead of preparing a
+    /// packing (prepare.from): its particles, box and offset, under this
+    /// run's shear; its [system] must be this run's.
+    #[arg(long, value_name = "RUN")]
+    pub from: Option<PathBuf>,
     /// The servos' time in strain units (default 5): larger settles slower
     /// and steadier.
     #[arg(long, value_name = "STRAIN")]
@@ -150,6 +155,7 @@ impl ParamFlags {
             drag_law,
             pressure,
             shear_stress,
+            from,
             servo_strain,
             snapshot_every,
             steps_per_contact,
@@ -166,6 +172,7 @@ impl ParamFlags {
             || drag_law.is_some()
             || pressure.is_some()
             || shear_stress.is_some()
+            || from.is_some()
             || servo_strain.is_some()
             || snapshot_every.is_some()
             || steps_per_contact.is_some()
@@ -226,6 +233,16 @@ impl ParamFlags {
         }
         if let Some(v) = self.servo_strain {
             p.shear.servo_strain = v;
+        }
+        if let Some(run) = &self.from {
+            // absolute, so that run.toml names it from anywhere
+            let full = std::fs::canonicalize(run).map_err(|e| {
+                CliError::Usage(format!(
+                    "--from {}: {e}; give the folder of the run to start from",
+                    run.display()
+                ))
+            })?;
+            p.prepare.from = Some(full.to_string_lossy().into_owned());
         }
         if let Some(v) = self.snapshot_every {
             p.output.snapshot_every = v;

@@ -2,11 +2,14 @@
 //! dilute box, isotropic compression to the target volume fraction, and
 //! relaxation at rest, every choice recorded in a [`Protocol`].
 
+use std::path::Path;
+
 use glam::DVec3;
 
 use crate::error::EngineError;
 use crate::guard::{Breach, Guard};
 use crate::integrate::Stepper;
+use cg_model::ModelError;
 use cg_model::boundary::LeesEdwardsBox;
 use cg_model::drag::Drag;
 use cg_model::drive::{AffineDrive, Drive};
@@ -253,6 +256,80 @@ pub fn ready_to_shear(
             *v = drive.on_profile(&b, r.y);
         }
     });
+    Ok((state, protocol))
+}
+
+/// The packing a run continues from (`prepare.from`): the last checkpoint
+/// of the run in `source`, at step 0 under `params`' shear. Its box and
+/// Lees-Edwards offset are kept (the run then sums its offset step by
+/// step); under the boundary drive every particle keeps its lab velocity,
+/// under the affine drive its fluctuation about the imposed profile, the
+/// rules the shear-stress control follows when it changes the rate. The
+/// source's `[system]` must be `params`' own: its particles are these.
+pub fn continued(params: &Valid, source: &Path) -> Result<(State, Protocol), EngineError> {
+    let ckpt = source.join(cg_format::files::CHECKPOINT);
+    if !ckpt.is_file() {
+        return Err(ModelError::InvalidParam {
+            key: "prepare.from".into(),
+            value: source.display().to_string(),
+            reason: "holds no checkpoint.bin to start from: give a run folder (finished or not) made by \
+                     `cg run`"
+                .into(),
+        }
+        .into());
+    }
+    let (header, old) = cg_format::checkpoint::read(&ckpt)?;
+    let differs: Vec<String> = cg_format::read::differences(&header.params, params)
+        .into_iter()
+        .filter(|(k, _, _)| k.starts_with("system."))
+        .map(|(k, a, b)| format!("{k} = {a} there, {b} here"))
+        .collect();
+    if !differs.is_empty() {
+        return Err(ModelError::InvalidParam {
+            key: "prepare.from".into(),
+            value: source.display().to_string(),
+            reason: format!(
+                "holds other particles: {}. Give this run the source's [system]",
+                differs.join("; ")
+            ),
+        }
+        .into());
+    }
+    let d = params.derived();
+    let before = old.sim_box;
+    let mut after = before;
+    after.shear_rate = params.shear.rate;
+    let mut particles = old.particles.clone();
+    let p = &mut particles;
+    cg_model::with_drive!(&header.params, |src| {
+        for (v, r) in p.vel.iter_mut().zip(&p.pos) {
+            let (lab, c) = (
+                src.lab_velocity(&before, r.y, *v),
+                src.fluctuation(&before, r.y, *v),
+            );
+            *v = match params.shear.drive {
+                cg_model::params::DriveKind::Boundary => lab,
+                cg_model::params::DriveKind::Affine => c,
+            };
+        }
+    });
+    let state = State {
+        particles,
+        sim_box: after,
+        step: 0,
+        dt: d.dt,
+        crossing_momentum: 0.0,
+        clock: Default::default(),
+    };
+    let mut protocol = header.protocol.clone();
+    protocol.description = format!(
+        "continued from {} at its strain {:.4} (step {}, phi {:.4}); its packing: {}",
+        source.display(),
+        old.strain(),
+        old.step,
+        state.phi(),
+        header.protocol.description
+    );
     Ok((state, protocol))
 }
 

@@ -195,17 +195,26 @@ pub fn start(
             message: None,
         }
         .write(dir)?;
-        let (state, protocol) = prepare::ready_to_shear(params, |f| {
-            cg_format::fault::point("prepare", || format!("{:.0} % prepared", 100.0 * f));
-            // the packing is not saved until it is done: a stop waits
-            let _ = monitor(&Progress {
-                phase: Phase::Preparing,
-                fraction: f,
-                strain: 0.0,
-                strain_total: params.shear.strain,
-                steps_per_second: 0.0,
-            });
-        })?;
+        let summed_offset = params.prepare.from.is_some();
+        let continued = params
+            .prepare
+            .from
+            .as_deref()
+            .map(|source| prepare::continued(params, Path::new(source)));
+        let (state, protocol) = match continued {
+            Some(c) => c?,
+            None => prepare::ready_to_shear(params, |f| {
+                cg_format::fault::point("prepare", || format!("{:.0} % prepared", 100.0 * f));
+                // the packing is not saved until it is done: a stop waits
+                let _ = monitor(&Progress {
+                    phase: Phase::Preparing,
+                    fraction: f,
+                    strain: 0.0,
+                    strain_total: params.shear.strain,
+                    steps_per_second: 0.0,
+                });
+            })?,
+        };
         let prepare_wall = t.elapsed();
         let origin = Origin {
             params: params.clone(),
@@ -216,6 +225,7 @@ pub fn start(
             energy: EnergyAccount::default(),
             digests: Digests::new(),
             box_rate: 0.0,
+            summed_offset,
         };
         let mut report = cg_model::with_drive!(params, |drive| fresh(origin, dir, drive, monitor))?;
         report.prepare_wall = prepare_wall;
@@ -326,6 +336,7 @@ pub fn resume(
         energy: header.energy,
         digests: header.digests,
         box_rate: header.box_rate,
+        summed_offset: header.summed_offset,
     };
     let mut report = on_threads(threads, || {
         cg_model::with_drive!(&origin.params, |drive| resumed(origin, dir, drive, monitor))
@@ -396,6 +407,9 @@ struct Origin {
     digests: Digests,
     /// The pressure servo's rate for the next step (0 at fixed volume).
     box_rate: f64,
+    /// Whether the offset is summed step by step whatever the servos do
+    /// (a run started from another's state).
+    summed_offset: bool,
 }
 
 struct Runner<D: Drive> {
@@ -442,6 +456,7 @@ impl<D: Drive> Runner<D> {
             energy,
             mut digests,
             box_rate,
+            summed_offset,
         } = origin;
         let model = params.contact_model();
         let meta = |kind: &str| schema::metadata(kind, &params, &protocol);
@@ -452,7 +467,7 @@ impl<D: Drive> Runner<D> {
         stepper.list.set_build_count(builds);
         let servo = PressureServo::of(&params);
         let rate_servo = RateServo::of(&params);
-        stepper.moving_box = servo.is_some() || rate_servo.is_some();
+        stepper.moving_box = servo.is_some() || rate_servo.is_some() || summed_offset;
         let guard = Guard::new(&params, state.sim_box.ly);
         let d = params.derived();
         Ok(Self {
@@ -552,6 +567,7 @@ impl<D: Drive> Runner<D> {
             digests: Digests::new(),
             n: self.state.particles.len(),
             box_rate: self.box_rate,
+            summed_offset: self.stepper.moving_box,
         };
         let state = self.state.clone();
         let (ckpt, dir) = (self.dir.join(files::CHECKPOINT), self.dir.clone());

@@ -213,6 +213,45 @@ fn deterministic_under_the_servos() {
     }
 }
 
+/// A run started from another's last checkpoint (`prepare.from`) begins
+/// where that one ended: its first snapshot holds the same particles at
+/// the same places with the same lab velocities (the boundary drive keeps
+/// them) in the same box and offset, now at another rate; it is as
+/// deterministic across threads and through a resume (its offset summed
+/// step by step, which the checkpoint records). A source of other
+/// particles is refused naming the key.
+#[test]
+fn a_run_started_from_another_continues_its_state() {
+    let tmp = tempfile::tempdir().unwrap();
+    let source = tmp.path().join("source");
+    run_to_end(&shear_params(), &source, 0);
+    let mut p = shear_params();
+    p.shear.rate = 0.1;
+    p.prepare.from = Some(source.to_string_lossy().into_owned());
+    let runs = deterministic(&p);
+    let (before, _) = read_snapshots(&source.join("run.parquet")).unwrap();
+    let (after, _) = read_snapshots(&runs.path().join("a").join("run.parquet")).unwrap();
+    let (end, start) = (before.last().unwrap(), &after[0]);
+    assert_ne!(end.sim_box.offset, 0.0);
+    assert_eq!(
+        (start.sim_box.offset, start.sim_box.ly),
+        (end.sim_box.offset, end.sim_box.ly)
+    );
+    assert_eq!(start.sim_box.shear_rate, 0.1);
+    let by_id = |s: &cg_format::read::Snapshot| {
+        let mut v: Vec<(u32, DVec3, DVec3)> = (0..s.id.len())
+            .map(|k| (s.id[k], s.pos[k], s.vel[k]))
+            .collect();
+        v.sort_by_key(|x| x.0);
+        v
+    };
+    assert_eq!(by_id(start), by_id(end));
+    let mut other = p.clone();
+    other.system.seed = 9;
+    let e = run::start(&other, &tmp.path().join("x"), 1, &mut continue_always).unwrap_err();
+    assert!(e.to_string().contains("system.seed"), "{e}");
+}
+
 /// As [`deterministic_across_threads_and_resume`], in mixed precision; and
 /// the setting takes effect (the files differ from the f64 run's).
 #[test]

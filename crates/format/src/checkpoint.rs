@@ -60,6 +60,12 @@ pub struct Header {
     /// checkpoints written before the servo existed).
     #[serde(default)]
     pub box_rate: f64,
+    /// Whether the Lees-Edwards offset is summed step by step (under a
+    /// servo, or in a run started from another's state, whose offset does
+    /// not start at zero) rather than `shear_rate ly t`; false in
+    /// checkpoints written before.
+    #[serde(default)]
+    pub summed_offset: bool,
 }
 
 /// Write a checkpoint of `state` atomically to `path`.
@@ -242,6 +248,7 @@ mod tests {
                 .into(),
                 n: 1,
                 box_rate: any_double(&mut rng),
+                summed_offset: true,
             };
             header.energy.last.shear = any_double(&mut rng);
             write(&path, &header, &state).unwrap();

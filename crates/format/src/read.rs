@@ -270,25 +270,31 @@ pub fn listed(diff: &[(String, String, String)], elsewhere: &str) -> String {
     list.join("; ")
 }
 
-/// Every `section.key = value` on which two parameter sets differ.
+/// Every `section.key = value` on which two parameter sets differ, in
+/// key order; a key one of them leaves out (an optional one, such as
+/// `prepare.from`) reads "(none)" there.
 pub fn differences(a: &Params, b: &Params) -> Vec<(String, String, String)> {
-    fn flat(p: &Params) -> Vec<(String, String)> {
+    fn flat(p: &Params) -> std::collections::BTreeMap<String, String> {
         let table: toml::Table = toml::from_str(&p.to_toml()).expect("parameters round-trip");
-        let mut out = Vec::new();
+        let mut out = std::collections::BTreeMap::new();
         for (section, keys) in table {
             if let toml::Value::Table(keys) = keys {
                 for (k, v) in keys {
-                    out.push((format!("{section}.{k}"), v.to_string()));
+                    out.insert(format!("{section}.{k}"), v.to_string());
                 }
             }
         }
         out
     }
     let (fa, fb) = (flat(a), flat(b));
-    fa.into_iter()
-        .zip(fb)
-        .filter(|(x, y)| x.1 != y.1)
-        .map(|((k, x), (_, y))| (k, x, y))
+    let keys: std::collections::BTreeSet<&String> = fa.keys().chain(fb.keys()).collect();
+    let none = "(none)".to_string();
+    keys.into_iter()
+        .map(|k| {
+            let (x, y) = (fa.get(k).unwrap_or(&none), fb.get(k).unwrap_or(&none));
+            (k.clone(), x.clone(), y.clone())
+        })
+        .filter(|(_, x, y)| x != y)
         .collect()
 }
 

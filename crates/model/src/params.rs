@@ -247,6 +247,15 @@ pub struct PrepareParams {
     /// before shearing, time units; it stops earlier once the forces are
     /// balanced. Default 50 (about 100 contact durations).
     pub relax_time: f64,
+    /// Start from the last checkpoint of this run folder instead of
+    /// preparing a packing (flag `--from RUN`, which stores the absolute
+    /// path): its particles, box and offset, under this run's shear (the
+    /// lab velocities kept under the boundary drive, the fluctuations under
+    /// the affine drive). Its `[system]` must be this run's. Default none.
+    /// The way to trace a flow curve up or down from one state, or to
+    /// impose a stress on a structure another run grew.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub from: Option<String>,
 }
 
 /// What is written and how often.
@@ -320,6 +329,7 @@ impl Default for PrepareParams {
             compress_rate: 0.01,
             damping: 1.0,
             relax_time: 50.0,
+            from: None,
         }
     }
 }
@@ -644,6 +654,13 @@ impl Params {
         positive("prepare.compress_rate", p.compress_rate)?;
         nonnegative("prepare.damping", p.damping)?;
         nonnegative("prepare.relax_time", p.relax_time)?;
+        if p.from.as_deref().is_some_and(str::is_empty) {
+            return Err(bad(
+                "prepare.from",
+                "\"\"",
+                "must name a run folder to start from (or be left out)",
+            ));
+        }
         let o = &self.output;
         positive("output.snapshot_every", o.snapshot_every)?;
         positive("output.series_every", o.series_every)?;

@@ -126,6 +126,15 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
             t.series(&t.phi, &t.phi_err, &t.inertial, false, false),
             "bars: imposed\npressure's φ",
         ),
+        (
+            "rate_against_stress",
+            "",
+            "shear stress τ  (mᵤ / (xᵤ tᵤ²))",
+            "shear rate γ̇  (1/tᵤ)",
+            true,
+            t.series(&t.rate, &t.rate_err, &t.tau, false, true),
+            "bars: imposed\nstress's rate",
+        ),
     ];
     let mut files = Vec::new();
     for (name, title, x_label, y_label, log_y, series, note) in charts {
@@ -250,6 +259,9 @@ struct FlowTable {
     /// What each row's curve holds fixed.
     curve: Vec<Curve>,
     rate: Vec<f64>,
+    /// The rate's error (NaN where imposed).
+    rate_err: Vec<f64>,
+    tau: Vec<f64>,
     eta: Vec<f64>,
     eta_err: Vec<f64>,
     mu: Vec<f64>,
@@ -346,6 +358,8 @@ impl FlowTable {
         curves.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
         curves.dedup();
         Self {
+            rate_err: opt(|r| r.shear_rate_err),
+            tau: col(|r| r.tau),
             eta: col(|r| r.eta),
             eta_err: col(|r| r.eta_err),
             mu: col(|r| r.mu),
