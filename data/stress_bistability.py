@@ -1,13 +1,17 @@
-"""Two runs at one imposed shear stress: the shear rate each holds against
-strain (docs/reproduction.md, "At imposed shear stress").
+"""Runs at one imposed shear stress: the shear rate each holds and its layer
+order, against strain (docs/reproduction.md, "At imposed shear stress").
 
-Usage: python3 data/stress_bistability.py OUT.png RUN LABEL [RUN LABEL ...]
+Usage: CG=target/release/cg python3 data/stress_bistability.py OUT.png RUN LABEL [RUN LABEL ...]
 
-Reads each run's series.parquet and draws its shear rate (log scale)
-against strain, with the mean over the second half of the series and its
-spread printed per run. Needs polars and matplotlib.
+Reads each run's series.parquet (the rate) and `cg layers RUN --json` (the
+layer order at the dominant layer count of every snapshot), draws both
+against strain in two panels, and prints per run the mean rate over the
+last third of its series and the order at its end. Needs polars and
+matplotlib.
 """
+import json
 import os
+import subprocess
 import sys
 
 import matplotlib
@@ -16,23 +20,31 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import polars as pl
 
+CG = os.environ.get("CG", "cg")
+
 
 def main():
     out, pairs = sys.argv[1], sys.argv[2:]
     if not pairs or len(pairs) % 2:
         sys.exit(__doc__)
-    fig, ax = plt.subplots(figsize=(6.0, 3.6))
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.0, 5.4), sharex=True)
     for run, label in zip(pairs[::2], pairs[1::2]):
         d = pl.read_parquet(os.path.join(run, "series.parquet"))
-        strain, rate, tau = d["strain"], d["shear_rate"], d["tau"]
-        half = d.filter(pl.col("strain") > strain.max() / 2)
-        print(f"{label}: strain {strain.max():.1f}; second half: rate {half['shear_rate'].mean():.3e} "
-              f"(spread {half['shear_rate'].std():.1e}), tau {half['tau'].mean():.4f}")
-        ax.plot(strain, rate, lw=1.0, label=label)
-    ax.set_yscale("log")
-    ax.set_xlabel("strain γ")
-    ax.set_ylabel("shear rate γ̇  (1/tᵤ)")
-    ax.legend(frameon=False, fontsize=8)
+        layers = json.loads(subprocess.run([CG, "layers", run, "--json"], check=True,
+                                           capture_output=True, text=True).stdout)
+        ev = layers["evolution"]
+        last = d.filter(pl.col("strain") > 2 * d["strain"].max() / 3)
+        print(f"{label}: strain {d['strain'].max():.1f}; last third: rate {last['shear_rate'].mean():.3e} "
+              f"(spread {last['shear_rate'].std():.1e}), tau {last['tau'].mean():.4f}; "
+              f"layer order at the end {ev[-1]['order_at_dominant']:.3f} ({ev[-1]['layer_count']} layers)")
+        top.plot(d["strain"], d["shear_rate"], lw=1.0, label=label)
+        bottom.plot([e["strain"] for e in ev], [e["order_at_dominant"] for e in ev], lw=1.0, label=label)
+    top.set_yscale("log")
+    top.set_ylabel("shear rate γ̇  (1/tᵤ)")
+    top.legend(frameon=False, fontsize=8)
+    bottom.axhline(0.2, ls="--", lw=0.8, color="grey")
+    bottom.set_ylabel("layer order (dominant count)")
+    bottom.set_xlabel("strain γ")
     fig.tight_layout()
     fig.savefig(out, dpi=150)
 
