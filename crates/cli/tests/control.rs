@@ -86,6 +86,10 @@ fn the_pressure_servo_settles_without_ringing_and_returns_the_volume_runs_phi() 
     for start in [0.57, 0.63] {
         let dir = tmp.path().join(format!("from{start}"));
         run(&dir, start, &["--pressure", &p.to_string()]);
+        // the folder keeps its promises: whole, in order, agreeing with
+        // its checkpoint
+        let check = ok(cg().arg("check").arg(&dir).output().unwrap());
+        assert!(check.contains("sound"), "{check}");
         let s = analyse(&dir);
         assert_eq!(s["control"], "pressure");
         assert_eq!(s["pressure_target"].as_f64(), Some(p));
@@ -161,6 +165,8 @@ fn the_shear_stress_control_returns_the_rate_of_the_fixed_rate_run() {
         16.0 * start / 0.01,
         &["--shear-stress", &tau.to_string(), "--servo-strain", "1"],
     );
+    let check = ok(cg().arg("check").arg(&dir).output().unwrap());
+    assert!(check.contains("sound"), "{check}");
     let s = analyse(&dir);
     assert_eq!(s["shear_stress_target"].as_f64(), Some(tau));
     assert!(s["steady"].as_bool().unwrap(), "{s}");
