@@ -110,10 +110,11 @@ pub struct Stepper {
     following: Balance,
     /// The arithmetic of the pair forces (default f64).
     pub precision: Precision,
-    /// Whether the box height may change between steps (the pressure
-    /// control): the Lees-Edwards offset is then summed step by step,
-    /// `shear_rate ly dt` at each step's height, instead of following
-    /// `shear_rate ly t` (default false).
+    /// Whether the box height or the shear rate may change between steps
+    /// (the servos), or the offset did not start at zero (a run started
+    /// from another's state): the Lees-Edwards offset is then summed step
+    /// by step, `shear_rate ly dt` at each step's rate and height, instead
+    /// of following `shear_rate ly t` (default false).
     pub moving_box: bool,
     /// Stage timers, accumulated over all steps.
     pub timers: Timers,
