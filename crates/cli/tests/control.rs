@@ -189,6 +189,75 @@ fn the_shear_stress_control_returns_the_rate_of_the_fixed_rate_run() {
     );
 }
 
+/// A chained sweep (down and up in rate) runs its points in order, each
+/// starting from the last state of the one before: the first snapshot of
+/// a point is the last of its predecessor, particle for particle. A point
+/// asked for before the one it starts from is finished is refused, and
+/// leaves nothing behind.
+#[test]
+fn a_chained_sweep_continues_each_point_from_the_one_before() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("chain.toml");
+    std::fs::write(
+        &file,
+        "[system]\nn = 300\nseed = 2\nphi = 0.6\n[output]\nsnapshot_every = 1.0\n\
+         [sweep]\nphi = [0.6]\nrate = [0.02, 0.01, 0.02]\nstrain = 2.0\nchain = true\n",
+    )
+    .unwrap();
+    let dir = tmp.path().join("sweep");
+    let names = [
+        "k00_phi0.600_rate2em2_seed2",
+        "k01_phi0.600_rate1em2_seed2",
+        "k02_phi0.600_rate2em2_seed2",
+    ];
+    let e = fails(
+        cg().arg("sweep")
+            .arg(&file)
+            .arg("--out")
+            .arg(&dir)
+            .args(["--task", "1"])
+            .output()
+            .unwrap(),
+    );
+    assert!(
+        e.contains("starts from the end of point 0") && e.contains(names[0]),
+        "{e}"
+    );
+    assert!(!dir.join(names[1]).join("checkpoint.bin").exists());
+    ok(cg()
+        .arg("sweep")
+        .arg(&dir)
+        .args(["--jobs", "2"])
+        .output()
+        .unwrap());
+    let snaps = |name: &str| {
+        cg_format::read::read_snapshots(&dir.join(name).join("run.parquet"))
+            .unwrap()
+            .0
+    };
+    let by_id = |s: &cg_format::read::Snapshot| {
+        let mut v: Vec<(u32, [f64; 3])> = (0..s.id.len())
+            .map(|k| (s.id[k], s.pos[k].to_array()))
+            .collect();
+        v.sort_by_key(|x| x.0);
+        v
+    };
+    for k in 1..3 {
+        let (before, after) = (snaps(names[k - 1]), snaps(names[k]));
+        let (end, start) = (before.last().unwrap(), &after[0]);
+        assert_eq!(by_id(start), by_id(end), "point {k}");
+        assert_eq!(start.sim_box.offset, end.sim_box.offset, "point {k}");
+        assert!(finished(&dir.join(names[k])));
+    }
+    let status = ok(cg()
+        .arg("sweep")
+        .arg(&dir)
+        .arg("--status")
+        .output()
+        .unwrap());
+    assert!(status.contains("3 runs: 3 finished"), "{status}");
+}
+
 /// An impossible request is refused before any work, naming the key and
 /// what to change; nothing is written.
 #[test]

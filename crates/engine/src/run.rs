@@ -200,7 +200,9 @@ pub fn start(
             .prepare
             .from
             .as_deref()
-            .map(|source| prepare::continued(params, Path::new(source)));
+            // a relative source is read from this run's folder (a chained
+            // sweep's points name the point before as `../<name>`)
+            .map(|source| prepare::continued(params, &dir.join(source)));
         let (state, protocol) = match continued {
             Some(c) => c?,
             None => prepare::ready_to_shear(params, |f| {

@@ -251,7 +251,9 @@ pub struct PrepareParams {
     /// preparing a packing (flag `--from RUN`, which stores the absolute
     /// path): its particles, box and offset, under this run's shear (the
     /// lab velocities kept under the boundary drive, the fluctuations under
-    /// the affine drive). Its `[system]` must be this run's. Default none.
+    /// the affine drive). Its `[system]` must be this run's. A relative
+    /// path is read from this run's folder (a chained sweep's points give
+    /// `../<the point before>`). Default none.
     /// The way to trace a flow curve up or down from one state, or to
     /// impose a stress on a structure another run grew.
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -17,7 +17,16 @@
 //! shear_stress = [0.5, 1.0]     # optional: imposed shear stresses (stress units); rate is then where each starts
 //! strain = 10.0                 # optional (default: shear.strain)
 //! strain_by_rate = [[1.0, 15.0]]  # optional: from rate 1 on, 15 strain units
+//! chain = true                  # optional: each point starts from the last state of the one before
 //! ```
+//!
+//! A chained sweep (`chain = true`) is an up- or down-sweep: its one axis
+//! with more than one value (rate, shear stress, pressure, drive or drag)
+//! is followed in the order given, values may repeat (`shear_stress =
+//! [0.01, 0.02, 0.04, 0.02, 0.01]` goes up and comes back), and each point
+//! after the first continues from the last checkpoint of the one before it
+//! (`prepare.from = "../<that point>"`). Its points run one at a time, in
+//! order; their names begin with their place (`k00_`, `k01_`, ...).
 //!
 //! The model lives here, beside the run folders it is made of: what a sweep
 //! is ([`parse`]), its folder ([`create`], [`open`]), where each point stands
@@ -74,6 +83,10 @@ pub struct SweepSpec {
     /// (the last matching pair wins).
     #[serde(default)]
     pub strain_by_rate: Vec<[f64; 2]>,
+    /// Whether each point starts from the last state of the one before
+    /// (an up- or down-sweep along the one axis that varies). Default false.
+    #[serde(default)]
+    pub chain: bool,
 }
 
 /// One point of a sweep.
@@ -83,6 +96,10 @@ pub struct Point {
     pub name: String,
     /// The run's full parameters.
     pub params: Params,
+    /// In a chained sweep, the point this one starts from (its
+    /// `prepare.from`): it must be finished before this one starts.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub after: Option<usize>,
 }
 
 /// What a sweep folder records about itself (`sweep.json`).
@@ -206,11 +223,29 @@ pub fn parse(text: &str, origin: &Path, max_points: usize) -> Result<Vec<Point>,
                             .map_err(|e| bad(format!("point phi {phi}, rate {rate}: {e}")))?;
                         let name = point_name(&p, drives.len() > 1, drags.len() > 1);
                         debug_assert!(plain_name(&name), "{name}");
-                        points.push(Point { name, params: p });
+                        points.push(Point {
+                            name,
+                            params: p,
+                            after: None,
+                        });
                     }
                 }
             }
         }
+    }
+    if spec.chain {
+        chain(
+            &mut points,
+            &spec,
+            [
+                seeds.len(),
+                pressures.len(),
+                stresses.len(),
+                drives.len(),
+                drags.len(),
+            ],
+        )
+        .map_err(bad)?;
     }
     let mut names: Vec<&str> = points.iter().map(|p| p.name.as_str()).collect();
     names.sort_unstable();
@@ -219,6 +254,40 @@ pub fn parse(text: &str, origin: &Path, max_points: usize) -> Result<Vec<Point>,
         return Err(bad("[sweep] lists a value twice".into()).into());
     }
     Ok(points)
+}
+
+/// Make `points` a chain: each after the first starts from the one before.
+/// `lens` are the lengths of the seed, pressure, shear stress, drive and
+/// drag axes.
+fn chain(points: &mut [Point], spec: &SweepSpec, lens: [usize; 5]) -> Result<(), String> {
+    if spec.phi.len() > 1 || lens[0] > 1 {
+        return Err(
+            "[sweep] chain = true cannot follow phi or seed: a run continues only from a run of its own \
+             particles ([system]); chain along rate, shear_stress, pressure, drive or background_drag"
+                .into(),
+        );
+    }
+    let varying = [spec.rate.len(), lens[1], lens[2], lens[3], lens[4]]
+        .iter()
+        .filter(|&&n| n > 1)
+        .count();
+    if varying > 1 {
+        return Err(
+            "[sweep] chain = true follows one axis: give more than one value to only one of rate, \
+             shear_stress, pressure, drive and background_drag"
+                .into(),
+        );
+    }
+    let width = (points.len().saturating_sub(1)).to_string().len().max(2);
+    for (k, p) in points.iter_mut().enumerate() {
+        p.name = format!("k{k:0width$}_{}", p.name);
+    }
+    for k in 1..points.len() {
+        let before = format!("../{}", points[k - 1].name);
+        points[k].params.prepare.from = Some(before);
+        points[k].after = Some(k - 1);
+    }
+    Ok(())
 }
 
 /// A run folder name that sorts by phi, then rate.
@@ -287,7 +356,8 @@ pub fn create(config: &Path, dir: &Path, max_points: usize) -> Result<Manifest, 
                 path: dir.to_path_buf(),
                 message: format!(
                     "already holds a different sweep; choose another --out, or rerun `cg sweep {}` to continue it \
-                     (a sweep file may only add strain to the runs of the sweep it started)",
+                     (a sweep file may only add strain to the runs of the sweep it started, and not to a \
+                     chain's)",
                     dir.display()
                 ),
             }.into());
@@ -304,9 +374,11 @@ pub fn create(config: &Path, dir: &Path, max_points: usize) -> Result<Manifest, 
 }
 
 /// Whether `new` is `old` with some runs' strain raised and nothing else
-/// changed.
+/// changed. A chain's runs cannot be extended: the later ones started from
+/// the earlier ones' ends.
 fn longer_runs_of(old: &Manifest, new: &Manifest) -> bool {
     old.points.len() == new.points.len()
+        && old.points.iter().all(|p| p.after.is_none())
         && old.points.iter().zip(&new.points).all(|(a, b)| {
             let mut same = b.params.clone();
             same.shear.strain = a.params.shear.strain;
@@ -453,6 +525,23 @@ pub fn run_point(
         heartbeat(&marker, &mut beat, HEARTBEAT);
         monitor(progress)
     };
+    if let Some(before) = p.after.filter(|_| !rd.join(files::CHECKPOINT).exists()) {
+        let q = &m.points[before];
+        let st = state(dir, q).0;
+        if st != PointState::Finished {
+            return Err(FormatError::Output {
+                path: rd,
+                message: format!(
+                    "starts from the end of point {before} ({}), which is {}: a chain runs in order \
+                     (`cg sweep {}` does)",
+                    q.name,
+                    st.label(),
+                    dir.display()
+                ),
+            }
+            .into());
+        }
+    }
     let result = if rd.join(files::CHECKPOINT).exists() {
         run::resume(&rd, threads, Some(p.params.shear.strain), &mut beating)
     } else {
@@ -514,6 +603,69 @@ mod tests {
             e.contains("shear.pressure") && e.contains("rate 0.01"),
             "{e}"
         );
+    }
+
+    /// A chain follows its one varying axis in the order given, repeats
+    /// and all; each point after the first starts from the one before.
+    #[test]
+    fn a_chain_goes_up_and_down_its_axis() {
+        let text = "[sweep]\nphi = [0.55]\nrate = [1e-3]\nshear_stress = [0.01, 0.02, 0.01]\nchain = true\n";
+        let pts = parse(text, Path::new("s.toml"), MAX_POINTS).unwrap();
+        let names: Vec<&str> = pts.iter().map(|p| p.name.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "k00_phi0.550_rate1em3_seed1_tau1em2",
+                "k01_phi0.550_rate1em3_seed1_tau2em2",
+                "k02_phi0.550_rate1em3_seed1_tau1em2"
+            ]
+        );
+        assert_eq!(
+            pts.iter().map(|p| p.after).collect::<Vec<_>>(),
+            [None, Some(0), Some(1)]
+        );
+        assert_eq!(pts[0].params.prepare.from, None);
+        assert_eq!(
+            pts[2].params.prepare.from.as_deref(),
+            Some("../k01_phi0.550_rate1em3_seed1_tau2em2")
+        );
+        // eleven points: the place keeps its width, so names sort in order
+        let rates: Vec<String> = (1..=11).map(|k| format!("{k}e-3")).collect();
+        let text = format!(
+            "[sweep]\nphi = [0.55]\nrate = [{}]\nchain = true\n",
+            rates.join(", ")
+        );
+        let pts = parse(&text, Path::new("s.toml"), MAX_POINTS).unwrap();
+        assert!(pts[10].name.starts_with("k10_") && pts[9].name.starts_with("k09_"));
+        // without the chain a repeat is refused
+        let e = parse(
+            &text.replace("chain = true", "").replace("2e-3", "1e-3"),
+            Path::new("s.toml"),
+            MAX_POINTS,
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("twice"), "{e}");
+    }
+
+    #[test]
+    fn a_chain_of_other_particles_or_two_axes_is_refused() {
+        for (axes, needle) in [
+            ("phi = [0.55, 0.6]\nrate = [1e-3]", "cannot follow phi"),
+            (
+                "phi = [0.55]\nrate = [1e-3]\nseed = [1, 2]",
+                "cannot follow phi or seed",
+            ),
+            (
+                "phi = [0.55]\nrate = [1e-3, 2e-3]\nshear_stress = [0.01, 0.02]",
+                "follows one axis",
+            ),
+        ] {
+            let text = format!("[sweep]\n{axes}\nchain = true\n");
+            let e = parse(&text, Path::new("s.toml"), MAX_POINTS)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(needle), "expected '{needle}' in: {e}");
+        }
     }
 
     #[test]

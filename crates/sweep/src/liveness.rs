@@ -44,6 +44,20 @@ pub enum PointState {
     Foreign,
 }
 
+impl PointState {
+    /// What `cg sweep --status` calls it.
+    pub fn label(self) -> &'static str {
+        match self {
+            PointState::NotStarted => "not started",
+            PointState::Running => "running",
+            PointState::Interrupted => "interrupted",
+            PointState::Finished => "finished",
+            PointState::Failed => "failed",
+            PointState::Foreign => "foreign",
+        }
+    }
+}
+
 /// Whether process `pid` is alive: present and neither a zombie nor dead
 /// (a run killed with its parent stays a zombie until init reaps it, and
 /// must count as interrupted then already).

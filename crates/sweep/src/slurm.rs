@@ -32,6 +32,9 @@ pub struct Options {
     /// Requeue a task that reaches its time limit (it resumes from its
     /// checkpoint).
     pub requeue: bool,
+    /// Run the array's tasks one at a time, in order (`%1`): a chained
+    /// sweep's points start from each other.
+    pub one_at_a_time: bool,
 }
 
 /// The two scripts of a sweep.
@@ -143,7 +146,7 @@ pub fn scripts(cg: &Path, dir: &Path, tasks: &[usize], o: &Options) -> Result<Sc
     Ok(Scripts {
         array: (!tasks.is_empty()).then(|| format!(
             "{head}#SBATCH --array={}\n#SBATCH --output={}\n{requeue}{cg} sweep {d} --task \"$SLURM_ARRAY_TASK_ID\" --threads \"${{SLURM_CPUS_PER_TASK:-1}}\" &\nchild=$!\nwait \"$child\"\n",
-            list.join(","),
+            list.join(",") + if o.one_at_a_time { "%1" } else { "" },
             log("task_%A_%a.out")
         )),
         summary: format!(
@@ -182,6 +185,7 @@ mod tests {
             partition: Some("short".into()),
             time: Some("2:00:00".into()),
             requeue: false,
+            one_at_a_time: false,
         };
         let s = scripts(
             Path::new("/opt/cg"),
@@ -202,6 +206,24 @@ mod tests {
             }
         }
         assert!(array.lines().any(|l| l == "#SBATCH --array=0,3,7"));
+        // a chain's tasks run one at a time
+        let chain = Options {
+            one_at_a_time: true,
+            ..o.clone()
+        };
+        let s2 = scripts(
+            Path::new("/opt/cg"),
+            Path::new("/scratch/sw"),
+            &[2, 3],
+            &chain,
+        )
+        .unwrap();
+        assert!(
+            s2.array
+                .unwrap()
+                .lines()
+                .any(|l| l == "#SBATCH --array=2,3%1")
+        );
         assert!(array.contains(
             "'/opt/cg' sweep '/scratch/sw' --task \"$SLURM_ARRAY_TASK_ID\" --threads \"${SLURM_CPUS_PER_TASK:-1}\""
         ));

@@ -67,15 +67,7 @@ fn print_status(dir: &Path, m: &Manifest) -> Result<(), CliError> {
         let (s, of) = status
             .as_ref()
             .map_or((0.0, p.params.shear.strain), |s| (s.strain, s.strain_total));
-        let label = match st {
-            PointState::NotStarted => "not started",
-            PointState::Running => "running",
-            PointState::Interrupted => "interrupted",
-            PointState::Finished => "finished",
-            PointState::Failed => "failed",
-            PointState::Foreign => "foreign",
-        };
-        println!("{:<40} {:<12} {:>10.3} {:>10.3}", p.name, label, s, of);
+        println!("{:<40} {:<12} {:>10.3} {:>10.3}", p.name, st.label(), s, of);
         if st == PointState::Running
             && let Some(m) = Marker::read(&sweep::run_dir(dir, p)).filter(Marker::foreign)
         {
@@ -137,6 +129,7 @@ fn submit(dir: &Path, m: &Manifest, a: &SweepArgs) -> Result<(), CliError> {
         partition: a.partition.clone(),
         time: a.time.clone(),
         requeue: a.requeue,
+        one_at_a_time: m.points.iter().any(|p| p.after.is_some()),
     };
     let (array, summary) = slurm::write(dir, &slurm::scripts(&exe, &abs, &todo, &options)?)?;
     let Some(array) = array else {
@@ -201,8 +194,17 @@ pub fn run_local(
         .filter(|&k| matches!(states[k], PointState::NotStarted | PointState::Interrupted))
         .collect();
     // independent runs share no lines: two cores get more through a sweep
-    // as two one-thread runs than as one two-thread run
-    let jobs = jobs.unwrap_or(cores.min(todo.len())).max(1);
+    // as two one-thread runs than as one two-thread run; a chain's points
+    // wait for each other, so it runs one at a time on all the cores
+    let chained = m.points.iter().any(|p| p.after.is_some());
+    if chained && jobs.is_some_and(|j| j > 1) {
+        eprintln!("sweep: a chain runs one point at a time: --jobs is 1 here");
+    }
+    let jobs = if chained {
+        1
+    } else {
+        jobs.unwrap_or(cores.min(todo.len())).max(1)
+    };
     let threads = threads.unwrap_or((cores / jobs).max(1));
     let skipped = m.points.len() - todo.len();
     let count = |which: PointState| states.iter().filter(|&&s| s == which).count();
@@ -229,7 +231,9 @@ pub fn run_local(
             bar.finish_and_clear();
             return Err(stop_children(running));
         }
-        while running.len() < jobs {
+        // a chain stops at its first failure: the points after it would
+        // start from nothing
+        while running.len() < jobs && (!chained || failed.is_empty()) {
             let Some(k) = queue.next() else { break };
             let rd = sweep::run_dir(dir, &m.points[k]);
             std::fs::create_dir_all(&rd).map_err(|e| CliError::io(&rd, e))?;
