@@ -256,6 +256,38 @@ fn watched(
     Ok(w)
 }
 
+/// The structure verdict of the run at `path` (`cg layers`) over the
+/// window from `from_strain`, by default the steady window `cg analyse`
+/// reports. A series too short for that rule (an import of a few frames)
+/// leaves the structure's own window, the second half of the snapshots:
+/// the second value then says so.
+pub fn layers(
+    path: &Path,
+    from_strain: Option<f64>,
+) -> Result<(cg_structure::StructureReport, Option<String>), AnalysisError> {
+    let (from, note) = match from_strain {
+        Some(s) => (Some(s), None),
+        None => match steady_from(path) {
+            Ok(s) => (Some(s), None),
+            Err(AnalysisError::Request(why)) => (
+                None,
+                Some(format!(
+                    "{why}: the window is the second half of the snapshots"
+                )),
+            ),
+            Err(e) => return Err(e),
+        },
+    };
+    let report = cg_structure::analyse(
+        path,
+        &cg_structure::Options {
+            from_strain: from,
+            r_cut: None,
+        },
+    )?;
+    Ok((report, note))
+}
+
 /// Analyse the run at `path` (its folder or one of its tables).
 pub fn analyse(
     path: &Path,

@@ -96,6 +96,12 @@ fn no_crate_imports_its_own_modules_in_a_circle() {
         if !src.is_dir() {
             continue;
         }
+        let mut files = Vec::new();
+        sources(&src, &mut files);
+        if files.len() == 1 {
+            // one file (the Python module's lib.rs): no modules to circle
+            continue;
+        }
         let graph = module_graph(&src);
         assert!(graph.len() > 2, "{}: no modules found", src.display());
         for m in graph.keys() {
@@ -130,7 +136,7 @@ fn depends_on(krate: &str) -> BTreeSet<String> {
 /// analysis crates read runs through the format, without the engine.
 #[test]
 fn crates_depend_in_the_direction_of_the_data_flow() {
-    let allowed: [(&str, &[&str]); 8] = [
+    let allowed: [(&str, &[&str]); 9] = [
         ("model", &[]),
         ("format", &["model"]),
         ("engine", &["model", "format"]),
@@ -149,6 +155,11 @@ fn crates_depend_in_the_direction_of_the_data_flow() {
                 "structure",
                 "analysis",
             ],
+        ),
+        // the Python module: the libraries a notebook calls, not the sweeps
+        (
+            "python",
+            &["model", "format", "engine", "fields", "analysis"],
         ),
     ];
     for (krate, may) in allowed {

@@ -40,6 +40,112 @@ impl Material {
     }
 }
 
+impl Material {
+    /// The material of a run whose parameters are `params` (none for a
+    /// run made elsewhere), its density replaced by `density` where given;
+    /// without parameters the density must be given (the diameter and
+    /// stiffness are then assumed to be the paper's).
+    pub fn for_run(params: Option<&Params>, density: Option<f64>) -> Result<Self, FieldsError> {
+        match (params, density) {
+            (p, Some(density)) => Ok(Self {
+                density,
+                ..p.map(Self::of).unwrap_or(Self {
+                    density,
+                    diameter: 2.0,
+                    stiffness: 1e5,
+                })
+            }),
+            (Some(p), None) => Ok(Self::of(p)),
+            (None, None) => Err(FieldsError::Invalid(
+                "the run carries no configuration: give the particle density (--density), and the \
+                 material's scales are assumed to be the paper's"
+                    .into(),
+            )),
+        }
+    }
+}
+
+/// What `cg profile` asks of a run: the kernel and its bins, the window,
+/// and the material where the run does not say.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProfileRequest {
+    /// Kernel family.
+    pub kernel: crate::KernelKind,
+    /// Kernel width, length units (default: half the mean diameter).
+    pub width: Option<f64>,
+    /// Bins along y.
+    pub points: usize,
+    /// Velocity fluctuations about the imposed profile instead of the
+    /// local mean.
+    pub imposed: bool,
+    /// First strain of the window (default: the first snapshot).
+    pub from_strain: Option<f64>,
+    /// Last strain of the window (default: the last snapshot).
+    pub to_strain: Option<f64>,
+    /// Particle density, mass/length^3 (default: the run's).
+    pub density: Option<f64>,
+    /// Keep each snapshot's profile after the window's mean.
+    pub per_snapshot: bool,
+}
+
+/// Profiles of a run: the window's mean first, then (when asked) each
+/// snapshot's; with what made them.
+#[derive(Debug, Clone)]
+pub struct RunProfiles {
+    /// The window's mean, then each snapshot's.
+    pub windows: Vec<Profile>,
+    /// The kernel and bins used.
+    pub spec: ProfileSpec,
+    /// The material used.
+    pub material: Material,
+    /// The run's configuration, where it has one.
+    pub params: Option<Params>,
+}
+
+/// Coarse-grain the run at `path` as `r` asks (what `cg profile` writes).
+pub fn profile_run(path: &Path, r: &ProfileRequest) -> Result<RunProfiles, FieldsError> {
+    let data = load_run(path)?;
+    let material = Material::for_run(data.params.as_ref(), r.density)
+        .map_err(|e| FieldsError::Invalid(format!("{}: {e}", path.display())))?;
+    let spec = ProfileSpec {
+        kernel: crate::Kernel::new(r.kernel, r.width.unwrap_or(0.5 * material.diameter)),
+        points: r.points,
+        fluctuation: if r.imposed {
+            crate::Fluctuation::Imposed
+        } else {
+            crate::Fluctuation::Local
+        },
+    };
+    // each profile holds a few dozen columns of `points` rows, one per
+    // snapshot of the window (all of them kept with per_snapshot)
+    let kept = if r.per_snapshot {
+        data.snapshots.len() + 1
+    } else {
+        2
+    };
+    cg_model::limits::check_memory(
+        r.points as f64 * 40.0 * 8.0 * kept as f64,
+        "--points",
+        r.points,
+    )
+    .map_err(|e| FieldsError::Format(e.into()))?;
+    let chosen: Vec<Snapshot> = window(&data.snapshots, r.from_strain, r.to_strain)?
+        .into_iter()
+        .cloned()
+        .collect();
+    let per = crate::profile::profiles(&spec, &chosen, &data.contacts, material.density)?;
+    let mut windows = vec![crate::profile::average(&per)?];
+    if r.per_snapshot {
+        windows.extend(per);
+    }
+    Ok(RunProfiles {
+        windows,
+        spec,
+        material,
+        params: data.params,
+    })
+}
+
 /// A run's snapshots, with their contacts and parameters.
 #[derive(Debug, Clone)]
 pub struct RunData {

@@ -8,7 +8,8 @@
 //! the quantities a run measures; [`protocol`] what the preparation did;
 //! [`cadence`] when a run records; [`servo`] how the box follows an imposed
 //! pressure; [`rng`] the seeded generator; [`excerpt`]
-//! how messages quote what they refuse.
+//! how messages quote what they refuse; [`limits`] the memory a request
+//! may ask for.
 //!
 //! It must not depend on the engine, the run-folder format or any file
 //! library: the analysis crates read runs through `cg-format` and describe
@@ -22,6 +23,7 @@ pub mod drag;
 pub mod drive;
 pub mod error;
 pub mod excerpt;
+pub mod limits;
 pub mod observe;
 pub mod params;
 pub mod protocol;

@@ -1,7 +1,5 @@
 //! `cg layers`: the structure verdict of a run.
 
-use cg_structure::{Options, analyse};
-
 use crate::args::LayersArgs;
 use crate::error::CliError;
 
@@ -70,27 +68,10 @@ pub fn run(a: LayersArgs) -> Result<(), CliError> {
     if let Some(strain) = a.at_strain {
         return snapshot_metrics(&a, strain);
     }
-    // the window `cg analyse` reports, unless one is given; a series too
-    // short for its rule (an import of a few frames) leaves the structure's
-    // own, the second half of the snapshots
-    let from = match a.from_strain {
-        Some(s) => Some(s),
-        None => match cg_analysis::summary::steady_from(&a.run) {
-            Ok(s) => Some(s),
-            Err(cg_analysis::AnalysisError::Request(why)) => {
-                eprintln!("cg layers: {why}: the window is the second half of the snapshots");
-                None
-            }
-            Err(e) => return Err(e.into()),
-        },
-    };
-    let r = analyse(
-        &a.run,
-        &Options {
-            from_strain: from,
-            r_cut: None,
-        },
-    )?;
+    let (r, note) = cg_analysis::summary::layers(&a.run, a.from_strain)?;
+    if let Some(note) = note {
+        eprintln!("cg layers: {note}");
+    }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&r).expect("serialises"));
         return Ok(());

@@ -1,0 +1,242 @@
+"""The cgkit Python module against the cg command line on the same runs.
+
+Every function of the module calls the library function the CLI calls,
+so its results must equal the CLI's exactly (same code path, same
+floating-point operations): the comparisons below are equalities, not
+tolerances, except where a value crosses a text format (JSON) and back.
+
+Run by tests/run after the module is built and installed:
+    python3 -m pytest tests/python/test_cgkit.py
+The cg binary is $CG_BIN (default target/debug/cg).
+"""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+
+import cgkit
+
+ROOT = Path(__file__).resolve().parents[2]
+CG = os.environ.get("CG_BIN", str(ROOT / "target" / "debug" / "cg"))
+
+# the paper's Table 1 system, small and short: 300 particles, 2 strain
+# units at rate 0.01, a snapshot every 0.5
+CONFIG = """
+[system]
+n = 300
+phi = 0.6
+seed = 2
+[shear]
+rate = 0.01
+strain = 2.0
+[output]
+snapshot_every = 0.5
+"""
+
+
+def cg(*args, check=True):
+    out = subprocess.run([CG, *map(str, args)], capture_output=True, text=True)
+    if check and out.returncode != 0:
+        raise AssertionError(f"cg {' '.join(map(str, args))} failed:\n{out.stderr}")
+    return out
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    d = tmp_path_factory.mktemp("runs")
+    config = d / "config.toml"
+    config.write_text(CONFIG)
+    cg("run", "--config", config, "--out", d / "a")
+    return d / "a"
+
+
+def without_metadata(t: pa.Table) -> pa.Table:
+    return t.replace_schema_metadata(None)
+
+
+def test_tables_are_the_files(run_dir):
+    r = cgkit.open(run_dir)
+    for which, file in [("particles", "run.parquet"), ("contacts", "contacts.parquet"), ("series", "series.parquet")]:
+        ours = r.table(which)
+        theirs = pq.read_table(run_dir / file)
+        assert ours.num_rows == theirs.num_rows > 0, which
+        assert without_metadata(ours).equals(without_metadata(theirs)), which
+        assert b"cg.config" in ours.schema.metadata, which
+    # the parameters are the ones the run resolved (run.toml), as cg.config
+    meta = pq.read_schema(next((run_dir / "run.parquet").iterdir())).metadata
+    assert r.params == json.loads(meta[b"cg.config"])
+    assert r.params["system"]["n"] == 300
+    assert r.series().column("strain").to_numpy()[-1] == pytest.approx(2.0, abs=0.011)
+
+
+def test_polars_reads_the_tables_without_copying_them_through_a_file(run_dir):
+    pl = pytest.importorskip("polars")
+    r = cgkit.open(run_dir)
+    df = r.to_polars("particles")
+    assert isinstance(df, pl.DataFrame)
+    assert df.height == r.particles().num_rows
+
+
+def test_analyse_is_cg_analyse(run_dir):
+    cli = json.loads(cg("analyse", "--json", run_dir).stdout)
+    assert cgkit.analyse(run_dir) == cli
+    cli = json.loads(cg("analyse", "--json", "--no-structure", "--from-strain", "0.5", run_dir).stdout)
+    assert cgkit.analyse(run_dir, from_strain=0.5, structure=False) == cli
+
+
+def test_layers_is_cg_layers(run_dir):
+    cli = json.loads(cg("layers", "--json", run_dir).stdout)
+    ours = cgkit.layers(run_dir)
+    ours.pop("note", None)
+    assert ours == cli
+
+
+def test_profile_is_cg_profile(run_dir, tmp_path):
+    out = tmp_path / "p.parquet"
+    cg("profile", run_dir, "--out", out, "--points", "40", "--kernel", "gauss", "--from-strain", "1")
+    ours = cgkit.profile(run_dir, points=40, kernel="gauss", from_strain=1.0)
+    assert without_metadata(ours).equals(without_metadata(pq.read_table(out)))
+
+
+def snapshot_strain(run_dir, near):
+    """The strain of the run's snapshot nearest `near` (a snapshot falls on
+    a whole step, not on the exact strain asked for)."""
+    strains = np.unique(pq.read_table(run_dir / "run.parquet").column("strain").to_numpy())
+    return float(strains[np.argmin(abs(strains - near))])
+
+
+def frame(run_dir, near):
+    """The snapshot of the run nearest strain `near` as plain arrays, rows by id."""
+    strain = snapshot_strain(run_dir, near)
+    p = pq.read_table(run_dir / "run.parquet")
+    p = p.filter(p.column("strain").to_numpy() == strain)
+    p = p.take(np.argsort(p.column("id").to_numpy()))
+    c = pq.read_table(run_dir / "contacts.parquet")
+    c = c.filter(c.column("step").to_numpy() == p.column("step")[0].as_py())
+    col = lambda t, *names: np.column_stack([t.column(n).to_numpy() for n in names])
+    return dict(
+        positions=col(p, "x", "y", "z"),
+        velocities=col(p, "vx", "vy", "vz"),
+        radii=p.column("radius").to_numpy().copy(),
+        box=col(p, "box_x", "box_y", "box_z")[0],
+        offset=p.column("le_offset")[0].as_py(),
+        shear_rate=p.column("shear_rate")[0].as_py(),
+        # ids are 0..n, so an id is its row once sorted
+        contacts=col(c, "i", "j").astype(np.int64),
+        forces=col(c, "fx", "fy", "fz"),
+        branches=col(c, "bx", "by", "bz"),
+    )
+
+
+def coarse_grain_against_cg_profile(run_dir, tmp_path, **drop):
+    strain = snapshot_strain(run_dir, 1.5)
+    out = tmp_path / "one.parquet"
+    # the window holds that one snapshot (they are 0.5 apart)
+    cg("profile", run_dir, "--out", out, "--points", "30", "--from-strain", strain - 1e-3, "--to-strain", strain + 1e-3)
+    theirs = pq.read_table(out)
+    params = cgkit.open(run_dir).params
+    f = frame(run_dir, 1.5)
+    for k in drop:
+        f.pop(k)
+    ours = cgkit.coarse_grain(
+        **f,
+        density=params["system"]["density"],
+        stiffness=params["contact"]["stiffness"],
+        # the run's nominal mean diameter, as cg profile takes it
+        diameter=params["system"]["mean_diameter"],
+        points=30,
+    )
+    # the window's strains say where the frame came from; the rest are fields
+    fields = [n for n in theirs.schema.names if n not in ("window", "strain_from", "strain_to", "snapshots")]
+    assert len(fields) > 20
+    return [(name, ours.column(name).to_numpy(), theirs.column(name).to_numpy()) for name in fields]
+
+
+def test_coarse_grain_of_arrays_is_cg_profile_of_the_frame(run_dir, tmp_path):
+    """Given the frame's branch vectors, the same numbers to the last bit."""
+    for name, a, b in coarse_grain_against_cg_profile(run_dir, tmp_path):
+        np.testing.assert_array_equal(a, b, err_msg=name)
+
+
+def test_coarse_grain_takes_the_branch_vectors_across_the_sheared_boundary(run_dir, tmp_path):
+    """Without them, the module takes each pair's minimum image in the
+    sheared box, as the engine did: the same vectors up to the round-off of
+    their subtraction, so the fields agree to 1e-12 of their largest value
+    (a pair taken across the wrong image would move a bin's stress by a
+    whole contact's share, far above that)."""
+    for name, a, b in coarse_grain_against_cg_profile(run_dir, tmp_path, branches=True):
+        scale = np.nanmax(np.abs(b)) if np.isfinite(b).any() else 1.0
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * max(scale, 1e-300), err_msg=name)
+
+
+@pytest.mark.parametrize(
+    "change, needle",
+    [
+        (lambda f: f.update(positions=f["positions"][:, :2]), "positions: shape"),
+        (lambda f: f["positions"].__setitem__((3, 1), np.nan), "positions: row 3"),
+        (lambda f: f["radii"].__setitem__(5, -1.0), "radii: row 5"),
+        (lambda f: f.update(radii=f["radii"][:-1]), "radii:"),
+        (lambda f: f["positions"].__setitem__((7, 0), f["box"][0] + 1.0), "outside the box"),
+        (lambda f: f.update(box=np.array([1.0, -2.0, 3.0])), "box:"),
+        (lambda f: f.update(forces=None), "contacts and forces"),
+        (lambda f: f["contacts"].__setitem__((0, 1), 10**6), "contacts: row 0"),
+        (lambda f: f.update(velocities=f["velocities"][:-2]), "velocities: shape"),
+        (lambda f: f.update(offset=1e9), "offset:"),
+        (lambda f: f.update(branches=f["branches"][:3]), "branches: shape"),
+    ],
+)
+def test_bad_arrays_raise_naming_the_argument(run_dir, change, needle):
+    f = frame(run_dir, 1.0)
+    change(f)
+    with pytest.raises(ValueError, match=needle.replace("(", r"\(")):
+        cgkit.coarse_grain(**f, density=2000.0)
+
+
+def test_library_errors_are_cg_errors(tmp_path):
+    with pytest.raises(cgkit.CgError, match="does not exist"):
+        cgkit.open(tmp_path / "nothing")
+    (tmp_path / "foreign.parquet").write_bytes(b"PAR1 not really")
+    with pytest.raises(cgkit.CgError):
+        cgkit.analyse(tmp_path / "foreign.parquet")
+    with pytest.raises(cgkit.CgError, match="shear.rate"):
+        cgkit.run({"shear": {"rate": -1.0}}, tmp_path / "r", progress=False)
+    assert not (tmp_path / "r").exists()
+
+
+def test_ctrl_c_stops_a_run_at_its_checkpoint_and_resume_finishes_it(run_dir, tmp_path):
+    """SIGINT during cgkit.run raises KeyboardInterrupt once the run has
+    stopped; the folder resumes to the same tables, byte for byte in
+    content, as the CLI's uninterrupted run of the same configuration."""
+    out = tmp_path / "interrupted"
+    script = textwrap.dedent(
+        f"""
+        import os, signal, sys, cgkit
+        def progress(phase, fraction, strain, total):
+            if strain > 0.6:
+                os.kill(os.getpid(), signal.SIGINT)
+        try:
+            cgkit.run({CONFIG!r}, {str(out)!r}, threads=1, progress=progress)
+        except KeyboardInterrupt:
+            sys.exit(42)
+        sys.exit(0)
+        """
+    )
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert done.returncode == 42, done.stderr
+    status = json.loads((out / "status.json").read_text())
+    assert status["phase"] != "finished" and 0.5 <= status["strain"] < 2.0, status
+    report = cgkit.resume(out, threads=1, progress=False)
+    assert report["finished"] and report["strain"] == pytest.approx(2.0, abs=1e-3)
+    for file in ["run.parquet", "contacts.parquet", "series.parquet"]:
+        a = without_metadata(pq.read_table(out / file))
+        b = without_metadata(pq.read_table(run_dir / file))
+        assert a.equals(b), file
