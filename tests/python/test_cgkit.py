@@ -240,3 +240,80 @@ def test_ctrl_c_stops_a_run_at_its_checkpoint_and_resume_finishes_it(run_dir, tm
         a = without_metadata(pq.read_table(out / file))
         b = without_metadata(pq.read_table(run_dir / file))
         assert a.equals(b), file
+
+
+def test_the_example_notebook_runs_in_a_real_kernel(tmp_path):
+    """docs/examples/execute.py builds the notebook and executes it with
+    nbclient; every cell must run, and the outputs say what each step did."""
+    pytest.importorskip("nbclient")
+    out = tmp_path / "tour.ipynb"
+    done = subprocess.run([sys.executable, str(ROOT / "docs" / "examples" / "execute.py"), str(out)],
+                          capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stderr[-3000:]
+    import nbformat
+
+    nb = nbformat.read(out, 4)
+    text = ""
+    images = 0
+    for cell in nb.cells:
+        for o in cell.get("outputs", []):
+            assert o.output_type != "error", o
+            text += o.get("text", "")
+            images += "image/png" in o.get("data", {})
+    for needle in ["steps to strain 3.000", "eta", "one frame at strain", "layered", "p* 1e-02: mu_0", "p* 1e-03: mu_0"]:
+        assert needle in text, needle
+    assert images == 2
+
+
+def same_tables(a: Path, b: Path):
+    for file in ["run.parquet", "contacts.parquet", "series.parquet"]:
+        ta, tb = (without_metadata(pq.read_table(d / file)) for d in (a, b))
+        assert ta.num_rows > 0 and ta.equals(tb), file
+
+
+def test_import_lammps_is_cg_import_lammps(run_dir, tmp_path):
+    dump = tmp_path / "run.dump"
+    cg("export", run_dir, "--format", "lammps", "--out", dump)
+    cg("import", "lammps", dump, "--out", tmp_path / "cli", "--rate", "0.01", "--frame", "centre")
+    report = cgkit.import_lammps(dump, tmp_path / "py", config={"shear": {"rate": 0.01}}, frame="centre")
+    assert report["n"] == 300 and report["frames"] == 5 and report["contacts"] is None
+    same_tables(tmp_path / "cli", tmp_path / "py")
+    with pytest.raises(ValueError, match="frame="):
+        cgkit.import_lammps(dump, tmp_path / "x", frame="upper")
+    with pytest.raises(cgkit.CgError, match="no such file"):
+        cgkit.import_lammps(tmp_path / "missing.dump", tmp_path / "y")
+    with pytest.raises(cgkit.CgError, match="contact-columns"):
+        cgkit.import_lammps(dump, tmp_path / "z", contacts=dump, contact_columns=["id1", "id1"])
+    assert not any((tmp_path / d).exists() for d in "xyz")
+
+
+def test_import_mercury_is_cg_import_mercury(run_dir, tmp_path):
+    """A .data file in MercuryDPM's 3D layout (written here from the run's
+    snapshots, as crates/cli/tests/interop.rs writes it) imports to the same
+    folder through either front end; a rate the .restart contradicts would
+    be refused by both (that path is the library's, tested there)."""
+    p = pq.read_table(run_dir / "run.parquet")
+    lines = []
+    for step in np.unique(p["step"].to_numpy()):
+        s = p.filter(p["step"].to_numpy() == step)
+        box = [s[c][0].as_py() for c in ("box_x", "box_y", "box_z")]
+        lines.append(f"{s.num_rows} {s['time'][0].as_py()!r} 0 0 0 {box[0]!r} {box[1]!r} {box[2]!r}")
+        cols = [s[c].to_numpy() for c in ("x", "y", "z", "vx", "vy", "vz", "radius")]
+        for row in zip(*cols):
+            lines.append(" ".join(repr(float(v)) for v in row) + " 0 0 0 0 0 0 0")
+    (tmp_path / "shear.data").write_text("\n".join(lines) + "\n")
+    cg("import", "mercury", tmp_path / "shear", "--out", tmp_path / "cli", "--rate", "0.01")
+    report = cgkit.import_mercury(tmp_path / "shear", tmp_path / "py", rate=0.01)
+    assert report["n"] == 300 and report["frames"] == 5
+    same_tables(tmp_path / "cli", tmp_path / "py")
+
+
+def test_a_run_shows_a_progress_bar_where_tqdm_is_installed(tmp_path):
+    """progress=True draws tqdm's bar (to stderr, as tqdm does), through
+    preparation and shear, and the run finishes as without it."""
+    pytest.importorskip("tqdm")
+    out = tmp_path / "bar"
+    script = f"import cgkit; print(cgkit.run({CONFIG!r}, {str(out)!r}, threads=1)['finished'])"
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
+    assert done.returncode == 0 and done.stdout.strip() == "True", done.stderr
+    assert "(shearing)" in done.stderr and "strain" in done.stderr, done.stderr[-2000:]

@@ -544,7 +544,7 @@ fn a_mercury_run_imports_with_its_own_contacts_and_species() {
             .unwrap(),
     );
     assert!(
-        err.contains("--rate 0.2") && err.contains("says 0.1"),
+        err.contains("shear.rate") && err.contains("0.2") && err.contains("says 0.1"),
         "{err}"
     );
 }

@@ -83,9 +83,9 @@ fn batch_to_pyarrow(py: Python<'_>, batch: RecordBatch) -> PyResult<Py<PyAny>> {
 #[pyfunction]
 fn params_json(path: PathBuf) -> PyResult<Option<String>> {
     let paths = cg_format::open::RunPaths::open(&path).map_err(cg_err)?;
-    let t = cg_format::read::read_table(&paths.particles).map_err(cg_err)?;
-    Ok(t.params()
-        .map(|p| serde_json::to_string(&p).expect("parameters serialise")))
+    // the metadata of the newest part, not the table's rows
+    let p = cg_format::read::embedded_params(&paths.particles).map_err(cg_err)?;
+    Ok(p.map(|p| serde_json::to_string(&p).expect("parameters serialise")))
 }
 
 /// One of the run's tables (`particles`, `contacts` or `series`) as a
@@ -492,6 +492,96 @@ fn resume(
     supervised(py, progress, |m| run::resume(&dir, threads, strain, m))
 }
 
+/// A frame name as the import functions take it.
+fn import_frame(name: &str) -> PyResult<cg_engine::import::Frame> {
+    match name {
+        "lower" => Ok(cg_engine::import::Frame::Lower),
+        "centre" | "center" => Ok(cg_engine::import::Frame::Centre),
+        other => Err(PyValueError::new_err(format!(
+            "frame={other:?}: give 'lower' (the lower boundary at rest, LAMMPS's) or 'centre' (the box centre, cg's and MercuryDPM's)"
+        ))),
+    }
+}
+
+/// The import's account as a dict.
+fn import_report(py: Python<'_>, i: &cg_engine::import::source::Import) -> PyResult<Py<PyAny>> {
+    let d = PyDict::new(py);
+    d.set_item("frames", i.written.frames)?;
+    d.set_item("n", i.written.n)?;
+    d.set_item("phi", i.written.phi)?;
+    d.set_item("strain", i.written.strain)?;
+    d.set_item("notes", i.written.notes.clone())?;
+    d.set_item(
+        "contacts",
+        i.contacts
+            .as_ref()
+            .map(|c| c.to_string_lossy().into_owned()),
+    )?;
+    Ok(d.into_any().unbind())
+}
+
+/// `cg import lammps`: a LAMMPS text dump (and its `dump local` of the
+/// contacts) as the run folder `out`, under the parameters of `config`
+/// (TOML text; empty for the defaults).
+#[pyfunction]
+#[pyo3(signature = (dump, out, config, contacts=None, contact_columns=None, dt=None, frame="lower"))]
+#[allow(clippy::too_many_arguments)]
+fn import_lammps(
+    py: Python<'_>,
+    dump: PathBuf,
+    out: PathBuf,
+    config: &str,
+    contacts: Option<PathBuf>,
+    contact_columns: Option<Vec<String>>,
+    dt: Option<f64>,
+    frame: &str,
+) -> PyResult<Py<PyAny>> {
+    let params = Params::from_toml(config)
+        .and_then(|p| p.validate())
+        .map_err(cg_err)?;
+    let frame = import_frame(frame)?;
+    let done = py
+        .detach(|| {
+            cg_engine::import::source::lammps(
+                &dump,
+                contacts.as_deref(),
+                contact_columns.as_deref(),
+                &params,
+                dt,
+                frame,
+                &out,
+            )
+        })
+        .map_err(cg_err)?;
+    import_report(py, &done)
+}
+
+/// `cg import mercury`: a MercuryDPM run NAME (NAME.data, with NAME.fstat
+/// and NAME.restart where they are) as the run folder `out`. `rate` is the
+/// shear rate where the files do not give it (a .restart's is the run's).
+#[pyfunction]
+#[pyo3(signature = (name, out, config, rate=None, dt=None, frame="centre"))]
+fn import_mercury(
+    py: Python<'_>,
+    name: PathBuf,
+    out: PathBuf,
+    config: &str,
+    rate: Option<f64>,
+    dt: Option<f64>,
+    frame: &str,
+) -> PyResult<Py<PyAny>> {
+    let mut params = Params::from_toml(config).map_err(cg_err)?;
+    if let Some(r) = rate {
+        params.shear.rate = r;
+    }
+    let params = params.validate().map_err(cg_err)?;
+    let frame = import_frame(frame)?;
+    let done = py
+        .detach(|| cg_engine::import::source::mercury(&name, &params, rate, dt, frame, &out))
+        .map_err(cg_err)?;
+    import_report(py, &done)
+}
+
 /// The module.
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
@@ -504,5 +594,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(coarse_grain, m)?)?;
     m.add_function(wrap_pyfunction!(run_toml, m)?)?;
     m.add_function(wrap_pyfunction!(resume, m)?)?;
+    m.add_function(wrap_pyfunction!(import_lammps, m)?)?;
+    m.add_function(wrap_pyfunction!(import_mercury, m)?)?;
     Ok(())
 }

@@ -3,7 +3,8 @@
 //! `cg profile`, `cg layers`, `cg plot` and `cg export` read as they read
 //! our own. The parsers live with their code's files ([`lammps`],
 //! [`mercury`], which say what each file holds); this page says how any
-//! of them maps, and writes the folder.
+//! of them maps, and writes the folder; [`source`] is a whole import, the
+//! files read and checked against each other.
 //!
 //! How a frame maps:
 //! - the box's `xy` tilt (LAMMPS) or the Lees-Edwards shift (MercuryDPM) is
@@ -30,6 +31,7 @@
 
 pub mod lammps;
 pub mod mercury;
+pub mod source;
 
 use std::collections::{HashMap, HashSet};
 use std::path::Path;

@@ -38,6 +38,8 @@ __all__ = [
     "coarse_grain",
     "run",
     "resume",
+    "import_lammps",
+    "import_mercury",
 ]
 
 PathLike = Union[str, "os.PathLike[str]"]
@@ -249,6 +251,20 @@ def _supervised(call, progress, label):
             bar.close()
 
 
+def _config_text(config) -> str:
+    """TOML text from a TOML file, TOML text or a dict of sections (None: the defaults)."""
+    if config is None:
+        return ""
+    if isinstance(config, dict):
+        return _toml(config)
+    if isinstance(config, os.PathLike) or "=" not in config:
+        # a file name: TOML text always holds a `key = value`
+        if not Path(config).is_file():
+            raise ValueError(f"config: {os.fspath(config)!r} is neither a file nor TOML text")
+        return Path(config).read_text()
+    return config
+
+
 def run(config: Union[PathLike, dict, str], out: PathLike, threads: int = 0, progress: Any = True) -> dict:
     """Run a simulation into the new folder ``out``, as ``cg run --config``.
 
@@ -260,15 +276,7 @@ def run(config: Union[PathLike, dict, str], out: PathLike, threads: int = 0, pro
     checkpoint, and ``resume(out)`` goes on from there. Returns the run's
     report (steps, strain, wall time, ``finished``).
     """
-    if isinstance(config, dict):
-        text = _toml(config)
-    elif isinstance(config, os.PathLike) or "=" not in config:
-        # a file name: TOML text always holds a `key = value`
-        if not Path(config).is_file():
-            raise ValueError(f"config: {os.fspath(config)!r} is neither a file nor TOML text")
-        text = Path(config).read_text()
-    else:
-        text = config
+    text = _config_text(config)
     return _supervised(
         lambda update: _native.run_toml(text, os.fspath(out), threads, update), progress, os.fspath(out)
     )
@@ -280,6 +288,54 @@ def resume(dir: PathLike, threads: int = 0, strain: Optional[float] = None, prog
     return _supervised(
         lambda update: _native.resume(os.fspath(dir), threads, strain, update), progress, os.fspath(dir)
     )
+
+
+def import_lammps(
+    dump: PathLike,
+    out: PathLike,
+    contacts: Optional[PathLike] = None,
+    contact_columns: Optional[list] = None,
+    config=None,
+    dt: Optional[float] = None,
+    frame: str = "lower",
+) -> dict:
+    """A LAMMPS text dump as the run folder ``out``, as ``cg import lammps``.
+
+    ``contacts`` is the run's ``dump local`` of ``compute property/local
+    patom1 patom2`` and ``compute pair/local fx fy fz`` (its forces become the
+    contact table; without it contacts are rebuilt from the contact law);
+    ``contact_columns`` names its ENTRIES columns (``id1``, ``id2``, ``fx``,
+    ``fy``, ``fz``, ``-`` to skip). ``config`` (a TOML file, text or dict) gives
+    the contact law, density and shear rate; ``dt`` the run's time step
+    (default the configuration's); ``frame`` the dump's velocity frame
+    (``"lower"``: LAMMPS's lower boundary at rest; ``"centre"``). Returns
+    frames, n, phi, strain, notes and the contact file used.
+    """
+    return _native.import_lammps(
+        os.fspath(dump),
+        os.fspath(out),
+        _config_text(config),
+        None if contacts is None else os.fspath(contacts),
+        None if contact_columns is None else list(contact_columns),
+        dt,
+        frame,
+    )
+
+
+def import_mercury(
+    name: PathLike,
+    out: PathLike,
+    config=None,
+    rate: Optional[float] = None,
+    dt: Optional[float] = None,
+    frame: str = "centre",
+) -> dict:
+    """A MercuryDPM run ``name`` (``name.data``, with ``name.fstat`` and
+    ``name.restart`` where present) as the run folder ``out``, as ``cg import
+    mercury``. A ``.restart``'s shear rate, time step and species are the
+    run's (a ``rate`` or ``dt`` that disagrees is refused); ``rate`` is the
+    shear rate where the files do not give one."""
+    return _native.import_mercury(os.fspath(name), os.fspath(out), _config_text(config), rate, dt, frame)
 
 
 def _toml(sections: dict) -> str:
