@@ -201,6 +201,16 @@ def test_bad_arrays_raise_naming_the_argument(run_dir, change, needle):
         cgkit.coarse_grain(**f, density=2000.0)
 
 
+def test_requests_past_the_machine_are_refused_before_any_work(run_dir):
+    """A bin count whose profiles would not fit in memory is refused with
+    the numbers, not attempted (the kernel would kill the interpreter)."""
+    f = frame(run_dir, 1.0)
+    with pytest.raises(cgkit.CgError, match="points.*GB"):
+        cgkit.coarse_grain(**f, density=2000.0, points=10**12)
+    with pytest.raises(cgkit.CgError, match="points.*GB"):
+        cgkit.profile(run_dir, points=10**12)
+
+
 def test_library_errors_are_cg_errors(tmp_path):
     with pytest.raises(cgkit.CgError, match="does not exist"):
         cgkit.open(tmp_path / "nothing")

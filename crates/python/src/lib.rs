@@ -378,6 +378,10 @@ fn coarse_grain(
             Fluctuation::Local
         },
     };
+    // the profile and its mean: a few dozen columns of `points` rows each,
+    // as `cg profile` counts them
+    cg_model::limits::check_memory(points as f64 * 40.0 * 8.0 * 2.0, "points", points)
+        .map_err(cg_err)?;
     let material = Material {
         density,
         diameter: mean_diameter,
