@@ -105,6 +105,16 @@ def test_profile_is_cg_profile(run_dir, tmp_path):
     cg("profile", run_dir, "--out", out, "--points", "40", "--kernel", "gauss", "--from-strain", "1")
     ours = cgkit.profile(run_dir, points=40, kernel="gauss", from_strain=1.0)
     assert without_metadata(ours).equals(without_metadata(pq.read_table(out)))
+    # the fields in time too
+    cg("profile", run_dir, "--out", tmp_path / "t.parquet", "--points", "20", "--every", "0.5")
+    ours = cgkit.profile(run_dir, points=20, every=0.5)
+    assert len(set(ours.column("window").to_pylist())) == 5
+    theirs = pq.read_table(tmp_path / "t.parquet")
+    assert ours.schema.names == theirs.schema.names and ours.num_rows == theirs.num_rows
+    # column by column: a window's bins without contacts hold NaN fabrics,
+    # which Table.equals counts as different from themselves
+    for name in theirs.schema.names:
+        np.testing.assert_array_equal(ours.column(name).to_numpy(), theirs.column(name).to_numpy(), err_msg=name)
 
 
 def snapshot_strain(run_dir, near):

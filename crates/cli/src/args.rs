@@ -356,6 +356,10 @@ pub struct ProfileArgs {
     /// Also write one window per snapshot (for transients).
     #[arg(long)]
     pub per_snapshot: bool,
+    /// Also write windows of S strain units each, in order: the fields in
+    /// time (`cg plot kymograph` draws them).
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub every: Option<f64>,
     /// Measure velocity fluctuations about the imposed profile instead of
     /// the local fit.
     #[arg(long)]
@@ -688,6 +692,18 @@ pub enum PlotCommand {
     Profiles {
         /// The profile Parquet file.
         profile: PathBuf,
+        /// Output path without extension (PNG and SVG are written).
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+    },
+    /// One field over (strain, y) from a `cg profile --every S` file: the
+    /// fields in time, e.g. layers growing as density bands.
+    Kymograph {
+        /// The profile Parquet file (made with --every).
+        profile: PathBuf,
+        /// The column to draw: volume_fraction, vx, temperature, tau, p, ...
+        #[arg(long, default_value = "volume_fraction")]
+        field: String,
         /// Output path without extension (PNG and SVG are written).
         #[arg(long, value_name = "FILE")]
         out: PathBuf,

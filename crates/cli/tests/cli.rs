@@ -1210,3 +1210,104 @@ fn cg_fit_gives_back_a_known_law_and_says_what_does_not_fit() {
         String::from_utf8_lossy(&out.stderr).contains("no group of the summaries could be fitted")
     );
 }
+
+/// `cg profile --every S` adds windows in time after the whole window's
+/// mean: each is the mean of the snapshots in its strain span, the same
+/// numbers `cg profile --from-strain a --to-strain b` gives for those
+/// snapshots (one averaging code); `cg plot kymograph` draws them and
+/// refuses a column that is not a field or a table without windows in
+/// time; `--every` with `--per-snapshot`, or not positive, is refused.
+#[test]
+fn profiles_in_time_and_their_kymograph() {
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("r");
+    ok(cg().arg("run").args(small_run(&run)).output().unwrap());
+    let prof = |name: &str, extra: &[&str]| {
+        let out = tmp.path().join(name);
+        ok(cg()
+            .arg("profile")
+            .arg(&run)
+            .args(["--points", "24", "--out", out.to_str().unwrap()])
+            .args(extra)
+            .output()
+            .unwrap());
+        cg_format::read::read_table(&out).unwrap()
+    };
+    // snapshots every 0.1 to 0.6: seven, in windows of 0.25 strain units
+    let t = prof("every.parquet", &["--every", "0.25"]);
+    let (win, from, to) = (
+        t.i64s("window").unwrap(),
+        t.f64s("strain_from").unwrap(),
+        t.f64s("strain_to").unwrap(),
+    );
+    let mut spans: Vec<(i64, f64, f64)> = (0..win.len())
+        .filter(|&k| win[k] > 0)
+        .map(|k| (win[k], from[k], to[k]))
+        .collect();
+    spans.dedup();
+    assert_eq!(spans.len(), 3, "{spans:?}");
+    for (w, a, b) in spans {
+        assert!(b - a < 0.25 && a < b + 1e-12, "window {w}: {a} to {b}");
+        let one = prof(
+            &format!("w{w}.parquet"),
+            &[
+                "--from-strain",
+                &(a - 1e-6).max(0.0).to_string(),
+                "--to-strain",
+                &(b + 1e-6).to_string(),
+            ],
+        );
+        for col in ["volume_fraction", "vx", "tau", "temperature"] {
+            let (all, alone) = (t.f64s(col).unwrap(), one.f64s(col).unwrap());
+            let mine: Vec<f64> = (0..win.len())
+                .filter(|&k| win[k] == w)
+                .map(|k| all[k])
+                .collect();
+            assert_eq!(mine, alone[..24], "window {w}, {col}");
+        }
+    }
+    let every = tmp.path().join("every.parquet");
+    let fig = tmp.path().join("k");
+    let said = ok(cg()
+        .args(["plot", "kymograph"])
+        .arg(&every)
+        .args(["--field", "vx", "--out", fig.to_str().unwrap()])
+        .output()
+        .unwrap());
+    assert!(said.contains("k.png") && fig.with_extension("png").is_file());
+    let e = fails(
+        cg().args(["plot", "kymograph"])
+            .arg(&every)
+            .args(["--field", "strain_from", "--out", fig.to_str().unwrap()])
+            .output()
+            .unwrap(),
+    );
+    assert!(
+        e.contains("not a field") && e.contains("volume_fraction"),
+        "{e}"
+    );
+    prof("mean.parquet", &[]);
+    let e = fails(
+        cg().args(["plot", "kymograph"])
+            .arg(tmp.path().join("mean.parquet"))
+            .args(["--out", fig.to_str().unwrap()])
+            .output()
+            .unwrap(),
+    );
+    assert!(e.contains("--every"), "{e}");
+    for bad in [
+        &["--every", "0.2", "--per-snapshot"][..],
+        &["--every", "0"][..],
+    ] {
+        let e = fails(
+            cg().arg("profile")
+                .arg(&run)
+                .args(["--out", tmp.path().join("x.parquet").to_str().unwrap()])
+                .args(bad)
+                .output()
+                .unwrap(),
+        );
+        assert!(e.contains("--every"), "{bad:?}: {e}");
+    }
+    assert!(!tmp.path().join("x.parquet").exists());
+}

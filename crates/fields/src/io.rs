@@ -86,6 +86,10 @@ pub struct ProfileRequest {
     pub density: Option<f64>,
     /// Keep each snapshot's profile after the window's mean.
     pub per_snapshot: bool,
+    /// Also average in consecutive windows of this much strain (the
+    /// fields in time: a kymograph's columns), after the window's mean.
+    /// Not with `per_snapshot`.
+    pub every: Option<f64>,
 }
 
 /// Profiles of a run: the window's mean first, then (when asked) each
@@ -102,6 +106,29 @@ pub struct RunProfiles {
     pub params: Option<Params>,
 }
 
+/// The means of `per` (in strain order) over consecutive windows of
+/// `every` strain units, the first starting at the first snapshot: a
+/// snapshot at strain `s` falls in window `floor((s - s_0) / every)`, and
+/// windows without a snapshot are left out.
+fn in_windows(per: &[Profile], every: f64) -> Result<Vec<Profile>, FieldsError> {
+    let Some(first) = per.first().map(|p| p.strain_from) else {
+        return Ok(Vec::new());
+    };
+    let mut out = Vec::new();
+    let mut start = 0;
+    while start < per.len() {
+        let k = ((per[start].strain_from - first) / every + 1e-9).floor();
+        let end = start
+            + per[start..]
+                .iter()
+                .take_while(|p| ((p.strain_from - first) / every + 1e-9).floor() == k)
+                .count();
+        out.push(crate::profile::average(&per[start..end])?);
+        start = end;
+    }
+    Ok(out)
+}
+
 /// Coarse-grain the run at `path` as `r` asks (what `cg profile` writes).
 pub fn profile_run(path: &Path, r: &ProfileRequest) -> Result<RunProfiles, FieldsError> {
     let data = load_run(path)?;
@@ -116,9 +143,22 @@ pub fn profile_run(path: &Path, r: &ProfileRequest) -> Result<RunProfiles, Field
             crate::Fluctuation::Local
         },
     };
+    if let Some(s) = r.every {
+        if !(s.is_finite() && s > 0.0) {
+            return Err(FieldsError::Invalid(format!(
+                "--every {s}: give the strain of each window, positive"
+            )));
+        }
+        if r.per_snapshot {
+            return Err(FieldsError::Invalid(
+                "--every and --per-snapshot: give one (--per-snapshot is a window per snapshot)"
+                    .into(),
+            ));
+        }
+    }
     // each profile holds a few dozen columns of `points` rows, one per
-    // snapshot of the window (all of them kept with per_snapshot)
-    let kept = if r.per_snapshot {
+    // snapshot of the window (all of them kept with per_snapshot or every)
+    let kept = if r.per_snapshot || r.every.is_some() {
         data.snapshots.len() + 1
     } else {
         2
@@ -135,7 +175,9 @@ pub fn profile_run(path: &Path, r: &ProfileRequest) -> Result<RunProfiles, Field
         .collect();
     let per = crate::profile::profiles(&spec, &chosen, &data.contacts, material.density)?;
     let mut windows = vec![crate::profile::average(&per)?];
-    if r.per_snapshot {
+    if let Some(s) = r.every {
+        windows.extend(in_windows(&per, s)?);
+    } else if r.per_snapshot {
         windows.extend(per);
     }
     Ok(RunProfiles {

@@ -152,7 +152,7 @@ fn kernel_kind(name: &str) -> PyResult<KernelKind> {
 /// first (then each snapshot's with `per_snapshot`), as the table `cg
 /// profile` writes.
 #[pyfunction]
-#[pyo3(signature = (path, kernel="lucy", width=None, points=200, imposed=false, from_strain=None, to_strain=None, density=None, per_snapshot=false))]
+#[pyo3(signature = (path, kernel="lucy", width=None, points=200, imposed=false, from_strain=None, to_strain=None, density=None, per_snapshot=false, every=None))]
 #[allow(clippy::too_many_arguments)]
 fn profile(
     py: Python<'_>,
@@ -165,6 +165,7 @@ fn profile(
     to_strain: Option<f64>,
     density: Option<f64>,
     per_snapshot: bool,
+    every: Option<f64>,
 ) -> PyResult<Py<PyAny>> {
     let request = ProfileRequest {
         kernel: kernel_kind(kernel)?,
@@ -175,6 +176,7 @@ fn profile(
         to_strain,
         density,
         per_snapshot,
+        every,
     };
     let r = py.detach(|| profile_run(&path, &request)).map_err(cg_err)?;
     batch_to_pyarrow(py, profile_batch(&r.windows, &r.material))

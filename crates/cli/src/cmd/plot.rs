@@ -16,6 +16,11 @@ pub fn run(c: PlotCommand) -> Result<(), CliError> {
         }
         PlotCommand::Snapshot { run, strain, out } => plot::snapshot(&run, strain, &out)?,
         PlotCommand::Profiles { profile, out } => plot::profiles(&profile, &out)?,
+        PlotCommand::Kymograph {
+            profile,
+            field,
+            out,
+        } => plot::kymograph(&profile, &field, &out)?,
         PlotCommand::Timestep { table, out } => crate::cmd::study::replot(&table, &out)?,
         PlotCommand::Order { runs, out } => {
             let mut curves = Vec::new();

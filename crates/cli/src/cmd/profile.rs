@@ -24,6 +24,7 @@ pub fn run(a: ProfileArgs) -> Result<(), CliError> {
             to_strain: a.to_strain,
             density: a.density,
             per_snapshot: a.per_snapshot,
+            every: a.every,
         },
     )?;
     write_profiles(&a.out, &r.windows, &r.spec, &r.material, r.params.as_ref())?;

@@ -1,12 +1,13 @@
 //! Publication figures: the paper's flow curves (Figures 2, 4, 5) from a
 //! sweep summary, a snapshot coloured by height (Figure 3), coarse-grained
-//! profiles, the order parameters' evolution, the studies' figures and
+//! profiles and their kymographs in time, the order parameters' evolution, the studies' figures and
 //! `cg fit`'s data against its model, one file per family over one chart
 //! engine ([`chart`]). Every figure is written as PNG and SVG.
 
 mod chart;
 mod fit;
 mod flow;
+mod kymograph;
 mod order;
 mod profiles;
 mod snapshot;
@@ -15,6 +16,7 @@ mod study;
 pub use chart::companion;
 pub use fit::fit_figure;
 pub use flow::flow_curves;
+pub use kymograph::kymograph;
 pub use order::order_evolution;
 pub use profiles::profiles;
 pub use snapshot::snapshot;

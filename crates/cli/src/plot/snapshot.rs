@@ -53,7 +53,7 @@ impl Figure for Snapshots<'_> {
 }
 
 /// Colour of height `t` in [0, 1] (a blue-green-yellow ramp).
-fn ramp(t: f64) -> RGBColor {
+pub(super) fn ramp(t: f64) -> RGBColor {
     let t = t.clamp(0.0, 1.0);
     let stops = [
         (68.0, 1.0, 84.0),

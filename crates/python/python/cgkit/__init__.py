@@ -128,6 +128,7 @@ def profile(
     to_strain: Optional[float] = None,
     density: Optional[float] = None,
     per_snapshot: bool = False,
+    every: Optional[float] = None,
 ):
     """Coarse-grained profiles along y of a run, the table ``cg profile`` writes.
 
@@ -135,12 +136,13 @@ def profile(
     (length units; default half the mean diameter), on ``points`` bins; the
     window is the snapshots with strain in ``[from_strain, to_strain]``.
     Its first window (``window == 0``) is the mean; ``per_snapshot`` adds
-    each snapshot's. ``imposed`` takes velocity fluctuations about the
+    each snapshot's, ``every`` windows of that much strain in order (the
+    fields in time). ``imposed`` takes velocity fluctuations about the
     imposed profile instead of the local mean. ``density`` (mass/length^3)
     is needed for runs that carry no configuration.
     """
     return _native.profile(
-        os.fspath(path), kernel, width, points, imposed, from_strain, to_strain, density, per_snapshot
+        os.fspath(path), kernel, width, points, imposed, from_strain, to_strain, density, per_snapshot, every
     )
 
 
