@@ -245,8 +245,9 @@ def test_ctrl_c_stops_a_run_at_its_checkpoint_and_resume_finishes_it(run_dir, tm
                 os.kill(os.getpid(), signal.SIGINT)
         try:
             cgkit.run({CONFIG!r}, {str(out)!r}, threads=1, progress=progress)
-        except KeyboardInterrupt:
-            sys.exit(42)
+        except KeyboardInterrupt as e:
+            # the message says where the run stopped and how to go on
+            sys.exit(42 if "cgkit.resume" in str(e) else 43)
         sys.exit(0)
         """
     )
@@ -337,3 +338,61 @@ def test_a_run_shows_a_progress_bar_where_tqdm_is_installed(tmp_path):
     done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True)
     assert done.returncode == 0 and done.stdout.strip() == "True", done.stderr
     assert "(shearing)" in done.stderr and "strain" in done.stderr, done.stderr[-2000:]
+
+
+def test_what_the_cli_refuses_the_module_refuses(run_dir, tmp_path):
+    """The checks the command line's flag parsers make are the libraries'
+    (or the module's) too: a density or a strain that is not one, an empty
+    folder name, contact columns without their file, a dict key that would
+    add settings to the TOML it becomes; nothing is written."""
+    with pytest.raises(cgkit.CgError, match="density"):
+        cgkit.profile(run_dir, density=-1.0)
+    with pytest.raises(cgkit.CgError, match="density"):
+        cgkit.profile(run_dir, density=float("nan"))
+    with pytest.raises(cgkit.CgError, match="from-strain"):
+        cgkit.analyse(run_dir, from_strain=-1.0)
+    with pytest.raises(cgkit.CgError, match="from-strain"):
+        cgkit.layers(run_dir, from_strain=-1.0)
+    with pytest.raises(ValueError, match="out: an empty path"):
+        cgkit.run({"system": {"n": 300}}, "", progress=False)
+    with pytest.raises(ValueError, match="stiffness"):
+        cgkit.coarse_grain(**frame(run_dir, 1.0), density=2000.0, stiffness=0.0)
+    dump = tmp_path / "d.dump"
+    cg("export", run_dir, "--format", "lammps", "--out", dump)
+    with pytest.raises(cgkit.CgError, match="contact-columns"):
+        cgkit.import_lammps(dump, tmp_path / "i", contact_columns="id1,id2,fx,fy,fz")
+    with pytest.raises(cgkit.CgError, match="unknown field"):
+        cgkit.run({"system": {"n = 100\n[shear]\nrate": 0.5}}, tmp_path / "k", progress=False)
+    with pytest.raises(cgkit.CgError, match="threads"):
+        cgkit.run({"system": {"n": 300}}, tmp_path / "t", threads=10**6, progress=False)
+    assert not any((tmp_path / d).exists() for d in ["i", "k", "t"])
+
+
+def test_a_memory_limit_of_the_process_is_respected(run_dir):
+    """Under `ulimit -v` (a container's or a job's cap) a request past it
+    is refused with the numbers instead of the allocation aborting the
+    interpreter."""
+    script = (
+        "import cgkit, sys\n"
+        "try:\n"
+        f"    cgkit.profile({str(run_dir)!r}, points=2 * 10**7)\n"
+        "except cgkit.CgError as e:\n"
+        "    sys.exit(42 if 'GB' in str(e) else 43)\n"
+    )
+    done = subprocess.run(["bash", "-c", f'ulimit -v 3000000; exec "{sys.executable}" -c "$0"', script],
+                          capture_output=True, text=True)
+    assert done.returncode == 42, (done.returncode, done.stderr[-2000:])
+
+
+def test_a_progress_callback_that_raises_stops_the_run_with_its_first_error(tmp_path):
+    calls = []
+
+    def progress(phase, fraction, strain, total):
+        calls.append(phase)
+        raise RuntimeError(f"callback error {len(calls)}")
+
+    with pytest.raises(RuntimeError, match="callback error 1$"):
+        cgkit.run(CONFIG, tmp_path / "cb", threads=1, progress=progress)
+    assert len(calls) == 1
+    report = cgkit.resume(tmp_path / "cb", threads=1, progress=False)
+    assert report["finished"]

@@ -256,6 +256,16 @@ fn watched(
     Ok(w)
 }
 
+/// Refuse a window start that is not a strain: not finite, or negative.
+fn check_from(from_strain: Option<f64>) -> Result<(), AnalysisError> {
+    match from_strain {
+        Some(s) if !(s.is_finite() && s >= 0.0) => Err(AnalysisError::Request(format!(
+            "--from-strain {s}: give a finite strain >= 0 (where the steady window starts)"
+        ))),
+        _ => Ok(()),
+    }
+}
+
 /// The structure verdict of the run at `path` (`cg layers`) over the
 /// window from `from_strain`, by default the steady window `cg analyse`
 /// reports. A series too short for that rule (an import of a few frames)
@@ -265,6 +275,7 @@ pub fn layers(
     path: &Path,
     from_strain: Option<f64>,
 ) -> Result<(cg_structure::StructureReport, Option<String>), AnalysisError> {
+    check_from(from_strain)?;
     let (from, note) = match from_strain {
         Some(s) => (Some(s), None),
         None => match steady_from(path) {
@@ -294,13 +305,7 @@ pub fn analyse(
     from_strain: Option<f64>,
     with_structure: bool,
 ) -> Result<Summary, AnalysisError> {
-    if let Some(s) = from_strain
-        && !s.is_finite()
-    {
-        return Err(AnalysisError::Request(format!(
-            "--from-strain {s}: give a finite strain (where the steady window starts)"
-        )));
-    }
+    check_from(from_strain)?;
     let (paths, series, cols) = open_series(path)?;
     let params = cg_format::read::run_params(&paths.dir)?;
     let (strain, p, tau, temp, coord) = (&cols[0], &cols[1], &cols[2], &cols[3], &cols[4]);

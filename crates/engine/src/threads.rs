@@ -74,6 +74,26 @@ pub fn keep_busy<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     })
 }
 
+/// Refuse a thread count far past the cores here (more than 16 times:
+/// it would only exhaust the machine), before any work; for a count past
+/// the cores, the warning to give (the threads then wait for each other
+/// awake and the run goes slower, not faster). 0 means every core.
+pub fn check_threads(threads: usize) -> Result<Option<String>, ModelError> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    if threads > 16 * cores {
+        return Err(ModelError::Config(format!(
+            "--threads {threads} is more than 16 times the {cores} cores here: give at most {} (0 uses every core)",
+            16 * cores
+        )));
+    }
+    Ok((threads > cores).then(|| {
+        format!(
+            "--threads {threads} is more than the {cores} cores here: the threads wait for each other awake and \
+             the run goes slower, not faster"
+        )
+    }))
+}
+
 /// Run `f` on a pool of `threads` workers (0: one per core), kept busy
 /// (see [`keep_busy`]) while it runs.
 pub fn on_threads<T: Send>(

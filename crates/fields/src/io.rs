@@ -131,6 +131,21 @@ fn in_windows(per: &[Profile], every: f64) -> Result<Vec<Profile>, FieldsError> 
 
 /// Coarse-grain the run at `path` as `r` asks (what `cg profile` writes).
 pub fn profile_run(path: &Path, r: &ProfileRequest) -> Result<RunProfiles, FieldsError> {
+    if let Some(d) = r.density.filter(|d| !(d.is_finite() && *d > 0.0)) {
+        return Err(FieldsError::Invalid(format!(
+            "--density {d}: give the particles' mass density, positive"
+        )));
+    }
+    for (flag, s) in [
+        ("--from-strain", r.from_strain),
+        ("--to-strain", r.to_strain),
+    ] {
+        if let Some(s) = s.filter(|s| !(s.is_finite() && *s >= 0.0)) {
+            return Err(FieldsError::Invalid(format!(
+                "{flag} {s}: give a finite strain >= 0"
+            )));
+        }
+    }
     let data = load_run(path)?;
     let material = Material::for_run(data.params.as_ref(), r.density)
         .map_err(|e| FieldsError::Invalid(format!("{}: {e}", path.display())))?;

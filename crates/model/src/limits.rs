@@ -9,13 +9,46 @@ use crate::ModelError;
 /// better (a machine whose memory the kernel under-reports, say).
 pub const IGNORE: &str = "CG_IGNORE_MEMORY";
 
-/// Memory available to a new process, bytes (`MemAvailable` of
-/// /proc/meminfo), where the system says.
+/// Memory this process may still take, bytes, where the system says: the
+/// least of the machine's `MemAvailable` (/proc/meminfo), what is left
+/// under this process's address-space limit (`ulimit -v`: /proc/self/limits
+/// less /proc/self/status's `VmSize`) and what is left under its control
+/// group's limit (cgroup v2 `memory.max` less `memory.current`: a
+/// container, a Slurm job, a Jupyter server with a cap).
 pub fn available_memory() -> Option<f64> {
-    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
-    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024.0)
+    let field = |text: &str, key: &str| -> Option<f64> {
+        let line = text.lines().find(|l| l.starts_with(key))?;
+        line[key.len()..].split_whitespace().next()?.parse().ok()
+    };
+    let machine = std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|t| field(&t, "MemAvailable:"))
+        .map(|kb| kb * 1024.0);
+    let address_space = std::fs::read_to_string("/proc/self/limits")
+        .ok()
+        .and_then(|t| field(&t, "Max address space"))
+        .and_then(|limit| {
+            let used = std::fs::read_to_string("/proc/self/status")
+                .ok()
+                .and_then(|t| field(&t, "VmSize:"))?
+                * 1024.0;
+            Some((limit - used).max(0.0))
+        });
+    let cgroup = std::fs::read_to_string("/sys/fs/cgroup/memory.max")
+        .ok()
+        .and_then(|t| t.trim().parse::<f64>().ok())
+        .and_then(|max| {
+            let used: f64 = std::fs::read_to_string("/sys/fs/cgroup/memory.current")
+                .ok()?
+                .trim()
+                .parse()
+                .ok()?;
+            Some((max - used).max(0.0))
+        });
+    [machine, address_space, cgroup]
+        .into_iter()
+        .flatten()
+        .reduce(f64::min)
 }
 
 /// Refuse a request for `bytes` of memory beyond what is available,

@@ -254,6 +254,11 @@ fn coarse_grain(
         offset,
         shear_rate,
     };
+    if let Some(k) = stiffness.filter(|k| !(k.is_finite() && *k > 0.0)) {
+        return bad(format!(
+            "stiffness: {k}; give the contact stiffness, positive (or leave it out)"
+        ));
+    }
     for (name, v) in [
         ("offset", offset),
         ("shear_rate", shear_rate),
@@ -397,6 +402,32 @@ fn coarse_grain(
     batch_to_pyarrow(py, profile_batch(&[p], &material))
 }
 
+/// Refuse an empty folder name (it would be the current folder) for the
+/// argument `name`.
+fn folder_arg(name: &str, dir: &Path) -> PyResult<()> {
+    if dir.as_os_str().is_empty() {
+        return Err(PyValueError::new_err(format!(
+            "{name}: an empty path; give the run's folder"
+        )));
+    }
+    Ok(())
+}
+
+/// Refuse a thread count far past the cores (as `cg run` does), and warn
+/// of one past them.
+fn threads_arg(py: Python<'_>, threads: usize) -> PyResult<()> {
+    let warning = cg_engine::threads::check_threads(threads).map_err(cg_err)?;
+    if let Some(w) = warning {
+        PyErr::warn(
+            py,
+            &py.get_type::<pyo3::exceptions::PyRuntimeWarning>(),
+            &std::ffi::CString::new(w).expect("no NUL in the message"),
+            1,
+        )?;
+    }
+    Ok(())
+}
+
 /// What a run's report says, as a dict.
 fn report(py: Python<'_>, r: &RunReport) -> PyResult<Py<PyAny>> {
     let d = PyDict::new(py);
@@ -406,7 +437,11 @@ fn report(py: Python<'_>, r: &RunReport) -> PyResult<Py<PyAny>> {
     d.set_item("steps", r.steps)?;
     d.set_item("strain", r.strain)?;
     d.set_item("wall_s", r.wall.as_secs_f64())?;
-    d.set_item("ns_per_particle_step", 1e9 / r.particle_steps_per_second())?;
+    // a run that had nothing left to do took no steps
+    d.set_item(
+        "ns_per_particle_step",
+        (r.steps > 0).then(|| 1e9 / r.particle_steps_per_second()),
+    )?;
     d.set_item("notes", r.notes.clone())?;
     Ok(d.into_any().unbind())
 }
@@ -431,7 +466,10 @@ fn supervised(
     let mut raised: Option<PyErr> = None;
     let result = py.detach(|| {
         let mut monitor = |p: &Progress| {
-            if interrupted.load(Ordering::Relaxed) {
+            // a stop asked for while preparing is answered at the first
+            // checkpoint; until then the callback that raised is not called
+            // again, so its first exception is the one raised
+            if interrupted.load(Ordering::Relaxed) || raised.is_some() {
                 return Control::Stop;
             }
             let Some(cb) = progress.as_ref() else {
@@ -455,9 +493,10 @@ fn supervised(
     if let Some(e) = raised {
         return Err(e);
     }
-    // the interpreter's handler has run by now: raise its KeyboardInterrupt
-    py.check_signals()?;
     if interrupted.load(Ordering::Relaxed) {
+        // the interpreter's own handler ran too: its bare KeyboardInterrupt
+        // gives way to one that says where the run stopped
+        let _ = py.check_signals();
         return Err(pyo3::exceptions::PyKeyboardInterrupt::new_err(format!(
             "stopped at strain {:.4}; cgkit.resume({:?}) goes on from its last checkpoint",
             r.strain,
@@ -479,6 +518,8 @@ fn run_toml(
     threads: usize,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Py<PyAny>> {
+    folder_arg("out", &out)?;
+    threads_arg(py, threads)?;
     let params = Params::from_toml(config).map_err(cg_err)?;
     cg_format::folder::refuse_run_file(&out).map_err(cg_err)?;
     supervised(py, progress, |m| run::start(&params, &out, threads, m))
@@ -495,6 +536,8 @@ fn resume(
     strain: Option<f64>,
     progress: Option<Py<PyAny>>,
 ) -> PyResult<Py<PyAny>> {
+    folder_arg("dir", &dir)?;
+    threads_arg(py, threads)?;
     supervised(py, progress, |m| run::resume(&dir, threads, strain, m))
 }
 
@@ -542,6 +585,7 @@ fn import_lammps(
     dt: Option<f64>,
     frame: &str,
 ) -> PyResult<Py<PyAny>> {
+    folder_arg("out", &out)?;
     let params = Params::from_toml(config)
         .and_then(|p| p.validate())
         .map_err(cg_err)?;
@@ -576,6 +620,7 @@ fn import_mercury(
     dt: Option<f64>,
     frame: &str,
 ) -> PyResult<Py<PyAny>> {
+    folder_arg("out", &out)?;
     let mut params = Params::from_toml(config).map_err(cg_err)?;
     if let Some(r) = rate {
         params.shear.rate = r;

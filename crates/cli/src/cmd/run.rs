@@ -8,21 +8,8 @@ use crate::progress::RunBar;
 
 /// Run or resume, then report.
 pub fn run(a: RunArgs) -> Result<(), CliError> {
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    // far more threads than cores only exhausts the machine
-    if a.threads > 16 * cores {
-        return Err(CliError::Usage(format!(
-            "--threads {} is more than 16 times the {cores} cores here: give at most {} (0 uses every core)",
-            a.threads,
-            16 * cores
-        )));
-    }
-    if a.threads > cores {
-        eprintln!(
-            "warning: --threads {} is more than the {cores} cores here: the threads wait for each other awake and \
-             the run goes slower, not faster",
-            a.threads
-        );
+    if let Some(warning) = cg_engine::threads::check_threads(a.threads)? {
+        eprintln!("warning: {warning}");
     }
     crate::signals::catch()?;
     let report = if let Some(dir) = &a.resume {

@@ -36,6 +36,14 @@ pub fn lammps(
     out: &Path,
 ) -> Result<Import, EngineError> {
     if let Some(names) = contact_columns {
+        if contacts.is_none() {
+            return Err(ModelError::Config(
+                "--contact-columns names the columns of the contact dump: give the dump (--contacts) too, \
+                 or leave the names out"
+                    .into(),
+            )
+            .into());
+        }
         column_names(names)?;
     }
     let mut frames = super::parse_lammps_dump(&read(dump, "a LAMMPS text dump")?, dump)?;

@@ -259,11 +259,15 @@ def _config_text(config) -> str:
         return ""
     if isinstance(config, dict):
         return _toml(config)
-    if isinstance(config, os.PathLike) or "=" not in config:
-        # a file name: TOML text always holds a `key = value`
-        if not Path(config).is_file():
-            raise ValueError(f"config: {os.fspath(config)!r} is neither a file nor TOML text")
+    if isinstance(config, os.PathLike):
         return Path(config).read_text()
+    if not isinstance(config, str):
+        raise TypeError(f"config: {type(config).__name__}; give a TOML file's path, TOML text or a dict of sections")
+    if "\n" not in config and Path(config).is_file():
+        return Path(config).read_text()
+    if "=" not in config:
+        # TOML text always holds a `key = value`
+        raise ValueError(f"config: {config!r} is neither a file nor TOML text")
     return config
 
 
@@ -318,7 +322,9 @@ def import_lammps(
         os.fspath(out),
         _config_text(config),
         None if contacts is None else os.fspath(contacts),
-        None if contact_columns is None else list(contact_columns),
+        None if contact_columns is None else (
+            contact_columns.split(",") if isinstance(contact_columns, str) else list(contact_columns)
+        ),
         dt,
         frame,
     )
@@ -343,13 +349,24 @@ def import_mercury(
 def _toml(sections: dict) -> str:
     """A dict of sections of scalars (and lists of scalars) as TOML."""
 
+    import numbers
+    import re
+
+    def key(k):
+        if not isinstance(k, str):
+            raise ValueError(f"config: key {k!r} is not a string")
+        # a bare key as it is, any other quoted: a key cannot add settings
+        return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else json.dumps(k, ensure_ascii=False)
+
     def value(v):
         if isinstance(v, bool):
             return "true" if v else "false"
-        if isinstance(v, (int, float)):
-            return repr(v)
+        if isinstance(v, numbers.Integral):
+            return str(int(v))
+        if isinstance(v, numbers.Real):
+            return repr(float(v))
         if isinstance(v, str):
-            return json.dumps(v)
+            return json.dumps(v, ensure_ascii=False)
         if isinstance(v, (list, tuple)):
             return "[" + ", ".join(value(x) for x in v) + "]"
         raise ValueError(f"config: {v!r} is not a TOML scalar or list")
@@ -358,6 +375,6 @@ def _toml(sections: dict) -> str:
     for name, body in sections.items():
         if not isinstance(body, dict):
             raise ValueError(f"config: section {name!r} must be a dict of settings")
-        lines.append(f"[{name}]")
-        lines.extend(f"{k} = {value(v)}" for k, v in body.items())
+        lines.append(f"[{key(name)}]")
+        lines.extend(f"{key(k)} = {value(v)}" for k, v in body.items())
     return "\n".join(lines) + "\n"
