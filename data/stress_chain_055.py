@@ -34,7 +34,8 @@ def main():
                   f"+- {r['shear_rate_err'] or 0:.1e}, eta {r['eta']:.2f}, layer order {r['layer_order']}, "
                   f"strain {r['strain_total']:.1f}, steady {r['steady']}, status {r['status']}")
         x, y = d["tau"].to_list(), d["shear_rate"].to_list()
-        ax.plot(x, y, ls, color="0.5", lw=0.8, label=f"{label}-sweep")
+        ax.plot(x, y, linestyle=ls, color="0.5", lw=0.8, marker="o" if label == "up" else "s",
+                mfc="none", mec="0.5", ms=5, label=f"{label}-sweep")
         for k in range(len(x) - 1):
             ax.annotate("", xy=(x[k + 1], y[k + 1]), xytext=(x[k], y[k]),
                         arrowprops=dict(arrowstyle="->", color="0.4", lw=0.8))
