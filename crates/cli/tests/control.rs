@@ -223,7 +223,7 @@ fn a_chained_sweep_continues_each_point_from_the_one_before() {
         e.contains("starts from the end of point 0") && e.contains(names[0]),
         "{e}"
     );
-    assert!(!dir.join(names[1]).join("checkpoint.bin").exists());
+    assert!(!dir.join(names[1]).exists());
     ok(cg()
         .arg("sweep")
         .arg(&dir)

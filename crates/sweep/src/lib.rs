@@ -517,14 +517,7 @@ pub fn run_point(
         }
         _ => {}
     }
-    std::fs::create_dir_all(&rd).map_err(|e| FormatError::io(&rd, e))?;
-    let marker = rd.join(RUNNING);
-    cg_format::atomic::write(&marker, Marker::text().as_bytes())?;
-    let mut beat = std::time::Instant::now();
-    let mut beating = |progress: &run::Progress| {
-        heartbeat(&marker, &mut beat, HEARTBEAT);
-        monitor(progress)
-    };
+    // before anything is written: a refused point leaves no trace
     if let Some(before) = p.after.filter(|_| !rd.join(files::CHECKPOINT).exists()) {
         let q = &m.points[before];
         let st = state(dir, q).0;
@@ -542,6 +535,14 @@ pub fn run_point(
             .into());
         }
     }
+    std::fs::create_dir_all(&rd).map_err(|e| FormatError::io(&rd, e))?;
+    let marker = rd.join(RUNNING);
+    cg_format::atomic::write(&marker, Marker::text().as_bytes())?;
+    let mut beat = std::time::Instant::now();
+    let mut beating = |progress: &run::Progress| {
+        heartbeat(&marker, &mut beat, HEARTBEAT);
+        monitor(progress)
+    };
     let result = if rd.join(files::CHECKPOINT).exists() {
         run::resume(&rd, threads, Some(p.params.shear.strain), &mut beating)
     } else {
