@@ -2,14 +2,16 @@
 sweeps, docs/reproduction.md "At imposed shear stress"), with the
 fixed-rate runs of the same system for reference.
 
-Usage: python3 data/stress_chain_055.py OUT.png UP_SUMMARY DOWN_SUMMARY [FIXED_RATE_SUMMARY ...]
+Usage: python3 data/stress_chain_055.py OUT.png LABEL=SUMMARY [LABEL=SUMMARY ...] [fixed=SUMMARY ...]
 
-Each summary is a `summary.parquet` of `cg sweep` (data/stress_chain_055_up
-and _down summaries are committed). A chain's points are joined in their
-order (the k00_, k01_, ... of their names) with arrows; marker colour is
-the layer order over each point's steady window; open markers are points
-whose window is not steady. Prints one line per point. Needs polars and
-matplotlib.
+Each SUMMARY is a `summary.parquet` of `cg sweep`: a chain's (LABEL names
+it in the legend: up, down, high, ...) or, labelled `fixed`, fixed-rate runs
+drawn as crosses. The committed ones are data/stress_chain_055_{up,down,high}_summary.parquet
+and data/mercury_layering_summary.parquet. A chain's points are joined in
+their order (the k00_, k01_, ... of their names) with arrows; marker
+colour is the layer order over each point's steady window; open markers
+are points whose window is not steady. Prints one line per point. Needs
+polars and matplotlib.
 """
 import sys
 
@@ -21,12 +23,18 @@ import polars as pl
 
 
 def main():
-    if len(sys.argv) < 4:
+    if len(sys.argv) < 3 or not all("=" in a for a in sys.argv[2:]):
         sys.exit(__doc__)
-    out, up, down, fixed = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4:]
+    out = sys.argv[1]
+    given = [a.split("=", 1) for a in sys.argv[2:]]
+    chains = [(label, path) for label, path in given if label != "fixed"]
+    fixed = [path for label, path in given if label == "fixed"]
     fig, ax = plt.subplots(figsize=(6.0, 4.4))
     cmap = plt.get_cmap("viridis")
-    for path, label, ls in [(up, "up", "-"), (down, "down", "--")]:
+    styles = ["-", "--", ":", "-."]
+    markers = ["o", "s", "^", "D"]
+    for k, (label, path) in enumerate(chains):
+        ls, marker = styles[k % 4], markers[k % 4]
         d = pl.read_parquet(path).sort("name")
         print(f"{label}:")
         for r in d.iter_rows(named=True):
@@ -34,7 +42,7 @@ def main():
                   f"+- {r['shear_rate_err'] or 0:.1e}, eta {r['eta']:.2f}, layer order {r['layer_order']}, "
                   f"strain {r['strain_total']:.1f}, steady {r['steady']}, status {r['status']}")
         x, y = d["tau"].to_list(), d["shear_rate"].to_list()
-        ax.plot(x, y, linestyle=ls, color="0.5", lw=0.8, marker="o" if label == "up" else "s",
+        ax.plot(x, y, linestyle=ls, color="0.5", lw=0.8, marker=marker,
                 mfc="none", mec="0.5", ms=5, label=f"{label}-sweep")
         for k in range(len(x) - 1):
             ax.annotate("", xy=(x[k + 1], y[k + 1]), xytext=(x[k], y[k]),
@@ -42,7 +50,7 @@ def main():
         for r in d.iter_rows(named=True):
             order = r["layer_order"] if r["layer_order"] is not None else 0.0
             c = cmap(min(max(order, 0.0), 1.0))
-            ax.plot(r["tau"], r["shear_rate"], "o" if label == "up" else "s", ms=7,
+            ax.plot(r["tau"], r["shear_rate"], marker, ms=7,
                     mfc=c if r["steady"] else "none", mec=c, mew=1.5)
     for path in fixed:
         d = pl.read_parquet(path).sort("shear_rate")
