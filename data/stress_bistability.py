@@ -1,12 +1,13 @@
 """Runs at one imposed shear stress: the shear rate each holds and its layer
 order, against strain (docs/reproduction.md, "At imposed shear stress").
 
-Usage: CG=target/release/cg python3 data/stress_bistability.py OUT.png RUN LABEL [RUN LABEL ...]
+Usage: CG=target/release/cg [COLUMN=phi] python3 data/stress_bistability.py OUT.png RUN LABEL [RUN LABEL ...]
 
-Reads each run's series.parquet (the rate) and `cg layers RUN --json` (the
+Reads each run's series.parquet (the rate, or the column COLUMN names:
+`phi` for a run at imposed pressure) and `cg layers RUN --json` (the
 layer order at the dominant layer count of every snapshot), draws both
-against strain in two panels, and prints per run the mean rate over the
-last third of its series and the order at its end. Needs polars and
+against strain in two panels, and prints per run the column's mean over
+the last third of its series and the order at its end. Needs polars and
 matplotlib.
 """
 import json
@@ -21,6 +22,7 @@ import matplotlib.pyplot as plt
 import polars as pl
 
 CG = os.environ.get("CG", "cg")
+COLUMN = os.environ.get("COLUMN", "shear_rate")
 
 
 def main():
@@ -34,13 +36,16 @@ def main():
                                            capture_output=True, text=True).stdout)
         ev = layers["evolution"]
         last = d.filter(pl.col("strain") > 2 * d["strain"].max() / 3)
-        print(f"{label}: strain {d['strain'].max():.1f}; last third: rate {last['shear_rate'].mean():.3e} "
-              f"(spread {last['shear_rate'].std():.1e}), tau {last['tau'].mean():.4f}; "
+        print(f"{label}: strain {d['strain'].max():.1f}; last third: {COLUMN} {last[COLUMN].mean():.4g} "
+              f"(spread {last[COLUMN].std():.1e}), tau {last['tau'].mean():.4f}; "
               f"layer order at the end {ev[-1]['order_at_dominant']:.3f} ({ev[-1]['layer_count']} layers)")
-        top.plot(d["strain"], d["shear_rate"], lw=1.0, label=label)
+        top.plot(d["strain"], d[COLUMN], lw=1.0, label=label)
         bottom.plot([e["strain"] for e in ev], [e["order_at_dominant"] for e in ev], lw=1.0, label=label)
-    top.set_yscale("log")
-    top.set_ylabel("shear rate γ̇  (1/tᵤ)")
+    if COLUMN == "shear_rate":
+        top.set_yscale("log")
+        top.set_ylabel("shear rate γ̇  (1/tᵤ)")
+    else:
+        top.set_ylabel(COLUMN)
     top.legend(frameon=False, fontsize=8)
     bottom.axhline(0.2, ls="--", lw=0.8, color="grey")
     bottom.set_ylabel("layer order (dominant count)")
