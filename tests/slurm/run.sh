@@ -137,8 +137,10 @@ TOML
 # comment sign must reach the jobs as one folder and run nothing
 sweep="$work/sw eep \$(touch PWNED) 'q' #c"
 "$cg" sweep "$work/tiny.toml" --out "$sweep" --slurm --cpus-per-task 1 --time 00:10:00 --requeue
+# the summary job writes summary.parquet, then draws the figures: wait
+# until it has left the queue, not only for its first file
 for _ in $(seq 300); do
-    [ -f "$sweep/summary.parquet" ] && break
+    [ -f "$sweep/summary.parquet" ] && [ -z "$(squeue -h 2>/dev/null)" ] && break
     sleep 1
 done
 [ -f "$sweep/summary.parquet" ] || { "$cg" sweep "$sweep" --status || true; squeue || true; fail "no summary within 300 s"; }
