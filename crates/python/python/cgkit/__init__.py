@@ -7,7 +7,7 @@ a progress bar that Ctrl-C stops at the last checkpoint.
 
 Every number comes from the library function the ``cg`` command line
 calls for the same request; this module only carries the arguments in
-and the results out. Units are the run's (docs/units.md): lengths in
+and the results out. Units are the run's (docs/schema.md): lengths in
 particle radii of the paper's system, times in its time unit, stresses in
 mass / (length time^2).
 
