@@ -17,6 +17,7 @@
 //! shear_stress = [0.5, 1.0]     # optional: imposed shear stresses (stress units); rate is then where each starts
 //! strain = 10.0                 # optional (default: shear.strain)
 //! strain_by_rate = [[1.0, 15.0]]  # optional: from rate 1 on, 15 strain units
+//! longer = [{ phi = 0.55, rate = 1e-3, strain = 40.0 }]  # optional: these runs (of one seed with `seed = 2`) go further
 //! chain = true                  # optional: each point starts from the last state of the one before
 //! ```
 //!
@@ -36,6 +37,7 @@
 
 pub mod error;
 pub mod liveness;
+pub mod paper;
 pub mod slurm;
 
 pub use error::SweepError;
@@ -83,10 +85,39 @@ pub struct SweepSpec {
     /// (the last matching pair wins).
     #[serde(default)]
     pub strain_by_rate: Vec<[f64; 2]>,
+    /// Runs that go further than `strain` and `strain_by_rate` say: each
+    /// entry's phi and rate (and seed, where given) pick them. How a rule
+    /// such as `cg paper run`'s steady-state rule extends some runs of a
+    /// sweep and not the others, in the sweep file where it can be read.
+    #[serde(default)]
+    pub longer: Vec<Longer>,
     /// Whether each point starts from the last state of the one before
     /// (an up- or down-sweep along the one axis that varies). Default false.
     #[serde(default)]
     pub chain: bool,
+}
+
+/// Runs of a sweep given a longer strain (`[sweep] longer`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Longer {
+    /// The runs' volume fraction.
+    pub phi: f64,
+    /// Their shear rate, 1/time units.
+    pub rate: f64,
+    /// Their seed (default: every seed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    /// Their total strain.
+    pub strain: f64,
+}
+
+impl Longer {
+    fn picks(&self, p: &Params) -> bool {
+        p.system.phi == self.phi
+            && p.shear.rate == self.rate
+            && self.seed.is_none_or(|s| s == p.system.seed)
+    }
 }
 
 /// One point of a sweep.
@@ -219,6 +250,9 @@ pub fn parse(text: &str, origin: &Path, max_points: usize) -> Result<Vec<Point>,
                                 p.shear.strain = strain;
                             }
                         }
+                        if let Some(l) = spec.longer.iter().rfind(|l| l.picks(&p)) {
+                            p.shear.strain = l.strain;
+                        }
                         p.validate()
                             .map_err(|e| bad(format!("point phi {phi}, rate {rate}: {e}")))?;
                         let name = point_name(&p, drives.len() > 1, drags.len() > 1);
@@ -246,6 +280,19 @@ pub fn parse(text: &str, origin: &Path, max_points: usize) -> Result<Vec<Point>,
             ],
         )
         .map_err(bad)?;
+    }
+    if let Some(l) = spec
+        .longer
+        .iter()
+        .find(|l| !points.iter().any(|p| l.picks(&p.params)))
+    {
+        return Err(bad(format!(
+            "[sweep] longer: phi {}, rate {}{} picks no point of the sweep: give a phi and rate it lists",
+            l.phi,
+            l.rate,
+            l.seed.map_or_else(String::new, |s| format!(", seed {s}"))
+        ))
+        .into());
     }
     let mut names: Vec<&str> = points.iter().map(|p| p.name.as_str()).collect();
     names.sort_unstable();
@@ -572,6 +619,47 @@ mod tests {
         let slow = pts.iter().find(|p| p.params.shear.rate == 0.01).unwrap();
         assert_eq!(slow.params.shear.strain, 5.0);
         assert_eq!(slow.name, "phi0.550_rate1em2_seed1");
+    }
+
+    /// `longer` entries extend the runs they pick (one seed, or every
+    /// seed), leave the others, and one that picks nothing is refused.
+    #[test]
+    fn longer_entries_extend_the_runs_they_pick() {
+        let base = "[sweep]\nphi = [0.55, 0.6]\nrate = [0.01, 1.0]\nseed = [1, 2]\nstrain = 5\n";
+        let text = format!(
+            "{base}longer = [{{ phi = 0.55, rate = 0.01, seed = 2, strain = 20.0 }}, {{ phi = 0.6, rate = 1.0, strain = 9.0 }}]\n"
+        );
+        let pts = parse(&text, Path::new("s.toml"), MAX_POINTS).unwrap();
+        let strain = |name: &str| {
+            pts.iter()
+                .find(|p| p.name == name)
+                .unwrap()
+                .params
+                .shear
+                .strain
+        };
+        assert_eq!(strain("phi0.550_rate1em2_seed2"), 20.0);
+        assert_eq!(strain("phi0.550_rate1em2_seed1"), 5.0);
+        assert_eq!(strain("phi0.600_rate1e0_seed1"), 9.0);
+        assert_eq!(strain("phi0.600_rate1e0_seed2"), 9.0);
+        assert_eq!(strain("phi0.550_rate1e0_seed1"), 5.0);
+        // a sweep folder made without them reopens with them: those runs
+        // are extended
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("s.toml");
+        std::fs::write(&file, base).unwrap();
+        create(&file, &dir.path().join("out"), MAX_POINTS).unwrap();
+        std::fs::write(&file, &text).unwrap();
+        let m = create(&file, &dir.path().join("out"), MAX_POINTS).unwrap();
+        assert_eq!(m.points, pts);
+        let e = parse(
+            &format!("{base}longer = [{{ phi = 0.58, rate = 0.01, strain = 9.0 }}]\n"),
+            Path::new("s.toml"),
+            MAX_POINTS,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("phi 0.58, rate 0.01 picks no point"), "{e}");
     }
 
     /// A pressure axis makes pressure-controlled points, each starting
