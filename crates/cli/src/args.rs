@@ -65,6 +65,11 @@ pub enum Command {
     Plot(PlotCommand),
     /// The demo: a small sweep that ends in the paper's figures.
     Demo(DemoArgs),
+    /// The paper's study: its runs planned with their cost, run with the
+    /// rules that set each one's size, time step and strain, and its
+    /// Figures 2 to 5 drawn.
+    #[command(subcommand)]
+    Paper(PaperCommand),
     /// Studies of the method itself.
     #[command(subcommand)]
     Study(StudyCommand),
@@ -719,6 +724,106 @@ pub struct DemoArgs {
     /// Runs at a time (default: the number of cores).
     #[arg(long, value_parser = count_value)]
     pub jobs: Option<usize>,
+}
+
+/// Which simulation model `cg paper` plans and runs.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum PaperModel {
+    /// The paper's model (data/mercury_model.toml): affine drive, dashpot
+    /// on the fluctuating velocity, background drag.
+    Paper,
+    /// Table 1 alone (data/paper.toml, the defaults).
+    Ours,
+}
+
+impl From<PaperModel> for cg_sweep::paper::Model {
+    fn from(m: PaperModel) -> Self {
+        match m {
+            PaperModel::Paper => Self::Paper,
+            PaperModel::Ours => Self::Ours,
+        }
+    }
+}
+
+/// `cg paper` subcommands.
+#[derive(Debug, Subcommand)]
+pub enum PaperCommand {
+    /// Every group of the paper's runs (Table 2 and the layering points at
+    /// phi 0.55) with the rule that sets its size, seeds, time step and
+    /// strain, and its cost: particle-steps, and core-hours at the speed
+    /// measured by a short calibration on this machine.
+    Plan(PaperPlanArgs),
+    /// Run or resume the plan (all of it, or --group) into a folder, one
+    /// sweep a group; then extend the runs that the steady-state rule
+    /// finds too short, and summarise.
+    Run(PaperRunArgs),
+    /// The paper's Figures 2, 4 and 5 (and 3, from a run folder) in its
+    /// layout, both models, from a `cg paper run` folder or from data/
+    /// (the summaries data/paper_figures.txt lists).
+    Figures(PaperFiguresArgs),
+}
+
+/// `cg paper plan`.
+#[derive(Debug, Args)]
+pub struct PaperPlanArgs {
+    /// The model to cost.
+    #[arg(long, value_enum, default_value = "paper")]
+    pub model: PaperModel,
+    /// Nanoseconds per particle-step to cost with, instead of calibrating
+    /// (a cluster's figure, say).
+    #[arg(long, value_name = "NS")]
+    pub ns: Option<f64>,
+    /// Cores for the wall-time estimate (default: this machine's).
+    #[arg(long, value_parser = count_value)]
+    pub cores: Option<usize>,
+    /// Print JSON: every point with its group, rule, settings and cost.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `cg paper run`.
+#[derive(Debug, Args)]
+pub struct PaperRunArgs {
+    /// Folder of the plan's sweeps (one per group, in MODEL/GROUP).
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// The model to run.
+    #[arg(long, value_enum, default_value = "paper")]
+    pub model: PaperModel,
+    /// Only these groups (names as `cg paper plan` prints them).
+    #[arg(long, value_delimiter = ',')]
+    pub group: Vec<String>,
+    /// Runs at a time (default: one per core).
+    #[arg(long, value_parser = count_value)]
+    pub jobs: Option<usize>,
+    /// Threads per run (default: the cores divided among the jobs).
+    #[arg(long, value_parser = count_value)]
+    pub threads: Option<usize>,
+    /// Write each group's sweep file and print the commands that run them
+    /// (on Slurm, say), without running anything.
+    #[arg(long)]
+    pub write_only: bool,
+    /// Every run at this many particles instead of its rule's: a trial of
+    /// the whole pipeline in minutes, not a reproduction (its folder is
+    /// DIR/MODEL-nN, apart from the real plan's).
+    #[arg(long, value_parser = count_value)]
+    pub n: Option<usize>,
+}
+
+/// `cg paper figures`.
+#[derive(Debug, Args)]
+pub struct PaperFiguresArgs {
+    /// A `cg paper run` folder, or a folder with a paper_figures.txt
+    /// listing its summaries (data/).
+    pub source: PathBuf,
+    /// Folder for the figures (PNG at 300 dpi in single- and double-column
+    /// widths, and SVG).
+    #[arg(long, value_name = "FIGDIR", default_value = "paper-figures")]
+    pub out: PathBuf,
+    /// The layering run for Figure 3 (phi 0.55, rate 1e-3): its first and
+    /// last snapshots. Default: the one in a `cg paper run` folder.
+    #[arg(long, value_name = "RUN")]
+    pub snapshot_run: Option<PathBuf>,
 }
 
 /// `cg study` subcommands.

@@ -61,6 +61,9 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Import(args::ImportCommand::Mercury(a)) => cmd::import::mercury(a),
         Command::Plot(a) => cmd::plot::run(a),
         Command::Demo(a) => cmd::demo::run(a),
+        Command::Paper(args::PaperCommand::Plan(a)) => cmd::paper::plan(a),
+        Command::Paper(args::PaperCommand::Run(a)) => cmd::paper::run(a),
+        Command::Paper(args::PaperCommand::Figures(a)) => cmd::paper::figures(a),
         Command::Study(args::StudyCommand::Timestep(a)) => cmd::study::timestep(a),
         Command::Study(args::StudyCommand::Width(a)) => cmd::study::width(a),
     }

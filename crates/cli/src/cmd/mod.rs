@@ -9,6 +9,7 @@ pub mod export;
 pub mod fit;
 pub mod import;
 pub mod layers;
+pub mod paper;
 pub mod plot;
 pub mod profile;
 pub mod run;

@@ -4,6 +4,7 @@
 //! and rendering to PNG and SVG in memory, written through the safe writer.
 //! Every figure uses the bundled DejaVu Sans, so no system font is needed.
 
+use std::cell::Cell;
 use std::path::{Path, PathBuf};
 use std::sync::Once;
 
@@ -30,6 +31,31 @@ pub(crate) fn register_font() {
     });
 }
 
+thread_local! {
+    /// Pixels a layout pixel while a figure renders ([`save_scaled`]): the
+    /// layout (fonts, markers, margins) is drawn in layout pixels, so that
+    /// one layout renders at screen size and at 300 dpi alike.
+    static SCALE: Cell<f64> = const { Cell::new(1.0) };
+    /// Markers' size relative to the layout's (smaller in a journal
+    /// column, where points crowd).
+    static MARKS: Cell<f64> = const { Cell::new(1.0) };
+}
+
+/// The marker radius at the current scale, pixels.
+pub(crate) fn marker() -> i32 {
+    (f64::from(R) * SCALE.with(Cell::get) * MARKS.with(Cell::get)).round() as i32
+}
+
+/// `v` layout pixels in pixels at the current scale.
+pub(crate) fn px(v: i32) -> i32 {
+    (f64::from(v) * SCALE.with(Cell::get)).round() as i32
+}
+
+/// A font or stroke size of `v` layout pixels at the current scale.
+pub(crate) fn pz(v: u32) -> u32 {
+    px(v as i32).max(1) as u32
+}
+
 /// Colours for up to eight series (Okabe-Ito, readable in colour-blind
 /// vision and in grey).
 pub(crate) const PALETTE: [RGBColor; 8] = [
@@ -52,6 +78,9 @@ pub(crate) enum Mark {
     Open,
     /// No steady state reached: a cross, without error bar.
     Cross,
+    /// Layered or banded, and no steady state reached: a cross in an open
+    /// circle.
+    OpenCross,
 }
 
 /// One point of a flow curve.
@@ -75,6 +104,14 @@ pub(crate) struct Series {
     pub(crate) style: usize,
     /// Whether its points are joined by a line.
     pub(crate) joined: bool,
+    /// Drawn pale and thin: a model shown for comparison behind another.
+    pub(crate) faded: bool,
+}
+
+/// `c` mixed with white, 60 % white: the faded series' colour.
+pub(crate) fn fade(c: RGBColor) -> RGBColor {
+    let m = |v: u8| (255.0 - 0.4 * (255.0 - f64::from(v))).round() as u8;
+    RGBColor(m(c.0), m(c.1), m(c.2))
 }
 
 /// Line styles told apart in the legend: solid, then dotted, then dash-dot
@@ -99,6 +136,9 @@ pub(crate) struct Chart<'a> {
     pub(crate) styles: &'a [String],
     /// What an open circle means, a line each.
     pub(crate) open: &'a [&'a str],
+    /// An inset over this range of x (the paper's zoom on the high rates),
+    /// drawn in the plot's lower right corner.
+    pub(crate) inset: Option<(f64, f64)>,
 }
 
 pub(crate) fn plot_err(e: impl std::fmt::Display) -> CliError {
@@ -145,18 +185,75 @@ where
     let root = if c.title.is_empty() {
         root
     } else {
-        root.titled(c.title, ("sans-serif", 26)).map_err(plot_err)?
+        root.titled(c.title, ("sans-serif", pz(26)))
+            .map_err(plot_err)?
     };
     let (plot_area, legend_area) = root.split_horizontally(w as i32 - legend_width(c));
+    let (xr, yr) = draw_axes_and_series(&plot_area, c, [18, 8, 60, 90])?;
+    if let Some((lo, hi)) = c.inset {
+        let inset = Chart {
+            title: "",
+            x_label: "",
+            y_label: "",
+            series: c
+                .series
+                .iter()
+                .map(|s| Series {
+                    label: s.label.clone(),
+                    points: s
+                        .points
+                        .iter()
+                        .filter(|p| (lo..=hi).contains(&p.x))
+                        .copied()
+                        .collect(),
+                    model: Vec::new(),
+                    ..*s
+                })
+                .filter(|s| !s.points.is_empty())
+                .collect(),
+            note: "",
+            levels: &[],
+            band: None,
+            inset: None,
+            ..*c
+        };
+        // the lower right 40 % of the plot, inside its axes
+        let base = plot_area.get_base_pixel();
+        let (w, h) = (xr.end - xr.start, yr.end - yr.start);
+        let area = plot_area.shrink(
+            (
+                xr.start - base.0 + (w as f64 * 0.58) as i32,
+                yr.start - base.1 + (h as f64 * 0.56) as i32,
+            ),
+            ((w as f64 * 0.41) as u32, (h as f64 * 0.43) as u32),
+        );
+        area.fill(&WHITE).map_err(plot_err)?;
+        draw_axes_and_series(&area, &inset, [4, 4, 30, 52])?;
+    }
+    draw_legend(&legend_area, c)?;
+    Ok(())
+}
+
+/// The axes and series of `c` on `area` with margins `[margin, top,
+/// x-label area, y-label area]` in layout pixels; returns the pixel
+/// ranges of the plotting area.
+fn draw_axes_and_series<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    c: &Chart<'_>,
+    [margin, top, x_area, y_area]: [i32; 4],
+) -> Result<(std::ops::Range<i32>, std::ops::Range<i32>), CliError>
+where
+    DB::ErrorType: 'static,
+{
     let ((x0, x1), (y0, y1)) = extent(c);
-    let mut builder = ChartBuilder::on(&plot_area);
+    let mut builder = ChartBuilder::on(area);
     builder
-        .margin(18)
-        .margin_top(8)
-        .x_label_area_size(60)
-        .y_label_area_size(90);
+        .margin(px(margin))
+        .margin_top(px(top))
+        .x_label_area_size(px(x_area))
+        .y_label_area_size(px(y_area));
     // one coordinate type per choice of axes
-    match (c.log_x, c.log_y) {
+    Ok(match (c.log_x, c.log_y) {
         (true, true) => draw_plot(
             &mut builder
                 .build_cartesian_2d(log_axis(x0, x1), log_axis(y0, y1))
@@ -185,9 +282,7 @@ where
             c,
             (x0, x1),
         )?,
-    }
-    draw_legend(&legend_area, c)?;
-    Ok(())
+    })
 }
 
 /// Marker radius, pixels.
@@ -221,7 +316,7 @@ pub(crate) fn draw_plot<DB, X, Y>(
     chart: &mut ChartContext<'_, DB, Cartesian2d<X, Y>>,
     c: &Chart<'_>,
     (x0, x1): (f64, f64),
-) -> Result<(), CliError>
+) -> Result<(std::ops::Range<i32>, std::ops::Range<i32>), CliError>
 where
     DB: DrawingBackend,
     DB::ErrorType: 'static,
@@ -232,8 +327,8 @@ where
         .configure_mesh()
         .x_desc(c.x_label)
         .y_desc(c.y_label)
-        .label_style(("sans-serif", 17))
-        .axis_desc_style(("sans-serif", 20))
+        .label_style(("sans-serif", pz(17)))
+        .axis_desc_style(("sans-serif", pz(20)))
         .light_line_style(RGBColor(235, 235, 235))
         .x_labels(8)
         .y_labels(8)
@@ -254,16 +349,20 @@ where
         chart
             .draw_series(DashedLineSeries::new(
                 [(x0, level), (x1, level)],
-                6,
-                6,
-                RGBColor(120, 120, 120).stroke_width(2),
+                pz(6),
+                pz(6),
+                RGBColor(120, 120, 120).stroke_width(pz(2)),
             ))
             .map_err(plot_err)?;
     }
-    for s in &c.series {
+    // the faded series behind the others
+    for s in c.series.iter().filter(|s| s.faded) {
         draw_series(chart, s)?;
     }
-    Ok(())
+    for s in c.series.iter().filter(|s| !s.faded) {
+        draw_series(chart, s)?;
+    }
+    Ok(chart.plotting_area().get_pixel_range())
 }
 
 /// One series: its line, its model curve, its error bars and markers.
@@ -277,17 +376,31 @@ where
     X: Ranged<ValueType = f64> + ValueFormatter<f64>,
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
-    let col = PALETTE[s.colour % PALETTE.len()];
+    let col = if s.faded {
+        fade(PALETTE[s.colour % PALETTE.len()])
+    } else {
+        PALETTE[s.colour % PALETTE.len()]
+    };
+    let (r, width) = if s.faded {
+        (marker() - px(1), pz(1))
+    } else {
+        (marker(), pz(2))
+    };
     let mut pts = s.points.clone();
     pts.sort_by(|a, b| a.x.total_cmp(&b.x));
     let line = pts.iter().map(|p| (p.x, p.y));
     if s.joined {
         match STYLES[s.style % STYLES.len()] {
             (0, _) => chart
-                .draw_series(LineSeries::new(line, col.stroke_width(2)))
+                .draw_series(LineSeries::new(line, col.stroke_width(width)))
                 .map_err(plot_err)?,
             (on, off) => chart
-                .draw_series(DashedLineSeries::new(line, on, off, col.stroke_width(2)))
+                .draw_series(DashedLineSeries::new(
+                    line,
+                    pz(on),
+                    pz(off),
+                    col.stroke_width(width),
+                ))
                 .map_err(plot_err)?,
         };
     }
@@ -295,9 +408,9 @@ where
         chart
             .draw_series(DashedLineSeries::new(
                 s.model.iter().copied(),
-                8,
-                6,
-                col.stroke_width(2),
+                pz(8),
+                pz(6),
+                col.stroke_width(width),
             ))
             .map_err(plot_err)?;
     }
@@ -305,15 +418,15 @@ where
         // error bars only where they reach beyond the marker
         let (_, yp) = chart.backend_coord(&(p.x, p.y));
         let (_, yt) = chart.backend_coord(&(p.x, p.y + p.err));
-        if p.err.is_finite() && (yp - yt).abs() > R {
+        if p.err.is_finite() && (yp - yt).abs() > r {
             chart
                 .draw_series(std::iter::once(ErrorBar::new_vertical(
                     p.x,
                     p.y - p.err,
                     p.y,
                     p.y + p.err,
-                    col.stroke_width(2),
-                    10,
+                    col.stroke_width(width),
+                    pz(10),
                 )))
                 .map_err(plot_err)?;
         }
@@ -324,28 +437,35 @@ where
         .draw_series(
             pts.iter()
                 .filter(|p| p.mark == Mark::Filled)
-                .map(|p| Circle::new((p.x, p.y), R, col.filled())),
+                .map(|p| Circle::new((p.x, p.y), r, col.filled())),
         )
         .map_err(plot_err)?;
     chart
         .draw_series(
             pts.iter()
-                .filter(|p| p.mark == Mark::Open)
-                .map(|p| Circle::new((p.x, p.y), R, ShapeStyle::from(&WHITE).filled())),
+                .filter(|p| matches!(p.mark, Mark::Open | Mark::OpenCross))
+                .map(|p| Circle::new((p.x, p.y), r, ShapeStyle::from(&WHITE).filled())),
         )
         .map_err(plot_err)?;
     chart
         .draw_series(
             pts.iter()
-                .filter(|p| p.mark == Mark::Open)
-                .map(|p| Circle::new((p.x, p.y), R, col.stroke_width(2))),
+                .filter(|p| matches!(p.mark, Mark::Open | Mark::OpenCross))
+                .map(|p| Circle::new((p.x, p.y), r, col.stroke_width(width))),
         )
         .map_err(plot_err)?;
     chart
         .draw_series(
             pts.iter()
                 .filter(|p| p.mark == Mark::Cross)
-                .map(|p| Cross::new((p.x, p.y), R, col.stroke_width(2))),
+                .map(|p| Cross::new((p.x, p.y), r, col.stroke_width(width))),
+        )
+        .map_err(plot_err)?;
+    chart
+        .draw_series(
+            pts.iter()
+                .filter(|p| p.mark == Mark::OpenCross)
+                .map(|p| Cross::new((p.x, p.y), r * 3 / 5, col.stroke_width(width))),
         )
         .map_err(plot_err)?;
     Ok(())
@@ -366,7 +486,7 @@ pub(crate) fn legend_width(c: &Chart<'_>) -> i32 {
         .chain(c.note.split('\n'))
         .chain(["no steady"]);
     let longest = lines.map(|l| l.chars().count()).max().unwrap_or(0) as i32;
-    (46 + 9 * longest).clamp(110, 230)
+    px((46 + 9 * longest).clamp(110, 230))
 }
 
 pub(crate) fn draw_legend<DB: DrawingBackend>(
@@ -378,7 +498,11 @@ where
 {
     // the legend beside the plot, where it hides no data
     let text = |s: &str, at: (i32, i32), size: u32| {
-        Text::new(s.to_string(), at, ("sans-serif", size).into_font())
+        Text::new(
+            s.to_string(),
+            (px(at.0), px(at.1)),
+            ("sans-serif", pz(size)).into_font(),
+        )
     };
     let mut y = 40;
     let mut shown = Vec::new();
@@ -389,28 +513,28 @@ where
         shown.push(s.colour);
         let col = PALETTE[s.colour % PALETTE.len()];
         legend_area
-            .draw(&Circle::new((14, y), R, col.filled()))
+            .draw(&Circle::new((px(14), px(y)), marker(), col.filled()))
             .map_err(plot_err)?;
         legend_area
             .draw(&text(&s.label, (28, y - 9), 16))
             .map_err(plot_err)?;
-        y += 30;
+        y += 26;
     }
     if c.styles.len() > 1 {
         for (k, name) in c.styles.iter().enumerate() {
             y += 12;
-            let ends = [(4, y), (40, y)];
+            let ends = [(px(4), px(y)), (px(40), px(y))];
             match STYLES[k % STYLES.len()] {
                 (0, _) => legend_area
-                    .draw(&PathElement::new(ends, BLACK.stroke_width(2)))
+                    .draw(&PathElement::new(ends, BLACK.stroke_width(pz(2))))
                     .map_err(plot_err)?,
                 (on, off) => {
                     for seg in (4..40).step_by((on + off) as usize) {
                         let end = (seg + on as i32).min(40);
                         legend_area
                             .draw(&PathElement::new(
-                                [(seg, y), (end, y)],
-                                BLACK.stroke_width(2),
+                                [(px(seg), px(y)), (px(end), px(y))],
+                                BLACK.stroke_width(pz(2)),
                             ))
                             .map_err(plot_err)?;
                     }
@@ -430,10 +554,14 @@ where
             .iter()
             .any(|s| s.points.iter().any(|p| p.mark == m))
     };
-    if any(Mark::Open) {
+    if any(Mark::Open) || any(Mark::OpenCross) {
         y += 10;
         legend_area
-            .draw(&Circle::new((14, y), R, BLACK.stroke_width(2)))
+            .draw(&Circle::new(
+                (px(14), px(y)),
+                marker(),
+                BLACK.stroke_width(pz(2)),
+            ))
             .map_err(plot_err)?;
         for (k, line) in c.open.iter().enumerate() {
             legend_area
@@ -442,10 +570,14 @@ where
         }
         y += 2 + 18 * c.open.len().saturating_sub(1) as i32;
     }
-    if any(Mark::Cross) {
+    if any(Mark::Cross) || any(Mark::OpenCross) {
         y += 14;
         legend_area
-            .draw(&Cross::new((14, y), R, BLACK.stroke_width(2)))
+            .draw(&Cross::new(
+                (px(14), px(y)),
+                marker(),
+                BLACK.stroke_width(pz(2)),
+            ))
             .map_err(plot_err)?;
         legend_area
             .draw(&text("no steady", (30, y - 10), 16))
@@ -595,12 +727,44 @@ pub(crate) trait Figure {
         DB::ErrorType: 'static;
 }
 
+/// Render `fig` laid out on `layout` layout pixels at `scale` pixels each
+/// (markers `marks` times their layout size),
+/// and write it as `stem.png` and `stem.svg`; the SVG declares its width as
+/// `width_mm` millimetres where given (a journal's column).
+pub(crate) fn save_scaled(
+    stem: &Path,
+    layout: (u32, u32),
+    (scale, marks): (f64, f64),
+    width_mm: Option<f64>,
+    fig: &impl Figure,
+) -> Result<Vec<PathBuf>, CliError> {
+    let size = (
+        (f64::from(layout.0) * scale).round() as u32,
+        (f64::from(layout.1) * scale).round() as u32,
+    );
+    SCALE.with(|s| s.set(scale));
+    MARKS.with(|s| s.set(marks));
+    let written = save_at(stem, size, width_mm, fig);
+    SCALE.with(|s| s.set(1.0));
+    MARKS.with(|s| s.set(1.0));
+    written
+}
+
 /// Render `fig` at `size` pixels in memory and write it as `stem.png` and
 /// `stem.svg` through the safe writer (never through a link, whole or not
 /// at all, never among a run's or a sweep's own files).
 pub(crate) fn save(
     stem: &Path,
     size: (u32, u32),
+    fig: &impl Figure,
+) -> Result<Vec<PathBuf>, CliError> {
+    save_at(stem, size, None, fig)
+}
+
+fn save_at(
+    stem: &Path,
+    size: (u32, u32),
+    width_mm: Option<f64>,
     fig: &impl Figure,
 ) -> Result<Vec<PathBuf>, CliError> {
     use image::ImageEncoder;
@@ -619,6 +783,17 @@ pub(crate) fn save(
     cg_format::atomic::write(&png, &encoded)?;
     let mut text = String::new();
     fig.draw(SVGBackend::with_string(&mut text, size).into_drawing_area())?;
+    if let Some(mm) = width_mm {
+        // the same drawing, declared at its physical size
+        let (from, to) = (
+            format!("<svg width=\"{}\" height=\"{}\"", size.0, size.1),
+            format!(
+                "<svg width=\"{mm:.1}mm\" height=\"{:.1}mm\"",
+                mm * f64::from(size.1) / f64::from(size.0)
+            ),
+        );
+        text = text.replacen(&from, &to, 1);
+    }
     cg_format::atomic::write(&svg, text.as_bytes())?;
     Ok(vec![png, svg])
 }

@@ -45,6 +45,7 @@ pub fn fit_figure(model: Model, fits: &[GroupFit], stem: &Path) -> Result<Vec<Pa
                 colour: phi.map_or(0, colour),
                 style: 0,
                 joined: false,
+                faded: false,
             };
             data.push(series(
                 points
@@ -92,6 +93,7 @@ pub fn fit_figure(model: Model, fits: &[GroupFit], stem: &Path) -> Result<Vec<Pa
                 band: None,
                 styles: &no_styles,
                 open: &["no fit", "(cg fit", "says why)"],
+                inset: None,
             },
             Chart {
                 title: &residual_title,
@@ -105,6 +107,7 @@ pub fn fit_figure(model: Model, fits: &[GroupFit], stem: &Path) -> Result<Vec<Pa
                 band: None,
                 styles: &no_styles,
                 open: &[],
+                inset: None,
             },
         ],
         2,

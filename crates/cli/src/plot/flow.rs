@@ -73,7 +73,7 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
         )));
     }
     std::fs::create_dir_all(out).map_err(|e| CliError::io(out, e))?;
-    let t = FlowTable::of(&rows);
+    let t = FlowTable::of(&rows, false);
     let dense_note = if t.models.len() > 1 {
         "dashed: μ(I, p*),\nShi et al. 2020,\nat the p* of the\nsolid-line runs"
     } else {
@@ -152,10 +152,132 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
                 band: None,
                 styles: &t.models,
                 open: &["layered or", "banded"],
+                inset: None,
             },
         )?);
     }
     files.extend(tensor_charts(&t, out)?);
+    Ok(files)
+}
+
+/// The paper's Figures 2, 4 and 5 from summaries of runs under two
+/// models, `labels` the paper's model's and ours (as `Params::model_label`
+/// names them; rows of other models are left out): the paper's model solid
+/// in full colour, ours dotted and faded behind it. Of several runs of one
+/// point the largest N is drawn, then the longest; error bars only where
+/// the errors are reliable; Figure 2 carries the paper's inset over the
+/// rates 0.1 to 10. Each figure at a journal's single-column (85 mm) and
+/// double-column (178 mm) width, PNG at 300 dpi and SVG.
+pub fn paper_flow(
+    summaries: &[PathBuf],
+    labels: &[String; 2],
+    out: &Path,
+) -> Result<Vec<PathBuf>, CliError> {
+    let (mut rows, _) = cg_analysis::table::read_all(summaries)?;
+    rows.retain(|r| labels.contains(&r.model));
+    // the paper's model at rate 10 measures a negative shear stress (its
+    // kinetic stress does no work without a SLLOD term, docs/physics.md):
+    // no point of a flow curve
+    let before = rows.len();
+    rows.retain(|r| r.tau > 0.0);
+    if rows.len() < before {
+        eprintln!(
+            "paper: {} runs with a negative shear stress left out of the figures (the paper's model at \
+             rate 10; docs/reproduction.md)",
+            before - rows.len()
+        );
+    }
+    if rows.is_empty() {
+        return Err(CliError::Usage(format!(
+            "no run of the paper's model ({}) or ours ({}) in the {} summaries given",
+            labels[0],
+            labels[1],
+            summaries.len()
+        )));
+    }
+    // the paper's model first: its line style is the solid one
+    rows.sort_by_key(|r| r.model != labels[0]);
+    cg_format::atomic::create_dir(out)?;
+    let t = FlowTable::of(&rows, true);
+    let names: Vec<String> = t
+        .models
+        .iter()
+        .map(|m| {
+            if *m == labels[0] {
+                "paper's model".into()
+            } else {
+                "ours (faded)".into()
+            }
+        })
+        .collect();
+    let fade = |mut series: Vec<Series>| {
+        for s in &mut series {
+            s.faded = t.models[s.style] == labels[1];
+        }
+        series
+    };
+    let figures = [
+        (
+            "fig2",
+            "shear rate γ̇  (1/tᵤ)",
+            "viscosity η = τ / γ̇",
+            true,
+            fade(t.series(&t.eta, &t.eta_err, &t.rate, false, true)),
+            "bars: reliable\nerrors only",
+            Some((0.1, 10.0)),
+        ),
+        (
+            "fig4",
+            "inertial number I",
+            "bulk friction μ = τ / p",
+            false,
+            fade(t.series(&t.mu, &t.mu_err, &t.inertial, true, false)),
+            "dashed: Shi\net al. 2020",
+            None,
+        ),
+        (
+            "fig5",
+            "inertial number I",
+            "T* = T ρ d / k",
+            true,
+            fade(t.series(&t.t_star, &t.t_err, &t.inertial, false, true)),
+            "bars: reliable\nerrors only",
+            None,
+        ),
+    ];
+    let mut files = Vec::new();
+    for (name, x_label, y_label, log_y, series, note, inset) in figures {
+        let chart = Chart {
+            title: "",
+            x_label,
+            y_label,
+            log_x: true,
+            log_y,
+            series,
+            note,
+            levels: &[],
+            band: None,
+            styles: &names,
+            open: &["layered"],
+            inset,
+        };
+        register_font();
+        for (size, layout, scale, mm) in [
+            ("single", (560, 420), (1.8, 0.6), 85.0),
+            ("double", (1000, 600), (2.1, 0.75), 178.0),
+        ] {
+            files.extend(save_scaled(
+                &out.join(format!("{name}_{size}")),
+                layout,
+                scale,
+                Some(mm),
+                &Panels {
+                    charts: std::slice::from_ref(&chart),
+                    cols: 1,
+                },
+            )?);
+        }
+    }
     Ok(files)
 }
 
@@ -236,6 +358,7 @@ fn tensor_charts(t: &FlowTable, out: &Path) -> Result<Vec<PathBuf>, CliError> {
             band: None,
             styles: &t.models,
             open: &["layered or", "banded"],
+            inset: None,
         };
         files.extend(write_panels(
             &out.join(name),
@@ -283,6 +406,8 @@ struct FlowTable {
     /// Layered or banded: drawn open.
     structured: Vec<bool>,
     steady: Vec<bool>,
+    /// Whether a row's errors rest on enough independent blocks.
+    reliable: Vec<bool>,
     model: Vec<String>,
     /// Whether the row is a point of a flow curve (see [`Self::of`]).
     finished: Vec<bool>,
@@ -319,7 +444,9 @@ impl Curve {
 }
 
 impl FlowTable {
-    fn of(rows: &[cg_analysis::Summary]) -> Self {
+    /// The table of `rows`; with `by_size`, of several runs of one point
+    /// the largest N is drawn before the longest.
+    fn of(rows: &[cg_analysis::Summary], by_size: bool) -> Self {
         let col =
             |get: fn(&cg_analysis::Summary) -> f64| -> Vec<f64> { rows.iter().map(get).collect() };
         // null in summaries written before the tensor measures
@@ -333,6 +460,7 @@ impl FlowTable {
         // of one point (a run repeated longer in another sweep) the longest,
         // of equals the first
         let strain_total = col(|r| r.strain_total);
+        let size: Vec<i64> = rows.iter().map(|r| if by_size { r.n } else { 0 }).collect();
         let status: Vec<Phase> = rows.iter().map(|r| r.status).collect();
         let finished: Vec<bool> = (0..curve.len())
             .map(|k| {
@@ -343,8 +471,8 @@ impl FlowTable {
                             && model[j] == model[k]
                             && curve[j] == curve[k]
                             && rate[j] == rate[k]
-                            && (strain_total[j] > strain_total[k]
-                                || (strain_total[j] == strain_total[k] && j < k))
+                            && (size[j], strain_total[j], std::cmp::Reverse(j))
+                                > (size[k], strain_total[k], std::cmp::Reverse(k))
                     })
             })
             .collect();
@@ -381,6 +509,7 @@ impl FlowTable {
                 .map(|r| r.layered.unwrap_or(false) || r.shear_band.unwrap_or(false))
                 .collect(),
             steady: rows.iter().map(|r| r.steady).collect(),
+            reliable: rows.iter().map(|r| r.errors_reliable).collect(),
             phi: col(|r| r.phi),
             phi_err: opt(|r| r.phi_err),
             curve,
@@ -424,6 +553,7 @@ impl FlowTable {
                     colour,
                     style,
                     joined: true,
+                    faded: false,
                 });
             }
         }
@@ -435,14 +565,18 @@ impl FlowTable {
         Pt {
             x: x[k],
             y: y[k],
-            // the error of a mean that drifts means nothing
-            err: if self.steady[k] { e[k] } else { f64::NAN },
-            mark: if !self.steady[k] {
-                Mark::Cross
-            } else if self.structured[k] {
-                Mark::Open
+            // the error of a mean that drifts means nothing, and one from
+            // too few independent blocks is not known
+            err: if self.steady[k] && self.reliable[k] {
+                e[k]
             } else {
-                Mark::Filled
+                f64::NAN
+            },
+            mark: match (self.steady[k], self.structured[k]) {
+                (false, true) => Mark::OpenCross,
+                (false, false) => Mark::Cross,
+                (true, true) => Mark::Open,
+                (true, false) => Mark::Filled,
             },
         }
     }
@@ -469,7 +603,7 @@ mod tests {
                 ..Default::default()
             })
             .collect();
-        let t = FlowTable::of(&rows);
+        let t = FlowTable::of(&rows, false);
         let ys = |log_y| -> Vec<f64> {
             t.series(&t.n1_p, &t.n1_p_err, &t.rate, false, log_y)
                 .iter()

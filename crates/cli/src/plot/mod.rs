@@ -15,7 +15,7 @@ mod study;
 
 pub use chart::companion;
 pub use fit::fit_figure;
-pub use flow::flow_curves;
+pub use flow::{flow_curves, paper_flow};
 pub use kymograph::kymograph;
 pub use order::order_evolution;
 pub use profiles::profiles;

@@ -39,6 +39,7 @@ pub fn order_evolution(
             colour,
             style: 0,
             joined: true,
+            faded: false,
         })
         .collect();
     let random = 1.0 / (n.max(1) as f64).sqrt();
@@ -56,6 +57,7 @@ pub fn order_evolution(
             band: None,
             styles: &[],
             open: &["onset of", "layering"],
+            inset: None,
         },
     )
 }

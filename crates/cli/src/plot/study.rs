@@ -87,6 +87,7 @@ pub fn cost_accuracy(
                 colour: q * skins.len() + skins.iter().position(|&s| s == skin).unwrap_or(0),
                 style: usize::from(mixed),
                 joined: true,
+                faded: false,
             });
         }
     }
@@ -118,6 +119,7 @@ pub fn cost_accuracy(
             band,
             styles: &styles,
             open: &["within its own", "noise (2 s.e.)"],
+            inset: None,
         })
         .collect();
     write_panels(stem, &charts, panels)
@@ -161,6 +163,7 @@ pub fn width_plateau(rows: &[WidthRow], stem: &Path) -> Result<Vec<PathBuf>, Cli
         colour,
         style: 0,
         joined: true,
+        faded: false,
     };
     let series = vec![
         column(0, "mean p", |r| r.2),
@@ -182,6 +185,7 @@ pub fn width_plateau(rows: &[WidthRow], stem: &Path) -> Result<Vec<PathBuf>, Cli
             band: None,
             styles: &[],
             open: &["layered or", "banded"],
+            inset: None,
         },
     )
 }
