@@ -174,6 +174,19 @@ pub struct Summary {
     pub localisation: Option<f64>,
     /// The localisation noise alone reaches (`cg_structure::flow`).
     pub band_noise_floor: Option<f64>,
+    /// Layered runs: the mean shear rate between neighbouring layers over
+    /// the imposed (`cg_structure::layers::LayerMeasures::slip_mean`).
+    pub interlayer_slip: Option<f64>,
+    /// Layered runs: the shear rate inside the layers over the imposed.
+    pub in_layer_rate: Option<f64>,
+    /// Layered runs: layer changes per particle per strain of the smaller
+    /// and the larger half of the particles.
+    pub crossings_small: Option<f64>,
+    /// See [`Self::crossings_small`].
+    pub crossings_large: Option<f64>,
+    /// Layered runs: the spread of the layers' mean diameters over random
+    /// membership's (about 1 unsegregated).
+    pub layer_segregation: Option<f64>,
     /// Run folder.
     pub dir: String,
 }
@@ -415,6 +428,11 @@ pub fn analyse(
         shear_band: None,
         localisation: None,
         band_noise_floor: None,
+        interlayer_slip: None,
+        in_layer_rate: None,
+        crossings_small: None,
+        crossings_large: None,
+        layer_segregation: None,
         dir: paths.dir.display().to_string(),
     };
     if params.shear.control == Control::Pressure {
@@ -576,6 +594,13 @@ fn add_structure(s: &mut Summary, particles: &Path) -> Result<(), AnalysisError>
             s.shear_band = Some(r.shear_band);
             s.localisation = Some(r.localisation);
             s.band_noise_floor = r.band_noise_floor;
+            if let Some(m) = &r.per_layer {
+                s.interlayer_slip = Some(m.slip_mean);
+                s.in_layer_rate = Some(m.in_layer_rate);
+                s.crossings_small = m.crossings_small;
+                s.crossings_large = m.crossings_large;
+                s.layer_segregation = Some(m.segregation);
+            }
             Ok(())
         }
         Err(cg_structure::StructureError::Invalid(_)) => Ok(()),

@@ -93,6 +93,8 @@ columns! {
     energy_residual: MaybeNumber, drag_share: MaybeNumber, block: Integer, blocks: Integer, blocks_of: Text,
     errors_reliable: Flag, layered: MaybeFlag, layer_count: MaybeInteger, layer_order: MaybeNumber,
     onset_strain: MaybeNumber, shear_band: MaybeFlag, localisation: MaybeNumber, band_noise_floor: MaybeNumber,
+    interlayer_slip: MaybeNumber, in_layer_rate: MaybeNumber, crossings_small: MaybeNumber,
+    crossings_large: MaybeNumber, layer_segregation: MaybeNumber,
     dir: Text,
 }
 

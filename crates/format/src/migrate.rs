@@ -6,13 +6,14 @@
 //! step, and the writers tag their files with it.
 //!
 //! Run folders have had one contract, `cg-run/1` ([`crate::schema`]);
-//! sweep summaries have had three:
+//! sweep summaries have had four:
 //!
 //! | version | tag (`cg.schema`) | what changed |
 //! |---|---|---|
 //! | 0 | none | the first summaries: a rate drag `background_damping`, no drag coefficient, dashpot, model, tensor measures, energy account or block source |
 //! | 1 | `cg-run/1` | all of those; every run at fixed volume |
-//! | 2 | `cg-summary/2` | today's columns (docs/analysis.md): the controls (`control`, `pressure_target`, `shear_stress_target`) and the errors of a measured volume fraction and rate (`phi_err`, `shear_rate_err`) |
+//! | 2 | `cg-summary/2` | the controls (`control`, `pressure_target`, `shear_stress_target`) and the errors of a measured volume fraction and rate (`phi_err`, `shear_rate_err`) |
+//! | 3 | `cg-summary/3` | today's columns (docs/analysis.md): the layered runs' per-layer measures (`interlayer_slip`, `in_layer_rate`, `crossings_small`, `crossings_large`, `layer_segregation`) |
 
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -21,10 +22,14 @@ use arrow_array::{Array, ArrayRef, Float64Array, RecordBatch, StringArray, new_n
 use arrow_schema::{DataType, Field, Schema};
 
 /// The summary contract's version today.
-pub const SUMMARY_VERSION: u32 = 2;
+pub const SUMMARY_VERSION: u32 = 3;
 
 /// The `cg.schema` tag of each tagged summary version.
-const SUMMARY_TAGS: [(&str, u32); 2] = [(crate::schema::SCHEMA_VERSION, 1), ("cg-summary/2", 2)];
+const SUMMARY_TAGS: [(&str, u32); 3] = [
+    (crate::schema::SCHEMA_VERSION, 1),
+    ("cg-summary/2", 2),
+    ("cg-summary/3", 3),
+];
 
 /// The tag a summary of today's version is written with.
 pub fn summary_tag() -> &'static str {
@@ -62,6 +67,7 @@ pub fn summary(batch: RecordBatch, from: u32) -> Result<RecordBatch, String> {
         b = match v {
             0 => summary_0_to_1(&b)?,
             1 => summary_1_to_2(&b)?,
+            2 => summary_2_to_3(&b)?,
             _ => unreachable!("one step per version below today's"),
         };
     }
@@ -157,6 +163,29 @@ fn summary_1_to_2(b: &RecordBatch) -> Result<RecordBatch, String> {
                 new_null_array(&DataType::Float64, rows),
             ),
         ],
+    )
+}
+
+/// The per-layer measures version 3 added: version-2 runs were not
+/// measured so, missing.
+const PER_LAYER: [&str; 5] = [
+    "interlayer_slip",
+    "in_layer_rate",
+    "crossings_small",
+    "crossings_large",
+    "layer_segregation",
+];
+
+/// Version 2 to 3: the per-layer measures, missing.
+fn summary_2_to_3(b: &RecordBatch) -> Result<RecordBatch, String> {
+    let rows = b.num_rows();
+    with_columns(
+        b,
+        "",
+        PER_LAYER
+            .iter()
+            .map(|&name| (name, new_null_array(&DataType::Float64, rows)))
+            .collect(),
     )
 }
 

@@ -126,6 +126,15 @@ pub fn assign(snap: &Snapshot, l: &Layering) -> Vec<usize> {
 /// snapshots bounds what can be seen. `None` if no pair of snapshots shares
 /// a layer count.
 pub fn crossings_per_strain(snaps: &[&Snapshot], layers: &[Layering]) -> Option<f64> {
+    crossings_of(snaps, layers, &|_| true)
+}
+
+/// [`crossings_per_strain`] of the particles whose id `pick` accepts.
+fn crossings_of(
+    snaps: &[&Snapshot],
+    layers: &[Layering],
+    pick: &dyn Fn(u32) -> bool,
+) -> Option<f64> {
     let (mut changes, mut particle_strain) = (0.0, 0.0);
     for w in 0..snaps.len().saturating_sub(1) {
         let (a, b) = (snaps[w], snaps[w + 1]);
@@ -143,7 +152,12 @@ pub fn crossings_per_strain(snaps: &[&Snapshot], layers: &[Layering]) -> Option<
             slot_b[id as usize] = k;
         }
         let n = la.count as i64;
+        let mut picked = 0.0;
         for (k, &id) in a.id.iter().enumerate() {
+            if !pick(id) {
+                continue;
+            }
+            picked += 1.0;
             if let Some(&kb) = slot_b.get(id as usize).filter(|&&s| s != usize::MAX) {
                 let moved = (ib[kb] as i64 - ia[k] as i64 - drift).rem_euclid(n);
                 if moved != 0 {
@@ -151,9 +165,198 @@ pub fn crossings_per_strain(snaps: &[&Snapshot], layers: &[Layering]) -> Option<
                 }
             }
         }
-        particle_strain += a.id.len() as f64 * dstrain;
+        particle_strain += picked * dstrain;
     }
     (particle_strain > 0.0).then(|| changes / particle_strain)
+}
+
+/// What the layers of a layered window carry and how they move: the
+/// per-layer measures (docs/structure.md, "Per-layer measures").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LayerMeasures {
+    /// The layers from the bottom of the box up, averaged over the window.
+    pub layers: Vec<LayerStats>,
+    /// Between each layer and the next one up (the periodic gap across
+    /// `y = 0` left out): the difference of their mean `v_x` over the
+    /// distance of their centres, over the imposed shear rate. 1 where the
+    /// layers follow the imposed profile, above 1 where they slide past
+    /// each other faster.
+    pub slip: Vec<f64>,
+    /// The mean of [`Self::slip`].
+    pub slip_mean: f64,
+    /// The shear rate inside the layers, over the imposed: the slope of
+    /// `v_x` against a particle's offset from its layer's centre, pooled
+    /// over layers and snapshots (mass-weighted).
+    pub in_layer_rate: f64,
+    /// Layer changes per particle per unit strain of the smaller half of
+    /// the particles (by radius) and of the larger half: which carry the
+    /// migration. Null where no two snapshots share the layer count.
+    pub crossings_small: Option<f64>,
+    /// See [`Self::crossings_small`].
+    pub crossings_large: Option<f64>,
+    /// Size segregation between layers: the spread (standard deviation)
+    /// of the layers' mean diameters over the spread random membership
+    /// gives (the particles' diameter spread over the root of a layer's
+    /// particle count). About 1 for layers of mixed sizes; well above 1
+    /// where sizes sort into layers.
+    pub segregation: f64,
+}
+
+/// One layer of a layered window.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LayerStats {
+    /// Height of its centre, length units (the window's mean).
+    pub y: f64,
+    /// Particles in it, the window's mean.
+    pub particles: f64,
+    /// Their mean diameter, length units.
+    pub diameter: f64,
+    /// Their mass-weighted mean `v_x`, velocity units (lab frame).
+    pub vx: f64,
+    /// Their granular temperature about the layer's own flow (its mean
+    /// velocity and in-layer shear), `sum m |c|^2 / (3 sum m)` with mass
+    /// proportional to `r^3`, velocity^2.
+    pub temperature: f64,
+}
+
+/// Each particle of `snap` in layering `l`: its layer (from the bottom),
+/// its offset from that layer's centre, and its `v_x` seen from the layer
+/// (a particle above the top layer's half belongs to the bottom layer
+/// through the periodic boundary, as its image below with that image's
+/// velocity).
+fn members(snap: &Snapshot, l: &Layering) -> Vec<(usize, f64, f64)> {
+    let n = l.count;
+    snap.pos
+        .iter()
+        .zip(&snap.vel)
+        .map(|(p, v)| {
+            let k = ((p.y - l.phase) / l.spacing).round().max(0.0) as usize;
+            let (k, y, vx) = if k >= n {
+                (
+                    k % n,
+                    p.y - snap.sim_box.ly,
+                    v.x + snap.sim_box.image_velocity(-1),
+                )
+            } else {
+                (k, p.y, v.x)
+            };
+            (k, y - (l.phase + k as f64 * l.spacing), vx)
+        })
+        .collect()
+}
+
+/// The per-layer measures of a window of snapshots and their layerings,
+/// over those at the first snapshot's layer count; `None` for an empty
+/// window or one with fewer than two layers. The imposed rate is each
+/// snapshot's box's.
+pub fn per_layer(snaps: &[&Snapshot], layers: &[Layering]) -> Option<LayerMeasures> {
+    let n = layers.first()?.count;
+    let kept: Vec<usize> = (0..snaps.len()).filter(|&w| layers[w].count == n).collect();
+    let rate = snaps.first()?.sim_box.shear_rate;
+    if n < 2 || kept.is_empty() || rate == 0.0 {
+        return None;
+    }
+    // first pass: each layer's mass, momentum, centre, size; the pooled
+    // in-layer slope of v_x against the offset
+    let mut mass = vec![0.0; n];
+    let mut momentum = vec![0.0; n];
+    let mut count = vec![0.0; n];
+    let mut diameter = vec![0.0; n];
+    let mut centre = vec![0.0; n];
+    let all: Vec<Vec<(usize, f64, f64)>> = kept
+        .iter()
+        .map(|&w| members(snaps[w], &layers[w]))
+        .collect();
+    for (m, &w) in all.iter().zip(&kept) {
+        for k in 0..n {
+            centre[k] += layers[w].phase + k as f64 * layers[w].spacing;
+        }
+        for (&(k, _, vx), &r) in m.iter().zip(&snaps[w].radius) {
+            let weight = r * r * r;
+            mass[k] += weight;
+            momentum[k] += weight * vx;
+            count[k] += 1.0;
+            diameter[k] += 2.0 * r;
+        }
+    }
+    let vx: Vec<f64> = (0..n)
+        .map(|k| momentum[k] / mass[k].max(f64::MIN_POSITIVE))
+        .collect();
+    let (mut sxy, mut sxx) = (0.0, 0.0);
+    for (m, &w) in all.iter().zip(&kept) {
+        for (&(k, off, v), &r) in m.iter().zip(&snaps[w].radius) {
+            let weight = r * r * r;
+            sxy += weight * off * (v - vx[k]);
+            sxx += weight * off * off;
+        }
+    }
+    let slope = if sxx > 0.0 { sxy / sxx } else { 0.0 };
+    // second pass: temperatures about each layer's own flow
+    let mut heat = vec![0.0; n];
+    for (m, &w) in all.iter().zip(&kept) {
+        let s = snaps[w];
+        for ((&(k, off, v), &r), vel) in m.iter().zip(&s.radius).zip(&s.vel) {
+            let weight = r * r * r;
+            let cx = v - vx[k] - slope * off;
+            heat[k] += weight * (cx * cx + vel.y * vel.y + vel.z * vel.z);
+        }
+    }
+    // the y and z mean velocities are zero in a steady simple shear (the
+    // box's momentum is held at zero), so they are not subtracted
+    let frames = kept.len() as f64;
+    let stats: Vec<LayerStats> = (0..n)
+        .map(|k| LayerStats {
+            y: centre[k] / frames,
+            particles: count[k] / frames,
+            diameter: diameter[k] / count[k].max(1.0),
+            vx: vx[k],
+            temperature: heat[k] / (3.0 * mass[k].max(f64::MIN_POSITIVE)),
+        })
+        .collect();
+    let slip: Vec<f64> = stats
+        .windows(2)
+        .map(|p| (p[1].vx - p[0].vx) / (p[1].y - p[0].y) / rate)
+        .collect();
+    let radii = &snaps[kept[0]].radius;
+    let mut sorted = radii.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    let id_max = snaps[kept[0]].id.iter().copied().max().unwrap_or(0) as usize;
+    let mut small = vec![false; id_max + 1];
+    for (&id, &r) in snaps[kept[0]].id.iter().zip(radii) {
+        small[id as usize] = r < median;
+    }
+    let window: Vec<&Snapshot> = kept.iter().map(|&w| snaps[w]).collect();
+    let at: Vec<Layering> = kept.iter().map(|&w| layers[w]).collect();
+    let is_small = |id: u32| small.get(id as usize).copied().unwrap_or(false);
+    let d_mean = sorted.iter().sum::<f64>() * 2.0 / sorted.len() as f64;
+    let d_spread = (sorted
+        .iter()
+        .map(|r| (2.0 * r - d_mean).powi(2))
+        .sum::<f64>()
+        / sorted.len() as f64)
+        .sqrt();
+    let layer_mean = stats.iter().map(|l| l.diameter).sum::<f64>() / n as f64;
+    let layer_spread = (stats
+        .iter()
+        .map(|l| (l.diameter - layer_mean).powi(2))
+        .sum::<f64>()
+        / n as f64)
+        .sqrt();
+    let per_layer_count = stats.iter().map(|l| l.particles).sum::<f64>() / n as f64;
+    Some(LayerMeasures {
+        slip_mean: slip.iter().sum::<f64>() / slip.len() as f64,
+        slip,
+        in_layer_rate: slope / rate,
+        crossings_small: crossings_of(&window, &at, &|id| is_small(id)),
+        crossings_large: crossings_of(&window, &at, &|id| !is_small(id)),
+        segregation: if d_spread > 0.0 {
+            layer_spread / (d_spread / per_layer_count.max(1.0).sqrt())
+        } else {
+            0.0
+        },
+        layers: stats,
+    })
 }
 
 /// Histogram of y positions (number density per unit volume) in `bins`
@@ -224,6 +427,76 @@ mod tests {
             // few times 1/sqrt(N), far below any layered state
             assert!(l.order < 4.0 / (n as f64).sqrt(), "seed {seed}: {l:?}");
         }
+    }
+
+    /// Layers built with known measures: each layer's v_x 1.5 times the
+    /// imposed profile at its centre, 0.8 of the rate inside it, a known
+    /// velocity spread, big and small particles in alternate layers, and a
+    /// lowest layer that straddles y = 0 (its upper half stored above the
+    /// top, with its image's velocity). Every measure comes back exactly;
+    /// ten small particles hopping a layer count as small crossings only.
+    #[test]
+    fn per_layer_measures_recover_a_built_stack() {
+        let (side, n_layers, rate) = (20.0, 10usize, 0.01);
+        let spacing = side / n_layers as f64;
+        let phase = 0.1;
+        let (a, dy) = (3e-3, 0.2);
+        let mut box_ = LeesEdwardsBox::cubic(side);
+        box_.shear_rate = rate;
+        let (mut pos, mut vel, mut radius) = (Vec::new(), Vec::new(), Vec::new());
+        for k in 0..400 {
+            let layer = k % n_layers;
+            let centre = phase + layer as f64 * spacing;
+            // offsets -dy, +dy in equal numbers; vy +-a likewise
+            let off = if (k / n_layers) % 2 == 0 { -dy } else { dy };
+            let vy = if (k / (2 * n_layers)) % 2 == 0 { a } else { -a };
+            let mut y = centre + off;
+            let mut vx = 1.5 * rate * (centre - side / 2.0) + 0.8 * rate * off;
+            if y < 0.0 {
+                // stored as the particle above the top, with the velocity
+                // of that image
+                y += side;
+                vx += rate * side;
+            }
+            pos.push(DVec3::new((k / n_layers) as f64 * 0.5, y, 1.0));
+            vel.push(DVec3::new(vx, vy, 0.0));
+            radius.push(if layer % 2 == 0 { 0.6 } else { 0.4 });
+        }
+        let mut s0 = Snapshot::new(box_, radius, pos, vel);
+        s0.sim_box = box_;
+        let l0 = layering_at(&s0, n_layers);
+        assert!((l0.phase - phase).abs() < 1e-9, "{l0:?}");
+        let m = per_layer(&[&s0], &[l0]).unwrap();
+        assert_eq!(m.layers.len(), n_layers);
+        for gap in &m.slip {
+            assert!((gap - 1.5).abs() < 1e-9, "{:?}", m.slip);
+        }
+        assert!((m.in_layer_rate - 0.8).abs() < 1e-9, "{}", m.in_layer_rate);
+        for (k, l) in m.layers.iter().enumerate() {
+            assert!((l.y - (phase + k as f64 * spacing)).abs() < 1e-9);
+            assert_eq!(l.particles, 40.0);
+            assert!((l.temperature - a * a / 3.0).abs() < 1e-15, "{l:?}");
+            assert!((l.diameter - if k % 2 == 0 { 1.2 } else { 0.8 }).abs() < 1e-12);
+        }
+        // sizes sorted into layers: the layers' spread is the particles',
+        // root(40) times what random membership would give
+        assert!(
+            (m.segregation - 40f64.sqrt()).abs() < 1e-9,
+            "{}",
+            m.segregation
+        );
+        // ten small particles (odd layers) hop one layer up
+        let mut s1 = s0.clone();
+        s1.strain = 0.5;
+        let mut hopped = 0;
+        for k in (0..400).filter(|k| (k % n_layers) % 2 == 1).take(10) {
+            s1.pos[k].y += spacing;
+            hopped += 1;
+        }
+        let l1 = layering_at(&s1, n_layers);
+        let m = per_layer(&[&s0, &s1], &[l0, l1]).unwrap();
+        assert_eq!(m.crossings_small, Some(f64::from(hopped) / (200.0 * 0.5)));
+        assert_eq!(m.crossings_large, Some(0.0));
     }
 
     #[test]

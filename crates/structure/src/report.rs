@@ -111,6 +111,10 @@ pub struct StructureReport {
     pub thresholds: (f64, f64),
     /// Order parameters of every snapshot.
     pub evolution: Vec<SnapshotOrder>,
+    /// What each layer carries and how the layers move, over the window at
+    /// its dominant layer count (null when not layered).
+    #[serde(default)]
+    pub per_layer: Option<crate::layers::LayerMeasures>,
 }
 
 /// Analyse the run at `path` (its folder or `DIR/run.parquet`).
@@ -167,6 +171,12 @@ pub fn analyse_snapshots(
         let at: Vec<Layering> = before.iter().map(|s| layering_at(s, dominant)).collect();
         crossings_per_strain(&before, &at)
     });
+    let per_layer = if order.layered {
+        let at: Vec<Layering> = window.iter().map(|s| layering_at(s, dominant)).collect();
+        crate::layers::per_layer(&window, &at)
+    } else {
+        None
+    };
     let (q4, q6, psi6) = mean_bond_order(&window, d, opts.r_cut.unwrap_or(1.4 * d), dominant, ly);
     let band = velocity_banding(&window, d)?;
     Ok(StructureReport {
@@ -193,6 +203,7 @@ pub fn analyse_snapshots(
         window: (window[0].strain, last.strain, n_win),
         thresholds: (LAYER_THRESHOLD, BAND_THRESHOLD),
         evolution: order.evolution,
+        per_layer,
     })
 }
 

@@ -96,6 +96,19 @@ pub fn run(a: LayersArgs) -> Result<(), CliError> {
         (Some(s), None) => println!("onset strain  {s:.3}"),
         _ => {}
     }
+    if let Some(m) = &r.per_layer {
+        let c = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{v:.3}"));
+        println!(
+            "per layer     slip between layers {:.2} x the imposed rate, inside them {:.2}; layer changes per \
+             particle per strain: small half {}, large half {}; size segregation {:.2} (1: mixed); \
+             --json for each layer",
+            m.slip_mean,
+            m.in_layer_rate,
+            c(m.crossings_small),
+            c(m.crossings_large),
+            m.segregation
+        );
+    }
     println!(
         "bond order    q4 {:.3}, q6 {:.3}, in-layer psi6 {:.3}",
         r.q4, r.q6, r.psi6
