@@ -56,6 +56,59 @@ def grid(df, value, title):
         print(f"| {f:.2f} | " + " | ".join(row) + " |")
 
 
+TABLE2_RATES = [5e-6, 1e-5, 5e-5, 1e-4, 5e-4, 1e-3, 5e-3, 1e-2, 5e-2, 0.1, 0.5, 1.0, 10.0]
+TABLE2_PHI = [0.55, 0.58, 0.59, 0.62, 0.63, 0.64, 0.65]
+PAPERS_LABEL = "affine, fluctuating dashpot, drag 215.7"
+
+
+def figure_summaries():
+    """The summaries data/paper_figures.txt lists, in its order, each with
+    its file's time step (t_c/20 where the sweep's name says tc20)."""
+    frames = []
+    for k, line in enumerate(open(DATA / "paper_figures.txt")):
+        name = line.split("#")[0].strip()
+        if not name:
+            continue
+        df = pl.read_parquet(DATA / name)
+        frames.append(
+            df.with_columns(
+                pl.lit(name).alias("file"),
+                pl.lit(k).alias("order"),
+                pl.lit(20 if "tc20" in name else 50).alias("steps_per_contact"),
+            )
+        )
+    return pl.concat(frames, how="diagonal_relaxed")
+
+
+def table2():
+    """Table 2's 91 points under the paper's model: eta of the run the
+    figures draw (the largest N, then the longest, then the first listed),
+    with its N, seeds, time step, steadiness and layering."""
+    df = figure_summaries().filter(pl.col("model") == PAPERS_LABEL)
+    print("\nTable 2 under the paper's model: eta of the run drawn; * not steady, L layered, "
+          "(u) errors unreliable; [N, xS for S seeds at that point, /20 for dt t_c/20 (else t_c/50)]\n")
+    print("|phi \\ rate | " + " | ".join(f"{r:g}" for r in TABLE2_RATES) + " |")
+    print("|---" * (len(TABLE2_RATES) + 1) + "|")
+    have = 0
+    for f in TABLE2_PHI:
+        row = []
+        for r in TABLE2_RATES:
+            sel = df.filter((pl.col("phi") == f) & (pl.col("shear_rate") == r) & (pl.col("status") == "finished"))
+            if sel.height == 0:
+                row.append("")
+                continue
+            have += 1
+            best = sel.sort(["n", "strain_total", "order"], descending=[True, True, False]).row(0, named=True)
+            seeds = sel.filter(pl.col("n") == best["n"])["seed"].n_unique()
+            eta = fmt(best["eta"], star=not best["steady"])
+            marks = (" L" if best["layered"] else "") + ("" if best["errors_reliable"] else " (u)")
+            how = f"{best['n']}" + (f" x{seeds}" if seeds > 1 else "") + (
+                " /20" if best["steps_per_contact"] == 20 else "")
+            row.append(f"{eta}{marks} [{how}]")
+        print(f"| {f:.2f} | " + " | ".join(row) + " |")
+    print(f"\n{have} of 91 points have a finished run under the paper's model")
+
+
 def ours():
     return load("reproduction", "low_rates", "very_low_rates")
 
@@ -172,6 +225,7 @@ def residuals():
 
 
 if __name__ == "__main__":
+    table2()
     o, p = ours(), papers()
     if o is not None:
         grid(o, "eta", "eta, our model (boundary drive, no drag); * not steady, (L) layered")
