@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use cg_model::Params;
-use cg_model::drag::DragLaw;
+use cg_model::drag::{DragFrame, DragLaw};
 use cg_model::params::{AffineDashpot, Control, DriveKind, Valid};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
@@ -112,6 +112,11 @@ pub struct ParamFlags {
     /// default) or C m/<m> (mass, one rate for all).
     #[arg(long, value_enum)]
     pub drag_law: Option<DragLaw>,
+    /// Relative to what the drag acts: the imposed profile (imposed,
+    /// default, as the paper's drivers) or the local mean flow of each
+    /// slab of the height (local).
+    #[arg(long, value_enum)]
+    pub drag_frame: Option<DragFrame>,
     /// Impose the pressure p = tr(sigma)/3 instead of the volume: the box
     /// height follows a servo to this target, stress units, starting from
     /// --phi; the volume fraction becomes an output (shear.control =
@@ -158,6 +163,7 @@ impl ParamFlags {
             affine_dashpot,
             background_drag,
             drag_law,
+            drag_frame,
             pressure,
             shear_stress,
             from,
@@ -175,6 +181,7 @@ impl ParamFlags {
             || affine_dashpot.is_some()
             || background_drag.is_some()
             || drag_law.is_some()
+            || drag_frame.is_some()
             || pressure.is_some()
             || shear_stress.is_some()
             || from.is_some()
@@ -228,6 +235,9 @@ impl ParamFlags {
         }
         if let Some(v) = self.drag_law {
             p.shear.drag_law = v;
+        }
+        if let Some(v) = self.drag_frame {
+            p.shear.drag_frame = v;
         }
         if let Some(v) = self.pressure {
             p.shear.control = Control::Pressure;

@@ -57,7 +57,7 @@ impl Bench {
     /// Prepare the packing of `params` and shear it for `warmup` steps.
     pub fn new(params: &Params, warmup: u64) -> Result<Self, EngineError> {
         let mut state = prepared(&params.validate()?)?;
-        let mut stepper = Stepper::for_numerics(&mut state, &params.numerics);
+        let mut stepper = Stepper::for_params(&mut state, params);
         let model = params.contact_model();
         cg_model::with_drive!(params, |drive| stepper
             .start_forces(&mut state, &model, &drive));
@@ -209,7 +209,7 @@ fn shear_with<D: Drive>(
     state.dt = d.dt;
     let model = params.contact_model();
     let guard = Guard::unvalidated(params, state.sim_box.ly);
-    let mut stepper = Stepper::for_numerics(&mut state, &params.numerics);
+    let mut stepper = Stepper::for_params(&mut state, params);
     let f0 = stepper.start_forces(&mut state, &model, drive);
     let mut energy = EnergyAccount::start(Powers::of(&f0, drive, params.shear.rate));
     let builds = stepper.list.builds();

@@ -103,6 +103,12 @@ pub struct Stepper {
     fluct: Vec<DVec3>,
     /// Per granule: the drag's power and `sum m c_x c_y`, summed in order.
     granule_sums: Vec<[f64; 2]>,
+    /// Under the local drag frame, the slab height (length units) over
+    /// which the drag's reference flow is the mean fluctuation; 0 for the
+    /// imposed frame (default).
+    pub drag_slab: f64,
+    /// Per slab: the drag-weighted sum of fluctuations and of weights.
+    slab_sums: Vec<(DVec3, f64)>,
     /// The narrow phase's pair slots and partial sums.
     scratch: Scratch,
     /// How the drift and the predictor divide among the threads: as the
@@ -134,6 +140,8 @@ impl Stepper {
             contact_vel: Vec::new(),
             fluct: Vec::new(),
             granule_sums: Vec::new(),
+            drag_slab: 0.0,
+            slab_sums: Vec::new(),
             scratch: Scratch::default(),
             following: Balance::default(),
             precision: Precision::Double,
@@ -152,6 +160,16 @@ impl Stepper {
     pub fn for_numerics(state: &mut State, numerics: &NumericsParams) -> Self {
         let mut s = Self::new(state, numerics.skin);
         s.precision = numerics.precision;
+        s
+    }
+
+    /// A stepper for a run of `params`: the skin and precision of its
+    /// numerics, and its drag's frame.
+    pub fn for_params(state: &mut State, params: &cg_model::params::Params) -> Self {
+        let mut s = Self::for_numerics(state, &params.numerics);
+        if params.shear.drag_frame == cg_model::drag::DragFrame::Local {
+            s.drag_slab = params.system.mean_diameter;
+        }
         s
     }
 
@@ -362,6 +380,29 @@ impl Stepper {
             },
             &|(), ()| (),
         );
+        // the local frame: each fluctuation about its slab's mean (one pass
+        // in particle order, so the sums do not depend on the threads)
+        let local_power = (self.drag_slab > 0.0 && drag.is_some()).then(|| {
+            let slabs = ((b.ly / self.drag_slab).floor() as usize).max(1);
+            let slab = |y: f64| ((y / b.ly * slabs as f64) as usize).min(slabs - 1);
+            self.slab_sums.clear();
+            self.slab_sums.resize(slabs, (DVec3::ZERO, 0.0));
+            for k in 0..n {
+                // the drag's coefficient, so that the drag sums to zero in
+                // each slab and its power is the coefficient times |c - u|^2
+                let w = drag.rate(p.inv_mass[k]) * p.mass[k];
+                let s = &mut self.slab_sums[slab(p.pos[k].y)];
+                s.0 += w * self.fluct[k];
+                s.1 += w;
+            }
+            let mut power = 0.0;
+            for k in 0..n {
+                let (sum, w) = self.slab_sums[slab(p.pos[k].y)];
+                self.fluct[k] -= sum / w;
+                power += drag.rate(p.inv_mass[k]) * p.mass[k] * self.fluct[k].length_squared();
+            }
+            power
+        });
         let input = PairInputs {
             images: &images,
             radius: &p.radius,
@@ -391,6 +432,9 @@ impl Stepper {
         for [drag_power, kinetic_xy] in &self.granule_sums {
             summary.drag_power += drag_power;
             summary.kinetic_xy += kinetic_xy;
+        }
+        if let Some(power) = local_power {
+            summary.drag_power = power;
         }
         self.last = summary;
         self.timers.narrow_phase += t.elapsed();
@@ -568,6 +612,72 @@ mod tests {
             total += found.len();
         }
         assert!(total > 500, "only {total} contacts");
+    }
+
+    /// Under the local drag frame, the drag acts on the fluctuation about
+    /// its slab's mean: two free particles of one slab moving together
+    /// (a slab sliding off the imposed profile) keep their velocity and
+    /// dissipate nothing, where the imposed frame damps them; moving
+    /// apart (a slab mean of zero), they are damped as under the imposed
+    /// frame, step for step.
+    #[test]
+    fn the_local_drag_frame_damps_only_fluctuations_about_the_slab() {
+        let model = LinearSpringDashpot {
+            stiffness: 1.0,
+            damping: 0.0,
+        };
+        let run = |slab: f64, c: [DVec3; 2]| -> ([DVec3; 2], f64) {
+            let mut b = LeesEdwardsBox::cubic(12.0);
+            b.shear_rate = 0.5;
+            let pos = vec![DVec3::new(2.0, 6.2, 3.0), DVec3::new(8.0, 6.4, 9.0)];
+            let mut state = State {
+                particles: Particles::new(vec![1.0, 1.0], 1.0, pos),
+                sim_box: b,
+                step: 0,
+                dt: 0.01,
+                crossing_momentum: 0.0,
+                clock: Default::default(),
+            };
+            let drive = BoundaryDrive {
+                drag: Drag::Rate(0.05),
+            };
+            let base: Vec<DVec3> = (0..2)
+                .map(|k| drive.on_profile(&state.sim_box, state.particles.pos[k].y))
+                .collect();
+            for k in 0..2 {
+                state.particles.vel[k] = base[k] + c[k];
+            }
+            let mut stepper = Stepper::new(&mut state, 0.2);
+            stepper.drag_slab = slab;
+            stepper.start_forces(&mut state, &model, &drive);
+            let mut power = 0.0;
+            for _ in 0..1000 {
+                power += stepper.step(&mut state, &model, &drive, false).drag_power;
+            }
+            let v = &state.particles.vel;
+            ([v[0] - base[0], v[1] - base[1]], power)
+        };
+        let c = DVec3::new(0.3, 0.0, -0.2);
+        // the fluctuations are velocities less the profile, exact to a
+        // rounding of the profile (0.5 * 6 = 3): 1e-15 bounds what a
+        // thousand steps of drag on such a remainder leave
+        let close = |a: [DVec3; 2], b: [DVec3; 2]| {
+            (a[0] - b[0]).length() < 1e-15 && (a[1] - b[1]).length() < 1e-15
+        };
+        // together: untouched by the local frame, damped by the imposed
+        let (local, power) = run(2.0, [c, c]);
+        assert!(close(local, [c, c]), "{local:?}");
+        assert!(power.abs() < 1e-28, "{power}");
+        let (imposed, power) = run(0.0, [c, c]);
+        assert!(imposed[0].length() < 0.7 * c.length() && power > 0.0);
+        // apart: the slab's mean is zero, and both frames agree
+        let (a, pa) = run(2.0, [c, -c]);
+        let (b, pb) = run(0.0, [c, -c]);
+        assert!(close(a, b) && (pa / pb - 1.0).abs() < 1e-12, "{a:?} {b:?}");
+        // in slabs of their own (0.1 high, one each), each is its slab's
+        // mean: neither is damped
+        let (own, _) = run(0.1, [c, -c]);
+        assert!(close(own, [c, -c]), "{own:?}");
     }
 
     /// A free particle's fluctuation under the drag decays as `exp(-C t /

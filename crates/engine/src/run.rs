@@ -465,7 +465,7 @@ impl<D: Drive> Runner<D> {
         let particles = PartWriter::create(dir.join(files::PARTICLES), meta("particles"))?;
         let contacts = PartWriter::create(dir.join(files::CONTACTS), meta("contacts"))?;
         let series = PartWriter::create(dir.join(files::SERIES), meta("series"))?;
-        let mut stepper = Stepper::for_numerics(&mut state, &params.numerics);
+        let mut stepper = Stepper::for_params(&mut state, &params);
         stepper.list.set_build_count(builds);
         let servo = PressureServo::of(&params);
         let rate_servo = RateServo::of(&params);

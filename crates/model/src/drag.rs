@@ -16,6 +16,24 @@ pub enum DragLaw {
     Mass,
 }
 
+/// Relative to what the background drag acts (`shear.drag_frame`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+#[serde(rename_all = "lowercase")]
+pub enum DragFrame {
+    /// The imposed linear profile: the drag pulls every particle toward
+    /// `shear_rate (y - ly/2)`, as the paper's drivers do.
+    #[default]
+    Imposed,
+    /// The local mean flow: the imposed profile plus the mean fluctuation
+    /// of the particle's slab of the height (slabs about one mean diameter
+    /// thick, means weighted by the drag coefficients), so that the drag
+    /// damps only the fluctuations about the flow there and no longer
+    /// penalises a departure from the imposed profile (a band, layers
+    /// sliding past each other).
+    Local,
+}
+
 /// A background drag on each particle's fluctuating velocity `c`: the
 /// force `-zeta_i m_i c`, with the rate `zeta_i` as the law says.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]

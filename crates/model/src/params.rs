@@ -5,7 +5,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::contact::LinearSpringDashpot;
-use crate::drag::{Drag, DragLaw};
+use crate::drag::{Drag, DragFrame, DragLaw};
 use crate::error::ModelError;
 
 /// Largest volume fraction the preparation accepts. Random close packing of
@@ -112,6 +112,14 @@ pub struct ShearParams {
     /// the mass at the same mean (`C m_i / <m>`, `<m>` the expected mean
     /// mass), a drag of one rate `C / <m>` for all.
     pub drag_law: DragLaw,
+    /// Relative to what the drag acts. Default `imposed` (the linear
+    /// profile, as the paper's drivers); `local` takes the local mean flow
+    /// instead, the imposed profile plus the mean fluctuation of the
+    /// particle's slab of the height (one mean diameter thick): the drag
+    /// then damps the fluctuations about the flow there, and no longer
+    /// holds the flow to the imposed profile. Change it to test whether a
+    /// result (layering, no shear band) is the drag frame's. Needs a drag.
+    pub drag_frame: DragFrame,
     /// What holds the box height `L_y`. Default `volume` (fixed, the
     /// paper's ensemble); `pressure` lets a servo move it so that
     /// `p = tr(sigma)/3` holds at `shear.pressure` (docs/physics.md,
@@ -305,6 +313,7 @@ impl Default for ShearParams {
             affine_dashpot: AffineDashpot::Full,
             background_drag: 0.0,
             drag_law: DragLaw::Uniform,
+            drag_frame: DragFrame::Imposed,
             control: Control::Volume,
             pressure: 0.0,
             servo_strain: 5.0,
@@ -436,6 +445,9 @@ impl Params {
             if sh.drag_law == DragLaw::Mass {
                 label.push_str(" (mass)");
             }
+            if sh.drag_frame == DragFrame::Local {
+                label.push_str(", local frame");
+            }
         }
         label
     }
@@ -538,6 +550,13 @@ impl Params {
         positive("shear.rate", self.shear.rate)?;
         nonnegative("shear.strain", self.shear.strain)?;
         nonnegative("shear.background_drag", self.shear.background_drag)?;
+        if self.shear.drag_frame == DragFrame::Local && self.shear.background_drag == 0.0 {
+            return Err(ModelError::Config(
+                "shear.drag_frame = \"local\" sets the frame of the background drag, and there is none: \
+                 give shear.background_drag, or drop drag_frame"
+                    .into(),
+            ));
+        }
         self.check_control()
     }
 
@@ -834,6 +853,7 @@ struct ShearFile {
     affine_dashpot: AffineDashpot,
     background_drag: Option<f64>,
     drag_law: Option<DragLaw>,
+    drag_frame: DragFrame,
     /// Before the drag was a coefficient: a rate, 1/time, affine drive only.
     background_damping: Option<f64>,
     control: Control,
@@ -852,6 +872,7 @@ impl Default for ShearFile {
             affine_dashpot: d.affine_dashpot,
             background_drag: None,
             drag_law: None,
+            drag_frame: d.drag_frame,
             background_damping: None,
             control: d.control,
             pressure: d.pressure,
@@ -876,6 +897,7 @@ impl TryFrom<ParamsFile> for Params {
                 affine_dashpot: s.affine_dashpot,
                 background_drag: s.background_drag.unwrap_or(0.0),
                 drag_law: s.drag_law.unwrap_or_default(),
+                drag_frame: s.drag_frame,
                 control: s.control,
                 pressure: s.pressure,
                 servo_strain: s.servo_strain,
@@ -1073,6 +1095,19 @@ mod tests {
         assert_eq!(
             p.model_label(),
             "affine, fluctuating dashpot, drag 2.157 (mass)"
+        );
+        p.shear.drag_frame = DragFrame::Local;
+        assert_eq!(
+            p.model_label(),
+            "affine, fluctuating dashpot, drag 2.157 (mass), local frame"
+        );
+        assert!(p.validate().is_ok());
+        // the frame of no drag is refused, naming the key
+        p.shear.background_drag = 0.0;
+        let e = p.validate().unwrap_err().to_string();
+        assert!(
+            e.contains("shear.drag_frame") && e.contains("background_drag"),
+            "{e}"
         );
     }
 }
