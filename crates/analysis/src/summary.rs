@@ -599,7 +599,7 @@ fn add_structure(s: &mut Summary, particles: &Path) -> Result<(), AnalysisError>
                 s.in_layer_rate = Some(m.in_layer_rate);
                 s.crossings_small = m.crossings_small;
                 s.crossings_large = m.crossings_large;
-                s.layer_segregation = Some(m.segregation);
+                s.layer_segregation = m.segregation;
             }
             Ok(())
         }

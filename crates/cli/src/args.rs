@@ -104,8 +104,9 @@ pub struct ParamFlags {
     #[arg(long, value_enum)]
     pub affine_dashpot: Option<AffineDashpot>,
     /// Background drag coefficient C on each particle's velocity relative
-    /// to the imposed profile (force -C c), mass/time units, under either
-    /// drive. The paper's drivers: 0.1 gamma_n (about 216). Default 0.
+    /// to the imposed profile, or to the local mean flow with --drag-frame
+    /// local (force -C c), mass/time units, under either drive. The
+    /// paper's drivers: 0.1 gamma_n (about 216). Default 0.
     #[arg(long, value_name = "C")]
     pub background_drag: Option<f64>,
     /// How the drag depends on the particle: the same C for all (uniform,
@@ -762,10 +763,12 @@ pub enum PaperCommand {
     /// phi 0.55) with the rule that sets its size, seeds, time step and
     /// strain, and its cost: particle-steps, and core-hours at the speed
     /// measured by a short calibration on this machine.
+    #[command(allow_negative_numbers = true)]
     Plan(PaperPlanArgs),
     /// Run or resume the plan (all of it, or --group) into a folder, one
     /// sweep a group; then extend the runs that the steady-state rule
     /// finds too short, and summarise.
+    #[command(allow_negative_numbers = true)]
     Run(PaperRunArgs),
     /// The paper's Figures 2, 4 and 5 (and 3, from a run folder) in its
     /// layout, both models, from a `cg paper run` folder or from data/
@@ -797,16 +800,17 @@ pub struct PaperRunArgs {
     /// Folder of the plan's sweeps (one per group, in MODEL/GROUP).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
-    /// The model to run.
+    /// The model to run: paper or ours.
     #[arg(long, value_enum, default_value = "paper")]
     pub model: PaperModel,
     /// Only these groups (names as `cg paper plan` prints them).
     #[arg(long, value_delimiter = ',')]
     pub group: Vec<String>,
-    /// Runs at a time (default: one per core).
+    /// Runs at a time (default: one per core; not with --write-only).
     #[arg(long, value_parser = count_value)]
     pub jobs: Option<usize>,
-    /// Threads per run (default: the cores divided among the jobs).
+    /// Threads per run (default: the cores divided among the jobs; not
+    /// with --write-only).
     #[arg(long, value_parser = count_value)]
     pub threads: Option<usize>,
     /// Write each group's sweep file and print the commands that run them

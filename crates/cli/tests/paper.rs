@@ -113,6 +113,41 @@ fn the_groups_are_sweep_files() {
             .unwrap(),
     );
     assert!(e.contains("nope") && e.contains("layering"), "{e}");
+    // a sweep's folder is no folder for a plan
+    let e = fails(
+        cg().args(["paper", "run", "--write-only", "--out"])
+            .arg(tmp.path().join("fastest"))
+            .output()
+            .unwrap(),
+    );
+    assert!(e.contains("a folder of its own"), "{e}");
+    // a group file whose rule extension cannot be run is refused before
+    // it is written again, in one line
+    let file = tmp.path().join("paper/fastest.toml");
+    let good = std::fs::read_to_string(&file).unwrap();
+    for bad in [
+        "longer = [{ phi = 0.56, rate = 10.0, strain = 400.0 }]",
+        "longer = [{ phi = 0.55, rate = 10.0, strain = 100.0 }]",
+        "longer = \"x\"",
+    ] {
+        std::fs::write(&file, format!("{good}{bad}\n")).unwrap();
+        let out = cg()
+            .args([
+                "paper",
+                "run",
+                "--write-only",
+                "--group",
+                "fastest",
+                "--out",
+            ])
+            .arg(tmp.path())
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{bad}");
+        let e = fails(out);
+        assert_eq!(e.trim().lines().count(), 1, "{bad}: {e}");
+        assert!(!e.contains("\\n"), "{e}");
+    }
 }
 
 /// The figures from data/: every summary that data/paper_figures.txt
@@ -198,4 +233,19 @@ fn the_steady_state_rule_extends_short_runs() {
     assert!(summary.is_file());
     let again = run();
     assert_eq!(std::fs::read_to_string(&file).unwrap(), text, "{again}");
+    // the trial's folder is where run's last line says the figures come
+    // from: found, and its rate-10 runs (negative stress) named as the
+    // reason there is nothing to draw
+    let e = fails(
+        cg().args(["paper", "figures"])
+            .arg(tmp.path())
+            .arg("--out")
+            .arg(tmp.path().join("figs"))
+            .output()
+            .unwrap(),
+    );
+    assert!(
+        e.contains("7 runs") && e.contains("1 summaries") && e.contains("negative"),
+        "{e}"
+    );
 }

@@ -198,8 +198,8 @@ pub struct LayerMeasures {
     /// of the layers' mean diameters over the spread random membership
     /// gives (the particles' diameter spread over the root of a layer's
     /// particle count). About 1 for layers of mixed sizes; well above 1
-    /// where sizes sort into layers.
-    pub segregation: f64,
+    /// where sizes sort into layers. Null for particles of one size.
+    pub segregation: Option<f64>,
 }
 
 /// One layer of a layered window.
@@ -211,7 +211,8 @@ pub struct LayerStats {
     pub particles: f64,
     /// Their mean diameter, length units.
     pub diameter: f64,
-    /// Their mass-weighted mean `v_x`, velocity units (lab frame).
+    /// Their mass-weighted mean `v_x`, velocity units, in the run's frame
+    /// (the box's centre at rest: `-shear_rate L_y / 2` at the bottom).
     pub vx: f64,
     /// Their granular temperature about the layer's own flow (its mean
     /// velocity and in-layer shear), `sum m |c|^2 / (3 sum m)` with mass
@@ -247,8 +248,9 @@ fn members(snap: &Snapshot, l: &Layering) -> Vec<(usize, f64, f64)> {
 
 /// The per-layer measures of a window of snapshots and their layerings,
 /// over those at the first snapshot's layer count; `None` for an empty
-/// window or one with fewer than two layers. The imposed rate is each
-/// snapshot's box's.
+/// window or one with fewer than two layers. The imposed rate is the first
+/// snapshot's box's (a window at one rate; under the shear-stress control,
+/// the rate where the window starts).
 pub fn per_layer(snaps: &[&Snapshot], layers: &[Layering]) -> Option<LayerMeasures> {
     let n = layers.first()?.count;
     let kept: Vec<usize> = (0..snaps.len()).filter(|&w| layers[w].count == n).collect();
@@ -350,11 +352,8 @@ pub fn per_layer(snaps: &[&Snapshot], layers: &[Layering]) -> Option<LayerMeasur
         in_layer_rate: slope / rate,
         crossings_small: crossings_of(&window, &at, &|id| is_small(id)),
         crossings_large: crossings_of(&window, &at, &|id| !is_small(id)),
-        segregation: if d_spread > 0.0 {
-            layer_spread / (d_spread / per_layer_count.max(1.0).sqrt())
-        } else {
-            0.0
-        },
+        segregation: (d_spread > 0.0)
+            .then(|| layer_spread / (d_spread / per_layer_count.max(1.0).sqrt())),
         layers: stats,
     })
 }
@@ -480,11 +479,8 @@ mod tests {
         }
         // sizes sorted into layers: the layers' spread is the particles',
         // root(40) times what random membership would give
-        assert!(
-            (m.segregation - 40f64.sqrt()).abs() < 1e-9,
-            "{}",
-            m.segregation
-        );
+        let seg = m.segregation.unwrap();
+        assert!((seg - 40f64.sqrt()).abs() < 1e-9, "{seg}");
         // ten small particles (odd layers) hop one layer up
         let mut s1 = s0.clone();
         s1.strain = 0.5;

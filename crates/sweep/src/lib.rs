@@ -159,9 +159,23 @@ pub fn parse(text: &str, origin: &Path, max_points: usize) -> Result<Vec<Point>,
     let sweep = table
         .remove("sweep")
         .ok_or_else(|| bad("no [sweep] section (see data/demo.toml)".into()))?;
-    let spec: SweepSpec = sweep
-        .try_into()
-        .map_err(|e: toml::de::Error| bad(format!("[sweep]: {e}")))?;
+    let spec: SweepSpec = sweep.try_into().map_err(|e: toml::de::Error| {
+        bad(format!(
+            "[sweep]: {}",
+            e.to_string().trim().replace('\n', " ")
+        ))
+    })?;
+    if let Some(l) = spec
+        .longer
+        .iter()
+        .find(|l| !(l.strain.is_finite() && l.strain > 0.0))
+    {
+        return Err(bad(format!(
+            "[sweep] longer: strain {} for phi {}, rate {}: give a positive strain",
+            l.strain, l.phi, l.rate
+        ))
+        .into());
+    }
     let base =
         Params::from_toml(&toml::to_string(&table).expect("a table serialises")).map_err(|e| {
             match e {
@@ -251,6 +265,14 @@ pub fn parse(text: &str, origin: &Path, max_points: usize) -> Result<Vec<Point>,
                             }
                         }
                         if let Some(l) = spec.longer.iter().rfind(|l| l.picks(&p)) {
+                            if l.strain < p.shear.strain {
+                                return Err(bad(format!(
+                                    "[sweep] longer: strain {} for phi {phi}, rate {rate} is below the {} \
+                                     the sweep gives it: longer entries only lengthen runs",
+                                    l.strain, p.shear.strain
+                                ))
+                                .into());
+                            }
                             p.shear.strain = l.strain;
                         }
                         p.validate()
@@ -287,7 +309,8 @@ pub fn parse(text: &str, origin: &Path, max_points: usize) -> Result<Vec<Point>,
         .find(|l| !points.iter().any(|p| l.picks(&p.params)))
     {
         return Err(bad(format!(
-            "[sweep] longer: phi {}, rate {}{} picks no point of the sweep: give a phi and rate it lists",
+            "[sweep] longer: phi {}, rate {}{} picks no point of the sweep: give a phi, rate (and seed) \
+             it lists",
             l.phi,
             l.rate,
             l.seed.map_or_else(String::new, |s| format!(", seed {s}"))
@@ -660,6 +683,30 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.contains("phi 0.58, rate 0.01 picks no point"), "{e}");
+        for (entry, says) in [
+            ("{ phi = 0.55, rate = 0.01, strain = 2.0 }", "only lengthen"),
+            (
+                "{ phi = 0.55, rate = 0.01, strain = nan }",
+                "positive strain",
+            ),
+            (
+                "{ phi = 0.55, rate = 0.01, strain = -1.0 }",
+                "positive strain",
+            ),
+            (
+                "{ phi = 0.55, rate = 0.01, strain = 9.0, extra = 1 }",
+                "unknown field",
+            ),
+        ] {
+            let e = parse(
+                &format!("{base}longer = [{entry}]\n"),
+                Path::new("s.toml"),
+                MAX_POINTS,
+            )
+            .unwrap_err()
+            .to_string();
+            assert!(e.contains(says) && !e.contains('\n'), "{entry}: {e}");
+        }
     }
 
     /// A pressure axis makes pressure-controlled points, each starting

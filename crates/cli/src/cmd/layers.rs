@@ -100,13 +100,13 @@ pub fn run(a: LayersArgs) -> Result<(), CliError> {
         let c = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{v:.3}"));
         println!(
             "per layer     slip between layers {:.2} x the imposed rate, inside them {:.2}; layer changes per \
-             particle per strain: small half {}, large half {}; size segregation {:.2} (1: mixed); \
+             particle per strain: small half {}, large half {}; size segregation {} (1: mixed); \
              --json for each layer",
             m.slip_mean,
             m.in_layer_rate,
             c(m.crossings_small),
             c(m.crossings_large),
-            m.segregation
+            c(m.segregation)
         );
     }
     println!(

@@ -129,10 +129,10 @@ fn wall_hours(jobs: &[f64], cores: usize) -> f64 {
 pub fn plan(a: PaperPlanArgs) -> Result<(), CliError> {
     let model: Model = a.model.into();
     if let Some(ns) = a.ns
-        && !(ns.is_finite() && ns > 0.0)
+        && !(1e-3..=1e9).contains(&ns)
     {
         return Err(CliError::Usage(format!(
-            "--ns {ns}: give the nanoseconds a particle-step takes, a positive number"
+            "--ns {ns}: give the nanoseconds a particle-step takes, between 1e-3 and 1e9"
         )));
     }
     let speed = match a.ns {
@@ -246,15 +246,24 @@ fn longer_of(file: &Path) -> Result<Vec<Longer>, CliError> {
             file.display()
         ))
     })?;
-    let table: toml::Table = text
-        .parse()
-        .map_err(|e| CliError::Usage(format!("{}: {e}", file.display())))?;
+    let one_line = |m: String| m.trim().replace('\n', " ");
+    let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+        CliError::Usage(format!(
+            "{}: {}",
+            file.display(),
+            one_line(cg_model::excerpt::toml_error(&text, &e))
+        ))
+    })?;
     let Some(list) = table.get("sweep").and_then(|s| s.get("longer")) else {
         return Ok(Vec::new());
     };
-    list.clone()
-        .try_into()
-        .map_err(|e| CliError::Usage(format!("{}: [sweep] longer: {e}", file.display())))
+    list.clone().try_into().map_err(|e: toml::de::Error| {
+        CliError::Usage(format!(
+            "{}: [sweep] longer: {}",
+            file.display(),
+            one_line(e.to_string())
+        ))
+    })
 }
 
 /// `cg paper run`.
@@ -263,8 +272,21 @@ pub fn run(a: PaperRunArgs) -> Result<(), CliError> {
     let all = paper::groups();
     if let Some(bad) = a.group.iter().find(|g| !all.iter().any(|x| x.name == *g)) {
         return Err(CliError::Usage(format!(
-            "--group {bad}: no such group; the plan's groups are {}",
+            "--group {}: no such group; the plan's groups are {}",
+            if bad.is_empty() { "(empty)" } else { bad },
             all.iter().map(|g| g.name).collect::<Vec<_>>().join(", ")
+        )));
+    }
+    let kind = cg_format::files::kind_of(&a.out);
+    if !matches!(kind, cg_format::files::Kind::Other) || a.out.is_file() {
+        return Err(CliError::Usage(format!(
+            "{}: {}; give --out a folder of its own for the plan's sweeps (new, or one cg paper run made)",
+            a.out.display(),
+            if a.out.is_file() {
+                "is a file".to_string()
+            } else {
+                format!("holds a {kind:?} already").to_lowercase()
+            }
         )));
     }
     let chosen: Vec<Group> = all
@@ -282,27 +304,39 @@ pub fn run(a: PaperRunArgs) -> Result<(), CliError> {
     cg_format::atomic::create_dir(&a.out)?;
     cg_format::atomic::create_dir(&dir)?;
     let mut short = Vec::new();
+    let mut unsummarised = Vec::new();
     for g in &chosen {
         let file = dir.join(format!("{}.toml", g.name));
         let folder = dir.join(g.name);
         let mut longer = longer_of(&file)?;
         loop {
             let text = g.sweep_file(model, &longer);
+            // what `cg sweep` would refuse is refused before it is written
+            cg_sweep::parse(&text, &file, cg_sweep::MAX_POINTS)?;
             cg_format::atomic::write(&file, text.as_bytes())?;
             if a.write_only {
                 println!("cg sweep {} --out {}", file.display(), folder.display());
                 break;
             }
-            eprintln!(
-                "paper: group {} ({} runs; {})",
-                g.name,
-                g.phi.len() * g.rate.len() * g.seeds.len(),
-                g.rule.reason()
-            );
+            if longer.is_empty() {
+                eprintln!(
+                    "paper: group {} ({} runs; {})",
+                    g.name,
+                    g.phi.len() * g.rate.len() * g.seeds.len(),
+                    g.rule.reason()
+                );
+            } else {
+                eprintln!(
+                    "paper: group {}: {} runs extended by the steady-state rule",
+                    g.name,
+                    longer.len()
+                );
+            }
             let (folder, manifest) = open_or_create(&file, Some(&folder), cg_sweep::MAX_POINTS)?;
             sweep::run_local(&folder, &manifest, a.jobs, a.threads)?;
             if let Err(e) = sweep::summarise(&folder, &manifest) {
                 eprintln!("paper: group {}: {e}", g.name);
+                unsummarised.push(g.name);
             }
             let summary = folder.join(SUMMARY);
             if !summary.is_file() {
@@ -360,6 +394,12 @@ pub fn run(a: PaperRunArgs) -> Result<(), CliError> {
             println!("  still short: {s}");
         }
     }
+    if !unsummarised.is_empty() {
+        return Err(CliError::Failed(format!(
+            "paper: the summaries of {} left runs out or failed (see above)",
+            unsummarised.join(", ")
+        )));
+    }
     Ok(())
 }
 
@@ -378,9 +418,9 @@ fn sources(source: &Path) -> Result<Vec<PathBuf>, CliError> {
             .collect());
     }
     let mut out = Vec::new();
-    for model in [Model::Paper, Model::Ours] {
+    for dir in model_folders(source) {
         for g in paper::groups() {
-            let s = source.join(model.name()).join(g.name).join(SUMMARY);
+            let s = dir.join(g.name).join(SUMMARY);
             if s.is_file() {
                 out.push(s);
             }
@@ -396,9 +436,48 @@ fn sources(source: &Path) -> Result<Vec<PathBuf>, CliError> {
     Ok(out)
 }
 
+/// The model folders of a `cg paper run` folder, in order: `paper/` and
+/// `ours/`, then the trials at other sizes (`paper-nN/`, `ours-nN/`).
+fn model_folders(source: &Path) -> Vec<PathBuf> {
+    let mut trials: Vec<PathBuf> = std::fs::read_dir(source)
+        .map(|d| {
+            d.filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| {
+                    p.is_dir()
+                        && p.file_name().and_then(|n| n.to_str()).is_some_and(|n| {
+                            [Model::Paper, Model::Ours]
+                                .iter()
+                                .any(|m| n.starts_with(&format!("{}-n", m.name())))
+                        })
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    trials.sort();
+    [Model::Paper, Model::Ours]
+        .iter()
+        .map(|m| source.join(m.name()))
+        .chain(trials)
+        .collect()
+}
+
 /// `cg paper figures`.
 pub fn figures(a: PaperFiguresArgs) -> Result<(), CliError> {
     let t = std::time::Instant::now();
+    if let Some(r) = &a.snapshot_run
+        && !cg_format::files::holds_a_run(r)
+    {
+        return Err(CliError::Usage(format!(
+            "--snapshot-run {}: holds no run; give the run folder of phi 0.55, rate 1e-3 for Figure 3",
+            r.display()
+        )));
+    }
+    if a.out.is_file() {
+        return Err(CliError::Usage(format!(
+            "{}: is a file; give --out a folder for the figures",
+            a.out.display()
+        )));
+    }
     let files = sources(&a.source)?;
     let labels = [Model::Paper, Model::Ours].map(|m| {
         Params::from_toml(m.base())
@@ -407,12 +486,10 @@ pub fn figures(a: PaperFiguresArgs) -> Result<(), CliError> {
     });
     let mut written = crate::plot::paper_flow(&files, &labels, &a.out)?;
     let run = a.snapshot_run.clone().or_else(|| {
-        let r = a
-            .source
-            .join(Model::Paper.name())
-            .join("layering")
-            .join("phi0.550_rate1em3_seed1");
-        r.is_dir().then_some(r)
+        model_folders(&a.source)
+            .into_iter()
+            .map(|d| d.join("layering").join("phi0.550_rate1em3_seed1"))
+            .find(|r| cg_format::files::holds_a_run(r))
     });
     match run {
         Some(r) => written.extend(crate::plot::snapshot(&r, None, &a.out.join("fig3"))?),

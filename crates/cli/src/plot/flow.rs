@@ -180,6 +180,13 @@ pub fn paper_flow(
     // no point of a flow curve
     let before = rows.len();
     rows.retain(|r| r.tau > 0.0);
+    if rows.is_empty() {
+        return Err(CliError::Usage(format!(
+            "every one of the {before} runs of the two models in the {} summaries has a negative shear \
+             stress (the paper's model at rate 10): nothing to draw",
+            summaries.len()
+        )));
+    }
     if rows.len() < before {
         eprintln!(
             "paper: {} runs with a negative shear stress left out of the figures (the paper's model at \
