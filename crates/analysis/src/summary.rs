@@ -174,8 +174,9 @@ pub struct Summary {
     pub localisation: Option<f64>,
     /// The localisation noise alone reaches (`cg_structure::flow`).
     pub band_noise_floor: Option<f64>,
-    /// Layered runs: the mean shear rate between neighbouring layers over
-    /// the imposed (`cg_structure::layers::LayerMeasures::slip_mean`).
+    /// Layered runs: the fastest shear between neighbouring layers over
+    /// the imposed rate (the largest of `cg_structure::layers::
+    /// LayerMeasures::slip`; 1 for a uniform shear, far above for a band).
     pub interlayer_slip: Option<f64>,
     /// Layered runs: the shear rate inside the layers over the imposed.
     pub in_layer_rate: Option<f64>,
@@ -595,7 +596,7 @@ fn add_structure(s: &mut Summary, particles: &Path) -> Result<(), AnalysisError>
             s.localisation = Some(r.localisation);
             s.band_noise_floor = r.band_noise_floor;
             if let Some(m) = &r.per_layer {
-                s.interlayer_slip = Some(m.slip_mean);
+                s.interlayer_slip = m.slip.iter().copied().reduce(f64::max);
                 s.in_layer_rate = Some(m.in_layer_rate);
                 s.crossings_small = m.crossings_small;
                 s.crossings_large = m.crossings_large;

@@ -178,11 +178,13 @@ pub struct LayerMeasures {
     pub layers: Vec<LayerStats>,
     /// Between each layer and the next one up (the periodic gap across
     /// `y = 0` left out): the difference of their mean `v_x` over the
-    /// distance of their centres, over the imposed shear rate. 1 where the
-    /// layers follow the imposed profile, above 1 where they slide past
-    /// each other faster.
+    /// distance of their centres, over the imposed shear rate: the shear
+    /// rate at the layers' scale, 1 in every gap for a uniform shear, far
+    /// above 1 in a few for a band.
     pub slip: Vec<f64>,
-    /// The mean of [`Self::slip`].
+    /// The mean of [`Self::slip`]: close to 1 whatever the flow (over a
+    /// period the velocity rises by the rate times `L_y`); the gaps say
+    /// more.
     pub slip_mean: f64,
     /// The shear rate inside the layers, over the imposed: the slope of
     /// `v_x` against a particle's offset from its layer's centre, pooled

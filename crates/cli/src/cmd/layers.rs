@@ -99,10 +99,11 @@ pub fn run(a: LayersArgs) -> Result<(), CliError> {
     if let Some(m) = &r.per_layer {
         let c = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |v| format!("{v:.3}"));
         println!(
-            "per layer     slip between layers {:.2} x the imposed rate, inside them {:.2}; layer changes per \
+            "per layer     between layers {:.2} to {:.2} x the imposed rate, inside them {:.2}; layer changes per \
              particle per strain: small half {}, large half {}; size segregation {} (1: mixed); \
              --json for each layer",
-            m.slip_mean,
+            m.slip.iter().copied().fold(f64::INFINITY, f64::min),
+            m.slip.iter().copied().fold(f64::NEG_INFINITY, f64::max),
             m.in_layer_rate,
             c(m.crossings_small),
             c(m.crossings_large),
