@@ -267,6 +267,25 @@ fn deterministic_across_threads_and_resume_in_mixed_precision() {
     );
 }
 
+/// As [`deterministic_across_threads_and_resume`], with the drag in the
+/// local frame (its slab means summed in particle order, recomputed each
+/// step, so nothing of them is in the checkpoint); and the frame takes
+/// effect (the files differ from the imposed frame's).
+#[test]
+fn deterministic_across_threads_and_resume_in_the_local_drag_frame() {
+    let mut p = shear_params();
+    p.shear.background_drag = 50.0;
+    p.shear.drag_frame = cg_model::drag::DragFrame::Local;
+    let tmp = deterministic(&p);
+    let imposed = tmp.path().join("imposed");
+    p.shear.drag_frame = cg_model::drag::DragFrame::Imposed;
+    run_to_end(&p, &imposed, 1);
+    assert_ne!(
+        bytes_of(&tmp.path().join("a"), "series.parquet"),
+        bytes_of(&imposed, "series.parquet")
+    );
+}
+
 /// Run `p` on one and two threads, and stopped and resumed, into a, b and c
 /// of the folder returned; assert the three agree to the byte.
 fn deterministic(p: &Params) -> tempfile::TempDir {
