@@ -78,6 +78,28 @@ pub enum Rule {
 }
 
 impl Rule {
+    /// Every rule, in the order the plan states them.
+    pub const ALL: [Rule; 6] = [
+        Rule::Layering,
+        Rule::Paper,
+        Rule::Fastest,
+        Rule::Low,
+        Rule::Lowest,
+        Rule::FiniteSize,
+    ];
+
+    /// Its name, as the plan's JSON writes it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Layering => "layering",
+            Self::Paper => "paper",
+            Self::Fastest => "fastest",
+            Self::Low => "low",
+            Self::Lowest => "lowest",
+            Self::FiniteSize => "finite_size",
+        }
+    }
+
     /// The rule in one sentence, with its reason.
     pub fn reason(self) -> &'static str {
         match self {
@@ -490,6 +512,14 @@ mod tests {
                 100.0
             };
             assert_eq!(p.params.shear.strain, expect, "{}", p.name);
+        }
+    }
+
+    /// A rule's name is the word its JSON carries.
+    #[test]
+    fn rule_names_are_their_json() {
+        for r in Rule::ALL {
+            assert_eq!(serde_json::to_value(r).unwrap(), r.name());
         }
     }
 

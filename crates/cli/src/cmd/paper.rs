@@ -178,10 +178,7 @@ pub fn plan(a: PaperPlanArgs) -> Result<(), CliError> {
         println!(
             "{:<18} {:<12} {:>5} {:>5} {:>7} {:>7} {:>11.2e} {:>10.3} {:>10.3}",
             g.name,
-            serde_json::to_value(g.rule)
-                .expect("serialises")
-                .as_str()
-                .unwrap_or(""),
+            g.rule.name(),
             mine.len(),
             g.n,
             format!("t_c/{}", g.steps_per_contact),
@@ -208,22 +205,8 @@ pub fn plan(a: PaperPlanArgs) -> Result<(), CliError> {
         ),
     }
     println!("\nrules:");
-    for rule in [
-        paper::Rule::Layering,
-        paper::Rule::Paper,
-        paper::Rule::Fastest,
-        paper::Rule::Low,
-        paper::Rule::Lowest,
-        paper::Rule::FiniteSize,
-    ] {
-        println!(
-            "  {}: {}",
-            serde_json::to_value(rule)
-                .expect("serialises")
-                .as_str()
-                .unwrap_or(""),
-            rule.reason()
-        );
+    for rule in paper::Rule::ALL {
+        println!("  {}: {}", rule.name(), rule.reason());
     }
     println!(
         "  steady state: a run whose window drifts, whose errors are unreliable or whose eta error is above \
