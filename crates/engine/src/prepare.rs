@@ -98,14 +98,16 @@ pub fn prepare(
     let mut rng = Rng::new(params.system.seed);
     let radius = radii(params, &mut rng);
     let volume: f64 = radius.iter().map(|&r| sphere_volume(r)).sum();
-    let side = (volume / params.system.phi).cbrt();
+    let sides = DVec3::from_array(params.box_sides(volume, params.system.phi));
     let insert_phi = params.prepare.insert_phi.min(params.system.phi);
-    let insert_side = (volume / insert_phi).cbrt();
-    let pos = insert(&radius, insert_side, &mut rng)?;
+    // the insertion box has the final one's shape, so that the compression
+    // is isotropic
+    let insert_sides = DVec3::from_array(params.box_sides(volume, insert_phi));
+    let pos = insert(&radius, insert_sides, &mut rng)?;
 
     let mut state = State {
         particles: Particles::new(radius, params.system.density, pos),
-        sim_box: LeesEdwardsBox::cubic(insert_side),
+        sim_box: LeesEdwardsBox::with_sides(insert_sides),
         step: 0,
         dt: d.dt,
         crossing_momentum: 0.0,
@@ -124,25 +126,27 @@ pub fn prepare(
     stepper.start_forces(&mut state, &model, &drive);
 
     // Compression: shrink box and positions together by a constant factor
-    // per step; the last step lands exactly on the target side.
+    // per step; the last step lands exactly on the target sides.
     let factor = (-params.prepare.compress_rate * d.dt).exp();
-    let compress_steps = ((side / insert_side).ln() / factor.ln()).ceil().max(0.0) as u64;
+    let compress_steps = ((sides.x / insert_sides.x).ln() / factor.ln())
+        .ceil()
+        .max(0.0) as u64;
     let relax_steps = (params.prepare.relax_time / d.dt).ceil() as u64;
     let total = (compress_steps + relax_steps).max(1) as f64;
-    let g = Guard::new(params, side);
-    let mut current = insert_side;
+    let g = Guard::new(params, sides.y);
+    let mut current = insert_sides;
     for k in 0..compress_steps {
         let next = if k + 1 == compress_steps {
-            side
+            sides
         } else {
             current * factor
         };
-        let f = next / current;
+        let f = next.x / current.x;
         current = next;
         for p in &mut state.particles.pos {
             *p *= f;
         }
-        state.sim_box = LeesEdwardsBox::cubic(current);
+        state.sim_box = LeesEdwardsBox::with_sides(current);
         stepper.list.add_affine_strain(1.0 - f);
         let s = stepper.step(&mut state, &model, &drive, false);
         guard(&g, s.max_overlap, "compression", params)?;
@@ -168,8 +172,8 @@ pub fn prepare(
     progress(1.0);
     let protocol = Protocol {
         insert_phi,
-        insert_side,
-        side,
+        insert_side: insert_sides.x,
+        side: sides.x,
         phi,
         compress_steps,
         relax_steps: relaxed_steps,
@@ -177,11 +181,14 @@ pub fn prepare(
         max_overlap: stepper.last.max_overlap,
         coordination: 2.0 * contacts as f64 / state.particles.len() as f64,
         description: format!(
-            "random sequential insertion of {} spheres (largest first) in a cube at phi = {insert_phi}; \
+            "random sequential insertion of {} spheres (largest first) in {} at phi = {insert_phi}; \
              isotropic affine compression at rate {} to phi = {phi:.4} over {compress_steps} steps with \
              background drag {}; FIRE relaxation for {relaxed_steps} steps (largest force left {residual:.3e}); \
              velocities then zeroed",
-            params.system.n, params.prepare.compress_rate, params.prepare.damping
+            params.system.n,
+            shape_words(sides),
+            params.prepare.compress_rate,
+            params.prepare.damping
         ),
     };
     Ok((state, protocol))
@@ -353,21 +360,33 @@ fn guard(g: &Guard, max_overlap: f64, stage: &str, params: &Params) -> Result<()
     }
 }
 
+/// The box's shape in words, for the protocol's description.
+fn shape_words(sides: DVec3) -> String {
+    if sides.x == sides.y && sides.y == sides.z {
+        "a cube".into()
+    } else {
+        let s = sides / sides.x;
+        format!("a box of sides 1 : {:.4} : {:.4} (x : y : z)", s.y, s.z)
+    }
+}
+
 /// Random sequential insertion, largest first, without overlaps, in a
-/// periodic cube of side `side`. Returns positions in the order of `radius`.
-fn insert(radius: &[f64], side: f64, rng: &mut Rng) -> Result<Vec<DVec3>, EngineError> {
+/// periodic box of sides `sides`. Returns positions in the order of
+/// `radius`.
+fn insert(radius: &[f64], sides: DVec3, rng: &mut Rng) -> Result<Vec<DVec3>, EngineError> {
     let n = radius.len();
     let r_max = radius.iter().copied().fold(0.0, f64::max);
-    let b = LeesEdwardsBox::cubic(side);
+    let b = LeesEdwardsBox::with_sides(sides);
     // a cell grid of width >= 2 r_max: a new sphere can only touch spheres
     // in its own and the 26 surrounding cells (with fewer than three cells a
     // side some of those coincide and are merely checked twice)
-    let nc = ((side / (2.0 * r_max)).floor() as usize).max(1);
-    let w = side / nc as f64;
-    let mut cells: Vec<Vec<usize>> = vec![Vec::new(); nc * nc * nc];
+    let count = |side: f64| ((side / (2.0 * r_max)).floor() as usize).max(1);
+    let nc = [count(sides.x), count(sides.y), count(sides.z)];
+    let w = [0, 1, 2].map(|a| sides[a] / nc[a] as f64);
+    let mut cells: Vec<Vec<usize>> = vec![Vec::new(); nc[0] * nc[1] * nc[2]];
     let cell = |p: DVec3| {
-        let c = |v: f64| ((v / w) as usize).min(nc - 1);
-        (c(p.x), c(p.y), c(p.z))
+        let c = |a: usize| ((p[a] / w[a]) as usize).min(nc[a] - 1);
+        (c(0), c(1), c(2))
     };
     let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&a, &b| radius[b].total_cmp(&radius[a]));
@@ -375,13 +394,14 @@ fn insert(radius: &[f64], side: f64, rng: &mut Rng) -> Result<Vec<DVec3>, Engine
     for (count, &i) in order.iter().enumerate() {
         let mut ok = false;
         for _ in 0..MAX_ATTEMPTS {
-            let p = rng.point(DVec3::ZERO, DVec3::splat(side));
+            let p = rng.point(DVec3::ZERO, sides);
             let (cx, cy, cz) = cell(p);
             let mut free = true;
-            'search: for dz in [nc - 1, 0, 1] {
-                for dy in [nc - 1, 0, 1] {
-                    for dx in [nc - 1, 0, 1] {
-                        let c = (cx + dx) % nc + nc * ((cy + dy) % nc + nc * ((cz + dz) % nc));
+            let [nx, ny, nz] = nc;
+            'search: for dz in [nz - 1, 0, 1] {
+                for dy in [ny - 1, 0, 1] {
+                    for dx in [nx - 1, 0, 1] {
+                        let c = (cx + dx) % nx + nx * ((cy + dy) % ny + ny * ((cz + dz) % nz));
                         for &j in &cells[c] {
                             let reach = radius[i] + radius[j];
                             if b.minimum_image(p - pos[j]).d.length_squared() < reach * reach {
@@ -395,7 +415,7 @@ fn insert(radius: &[f64], side: f64, rng: &mut Rng) -> Result<Vec<DVec3>, Engine
             if free {
                 pos[i] = p;
                 let (cx, cy, cz) = cell(p);
-                cells[cx + nc * (cy + nc * cz)].push(i);
+                cells[cx + nc[0] * (cy + nc[1] * cz)].push(i);
                 ok = true;
                 break;
             }
@@ -403,7 +423,7 @@ fn insert(radius: &[f64], side: f64, rng: &mut Rng) -> Result<Vec<DVec3>, Engine
         if !ok {
             return Err(EngineError::Preparation(format!(
                 "random insertion placed only {count} of {n} spheres at phi = {:.3}: lower prepare.insert_phi",
-                radius.iter().map(|&r| sphere_volume(r)).sum::<f64>() / side.powi(3)
+                radius.iter().map(|&r| sphere_volume(r)).sum::<f64>() / sides.element_product()
             )));
         }
     }

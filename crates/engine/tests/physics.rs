@@ -286,6 +286,39 @@ fn deterministic_across_threads_and_resume_in_the_local_drag_frame() {
     );
 }
 
+/// A box of another shape (`system.box_shape`) is prepared in that shape at
+/// the volume fraction asked for, without overlaps beyond the guard's, and
+/// sheared like a cube: the same files on one and two threads and through a
+/// stop and resume, with momentum conserved across its sheared boundary.
+#[test]
+fn a_box_of_another_shape_is_prepared_and_sheared_like_a_cube() {
+    let mut p = shear_params();
+    p.system.box_shape = [1.0, 1.6, 0.8];
+    let (state, protocol) = prepare::prepare(&p.validate().unwrap(), |_| {}).unwrap();
+    let b = state.sim_box;
+    // the compression multiplies every side by one factor a step and lands
+    // on the target sides: ratios to rounding
+    assert!((b.ly / b.lx - 1.6).abs() < 1e-12, "{b:?}");
+    assert!((b.lz / b.lx - 0.8).abs() < 1e-12, "{b:?}");
+    // phi from the drawn radii, exact but for the volume's rounding
+    assert!(
+        (state.phi() / p.system.phi - 1.0).abs() < 1e-12,
+        "{}",
+        state.phi()
+    );
+    assert!(
+        protocol.description.contains("1 : 1.6000 : 0.8000"),
+        "{}",
+        protocol.description
+    );
+    let tmp = deterministic(&p);
+    // the run's own box kept its shape to the end (a snapshot's box)
+    let (snaps, _) =
+        cg_format::read::read_snapshots(&tmp.path().join("a").join("run.parquet")).unwrap();
+    let last = snaps.last().unwrap();
+    assert!((last.sim_box.ly / last.sim_box.lx - 1.6).abs() < 1e-12);
+}
+
 /// Run `p` on one and two threads, and stopped and resumed, into a, b and c
 /// of the folder returned; assert the three agree to the byte.
 fn deterministic(p: &Params) -> tempfile::TempDir {

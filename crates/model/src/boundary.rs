@@ -56,6 +56,18 @@ impl LeesEdwardsBox {
         }
     }
 
+    /// A box of sides `sides` (x, y, z), length units, with no shear and no
+    /// offset.
+    pub fn with_sides(sides: DVec3) -> Self {
+        Self {
+            lx: sides.x,
+            ly: sides.y,
+            lz: sides.z,
+            offset: 0.0,
+            shear_rate: 0.0,
+        }
+    }
+
     /// Box volume, length^3.
     pub fn volume(&self) -> f64 {
         self.lx * self.ly * self.lz

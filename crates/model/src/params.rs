@@ -65,6 +65,21 @@ pub struct SystemParams {
     /// Seed of the radii and the random insertion. The same parameters and
     /// seed give the same trajectory, whatever the thread count.
     pub seed: u64,
+    /// Relative side lengths `[x, y, z]` of the box, scaled together to
+    /// hold the particles at `phi`; only their ratios matter. Default `[1,
+    /// 1, 1]`, a cube (the paper). Change it to shear a box of another
+    /// shape at the same N and phi: `[1, a, 1]` makes the height `L_y`
+    /// `a^(2/3)` times the cube's, to test whether the layers along y are
+    /// set by how many fit in the height. Every side must stay wider than
+    /// twice the neighbour cutoff (checked).
+    #[serde(skip_serializing_if = "is_cube")]
+    pub box_shape: [f64; 3],
+}
+
+/// Whether `shape` is the default cube (left out of written configurations,
+/// so that those of earlier versions read and compare unchanged).
+fn is_cube(shape: &[f64; 3]) -> bool {
+    *shape == [1.0; 3]
 }
 
 /// The linear spring-dashpot normal contact law `f_n = k_n delta + gamma_n
@@ -291,6 +306,7 @@ impl Default for SystemParams {
             polydispersity: 1.4,
             density: 2000.0,
             seed: 1,
+            box_shape: [1.0; 3],
         }
     }
 }
@@ -525,6 +541,16 @@ impl Params {
                 "system.polydispersity",
                 s.polydispersity,
                 "is r_max/r_min and must be a finite number >= 1",
+            ));
+        }
+        if let Some(a) = s.box_shape.iter().find(|a| !(**a > 0.0 && a.is_finite())) {
+            return Err(bad(
+                "system.box_shape",
+                format!("{:?}", s.box_shape),
+                &format!(
+                    "holds {a}: give three positive finite relative side lengths [x, y, z], such as \
+                     [1.0, 1.0, 1.0] for a cube"
+                ),
             ));
         }
         if !(s.phi > 0.0 && s.phi <= PHI_MAX) {
@@ -775,17 +801,25 @@ impl Params {
         // The neighbour search needs the box to be wider than twice the
         // largest list cutoff, so that a pair has at most one image in range.
         let (s, n) = (&self.system, &self.numerics);
-        let side = self.box_side();
+        let sides = self.expected_box_sides();
+        let side = sides.iter().copied().fold(f64::INFINITY, f64::min);
         let cutoff = 2.0 * d.r_max + n.skin;
         if side < 2.0 * cutoff {
+            let shape = if is_cube(&s.box_shape) {
+                String::new()
+            } else {
+                " or a box_shape nearer a cube".into()
+            };
             return Err(ModelError::InvalidParam {
                 key: "system.n".into(),
                 value: s.n.to_string(),
                 reason: format!(
-                    "gives a box of side {side:.3} at phi = {}, narrower than twice the neighbour cutoff \
-                     {cutoff:.3}: use more particles (at least {}), a lower phi or a smaller skin",
+                    "gives a box whose narrowest side is {side:.3} at phi = {}, narrower than twice the \
+                     neighbour cutoff {cutoff:.3}: use more particles (at least {}), a lower phi, a smaller \
+                     skin{shape}",
                     s.phi,
-                    min_particles(self, 2.0 * cutoff)
+                    // a side grows as the cube root of N
+                    (s.n as f64 * (2.0 * cutoff / side).powi(3)).ceil() as usize
                 ),
             });
         }
@@ -823,11 +857,23 @@ impl Params {
         )
     }
 
-    /// Total particle volume for `n` particles is random; this is the cube
-    /// side for the *expected* volume, used only for the box-size check.
-    fn box_side(&self) -> f64 {
-        let volume = self.system.n as f64 * self.expected_volume();
-        (volume / self.system.phi).cbrt()
+    /// The box sides `[L_x, L_y, L_z]`, length units, of the shape
+    /// `system.box_shape` that holds particles of total volume `volume`
+    /// (length^3) at volume fraction `phi`. A cube's side is
+    /// `(volume / phi)^(1/3)` to the last bit.
+    pub fn box_sides(&self, volume: f64, phi: f64) -> [f64; 3] {
+        let a = self.system.box_shape;
+        let scale = (volume / phi / (a[0] * a[1] * a[2])).cbrt();
+        a.map(|a| a * scale)
+    }
+
+    /// Total particle volume for `n` particles is random; these are the
+    /// sides for the *expected* volume, used only for the box-size check.
+    fn expected_box_sides(&self) -> [f64; 3] {
+        self.box_sides(
+            self.system.n as f64 * self.expected_volume(),
+            self.system.phi,
+        )
     }
 }
 
@@ -922,11 +968,6 @@ impl TryFrom<ParamsFile> for Params {
         }
         Ok(p)
     }
-}
-
-fn min_particles(p: &Params, side: f64) -> usize {
-    let per = p.box_side().powi(3) / p.system.n as f64;
-    (side.powi(3) / per).ceil() as usize
 }
 
 fn bad(key: &str, value: impl std::fmt::Display, reason: &str) -> ModelError {
@@ -1046,6 +1087,56 @@ mod tests {
         let mut p = Params::default();
         p.system.n = 200;
         p.system.phi = 0.3;
+        p.validate().unwrap();
+    }
+
+    #[test]
+    fn a_box_shape_sets_the_ratios_of_the_sides_at_the_same_volume() {
+        let mut p = Params::default();
+        p.system.box_shape = [1.0, 1.5, 0.8];
+        let volume = 1234.5;
+        let [x, y, z] = p.box_sides(volume, 0.6);
+        // ratios and the volume to rounding (a few ulps of each product)
+        assert!((y / x - 1.5).abs() < 1e-14 && (z / x - 0.8).abs() < 1e-14);
+        assert!((x * y * z * 0.6 / volume - 1.0).abs() < 1e-14);
+        // the cube's side is the plain cube root, to the last bit (earlier
+        // versions' packings are reproduced exactly)
+        let cube = Params::default().box_sides(volume, 0.6);
+        assert_eq!(cube, [(volume / 0.6f64).cbrt(); 3]);
+        // left out of written configurations while a cube, kept otherwise
+        assert!(!Params::default().to_json().contains("box_shape"));
+        assert_eq!(Params::from_json(&p.to_json()).unwrap(), p);
+        let t = Params::from_toml("[system]\nbox_shape = [1.0, 1.5, 0.8]\n").unwrap();
+        assert_eq!(t.system.box_shape, [1.0, 1.5, 0.8]);
+    }
+
+    #[test]
+    fn a_box_shape_that_cannot_be_built_is_refused() {
+        for bad in [
+            [1.0, 0.0, 1.0],
+            [1.0, -2.0, 1.0],
+            [f64::NAN, 1.0, 1.0],
+            [1.0, 1.0, f64::INFINITY],
+        ] {
+            let mut p = Params::default();
+            p.system.box_shape = bad;
+            let e = p.validate().unwrap_err().to_string();
+            assert!(
+                e.contains("system.box_shape") && e.contains("positive"),
+                "{e}"
+            );
+        }
+        // too flat for the neighbour search: its narrowest side is named,
+        // with the way out
+        let mut p = Params::default();
+        p.system.n = 400;
+        p.system.box_shape = [1.0, 0.05, 1.0];
+        let e = p.validate().unwrap_err().to_string();
+        assert!(
+            e.contains("narrowest side") && e.contains("box_shape nearer a cube"),
+            "{e}"
+        );
+        p.system.box_shape = [1.0, 1.5, 1.0];
         p.validate().unwrap();
     }
 

@@ -8,9 +8,11 @@ use serde::{Deserialize, Serialize};
 pub struct Protocol {
     /// Volume fraction of the random insertion.
     pub insert_phi: f64,
-    /// Cube side of the insertion box, length units.
+    /// Side along x of the insertion box, length units (every side, for
+    /// the default cube; the box's shape is `system.box_shape`).
     pub insert_side: f64,
-    /// Cube side of the final box, length units.
+    /// Side along x of the final box, length units (every side, for the
+    /// default cube).
     pub side: f64,
     /// Volume fraction reached (exact, from the drawn radii).
     pub phi: f64,
