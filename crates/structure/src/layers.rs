@@ -360,6 +360,143 @@ pub fn per_layer(snaps: &[&Snapshot], layers: &[Layering]) -> Option<LayerMeasur
     })
 }
 
+/// Shortest and longest plane spacing, in mean diameters, that
+/// [`plane_amplitudes`] searches: from well inside the first shell of
+/// neighbours (0.9 to 0.94 diameters for the layers seen) to where planes
+/// could no longer hold spheres between them.
+pub const PLANE_SPACINGS: (f64, f64) = (0.6, 1.5);
+
+/// A density wave along a direction the shear leaves intact: planes whose
+/// normal lies in the gradient-vorticity (y-z) plane. Shear along x moves
+/// particles within such planes, so planes normal to z (stacked along the
+/// vorticity) or tilted between y and z survive it as layers along y do;
+/// planes with a normal along x do not.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Planes {
+    /// Planes crossed along y over the box height: the wave vector is
+    /// `2 pi (0, count_y / L_y, count_z / L_z)`.
+    pub count_y: i64,
+    /// Planes crossed along z over the box depth (>= 0).
+    pub count_z: i64,
+    /// Angle between the planes' normal and y, degrees: 0 for layers along
+    /// y, 90 for planes stacked along the vorticity z.
+    pub tilt_degrees: f64,
+    /// Plane spacing `2 pi / |k|`, length units.
+    pub spacing: f64,
+    /// That spacing over the mean diameter.
+    pub spacing_diameters: f64,
+    /// The Fourier amplitude `|(1/N) sum exp(i k . r)|` at that wave
+    /// vector, averaged over the window: 1 for perfect planes.
+    pub order: f64,
+    /// The median of the same window-averaged amplitude over every wave
+    /// vector searched: what the packing's liquid-like order gives with no
+    /// planes (about `sqrt(pi S(k) / 4N)`, `S(k)` near its first peak).
+    pub random_level: f64,
+}
+
+/// Every wave vector `2 pi (0, ny / L_y, nz / L_z)` of the half plane (`nz
+/// > 0`, or `nz = 0` and `ny > 0`) whose plane spacing lies within
+/// [`PLANE_SPACINGS`] of `mean_diameter`, as `(ny, nz)`.
+pub fn plane_vectors(ly: f64, lz: f64, mean_diameter: f64) -> Vec<(i64, i64)> {
+    let (lo, hi) = (
+        PLANE_SPACINGS.0 * mean_diameter,
+        PLANE_SPACINGS.1 * mean_diameter,
+    );
+    let (ny_max, nz_max) = ((ly / lo).floor() as i64, (lz / lo).floor() as i64);
+    let mut v = Vec::new();
+    for nz in 0..=nz_max {
+        for ny in -ny_max..=ny_max {
+            if nz == 0 && ny <= 0 {
+                continue;
+            }
+            let k = ((ny as f64 / ly).powi(2) + (nz as f64 / lz).powi(2)).sqrt();
+            let spacing = 1.0 / k;
+            if spacing >= lo && spacing <= hi {
+                v.push((ny, nz));
+            }
+        }
+    }
+    v
+}
+
+/// The amplitude `|(1/N) sum_j exp(i k . r_j)|` of `snap` at each of
+/// `vectors` (as [`plane_vectors`] gives them, for this snapshot's box).
+/// Each particle's `exp(i k . r)` is a power of `exp(2 pi i y / L_y)`
+/// times one of `exp(2 pi i z / L_z)`, so a wave vector costs one complex
+/// product a particle.
+pub fn plane_amplitudes(snap: &Snapshot, vectors: &[(i64, i64)]) -> Vec<f64> {
+    let b = snap.sim_box;
+    let ny_max = vectors
+        .iter()
+        .map(|v| v.0.unsigned_abs())
+        .max()
+        .unwrap_or(0) as usize;
+    let nz_max = vectors
+        .iter()
+        .map(|v| v.1.unsigned_abs())
+        .max()
+        .unwrap_or(0) as usize;
+    let powers = |theta: f64, n: usize, out: &mut Vec<(f64, f64)>| {
+        out.clear();
+        // each power from its own sin_cos: no error carried from one to the next
+        out.extend((0..=n).map(|k| {
+            let (s, c) = (theta * k as f64).sin_cos();
+            (c, s)
+        }));
+    };
+    let (mut py, mut pz) = (Vec::new(), Vec::new());
+    let mut sum = vec![(0.0, 0.0); vectors.len()];
+    for p in &snap.pos {
+        powers(TAU * p.y / b.ly, ny_max, &mut py);
+        powers(TAU * p.z / b.lz, nz_max, &mut pz);
+        for (acc, &(ny, nz)) in sum.iter_mut().zip(vectors) {
+            let (yc, ys) = py[ny.unsigned_abs() as usize];
+            let ys = if ny < 0 { -ys } else { ys };
+            let (zc, zs) = pz[nz as usize];
+            acc.0 += yc * zc - ys * zs;
+            acc.1 += yc * zs + ys * zc;
+        }
+    }
+    let m = snap.pos.len().max(1) as f64;
+    sum.iter()
+        .map(|&(re, im)| (re * re + im * im).sqrt() / m)
+        .collect()
+}
+
+/// The strongest planes of a window of snapshots: the wave vector of the
+/// largest window-averaged amplitude among the [`plane_vectors`] of the
+/// first snapshot's box (counts across the box, so a box whose height a
+/// servo moves keeps its planes). `None` for an empty window or a box too
+/// small to hold a plane spacing.
+pub fn planes(snaps: &[&Snapshot], mean_diameter: f64) -> Option<Planes> {
+    let b = snaps.first()?.sim_box;
+    let vectors = plane_vectors(b.ly, b.lz, mean_diameter);
+    if vectors.is_empty() {
+        return None;
+    }
+    let mut mean = vec![0.0; vectors.len()];
+    for s in snaps {
+        for (m, a) in mean.iter_mut().zip(plane_amplitudes(s, &vectors)) {
+            *m += a / snaps.len() as f64;
+        }
+    }
+    let best = (0..vectors.len()).max_by(|&a, &b| mean[a].total_cmp(&mean[b]))?;
+    let (ny, nz) = vectors[best];
+    let (ky, kz) = (ny as f64 / b.ly, nz as f64 / b.lz);
+    let spacing = 1.0 / (ky * ky + kz * kz).sqrt();
+    let mut sorted = mean.clone();
+    sorted.sort_by(f64::total_cmp);
+    Some(Planes {
+        count_y: ny,
+        count_z: nz,
+        tilt_degrees: kz.atan2(ky.abs()).to_degrees(),
+        spacing,
+        spacing_diameters: spacing / mean_diameter,
+        order: mean[best],
+        random_level: sorted[sorted.len() / 2],
+    })
+}
+
 /// Histogram of y positions (number density per unit volume) in `bins`
 /// bins: the sub-diameter density profile in which layers show directly.
 pub fn density_profile(snap: &Snapshot, bins: usize) -> Vec<f64> {
@@ -411,6 +548,70 @@ mod tests {
             assert_eq!(l.count, n_layers);
             assert!((l.order - 1.0).abs() < 1e-9, "{l:?}");
             assert!((l.phase - phase).abs() < 1e-9, "{l:?}");
+        }
+    }
+
+    /// Planes built along y, along z and tilted at 45 degrees between them
+    /// (spacing 1.9, a box 30.4 deep holding 16 of them along each axis)
+    /// come back with their counts, tilt, spacing and an order of 1; random
+    /// positions give a low order at a random level near `sqrt(pi / 4N)`.
+    #[test]
+    fn planes_are_found_along_any_direction_the_shear_keeps() {
+        let (side, n) = (30.4, 4000);
+        let mut rng = Rng::new(7);
+        // (ny, nz): the planes' wave vector in counts across the box
+        for (ny, nz, tilt) in [
+            (16i64, 0i64, 0.0),
+            (0, 16, 90.0),
+            (-11, 11, 45.0),
+            (11, 11, 45.0),
+        ] {
+            let (ky, kz) = (ny as f64 / side, nz as f64 / side);
+            let k2 = ky * ky + kz * kz;
+            let pos = (0..n)
+                .map(|j| {
+                    // a random point moved along the normal onto plane j % 7
+                    let p = rng.point(DVec3::ZERO, DVec3::splat(side));
+                    let phase = p.y * ky + p.z * kz;
+                    let shift = ((j % 7) as f64 - phase) / k2;
+                    let q = DVec3::new(p.x, p.y + shift * ky, p.z + shift * kz);
+                    DVec3::new(q.x, q.y.rem_euclid(side), q.z.rem_euclid(side))
+                })
+                .collect();
+            let s = snapshot(pos, side);
+            let p = planes(&[&s], 2.0).unwrap();
+            assert_eq!((p.count_y.abs(), p.count_z), (ny.abs(), nz), "{p:?}");
+            assert_eq!(p.count_y.signum(), ny.signum(), "{p:?}");
+            assert!((p.tilt_degrees - tilt).abs() < 1e-9, "{p:?}");
+            assert!((p.spacing - 1.0 / k2.sqrt()).abs() < 1e-12, "{p:?}");
+            assert!((p.order - 1.0).abs() < 1e-9, "{p:?}");
+        }
+        let pos = (0..n)
+            .map(|_| rng.point(DVec3::ZERO, DVec3::splat(side)))
+            .collect();
+        let p = planes(&[&snapshot(pos, side)], 2.0).unwrap();
+        // the median of Rayleigh variables of scale 1/sqrt(2N) is
+        // sqrt(ln 4 / 2N) = 0.0132 here, the largest of ~1000 of them
+        // about 3.7 / sqrt(2N) = 0.041; 0.1 is far below any layered state
+        let median = (4f64.ln() / (2.0 * n as f64)).sqrt();
+        assert!((p.random_level / median - 1.0).abs() < 0.15, "{p:?}");
+        assert!(p.order < 0.1, "{p:?}");
+    }
+
+    /// The wave vectors searched hold each direction once (the half plane)
+    /// and only spacings in the band; y layers are among them.
+    #[test]
+    fn plane_vectors_cover_the_half_plane_once() {
+        for (ly, lz) in [(20.0, 20.0), (31.8, 30.0), (5.0, 40.0)] {
+            let v = plane_vectors(ly, lz, 2.0);
+            for &(ny, nz) in &v {
+                assert!(nz > 0 || ny > 0);
+                assert!(!v.contains(&(-ny, -nz)) || (ny, nz) == (0, 0));
+                let spacing = 1.0 / ((ny as f64 / ly).powi(2) + (nz as f64 / lz).powi(2)).sqrt();
+                assert!((1.2..=3.0).contains(&spacing), "{spacing}");
+            }
+            let ny = (ly / 1.9).round() as i64;
+            assert!(v.contains(&(ny, 0)), "{ly} {lz}");
         }
     }
 

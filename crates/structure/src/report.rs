@@ -115,6 +115,13 @@ pub struct StructureReport {
     /// its dominant layer count (null when not layered).
     #[serde(default)]
     pub per_layer: Option<crate::layers::LayerMeasures>,
+    /// The strongest planes over the window along any direction the shear
+    /// keeps (normal in the y-z plane), layered or not: whether a packing
+    /// not layered along y orders along the vorticity or a tilted direction
+    /// instead (null for a box too small to hold a plane spacing, and in
+    /// reports written before it was measured).
+    #[serde(default)]
+    pub planes: Option<crate::layers::Planes>,
 }
 
 /// Analyse the run at `path` (its folder or `DIR/run.parquet`).
@@ -204,6 +211,7 @@ pub fn analyse_snapshots(
         thresholds: (LAYER_THRESHOLD, BAND_THRESHOLD),
         evolution: order.evolution,
         per_layer,
+        planes: crate::layers::planes(&window, d),
     })
 }
 

@@ -110,6 +110,19 @@ pub fn run(a: LayersArgs) -> Result<(), CliError> {
             c(m.segregation)
         );
     }
+    if let Some(p) = &r.planes {
+        println!(
+            "planes        strongest along any direction the shear keeps: order {:.3} (random level {:.3}) at {} \
+             planes along y and {} along z, normal {:.0} degrees from y, spacing {:.3} = {:.3} diameters",
+            p.order,
+            p.random_level,
+            p.count_y,
+            p.count_z,
+            p.tilt_degrees,
+            p.spacing,
+            p.spacing_diameters
+        );
+    }
     println!(
         "bond order    q4 {:.3}, q6 {:.3}, in-layer psi6 {:.3}",
         r.q4, r.q6, r.psi6
