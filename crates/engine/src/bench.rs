@@ -70,6 +70,13 @@ impl Bench {
         Ok(b)
     }
 
+    /// The packing as it stands (positions continuous since the last list
+    /// build: fold them with `LeesEdwardsBox::wrap` to place them in the
+    /// box).
+    pub fn state(&self) -> &State {
+        &self.state
+    }
+
     /// Time `steps` shear steps on `threads` threads (0: every core),
     /// continuing from where the packing is.
     pub fn time(&mut self, steps: u64, threads: usize) -> Result<BenchReport, EngineError> {
