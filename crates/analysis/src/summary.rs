@@ -188,6 +188,23 @@ pub struct Summary {
     /// Layered runs: the spread of the layers' mean diameters over random
     /// membership's (about 1 unsegregated).
     pub layer_segregation: Option<f64>,
+    /// The time step as contact durations' fractions: `dt = t_c /
+    /// steps_per_contact` (null in summaries written before it was
+    /// recorded).
+    pub steps_per_contact: Option<f64>,
+    /// The size distribution's `r_max / r_min` (null in summaries written
+    /// before it was recorded).
+    pub polydispersity: Option<f64>,
+    /// The box's relative sides `x:y:z` (`system.box_shape`; `1:1:1` a
+    /// cube).
+    pub box_shape: String,
+    /// The Fourier amplitude of the strongest planes over the window along
+    /// any direction the shear keeps (`cg_structure::layers::Planes`; null
+    /// without snapshots, and in summaries written before it was measured).
+    pub plane_order: Option<f64>,
+    /// The angle of those planes' normal from y, degrees (0: layers along
+    /// y, 90: planes stacked along the vorticity).
+    pub plane_tilt: Option<f64>,
     /// Run folder.
     pub dir: String,
 }
@@ -434,6 +451,11 @@ pub fn analyse(
         crossings_small: None,
         crossings_large: None,
         layer_segregation: None,
+        steps_per_contact: Some(params.numerics.steps_per_contact),
+        polydispersity: Some(params.system.polydispersity),
+        box_shape: params.system.box_shape.map(|a| a.to_string()).join(":"),
+        plane_order: None,
+        plane_tilt: None,
         dir: paths.dir.display().to_string(),
     };
     if params.shear.control == Control::Pressure {
@@ -601,6 +623,10 @@ fn add_structure(s: &mut Summary, particles: &Path) -> Result<(), AnalysisError>
                 s.crossings_small = m.crossings_small;
                 s.crossings_large = m.crossings_large;
                 s.layer_segregation = m.segregation;
+            }
+            if let Some(p) = &r.planes {
+                s.plane_order = Some(p.order);
+                s.plane_tilt = Some(p.tilt_degrees);
             }
             Ok(())
         }

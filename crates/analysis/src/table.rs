@@ -94,7 +94,8 @@ columns! {
     errors_reliable: Flag, layered: MaybeFlag, layer_count: MaybeInteger, layer_order: MaybeNumber,
     onset_strain: MaybeNumber, shear_band: MaybeFlag, localisation: MaybeNumber, band_noise_floor: MaybeNumber,
     interlayer_slip: MaybeNumber, in_layer_rate: MaybeNumber, crossings_small: MaybeNumber,
-    crossings_large: MaybeNumber, layer_segregation: MaybeNumber,
+    crossings_large: MaybeNumber, layer_segregation: MaybeNumber, steps_per_contact: MaybeNumber,
+    polydispersity: MaybeNumber, box_shape: Text, plane_order: MaybeNumber, plane_tilt: MaybeNumber,
     dir: Text,
 }
 

@@ -6,14 +6,15 @@
 //! step, and the writers tag their files with it.
 //!
 //! Run folders have had one contract, `cg-run/1` ([`crate::schema`]);
-//! sweep summaries have had four:
+//! sweep summaries have had five:
 //!
 //! | version | tag (`cg.schema`) | what changed |
 //! |---|---|---|
 //! | 0 | none | the first summaries: a rate drag `background_damping`, no drag coefficient, dashpot, model, tensor measures, energy account or block source |
 //! | 1 | `cg-run/1` | all of those; every run at fixed volume |
 //! | 2 | `cg-summary/2` | the controls (`control`, `pressure_target`, `shear_stress_target`) and the errors of a measured volume fraction and rate (`phi_err`, `shear_rate_err`) |
-//! | 3 | `cg-summary/3` | today's columns (docs/analysis.md): the layered runs' per-layer measures (`interlayer_slip`, `in_layer_rate`, `crossings_small`, `crossings_large`, `layer_segregation`) |
+//! | 3 | `cg-summary/3` | the layered runs' per-layer measures (`interlayer_slip`, `in_layer_rate`, `crossings_small`, `crossings_large`, `layer_segregation`) |
+//! | 4 | `cg-summary/4` | today's columns (docs/analysis.md): the time step (`steps_per_contact`), the size distribution (`polydispersity`), the box's shape (`box_shape`), the strongest planes along any direction the shear keeps (`plane_order`, `plane_tilt`) |
 
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -22,13 +23,14 @@ use arrow_array::{Array, ArrayRef, Float64Array, RecordBatch, StringArray, new_n
 use arrow_schema::{DataType, Field, Schema};
 
 /// The summary contract's version today.
-pub const SUMMARY_VERSION: u32 = 3;
+pub const SUMMARY_VERSION: u32 = 4;
 
 /// The `cg.schema` tag of each tagged summary version.
-const SUMMARY_TAGS: [(&str, u32); 3] = [
+const SUMMARY_TAGS: [(&str, u32); 4] = [
     (crate::schema::SCHEMA_VERSION, 1),
     ("cg-summary/2", 2),
     ("cg-summary/3", 3),
+    ("cg-summary/4", 4),
 ];
 
 /// The tag a summary of today's version is written with.
@@ -68,6 +70,7 @@ pub fn summary(batch: RecordBatch, from: u32) -> Result<RecordBatch, String> {
             0 => summary_0_to_1(&b)?,
             1 => summary_1_to_2(&b)?,
             2 => summary_2_to_3(&b)?,
+            3 => summary_3_to_4(&b)?,
             _ => unreachable!("one step per version below today's"),
         };
     }
@@ -227,6 +230,25 @@ fn with_columns(
     RecordBatch::try_new(Arc::new(Schema::new(fields)), columns).map_err(|e| e.to_string())
 }
 
+/// Version 3 to 4: version-3 summaries did not record the time step or
+/// the size distribution (missing); every run then was in a cube (the
+/// shape could not be set); the planes were not measured (missing).
+fn summary_3_to_4(b: &RecordBatch) -> Result<RecordBatch, String> {
+    let rows = b.num_rows();
+    let missing = || new_null_array(&DataType::Float64, rows);
+    with_columns(
+        b,
+        "",
+        vec![
+            ("steps_per_contact", missing()),
+            ("polydispersity", missing()),
+            ("box_shape", Added::Text("1:1:1").column(rows)),
+            ("plane_order", missing()),
+            ("plane_tilt", missing()),
+        ],
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -273,6 +295,16 @@ mod tests {
         assert_eq!(text("control"), ["volume"; 3]);
         assert_eq!(b.column_by_name("phi_err").unwrap().null_count(), 3);
         assert_eq!(b.column_by_name("pressure_target").unwrap().null_count(), 3);
+        // and through version 4: cubes, the time step and planes unknown
+        assert_eq!(text("box_shape"), ["1:1:1"; 3]);
+        for name in [
+            "steps_per_contact",
+            "polydispersity",
+            "plane_order",
+            "plane_tilt",
+        ] {
+            assert_eq!(b.column_by_name(name).unwrap().null_count(), 3, "{name}");
+        }
         let today = summary(b.clone(), SUMMARY_VERSION).unwrap();
         assert_eq!(today, b);
     }
