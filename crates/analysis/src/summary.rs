@@ -195,15 +195,17 @@ pub struct Summary {
     /// The size distribution's `r_max / r_min` (null in summaries written
     /// before it was recorded).
     pub polydispersity: Option<f64>,
-    /// The box's relative sides `x:y:z` (`system.box_shape`; `1:1:1` a
-    /// cube).
+    /// The box's relative sides `x:y:z` as configured (`system.box_shape`
+    /// over its x side; `1:1:1` a cube; under the pressure control `L_y`
+    /// then moves).
     pub box_shape: String,
     /// The Fourier amplitude of the strongest planes over the window along
     /// any direction the shear keeps (`cg_structure::layers::Planes`; null
     /// without snapshots, and in summaries written before it was measured).
     pub plane_order: Option<f64>,
-    /// The angle of those planes' normal from y, degrees (0: layers along
-    /// y, 90: planes stacked along the vorticity).
+    /// The signed angle of those planes' normal from y toward z, degrees
+    /// (0: layers along y, 90: planes stacked along the vorticity;
+    /// `cg_structure::layers::Planes::tilt_degrees`).
     pub plane_tilt: Option<f64>,
     /// Run folder.
     pub dir: String,
@@ -453,7 +455,11 @@ pub fn analyse(
         layer_segregation: None,
         steps_per_contact: Some(params.numerics.steps_per_contact),
         polydispersity: Some(params.system.polydispersity),
-        box_shape: params.system.box_shape.map(|a| a.to_string()).join(":"),
+        box_shape: params
+            .system
+            .box_shape
+            .map(|a| (a / params.system.box_shape[0]).to_string())
+            .join(":"),
         plane_order: None,
         plane_tilt: None,
         dir: paths.dir.display().to_string(),

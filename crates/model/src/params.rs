@@ -72,8 +72,25 @@ pub struct SystemParams {
     /// `a^(2/3)` times the cube's, to test whether the layers along y are
     /// set by how many fit in the height. Every side must stay wider than
     /// twice the neighbour cutoff (checked).
-    #[serde(skip_serializing_if = "is_cube")]
+    #[serde(skip_serializing_if = "is_cube", deserialize_with = "three_sides")]
     pub box_shape: [f64; 3],
+}
+
+/// The most one side of `system.box_shape` may exceed another: far beyond
+/// any shape a shear study needs, and within what the sides' arithmetic
+/// holds exactly.
+pub const MAX_BOX_RATIO: f64 = 100.0;
+
+/// `box_shape` as three numbers exactly (serde's fixed-size arrays let
+/// longer lists through, cut to their first three).
+fn three_sides<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 3], D::Error> {
+    let v = Vec::<f64>::deserialize(d)?;
+    <[f64; 3]>::try_from(v.as_slice()).map_err(|_| {
+        serde::de::Error::custom(format!(
+            "box_shape takes three relative side lengths [x, y, z], not {}",
+            v.len()
+        ))
+    })
 }
 
 /// Whether `shape` is the default cube (left out of written configurations,
@@ -553,6 +570,23 @@ impl Params {
                 ),
             ));
         }
+        let (lo, hi) = s
+            .box_shape
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(lo, hi), &a| {
+                (lo.min(a), hi.max(a))
+            });
+        if hi / lo > MAX_BOX_RATIO {
+            return Err(bad(
+                "system.box_shape",
+                format!("{:?}", s.box_shape),
+                &format!(
+                    "has sides {:.3e} times apart, more than the {MAX_BOX_RATIO} allowed: bring them \
+                     closer (only their ratios matter)",
+                    hi / lo
+                ),
+            ));
+        }
         if !(s.phi > 0.0 && s.phi <= PHI_MAX) {
             return Err(bad(
                 "system.phi",
@@ -814,10 +848,11 @@ impl Params {
                 key: "system.n".into(),
                 value: s.n.to_string(),
                 reason: format!(
-                    "gives a box whose narrowest side is {side:.3} at phi = {}, narrower than twice the \
-                     neighbour cutoff {cutoff:.3}: use more particles (at least {}), a lower phi, a smaller \
-                     skin{shape}",
+                    "gives a box whose narrowest side is {side:.3} at phi = {}, narrower than {:.3}, twice \
+                     the neighbour cutoff {cutoff:.3}: use more particles (at least {}), a lower phi, a \
+                     smaller skin{shape}",
                     s.phi,
+                    2.0 * cutoff,
                     // a side grows as the cube root of N
                     (s.n as f64 * (2.0 * cutoff / side).powi(3)).ceil() as usize
                 ),
@@ -859,10 +894,14 @@ impl Params {
 
     /// The box sides `[L_x, L_y, L_z]`, length units, of the shape
     /// `system.box_shape` that holds particles of total volume `volume`
-    /// (length^3) at volume fraction `phi`. A cube's side is
-    /// `(volume / phi)^(1/3)` to the last bit.
+    /// (length^3) at volume fraction `phi`; only the shape's ratios count
+    /// (it is divided by its largest side first, so that no product of
+    /// sides overflows). A cube's side is `(volume / phi)^(1/3)` to the
+    /// last bit.
     pub fn box_sides(&self, volume: f64, phi: f64) -> [f64; 3] {
-        let a = self.system.box_shape;
+        let shape = self.system.box_shape;
+        let largest = shape.iter().copied().fold(0.0, f64::max);
+        let a = shape.map(|a| a / largest);
         let scale = (volume / phi / (a[0] * a[1] * a[2])).cbrt();
         a.map(|a| a * scale)
     }
@@ -1138,6 +1177,39 @@ mod tests {
         );
         p.system.box_shape = [1.0, 1.5, 1.0];
         p.validate().unwrap();
+        // sides too far apart, however many particles
+        p.system.n = 1 << 20;
+        for far in [[1.0, 101.0, 1.0], [5e-324, 1.0, 1.0], [1.7e308, 1.0, 1.0]] {
+            p.system.box_shape = far;
+            let e = p.validate().unwrap_err().to_string();
+            assert!(
+                e.contains("system.box_shape") && e.contains("ratios"),
+                "{e}"
+            );
+        }
+        // a cube of any scale is the cube, to the last bit (no overflow of
+        // the sides' product)
+        for scale in [1e-300, 0.01, 2.0, 1e150, 1.7e308] {
+            p.system.box_shape = [scale; 3];
+            p.validate().unwrap();
+            assert_eq!(p.box_sides(1234.5, 0.6), [(1234.5f64 / 0.6).cbrt(); 3]);
+        }
+        // lists of other lengths than three are refused, not cut
+        for list in ["[1.0, 2.0]", "[1.0, 2.0, 1.0, 5.0]", "[]"] {
+            let e = Params::from_toml(&format!("[system]\nbox_shape = {list}\n")).unwrap_err();
+            assert!(
+                e.to_string().contains("three relative side lengths"),
+                "{list}: {e}"
+            );
+        }
+        // the narrow-box message names the limit it applies
+        let mut p = Params::default();
+        p.system.n = 10;
+        let e = p.validate().unwrap_err().to_string();
+        assert!(
+            e.contains("narrower than 5.667, twice the neighbour cutoff 2.833"),
+            "{e}"
+        );
     }
 
     #[test]

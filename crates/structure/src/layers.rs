@@ -378,8 +378,10 @@ pub struct Planes {
     pub count_y: i64,
     /// Planes crossed along z over the box depth (>= 0).
     pub count_z: i64,
-    /// Angle between the planes' normal and y, degrees: 0 for layers along
-    /// y, 90 for planes stacked along the vorticity z.
+    /// Angle of the planes' normal from y toward z, degrees, in (-90, 90]:
+    /// 0 for layers along y, 90 for planes stacked along the vorticity z;
+    /// the sign tells the two mirror tilts apart (the normal taken with
+    /// its y component positive: toward +z positive).
     pub tilt_degrees: f64,
     /// Plane spacing `2 pi / |k|`, length units.
     pub spacing: f64,
@@ -489,7 +491,11 @@ pub fn planes(snaps: &[&Snapshot], mean_diameter: f64) -> Option<Planes> {
     Some(Planes {
         count_y: ny,
         count_z: nz,
-        tilt_degrees: kz.atan2(ky.abs()).to_degrees(),
+        tilt_degrees: if ny == 0 {
+            90.0
+        } else {
+            (ky.signum() * kz).atan2(ky.abs()).to_degrees()
+        },
         spacing,
         spacing_diameters: spacing / mean_diameter,
         order: mean[best],
@@ -563,7 +569,7 @@ mod tests {
         for (ny, nz, tilt) in [
             (16i64, 0i64, 0.0),
             (0, 16, 90.0),
-            (-11, 11, 45.0),
+            (-11, 11, -45.0),
             (11, 11, 45.0),
         ] {
             let (ky, kz) = (ny as f64 / side, nz as f64 / side);

@@ -112,8 +112,8 @@ pub fn run(a: LayersArgs) -> Result<(), CliError> {
     }
     if let Some(p) = &r.planes {
         println!(
-            "planes        strongest along any direction the shear keeps: order {:.3} (random level {:.3}) at {} \
-             planes along y and {} along z, normal {:.0} degrees from y, spacing {:.3} = {:.3} diameters",
+            "planes        strongest along any direction the shear keeps: order {:.3} (random level {:.3}) at \
+             (n_y, n_z) = ({}, {}), normal {:.1} degrees from y toward z, spacing {:.3} = {:.3} diameters",
             p.order,
             p.random_level,
             p.count_y,

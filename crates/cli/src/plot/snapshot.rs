@@ -73,6 +73,17 @@ pub(super) fn ramp(t: f64) -> RGBColor {
     )
 }
 
+/// How much to widen each side of spans `span_x` and `span_y` (length
+/// units) so that a plotting area of `plot_w` by `plot_h` pixels shows one
+/// length per pixel along both axes, the larger span filling its axis.
+fn widening(plot_w: f64, plot_h: f64, span_x: f64, span_y: f64) -> (f64, f64) {
+    let unit = (span_x / plot_w).max(span_y / plot_h);
+    (
+        0.5 * (unit * plot_w - span_x),
+        0.5 * (unit * plot_h - span_y),
+    )
+}
+
 fn draw_snapshots<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     snaps: &[&cg_format::read::Snapshot],
@@ -89,16 +100,26 @@ where
         // room for the particles whose centres lie at the box edge, so no
         // circle reaches into the tick labels
         let pad = s.radius.iter().copied().fold(0.0, f64::max);
-        let mut chart = ChartBuilder::on(area)
-            .caption(
-                format!("strain {:.2} (slab one diameter thick in z)", s.strain),
+        let area = area
+            .titled(
+                &format!("strain {:.2} (slab one diameter thick in z)", s.strain),
                 ("sans-serif", 20),
             )
-            .margin(30)
-            .margin_top(12)
-            .x_label_area_size(44)
-            .y_label_area_size(56)
-            .build_cartesian_2d(-pad..b.lx + pad, -pad..b.ly + pad)
+            .map_err(plot_err)?;
+        // one length per pixel along both axes, whatever the box's shape:
+        // the plotting area is the panel less the margins and label areas
+        // below, and the shorter span widens to fill it
+        let (margin, top, x_labels, y_labels) = (30.0, 12.0, 44.0, 56.0);
+        let (w, h) = area.dim_in_pixel();
+        let plot_w = (f64::from(w) - 2.0 * margin - y_labels).max(1.0);
+        let plot_h = (f64::from(h) - top - margin - x_labels).max(1.0);
+        let (ex, ey) = widening(plot_w, plot_h, b.lx + 2.0 * pad, b.ly + 2.0 * pad);
+        let mut chart = ChartBuilder::on(&area)
+            .margin(margin as u32)
+            .margin_top(top as u32)
+            .x_label_area_size(x_labels as u32)
+            .y_label_area_size(y_labels as u32)
+            .build_cartesian_2d(-pad - ex..b.lx + pad + ex, -pad - ey..b.ly + pad + ey)
             .map_err(plot_err)?;
         let px_per_unit = {
             let (a, _) = chart.backend_coord(&(0.0, 0.0));
@@ -137,4 +158,27 @@ where
     }
     root.present().map_err(plot_err)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::widening;
+
+    /// Tall, wide and square boxes in tall, wide and square panels: the
+    /// widened spans give equal lengths per pixel on both axes, and the
+    /// span that sets the scale is not widened.
+    #[test]
+    fn boxes_of_any_shape_are_drawn_to_scale() {
+        for (w, h) in [(600.0, 640.0), (300.0, 900.0), (900.0, 300.0)] {
+            for (sx, sy) in [(10.0, 10.0), (11.1, 22.3), (22.3, 11.1), (1.0, 100.0)] {
+                let (ex, ey) = widening(w, h, sx, sy);
+                let (ux, uy) = ((sx + 2.0 * ex) / w, (sy + 2.0 * ey) / h);
+                assert!(
+                    (ux / uy - 1.0).abs() < 1e-12,
+                    "{w}x{h} {sx}x{sy}: {ux} {uy}"
+                );
+                assert!(ex >= 0.0 && ey >= 0.0 && (ex == 0.0 || ey.abs() < 1e-12));
+            }
+        }
+    }
 }
