@@ -51,7 +51,8 @@ def row(run, cg):
     planes = layers.get("planes") or {}
     shape = s.get("box_shape", [1.0, 1.0, 1.0])
     return {
-        "run": os.path.basename(os.path.normpath(run)),
+        # the sweep's folder and the run's: point names repeat across sweeps
+        "run": "/".join(os.path.normpath(run).split(os.sep)[-2:]),
         "phi": s["phi"],
         "rate": rate,
         "n": s["n"],
