@@ -226,25 +226,46 @@ impl Soa {
     }
 }
 
+/// What both cluster kernels read: the slots' data, the list, the images
+/// (shift and x velocity per image code) and the contact law's `k` and
+/// `gamma`.
+#[derive(Clone, Copy)]
+struct Pairs<'a> {
+    s: &'a Soa,
+    list: &'a [(u32, u32, u8)],
+    shift: &'a [DVec3],
+    image_vx: &'a [f64],
+    k: f64,
+    gamma: f64,
+}
+
+/// The `MJ` lanes of j-cluster `c` of one of the slots' arrays.
+#[inline(always)]
+fn lanes<const MJ: usize>(v: &[f64], c: usize) -> [f64; MJ] {
+    v[c * MJ..c * MJ + MJ].try_into().unwrap()
+}
+
 /// The linear spring-dashpot forces (`k delta - gamma v_n` along the
 /// normal) of every listed cluster pair, added into `f` (x, y, z per slot).
 /// Fixed-width lanes over the j-cluster: the i-cluster's forces build up in
 /// per-lane accumulators summed in a fixed order, the j-cluster's are
 /// written once a cluster pair.
 #[inline(never)]
-#[allow(clippy::too_many_arguments)]
 fn cluster_forces<const MI: usize, const MJ: usize>(
-    s: &Soa,
-    list: &[(u32, u32, u8)],
-    shift: &[DVec3],
-    image_vx: &[f64],
-    k: f64,
-    gamma: f64,
+    p: &Pairs,
     fx: &mut [f64],
     fy: &mut [f64],
     fz: &mut [f64],
 ) {
-    let lanes = |v: &[f64], c: usize| -> [f64; MJ] { v[c * MJ..c * MJ + MJ].try_into().unwrap() };
+    let Pairs {
+        s,
+        list,
+        shift,
+        image_vx,
+        k,
+        gamma,
+    } = *p;
+    let lanes = lanes::<MJ>;
     for &(ci, cj, img) in list {
         let (ci, cj) = (ci as usize, cj as usize);
         let sh = shift[img as usize];
@@ -306,19 +327,22 @@ fn cluster_forces<const MI: usize, const MJ: usize>(
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
 fn cluster_two_pass<const MI: usize, const MJ: usize>(
-    s: &Soa,
-    list: &[(u32, u32, u8)],
-    shift: &[DVec3],
-    image_vx: &[f64],
-    k: f64,
-    gamma: f64,
+    p: &Pairs,
     fx: &mut [f64],
     fy: &mut [f64],
     fz: &mut [f64],
     touching: &mut Vec<(u32, u32, u8)>,
     distances_only: bool,
 ) {
-    let lanes = |v: &[f64], c: usize| -> [f64; MJ] { v[c * MJ..c * MJ + MJ].try_into().unwrap() };
+    let Pairs {
+        s,
+        list,
+        shift,
+        image_vx,
+        k,
+        gamma,
+    } = *p;
+    let lanes = lanes::<MJ>;
     touching.clear();
     for &(ci, cj, img) in list {
         let (ci, cj) = (ci as usize, cj as usize);
@@ -430,23 +454,20 @@ fn time_kernel<const MI: usize, const MJ: usize>(
     let m = sl.len();
     let (mut fx, mut fy, mut fz) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
     let mut touching = Vec::new();
+    let pairs = Pairs {
+        s: &soa,
+        list: &list,
+        shift: &shift,
+        image_vx: &ivx,
+        k,
+        gamma,
+    };
     let mut kernel = |which: Kernel, fx: &mut [f64], fy: &mut [f64], fz: &mut [f64]| {
-        if which != Kernel::AllLanes {
-            cluster_two_pass::<MI, MJ>(
-                &soa,
-                &list,
-                &shift,
-                &ivx,
-                k,
-                gamma,
-                fx,
-                fy,
-                fz,
-                &mut touching,
-                which == Kernel::Distances,
-            );
+        if which == Kernel::AllLanes {
+            cluster_forces::<MI, MJ>(&pairs, fx, fy, fz);
         } else {
-            cluster_forces::<MI, MJ>(&soa, &list, &shift, &ivx, k, gamma, fx, fy, fz);
+            let distances_only = which == Kernel::Distances;
+            cluster_two_pass::<MI, MJ>(&pairs, fx, fy, fz, &mut touching, distances_only);
         }
     };
     let checked = if which == Kernel::Distances {
