@@ -688,6 +688,32 @@ pub enum PlotCommand {
         #[arg(long, value_name = "FILE")]
         out: PathBuf,
     },
+    /// Where layering happens: one point per volume fraction and shear
+    /// rate of the sweeps' runs (of one model, size width and box shape),
+    /// open where the run layered, coloured by whether its onset came
+    /// within the paper's 20 strain units.
+    Layering {
+        /// The sweep folders (or their summary.parquet files).
+        #[arg(required = true, num_args = 1..)]
+        sweeps: Vec<PathBuf>,
+        /// Output path without extension (PNG and SVG are written).
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+    },
+    /// The layers of a layered run against height: their velocity off the
+    /// imposed profile, temperature, mean diameter over the bulk's, and
+    /// particle count, over the steady window (or from --from-strain).
+    Layers {
+        /// The run: its folder or DIR/run.parquet.
+        run: PathBuf,
+        /// Start of the window (strain); default the steady window's start,
+        /// else the second half of the snapshots, as `cg layers`.
+        #[arg(long, value_parser = strain_value)]
+        from_strain: Option<f64>,
+        /// Output path without extension (PNG and SVG are written).
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+    },
     /// Layer order against strain for one or more runs.
     Order {
         /// The runs (folders).

@@ -1311,3 +1311,49 @@ fn profiles_in_time_and_their_kymograph() {
     }
     assert!(!tmp.path().join("x.parquet").exists());
 }
+
+/// `cg plot layering` draws the committed layering runs of the paper's
+/// model and refuses to mix size widths in one diagram, naming the run;
+/// `cg plot layers` refuses a run with no layers, saying where its window
+/// lies and what to change.
+#[test]
+fn the_layering_diagram_and_the_layer_profiles() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data");
+    let fig = tmp.path().join("diagram");
+    let said = ok(cg()
+        .args(["plot", "layering"])
+        .arg(data.join("layering_diagram_4096_summary.parquet"))
+        .arg(data.join("layering_diagram_4096_056_summary.parquet"))
+        .args(["--out", fig.to_str().unwrap()])
+        .output()
+        .unwrap());
+    assert!(said.contains("diagram.png") && fig.with_extension("svg").is_file());
+    let e = fails(
+        cg().args(["plot", "layering"])
+            .arg(data.join("layering_diagram_4096_summary.parquet"))
+            .arg(data.join("layering_width_w20_summary.parquet"))
+            .args(["--out", tmp.path().join("mixed").to_str().unwrap()])
+            .output()
+            .unwrap(),
+    );
+    assert!(
+        e.contains("polydispersity 2") && e.contains("plot them apart"),
+        "{e}"
+    );
+    assert!(!tmp.path().join("mixed.png").exists());
+    let run = tmp.path().join("r");
+    ok(cg().arg("run").args(small_run(&run)).output().unwrap());
+    let e = fails(
+        cg().args(["plot", "layers"])
+            .arg(&run)
+            .args(["--out", tmp.path().join("l").to_str().unwrap()])
+            .output()
+            .unwrap(),
+    );
+    assert!(
+        e.contains("not layered over strain") && e.contains("--from-strain"),
+        "{e}"
+    );
+    assert!(!tmp.path().join("l.png").exists());
+}

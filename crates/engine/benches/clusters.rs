@@ -13,6 +13,10 @@
 //! the same packing, in the same process, interleaved, one thread. The
 //! kernel's forces are checked against a pair-by-pair sum before timing.
 //!
+//! `cargo bench -p cg-engine --bench clusters -- counts REPS` runs one
+//! packing through today's step and two cluster kernels only, for
+//! cachegrind's per-function counts (docs/benchmarks.md has the commands).
+//!
 //! The list is exact across the sheared boundary: images from
 //! `LeesEdwardsBox::image_shift`, the one home of the image rule.
 
@@ -506,8 +510,58 @@ fn packing(bench: &Bench) -> Packing {
     }
 }
 
+/// The `counts REPS` mode, for cachegrind: one packing, today's step and
+/// the cluster kernels (two passes 1x4, all lanes 2x2) each over `reps`
+/// repeats. Two runs' per-function counts (`cg_annotate`) differ by
+/// exactly the difference in repeats of each, the preparation, the
+/// warm-up and the checks cancelling: instructions and misses per step,
+/// to divide by the listed pairs and lanes it prints.
+fn counts(reps: usize) {
+    let mut params = Params::default();
+    params.system.phi = 0.62;
+    params.shear.rate = 0.1;
+    // a faster preparation than the paper's (benches/n_scaling.sh's): under
+    // cachegrind it is most of the run, and the sheared state is the same
+    params.prepare.compress_rate = 0.05;
+    params.prepare.relax_time = 5.0;
+    let mut bench = Bench::new(&params, 500).expect("the packing prepares");
+    let r = bench.time(reps as u64, 1).expect("stable");
+    let p = packing(&bench);
+    let n = p.pos.len();
+    let r_max = p.radius.iter().copied().fold(0.0, f64::max);
+    let cutoff = 2.0 * r_max + 0.5;
+    println!(
+        "today: {reps} steps, {:.3} listed pairs a particle (half), {} list builds",
+        r.neighbors_per_particle, r.neighbor_rebuilds
+    );
+    for (mi, mj) in [(1, 4), (2, 2)] {
+        let sl = slots(&p, Order::Columns, mi.max(mj), cutoff);
+        let list = cluster_pairs(&p, &sl, mi, mj, cutoff);
+        let (pairs, lanes, touching, _) = count(&p, &sl, &list, mi, mj, 0.5);
+        println!(
+            "{mi}x{mj} columns, skin 0.5: {pairs:.2} cluster pairs, {lanes:.1} lanes, {:.3} touching pairs a particle",
+            touching as f64 / n as f64
+        );
+    }
+    let model = params.contact_model();
+    let (k, gamma) = (model.stiffness, model.damping);
+    let c = Order::Columns;
+    time_kernel::<1, 4>(&p, Kernel::TwoPass, c, 0.5, reps, k, gamma);
+    time_kernel::<2, 2>(&p, Kernel::AllLanes, c, 0.5, reps, k, gamma);
+}
+
 fn main() {
-    // `cargo bench` passes `--bench`; any other argument is ignored
+    // `cargo bench` passes `--bench`; `counts` picks the cachegrind mode,
+    // any other argument is ignored
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(k) = args.iter().position(|a| a == "counts") {
+        let reps = args
+            .get(k + 1)
+            .and_then(|r| r.parse().ok())
+            .expect("counts REPS: the repeats, a whole number");
+        counts(reps);
+        return;
+    }
     let cases = [
         (
             "phi 0.62, rate 0.1 (cg bench's default)",

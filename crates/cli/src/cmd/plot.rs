@@ -14,6 +14,40 @@ pub fn run(c: PlotCommand) -> Result<(), CliError> {
             }
             plot::flow_curves(&summaries, &out)?
         }
+        PlotCommand::Layering { sweeps, out } => {
+            let mut summaries = Vec::with_capacity(sweeps.len());
+            for sweep in sweeps {
+                summaries.push(super::summary_of(&sweep)?);
+            }
+            plot::layering_diagram(&summaries, &out)?
+        }
+        PlotCommand::Layers {
+            run,
+            from_strain,
+            out,
+        } => {
+            let (r, note) = cg_analysis::summary::layers(&run, from_strain)?;
+            if let Some(note) = note {
+                eprintln!("cg plot layers: {note}");
+            }
+            let (from, to, _) = r.window;
+            let Some(m) = r.per_layer.as_ref() else {
+                return Err(CliError::Usage(format!(
+                    "{}: not layered over strain {from:.3} to {to:.3} ({} layers, order {:.3}, \
+                     below {}): no layers to draw; give --from-strain after the onset{}",
+                    run.display(),
+                    r.layer_count,
+                    r.layer_order,
+                    cg_structure::report::LAYER_THRESHOLD,
+                    r.onset_strain
+                        .map_or_else(String::new, |o| format!(" (strain {o:.1})")),
+                )));
+            };
+            let dir = cg_format::open::RunPaths::open(&run)?.dir;
+            let params = cg_format::read::run_params(&dir)?;
+            let ly = r.layer_spacing * r.layer_count as f64;
+            plot::layer_profiles(m, params.shear.rate, ly, &out)?
+        }
         PlotCommand::Snapshot { run, strain, out } => plot::snapshot(&run, strain, &out)?,
         PlotCommand::Profiles { profile, out } => plot::profiles(&profile, &out)?,
         PlotCommand::Kymograph {

@@ -1,5 +1,5 @@
-//! Coarse-grained profiles across the gradient direction, from the table
-//! `cg profile` writes.
+//! Profiles across the gradient direction: the coarse-grained fields of
+//! a `cg profile` table, and the layers of a layered window.
 
 use std::path::{Path, PathBuf};
 
@@ -33,7 +33,71 @@ pub fn profiles(file: &Path, out: &Path) -> Result<Vec<PathBuf>, CliError> {
             vec![("T", get("temperature")?)],
         ),
     ];
-    save(out, (1400, 900), &Profiles { y, panels })
+    let y_top = y.last().copied().unwrap_or(1.0) + y.first().copied().unwrap_or(0.0);
+    save(out, (1400, 900), &Profiles { y, y_top, panels })
+}
+
+/// The layers of a layered window against height: how far their mean `v_x`
+/// lies off the imposed profile (over the velocity difference across the
+/// box), their temperature over the layers' mean, their mean diameter over
+/// the bulk's (size segregation) and their particle count. `rate` is the
+/// imposed shear rate (1/time units); `ly` the box height (length units).
+pub fn layer_profiles(
+    m: &cg_structure::layers::LayerMeasures,
+    rate: f64,
+    ly: f64,
+    out: &Path,
+) -> Result<Vec<PathBuf>, CliError> {
+    register_font();
+    let l = &m.layers;
+    let y: Vec<f64> = l.iter().map(|l| l.y).collect();
+    let panels: Vec<Panel<'_>> = vec![
+        (
+            "layer vₓ − γ̇ (y − L_y/2), over γ̇ L_y",
+            vec![(
+                "off the imposed",
+                l.iter()
+                    .map(|l| (l.vx - rate * (l.y - ly / 2.0)) / (rate * ly))
+                    .collect(),
+            )],
+        ),
+        (
+            "layer temperature / the layers' mean",
+            vec![("T / ⟨T⟩", relative(l.iter().map(|l| l.temperature)))],
+        ),
+        (
+            "layer mean diameter / bulk mean",
+            vec![("d / ⟨d⟩", relative_diameters(l))],
+        ),
+        (
+            "particles in the layer",
+            vec![("count", l.iter().map(|l| l.particles).collect())],
+        ),
+    ];
+    save(
+        out,
+        (1400, 900),
+        &Profiles {
+            y,
+            y_top: ly,
+            panels,
+        },
+    )
+}
+
+/// Values over their mean.
+fn relative(v: impl Iterator<Item = f64>) -> Vec<f64> {
+    let v: Vec<f64> = v.collect();
+    let mean = v.iter().sum::<f64>() / v.len() as f64;
+    v.iter().map(|x| x / mean).collect()
+}
+
+/// Each layer's mean diameter over the bulk's (the mean over all the
+/// layers' particles).
+fn relative_diameters(l: &[cg_structure::layers::LayerStats]) -> Vec<f64> {
+    let count: f64 = l.iter().map(|l| l.particles).sum();
+    let bulk = l.iter().map(|l| l.particles * l.diameter).sum::<f64>() / count;
+    l.iter().map(|l| l.diameter / bulk).collect()
 }
 
 type Panel<'a> = (&'a str, Vec<(&'a str, Vec<f64>)>);
@@ -41,6 +105,8 @@ type Panel<'a> = (&'a str, Vec<(&'a str, Vec<f64>)>);
 /// Profiles against height, one panel a quantity.
 struct Profiles<'a> {
     y: Vec<f64>,
+    /// The top of the height axis (its bottom is 0), length units.
+    y_top: f64,
     panels: Vec<Panel<'a>>,
 }
 
@@ -49,13 +115,14 @@ impl Figure for Profiles<'_> {
     where
         DB::ErrorType: 'static,
     {
-        draw_profiles(root, &self.y, &self.panels)
+        draw_profiles(root, &self.y, self.y_top, &self.panels)
     }
 }
 
 fn draw_profiles<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     y: &[f64],
+    y_top: f64,
     panels: &[Panel<'_>],
 ) -> Result<(), CliError>
 where
@@ -65,10 +132,7 @@ where
     let areas = root.split_evenly((2, 2));
     for (area, (label, curves)) in areas.iter().zip(panels) {
         let (x0, x1) = range_of(curves.iter().flat_map(|c| c.1.iter().copied()), false);
-        let (y0, y1) = (
-            0.0,
-            y.last().copied().unwrap_or(1.0) + y.first().copied().unwrap_or(0.0),
-        );
+        let (y0, y1) = (0.0, y_top);
         let mut chart = ChartBuilder::on(area)
             .margin(16)
             .x_label_area_size(48)
@@ -108,4 +172,57 @@ where
     }
     root.present().map_err(plot_err)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use cg_structure::layers::{LayerMeasures, LayerStats};
+
+    fn layer(y: f64, particles: f64, diameter: f64) -> LayerStats {
+        LayerStats {
+            y,
+            particles,
+            diameter,
+            vx: 0.1 * (y - 1.5),
+            temperature: 1e-4,
+        }
+    }
+
+    #[test]
+    fn layer_diameters_are_read_against_the_particle_weighted_bulk() {
+        // 100 particles of 1.0 and 300 of 1.2: the bulk mean is 1.15
+        let l = [layer(0.5, 100.0, 1.0), layer(1.5, 300.0, 1.2)];
+        let r = relative_diameters(&l);
+        assert!((r[0] - 1.0 / 1.15).abs() < 1e-12 && (r[1] - 1.2 / 1.15).abs() < 1e-12);
+        // weighted by the counts, the ratios average to one exactly
+        let mean = (100.0 * r[0] + 300.0 * r[1]) / 400.0;
+        assert!((mean - 1.0).abs() < 1e-12, "{mean}");
+    }
+
+    #[test]
+    fn a_layered_window_draws_to_png_and_svg() {
+        let tmp = tempfile::tempdir().unwrap();
+        let m = LayerMeasures {
+            layers: vec![
+                layer(0.5, 10.0, 1.0),
+                layer(1.5, 12.0, 1.1),
+                layer(2.5, 11.0, 0.9),
+            ],
+            slip: vec![1.2, 0.8],
+            slip_mean: 1.0,
+            in_layer_rate: 0.8,
+            crossings_small: None,
+            crossings_large: None,
+            segregation: None,
+        };
+        let out = tmp.path().join("layers");
+        let files = layer_profiles(&m, 0.1, 3.0, &out).unwrap();
+        assert_eq!(files.len(), 2);
+        assert!(
+            files
+                .iter()
+                .all(|f| f.is_file() && f.metadata().unwrap().len() > 1000)
+        );
+    }
 }

@@ -1,0 +1,316 @@
+//! Where layering happens: the (shear rate, volume fraction) diagram of a
+//! model's runs, each point marked by its layering verdict and onset.
+
+use std::path::{Path, PathBuf};
+
+use cg_analysis::Summary;
+use cg_format::status::Phase;
+
+use super::chart::*;
+use crate::error::CliError;
+
+/// The strain the paper's runs lasted: layers that set in later are
+/// invisible to them, so the diagram tells them apart.
+const PAPER_STRAIN: f64 = 20.0;
+
+/// The run length issue 33's diagram asks of a point: a run without layers
+/// that stopped sooner says less, and is drawn apart.
+const LONG_STRAIN: f64 = 60.0;
+
+/// What a point of the diagram shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Verdict {
+    /// Layered along y, the onset within the paper's run length.
+    Early,
+    /// Layered along y, the onset after it.
+    Late,
+    /// Not layered along y, but along planes tilted toward z (their order
+    /// above the layering threshold): layers all the same.
+    Tilted,
+    /// No layers along any direction the summary records, in a run of at
+    /// least [`LONG_STRAIN`].
+    None,
+    /// No layers in a shorter run.
+    NoneShort,
+}
+
+impl Verdict {
+    const ALL: [Self; 5] = [
+        Self::Early,
+        Self::Late,
+        Self::Tilted,
+        Self::None,
+        Self::NoneShort,
+    ];
+
+    fn of(r: &Summary) -> Option<Self> {
+        let threshold = cg_structure::report::LAYER_THRESHOLD;
+        // a summary older than version 4 records no planes: y alone
+        let tilted = r.plane_order.is_some_and(|o| o >= threshold);
+        // strains within rounding of 60 count as 60
+        let long = r.strain_total >= LONG_STRAIN * (1.0 - 1e-6);
+        Some(match r.layered? {
+            // a layered run with no onset was layered from its first
+            // window: early
+            true if r.onset_strain.unwrap_or(0.0) <= PAPER_STRAIN => Self::Early,
+            true => Self::Late,
+            false if tilted => Self::Tilted,
+            false if long => Self::None,
+            false => Self::NoneShort,
+        })
+    }
+
+    fn label(self) -> &'static str {
+        match self {
+            Self::Early => "layers by strain 20",
+            Self::Late => "layers after 20",
+            Self::Tilted => "tilted layers only",
+            Self::None => "none in 60+ strain",
+            Self::NoneShort => "none, shorter run",
+        }
+    }
+
+    /// Its colour in the palette: blue, orange, green, black, and sky
+    /// blue for the short runs.
+    fn colour(self) -> usize {
+        match self {
+            Self::Early => 0,
+            Self::Late => 1,
+            Self::Tilted => 2,
+            Self::None => 6,
+            Self::NoneShort => 5,
+        }
+    }
+
+    fn layered(self) -> bool {
+        matches!(self, Self::Early | Self::Late | Self::Tilted)
+    }
+}
+
+/// Whether two runs may share one diagram: the same model (drive,
+/// dashpot, drag), size width and box shape, where both summaries know
+/// them (summaries older than version 4 may not say the last two).
+fn same_kind(a: &Summary, b: &Summary) -> bool {
+    let known = |a: &str, b: &str| a.is_empty() || b.is_empty() || a == b;
+    a.model == b.model
+        && a.polydispersity
+            .zip(b.polydispersity)
+            .is_none_or(|(x, y)| x == y)
+        && known(&a.box_shape, &b.box_shape)
+}
+
+/// The layering diagram of `summaries` into `stem` (.png, .svg): one point
+/// per volume fraction and shear rate, open where the run layered (the
+/// paper's convention; along y, or along tilted planes where the summary
+/// records them), coloured by whether its onset came within the paper's 20
+/// strain units; runs without layers filled, in another colour where they
+/// lasted under 60 strain units. Of several finished runs of one point (seeds,
+/// sizes, a run repeated longer) the largest N is drawn, then the longest.
+/// Runs without a verdict (summaries written before the structure
+/// measures) are left out; runs of different models, size widths or box
+/// shapes are refused, since a diagram is of one of each (a width or shape
+/// a summary does not record is taken to match).
+pub fn layering_diagram(summaries: &[PathBuf], stem: &Path) -> Result<Vec<PathBuf>, CliError> {
+    if summaries.is_empty() {
+        return Err(CliError::Usage("no summary to plot".into()));
+    }
+    let (rows, _) = cg_analysis::table::read_all(summaries)?;
+    let points = diagram(&rows)?;
+    let series = Verdict::ALL
+        .into_iter()
+        .filter_map(|v| {
+            let points: Vec<Pt> = points
+                .iter()
+                .filter(|p| p.0 == v)
+                .map(|&(_, rate, phi)| Pt {
+                    x: rate,
+                    y: phi,
+                    err: 0.0,
+                    mark: if v.layered() {
+                        Mark::Open
+                    } else {
+                        Mark::Filled
+                    },
+                })
+                .collect();
+            (!points.is_empty()).then(|| Series {
+                label: v.label().into(),
+                points,
+                model: Vec::new(),
+                colour: v.colour(),
+                style: 0,
+                joined: false,
+                faded: false,
+            })
+        })
+        .collect();
+    write_both(
+        stem,
+        &Chart {
+            title: "",
+            x_label: "shear rate γ̇  (1/tᵤ)",
+            y_label: "volume fraction φ",
+            log_x: true,
+            log_y: false,
+            series,
+            note: "each point its\nlargest N, then\nits longest run;\nonset read\nalong y",
+            levels: &[],
+            band: None,
+            styles: &[],
+            open: &["layered"],
+            inset: None,
+        },
+    )
+}
+
+/// The points of the diagram of `rows`: (verdict, shear rate, volume
+/// fraction), one a point, of several runs the largest N, then the longest.
+fn diagram(rows: &[Summary]) -> Result<Vec<(Verdict, f64, f64)>, CliError> {
+    let rows: Vec<&Summary> = rows
+        .iter()
+        .filter(|r| r.status == Phase::Finished && r.shear_rate > 0.0 && Verdict::of(r).is_some())
+        .collect();
+    if rows.is_empty() {
+        return Err(CliError::Usage(
+            "no finished run with a layering verdict in these summaries (summaries older \
+             than the structure measures have none: `cg sweep --resume` rewrites them)"
+                .into(),
+        ));
+    }
+    let clash = rows.iter().enumerate().find_map(|(k, a)| {
+        rows[..k]
+            .iter()
+            .find(|b| !same_kind(a, b))
+            .map(|b| (*a, *b))
+    });
+    if let Some((odd, first)) = clash {
+        return Err(CliError::Usage(format!(
+            "a layering diagram is of one model, size width and box shape: {} is {:?}, \
+             polydispersity {}, box {} where {} is {:?}, polydispersity {}, box {}; \
+             plot them apart",
+            odd.name,
+            odd.model,
+            show(odd.polydispersity),
+            show_box(&odd.box_shape),
+            first.name,
+            first.model,
+            show(first.polydispersity),
+            show_box(&first.box_shape),
+        )));
+    }
+    Ok(rows
+        .iter()
+        .enumerate()
+        .filter(|&(k, r)| {
+            !rows.iter().enumerate().any(|(j, q)| {
+                j != k
+                    && q.phi == r.phi
+                    && q.shear_rate == r.shear_rate
+                    && (q.n, q.strain_total, std::cmp::Reverse(j))
+                        > (r.n, r.strain_total, std::cmp::Reverse(k))
+            })
+        })
+        .filter_map(|(_, r)| Some((Verdict::of(r)?, r.shear_rate, r.phi)))
+        .collect())
+}
+
+fn show(v: Option<f64>) -> String {
+    v.map_or_else(|| "unknown".into(), |v| v.to_string())
+}
+
+fn show_box(b: &str) -> &str {
+    if b.is_empty() { "unknown" } else { b }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(phi: f64, n: i64, strain: f64, layered: Option<bool>, onset: Option<f64>) -> Summary {
+        Summary {
+            name: format!("phi{phi}_n{n}_s{strain}"),
+            phi,
+            shear_rate: 1e-3,
+            n,
+            strain_total: strain,
+            layered,
+            onset_strain: onset,
+            polydispersity: Some(1.4),
+            box_shape: "1:1:1".into(),
+            status: Phase::Finished,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn the_verdict_reads_the_onset_against_the_papers_run_length() {
+        let v = |layered, onset| Verdict::of(&run(0.55, 1000, 20.0, layered, onset));
+        assert_eq!(v(None, None), None);
+        assert_eq!(v(Some(false), None), Some(Verdict::NoneShort));
+        assert_eq!(v(Some(true), None), Some(Verdict::Early));
+        assert_eq!(v(Some(true), Some(20.0)), Some(Verdict::Early));
+        assert_eq!(v(Some(true), Some(20.5)), Some(Verdict::Late));
+        // 60 strain units within rounding is a long run
+        let mut long = run(0.55, 1000, 59.999_999_9, Some(false), None);
+        assert_eq!(Verdict::of(&long), Some(Verdict::None));
+        // planes tilted toward z above the threshold are layers; below it,
+        // or along y (the y verdict's own), they change nothing
+        long.plane_order = Some(0.5);
+        assert_eq!(Verdict::of(&long), Some(Verdict::Tilted));
+        long.plane_order = Some(0.19);
+        assert_eq!(Verdict::of(&long), Some(Verdict::None));
+        long.layered = Some(true);
+        long.onset_strain = Some(25.0);
+        long.plane_order = Some(0.5);
+        assert_eq!(Verdict::of(&long), Some(Verdict::Late));
+    }
+
+    #[test]
+    fn a_point_shows_its_largest_run_then_its_longest() {
+        let rows = [
+            // phi 0.55: the N 1000 run layered early, the N 4096 late
+            run(0.55, 1000, 100.0, Some(true), Some(10.0)),
+            run(0.55, 4096, 60.0, Some(true), Some(30.0)),
+            // phi 0.58: of two N 4096 runs the longer, which layered
+            run(0.58, 4096, 60.0, Some(false), None),
+            run(0.58, 4096, 120.0, Some(true), Some(90.0)),
+            // phi 0.59: a short N 1000 run and a long N 4096 one, neither layered
+            run(0.59, 1000, 20.0, Some(false), None),
+            run(0.59, 4096, 60.0, Some(false), None),
+            // no verdict: left out
+            run(0.6, 4096, 200.0, None, None),
+        ];
+        let mut points = diagram(&rows).unwrap();
+        points.sort_by(|a, b| a.2.total_cmp(&b.2));
+        assert_eq!(
+            points,
+            vec![
+                (Verdict::Late, 1e-3, 0.55),
+                (Verdict::Late, 1e-3, 0.58),
+                (Verdict::None, 1e-3, 0.59)
+            ]
+        );
+    }
+
+    #[test]
+    fn runs_of_another_width_or_box_are_refused_by_name() {
+        let mut wide = run(0.55, 4096, 60.0, Some(false), None);
+        wide.polydispersity = Some(2.0);
+        let rows = [run(0.55, 4096, 60.0, Some(true), Some(15.0)), wide];
+        let e = diagram(&rows).unwrap_err().to_string();
+        assert!(
+            e.contains("phi0.55_n4096_s60") && e.contains("polydispersity 2"),
+            "{e}"
+        );
+        let mut tall = run(0.56, 4096, 60.0, Some(false), None);
+        tall.box_shape = "1:1.0571:1".into();
+        let rows = [run(0.55, 4096, 60.0, Some(true), Some(15.0)), tall];
+        assert!(
+            diagram(&rows)
+                .unwrap_err()
+                .to_string()
+                .contains("box 1:1.0571:1")
+        );
+        assert!(diagram(&[run(0.6, 4096, 60.0, None, None)]).is_err());
+    }
+}
