@@ -1,7 +1,7 @@
 """One row per layering run: what sets it apart (phi, rate, N, size width,
 box shape, drag, time step) and what it did (layers, order, onset, the
-strongest planes along any direction the shear keeps, crossings, viscosity
-before and after), for the mechanism table and the phase diagram of
+strongest planes along any direction the shear keeps and their onset,
+crossings, viscosity before and after), for the mechanism table and the phase diagram of
 docs/reproduction.md ("Where layering happens").
 
     python3 data/layering_table.py RUN [RUN ...] [--csv OUT.csv]
@@ -71,6 +71,7 @@ def row(run, cg):
         "planes_tilt": planes.get("tilt_degrees"),
         "planes_counts": f"{planes.get('count_y')},{planes.get('count_z')}" if planes else None,
         "planes_random": planes.get("random_level"),
+        "planes_onset": planes.get("onset_strain"),
         "eta_first10": means[0] if means else None,
         "eta_last10": means[-1] if means else None,
         "eta_drop": means[0] / means[-1] if len(means) > 1 else None,
@@ -93,7 +94,7 @@ def main(argv):
         table.write_csv(csv)
     fmt = lambda v, p=3: "-" if v is None else (f"{v:.{p}g}" if isinstance(v, float) else str(v))
     cols = ["run", "polydispersity", "box_y_over_x", "drag", "layered", "layer_count", "layer_order",
-            "onset_strain", "crossings", "planes_order", "planes_tilt", "eta_first10", "eta_last10", "eta_drop"]
+            "onset_strain", "crossings", "planes_order", "planes_tilt", "planes_onset", "eta_first10", "eta_last10", "eta_drop"]
     print("| " + " | ".join(cols) + " | eta, 10-strain means |")
     print("|" + "---|" * (len(cols) + 1))
     for r in rows:

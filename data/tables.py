@@ -63,18 +63,21 @@ PAPERS_LABEL = "affine, fluctuating dashpot, drag 215.7"
 
 def figure_summaries():
     """The summaries data/paper_figures.txt lists, in its order, each with
-    its file's time step (t_c/20 where the sweep's name says tc20)."""
+    its time step: the summary's own (version 4 on), else the file's
+    (t_c/20 where the sweep's name says tc20)."""
     frames = []
     for k, line in enumerate(open(DATA / "paper_figures.txt")):
         name = line.split("#")[0].strip()
         if not name:
             continue
         df = pl.read_parquet(DATA / name)
+        named = pl.lit(20.0 if "tc20" in name else 50.0)
+        own = pl.col("steps_per_contact") if "steps_per_contact" in df.columns else pl.lit(None)
         frames.append(
             df.with_columns(
                 pl.lit(name).alias("file"),
                 pl.lit(k).alias("order"),
-                pl.lit(20 if "tc20" in name else 50).alias("steps_per_contact"),
+                pl.coalesce(own.cast(pl.Float64), named).alias("steps_per_contact"),
             )
         )
     return pl.concat(frames, how="diagonal_relaxed")

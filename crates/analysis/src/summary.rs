@@ -207,6 +207,12 @@ pub struct Summary {
     /// (0: layers along y, 90: planes stacked along the vorticity;
     /// `cg_structure::layers::Planes::tilt_degrees`).
     pub plane_tilt: Option<f64>,
+    /// Where those planes set in, strain units (the onset rule of the
+    /// layers along y applied to their amplitude in every snapshot;
+    /// `cg_structure::layers::Planes::onset_strain`): null where their
+    /// order is at or below the layering threshold, and in summaries
+    /// written before version 5.
+    pub plane_onset: Option<f64>,
     /// Run folder.
     pub dir: String,
 }
@@ -462,6 +468,7 @@ pub fn analyse(
             .join(":"),
         plane_order: None,
         plane_tilt: None,
+        plane_onset: None,
         dir: paths.dir.display().to_string(),
     };
     if params.shear.control == Control::Pressure {
@@ -633,6 +640,7 @@ fn add_structure(s: &mut Summary, particles: &Path) -> Result<(), AnalysisError>
             if let Some(p) = &r.planes {
                 s.plane_order = Some(p.order);
                 s.plane_tilt = Some(p.tilt_degrees);
+                s.plane_onset = p.onset_strain;
             }
             Ok(())
         }

@@ -96,7 +96,7 @@ columns! {
     interlayer_slip: MaybeNumber, in_layer_rate: MaybeNumber, crossings_small: MaybeNumber,
     crossings_large: MaybeNumber, layer_segregation: MaybeNumber, steps_per_contact: MaybeNumber,
     polydispersity: MaybeNumber, box_shape: Text, plane_order: MaybeNumber, plane_tilt: MaybeNumber,
-    dir: Text,
+    plane_onset: MaybeNumber, dir: Text,
 }
 
 /// The summaries as one record batch, columns in [`COLUMNS`] order.

@@ -6,7 +6,7 @@
 //! step, and the writers tag their files with it.
 //!
 //! Run folders have had one contract, `cg-run/1` ([`crate::schema`]);
-//! sweep summaries have had five:
+//! sweep summaries have had six:
 //!
 //! | version | tag (`cg.schema`) | what changed |
 //! |---|---|---|
@@ -14,7 +14,8 @@
 //! | 1 | `cg-run/1` | all of those; every run at fixed volume |
 //! | 2 | `cg-summary/2` | the controls (`control`, `pressure_target`, `shear_stress_target`) and the errors of a measured volume fraction and rate (`phi_err`, `shear_rate_err`) |
 //! | 3 | `cg-summary/3` | the layered runs' per-layer measures (`interlayer_slip`, `in_layer_rate`, `crossings_small`, `crossings_large`, `layer_segregation`) |
-//! | 4 | `cg-summary/4` | today's columns (docs/analysis.md): the time step (`steps_per_contact`), the size distribution (`polydispersity`), the box's shape (`box_shape`), the strongest planes along any direction the shear keeps (`plane_order`, `plane_tilt`) |
+//! | 4 | `cg-summary/4` | the time step (`steps_per_contact`), the size distribution (`polydispersity`), the box's shape (`box_shape`), the strongest planes along any direction the shear keeps (`plane_order`, `plane_tilt`) |
+//! | 5 | `cg-summary/5` | today's columns (docs/analysis.md): where those planes set in (`plane_onset`) |
 
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -23,14 +24,15 @@ use arrow_array::{Array, ArrayRef, Float64Array, RecordBatch, StringArray, new_n
 use arrow_schema::{DataType, Field, Schema};
 
 /// The summary contract's version today.
-pub const SUMMARY_VERSION: u32 = 4;
+pub const SUMMARY_VERSION: u32 = 5;
 
 /// The `cg.schema` tag of each tagged summary version.
-const SUMMARY_TAGS: [(&str, u32); 4] = [
+const SUMMARY_TAGS: [(&str, u32); 5] = [
     (crate::schema::SCHEMA_VERSION, 1),
     ("cg-summary/2", 2),
     ("cg-summary/3", 3),
     ("cg-summary/4", 4),
+    ("cg-summary/5", 5),
 ];
 
 /// The tag a summary of today's version is written with.
@@ -71,6 +73,7 @@ pub fn summary(batch: RecordBatch, from: u32) -> Result<RecordBatch, String> {
             1 => summary_1_to_2(&b)?,
             2 => summary_2_to_3(&b)?,
             3 => summary_3_to_4(&b)?,
+            4 => summary_4_to_5(&b)?,
             _ => unreachable!("one step per version below today's"),
         };
     }
@@ -249,6 +252,16 @@ fn summary_3_to_4(b: &RecordBatch) -> Result<RecordBatch, String> {
     )
 }
 
+/// Version 4 to 5: the planes' onset, not measured before.
+fn summary_4_to_5(b: &RecordBatch) -> Result<RecordBatch, String> {
+    let rows = b.num_rows();
+    with_columns(
+        b,
+        "",
+        vec![("plane_onset", new_null_array(&DataType::Float64, rows))],
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -302,6 +315,7 @@ mod tests {
             "polydispersity",
             "plane_order",
             "plane_tilt",
+            "plane_onset",
         ] {
             assert_eq!(b.column_by_name(name).unwrap().null_count(), 3, "{name}");
         }

@@ -12,6 +12,7 @@
 use std::f64::consts::TAU;
 
 use cg_format::read::Snapshot;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// The layering of one snapshot.
@@ -394,6 +395,47 @@ pub struct Planes {
     /// vector searched: what the packing's liquid-like order gives with no
     /// planes (about `sqrt(pi S(k) / 4N)`, `S(k)` near its first peak).
     pub random_level: f64,
+    /// Where these planes set in, strain units: the onset rule of the
+    /// layers along y ([`onset`]) applied to their amplitude in every
+    /// snapshot of the run. None where their window order is at or below
+    /// the layering threshold, or before it was measured.
+    #[serde(default)]
+    pub onset_strain: Option<f64>,
+}
+
+/// The onset of layering in a run that ends layered: the first snapshot of
+/// its last stretch of orders above `threshold`, from `(strain, order)` in
+/// strain order; none if the last snapshot is at or below it.
+pub fn onset(orders: impl DoubleEndedIterator<Item = (f64, f64)>, threshold: f64) -> Option<f64> {
+    let mut onset = None;
+    for (strain, order) in orders.rev() {
+        if order > threshold {
+            onset = Some(strain);
+        } else {
+            break;
+        }
+    }
+    onset
+}
+
+impl Planes {
+    /// These planes with their onset read from every snapshot of the run
+    /// (`snaps`, in strain order), when their window order is above the
+    /// layering `threshold` (`report::LAYER_THRESHOLD`).
+    pub fn with_onset(self, snaps: &[Snapshot], threshold: f64) -> Self {
+        if self.order <= threshold {
+            return self;
+        }
+        let k = [(self.count_y, self.count_z)];
+        let orders: Vec<(f64, f64)> = snaps
+            .par_iter()
+            .map(|s| (s.strain, plane_amplitudes(s, &k)[0]))
+            .collect();
+        Self {
+            onset_strain: onset(orders.into_iter(), threshold),
+            ..self
+        }
+    }
 }
 
 /// Every wave vector `2 pi (0, ny / L_y, nz / L_z)` of the half plane (`nz
@@ -500,6 +542,7 @@ pub fn planes(snaps: &[&Snapshot], mean_diameter: f64) -> Option<Planes> {
         spacing_diameters: spacing / mean_diameter,
         order: mean[best],
         random_level: sorted[sorted.len() / 2],
+        onset_strain: None,
     })
 }
 
@@ -602,6 +645,56 @@ mod tests {
         let median = (4f64.ln() / (2.0 * n as f64)).sqrt();
         assert!((p.random_level / median - 1.0).abs() < 0.15, "{p:?}");
         assert!(p.order < 0.1, "{p:?}");
+    }
+
+    /// Tilted planes that appear part-way through a run set in at the
+    /// first snapshot of the last stretch that holds them, as the y layers'
+    /// onset does; a run that ends without them, or whose window order is
+    /// below the threshold, has none.
+    #[test]
+    fn tilted_planes_set_in_where_they_appear() {
+        let (side, n) = (30.4, 4000);
+        let mut rng = Rng::new(11);
+        let (ky, kz) = (11.0 / side, 11.0 / side);
+        let k2 = ky * ky + kz * kz;
+        let mut planar = |strain: f64, on: bool| {
+            let pos = (0..n)
+                .map(|j| {
+                    let p = rng.point(DVec3::ZERO, DVec3::splat(side));
+                    if !on {
+                        return p;
+                    }
+                    let shift = ((j % 7) as f64 - (p.y * ky + p.z * kz)) / k2;
+                    let q = DVec3::new(p.x, p.y + shift * ky, p.z + shift * kz);
+                    DVec3::new(q.x, q.y.rem_euclid(side), q.z.rem_euclid(side))
+                })
+                .collect();
+            let mut s = snapshot(pos, side);
+            s.strain = strain;
+            s
+        };
+        let onset_of = |snaps: &[Snapshot]| {
+            let window: Vec<&Snapshot> = snaps.iter().collect();
+            let p = planes(&window, 2.0).unwrap();
+            (p.order, p.with_onset(snaps, 0.2).onset_strain)
+        };
+        // random at strains 0 to 2, planes from 3 to 5 (one random blip at 1.5)
+        let run: Vec<Snapshot> = [(0.0, false), (1.0, true), (1.5, false), (2.0, false)]
+            .into_iter()
+            .chain((3..6).map(|k| (f64::from(k), true)))
+            .map(|(strain, on)| planar(strain, on))
+            .collect();
+        let (order, onset) = onset_of(&run);
+        assert!(order > 0.2, "{order}");
+        assert_eq!(onset, Some(3.0));
+        // planes that are gone at the end: no onset, whatever the order
+        let mut gone = run.clone();
+        gone.push(planar(6.0, false));
+        assert_eq!(onset_of(&gone).1, None);
+        // random throughout: below the threshold, no onset
+        let random: Vec<Snapshot> = (0..3).map(|k| planar(f64::from(k), false)).collect();
+        let (order, onset) = onset_of(&random);
+        assert!(order < 0.1 && onset.is_none(), "{order} {onset:?}");
     }
 
     /// The wave vectors searched hold each direction once (the half plane)

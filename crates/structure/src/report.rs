@@ -211,7 +211,7 @@ pub fn analyse_snapshots(
         thresholds: (LAYER_THRESHOLD, BAND_THRESHOLD),
         evolution: order.evolution,
         per_layer,
-        planes: crate::layers::planes(&window, d),
+        planes: crate::layers::planes(&window, d).map(|p| p.with_onset(snaps, LAYER_THRESHOLD)),
     })
 }
 
@@ -280,15 +280,10 @@ pub fn layer_evolution(
         / n_win as f64;
     let layered = layer_order > LAYER_THRESHOLD;
     let onset_strain = if layered {
-        let mut onset = None;
-        for e in evolution.iter().rev() {
-            if e.order_at_dominant > LAYER_THRESHOLD {
-                onset = Some(e.strain);
-            } else {
-                break;
-            }
-        }
-        onset
+        crate::layers::onset(
+            evolution.iter().map(|e| (e.strain, e.order_at_dominant)),
+            LAYER_THRESHOLD,
+        )
     } else {
         None
     };

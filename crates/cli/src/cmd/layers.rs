@@ -113,14 +113,16 @@ pub fn run(a: LayersArgs) -> Result<(), CliError> {
     if let Some(p) = &r.planes {
         println!(
             "planes        strongest along any direction the shear keeps: order {:.3} (random level {:.3}) at \
-             (n_y, n_z) = ({}, {}), normal {:.1} degrees from y toward z, spacing {:.3} = {:.3} diameters",
+             (n_y, n_z) = ({}, {}), normal {:.1} degrees from y toward z, spacing {:.3} = {:.3} diameters{}",
             p.order,
             p.random_level,
             p.count_y,
             p.count_z,
             p.tilt_degrees,
             p.spacing,
-            p.spacing_diameters
+            p.spacing_diameters,
+            p.onset_strain
+                .map_or_else(String::new, |o| format!("; set in at strain {o:.3}"))
         );
     }
     println!(

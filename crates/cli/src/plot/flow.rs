@@ -162,7 +162,8 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
 
 /// The paper's Figures 2, 4 and 5 from summaries of runs under two
 /// models, `labels` the paper's model's and ours (as `Params::model_label`
-/// names them; rows of other models are left out): the paper's model solid
+/// names them; rows of other models, and of volume fractions not in
+/// Table 2, are left out): the paper's model solid
 /// in full colour, ours dotted and faded behind it. Of several runs of one
 /// point the largest N is drawn, then the longest; error bars only where
 /// the errors are reliable; Figure 2 carries the paper's inset over the
@@ -175,6 +176,13 @@ pub fn paper_flow(
 ) -> Result<Vec<PathBuf>, CliError> {
     let (mut rows, _) = cg_analysis::table::read_all(summaries)?;
     rows.retain(|r| labels.contains(&r.model));
+    // the paper's figures draw its own volume fractions: a layering study's
+    // runs at 0.56 and 0.57 in the same summaries are not among them
+    rows.retain(|r| {
+        cg_sweep::paper::PHI
+            .iter()
+            .any(|&f| (f - r.phi).abs() < 1e-9)
+    });
     // the paper's model at rate 10 measures a negative shear stress (its
     // kinetic stress does no work without a SLLOD term, docs/physics.md):
     // no point of a flow curve
