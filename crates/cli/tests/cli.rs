@@ -1342,6 +1342,28 @@ fn the_layering_diagram_and_the_layer_profiles() {
         "{e}"
     );
     assert!(!tmp.path().join("mixed.png").exists());
+    // a folder for --out would name hidden files in it; a folder where the
+    // SVG goes refuses both files before either is written
+    let summary = data.join("layering_diagram_4096_summary.parquet");
+    let e = fails(
+        cg().args(["plot", "layering"])
+            .arg(&summary)
+            .arg("--out")
+            .arg(tmp.path())
+            .output()
+            .unwrap(),
+    );
+    assert!(e.contains("is a folder") && e.contains("FOLDER/NAME"), "{e}");
+    std::fs::create_dir(tmp.path().join("q.svg")).unwrap();
+    let e = fails(
+        cg().args(["plot", "layering"])
+            .arg(&summary)
+            .args(["--out", tmp.path().join("q").to_str().unwrap()])
+            .output()
+            .unwrap(),
+    );
+    assert!(e.contains("q.svg") && e.contains("not an ordinary file"), "{e}");
+    assert!(!tmp.path().join("q.png").exists());
     let run = tmp.path().join("r");
     ok(cg().arg("run").args(small_run(&run)).output().unwrap());
     let e = fails(
@@ -1352,7 +1374,7 @@ fn the_layering_diagram_and_the_layer_profiles() {
             .unwrap(),
     );
     assert!(
-        e.contains("not layered over strain") && e.contains("--from-strain"),
+        e.contains("no layers along y over strain") && e.contains("does not layer"),
         "{e}"
     );
     assert!(!tmp.path().join("l.png").exists());

@@ -207,6 +207,23 @@ fn refuse_unless_ordinary(path: &Path) -> Result<(), FormatError> {
     }
 }
 
+/// Refuse what [`write_with`] would refuse before it writes: `path` not
+/// absent or an ordinary file, or its folder missing. A writer of several
+/// files checks them all first, so that a refusal leaves none written.
+pub fn check_target(path: &Path) -> Result<(), FormatError> {
+    refuse_unless_ordinary(path)?;
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty())
+        && !parent.is_dir()
+    {
+        return Err(FormatError::Output {
+            path: parent.to_path_buf(),
+            message: "does not exist or is not a folder: make the folder first, or write elsewhere"
+                .into(),
+        });
+    }
+    Ok(())
+}
+
 /// Create a new temporary beside `path` (never an existing file or link).
 fn create_temporary(path: &Path) -> Result<(File, PathBuf), FormatError> {
     let mut last = None;
@@ -236,16 +253,7 @@ pub fn write_with(
     path: &Path,
     fill: impl FnOnce(File, &Path) -> Result<File, FormatError>,
 ) -> Result<(), FormatError> {
-    refuse_unless_ordinary(path)?;
-    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty())
-        && !parent.is_dir()
-    {
-        return Err(FormatError::Output {
-            path: parent.to_path_buf(),
-            message: "does not exist or is not a folder: make the folder first, or write elsewhere"
-                .into(),
-        });
-    }
+    check_target(path)?;
     let (file, tmp) = create_temporary(path)?;
     let result = (|| {
         let file = fill(file, &tmp)?;

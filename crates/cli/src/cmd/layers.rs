@@ -121,8 +121,12 @@ pub fn run(a: LayersArgs) -> Result<(), CliError> {
             p.tilt_degrees,
             p.spacing,
             p.spacing_diameters,
-            p.onset_strain
-                .map_or_else(String::new, |o| format!("; set in at strain {o:.3}"))
+            match p.onset_strain {
+                None => String::new(),
+                Some(o) if r.evolution.first().is_some_and(|e| o <= e.strain) =>
+                    "; present from the first snapshot".into(),
+                Some(o) => format!("; set in at strain {o:.3}"),
+            }
         );
     }
     println!(

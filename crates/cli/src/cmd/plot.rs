@@ -32,21 +32,30 @@ pub fn run(c: PlotCommand) -> Result<(), CliError> {
             }
             let (from, to, _) = r.window;
             let Some(m) = r.per_layer.as_ref() else {
+                let threshold = cg_structure::report::LAYER_THRESHOLD;
+                let planes = r.planes.filter(|p| p.order > threshold && p.count_z != 0);
+                let hint = match (r.onset_strain, planes) {
+                    (Some(o), _) => format!("give --from-strain {o:.3}, where the layers set in"),
+                    (None, Some(p)) => format!(
+                        "its strongest planes are tilted {:.1} degrees toward z (order {:.3}, `cg layers`), \
+                         and the per-layer profiles follow layers along y only",
+                        p.tilt_degrees, p.order
+                    ),
+                    (None, None) => "the run does not layer along y in this window".into(),
+                };
                 return Err(CliError::Usage(format!(
-                    "{}: not layered over strain {from:.3} to {to:.3} ({} layers, order {:.3}, \
-                     below {}): no layers to draw; give --from-strain after the onset{}",
+                    "{}: no layers along y over strain {from:.3} to {to:.3} (the amplitude at its \
+                     dominant count of {} is {:.3}, at or below the threshold {threshold}): nothing to \
+                     draw; {hint}",
                     run.display(),
                     r.layer_count,
                     r.layer_order,
-                    cg_structure::report::LAYER_THRESHOLD,
-                    r.onset_strain
-                        .map_or_else(String::new, |o| format!(" (strain {o:.1})")),
                 )));
             };
             let dir = cg_format::open::RunPaths::open(&run)?.dir;
             let params = cg_format::read::run_params(&dir)?;
             let ly = r.layer_spacing * r.layer_count as f64;
-            plot::layer_profiles(m, params.shear.rate, ly, &out)?
+            plot::layer_profiles(m, params.shear.rate, ly, (from, to), &out)?
         }
         PlotCommand::Snapshot { run, strain, out } => plot::snapshot(&run, strain, &out)?,
         PlotCommand::Profiles { profile, out } => plot::profiles(&profile, &out)?,

@@ -768,9 +768,22 @@ fn save_at(
     fig: &impl Figure,
 ) -> Result<Vec<PathBuf>, CliError> {
     use image::ImageEncoder;
+    // `out/`, `.` or `..` would name hidden files `.png` beside or inside it
+    if stem.file_name().is_none()
+        || stem.as_os_str().to_string_lossy().ends_with('/')
+        || stem.is_dir()
+    {
+        return Err(CliError::Usage(format!(
+            "--out {}: is a folder; give the figure's name without extension (FOLDER/NAME writes \
+             FOLDER/NAME.png and FOLDER/NAME.svg)",
+            stem.display()
+        )));
+    }
     let (png, svg) = (with_ext(stem, "png"), with_ext(stem, "svg"));
+    // both refused before either is written
     for file in [&png, &svg] {
         cg_format::folder::refuse_run_file(file)?;
+        cg_format::atomic::check_target(file)?;
     }
     let mut rgb = vec![0u8; 3 * size.0 as usize * size.1 as usize];
     fig.draw(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area())?;

@@ -25,7 +25,8 @@ enum Verdict {
     /// Layered along y, the onset after it.
     Late,
     /// Not layered along y, but along planes tilted toward z (their order
-    /// above the layering threshold): layers all the same.
+    /// above the layering threshold, set in after the run's start): layers
+    /// all the same.
     Tilted,
     /// No layers along any direction the summary records, in a run of at
     /// least [`LONG_STRAIN`].
@@ -45,8 +46,12 @@ impl Verdict {
 
     fn of(r: &Summary) -> Option<Self> {
         let threshold = cg_structure::report::LAYER_THRESHOLD;
-        // a summary older than version 4 records no planes: y alone
-        let tilted = r.plane_order.is_some_and(|o| o >= threshold);
+        // planes the shear made: above the threshold (as the y verdict),
+        // and set in after the first snapshot (a small packing's strongest
+        // of many wave vectors can pass it from the start); a summary older
+        // than version 5 records no onset, so y alone
+        let tilted =
+            r.plane_order.is_some_and(|o| o > threshold) && r.plane_onset.is_some_and(|o| o > 0.0);
         // strains within rounding of 60 count as 60
         let long = r.strain_total >= LONG_STRAIN * (1.0 - 1e-6);
         Some(match r.layered? {
@@ -87,16 +92,20 @@ impl Verdict {
     }
 }
 
+/// A run's size width: a summary older than version 4 does not record it,
+/// and its runs had the default (the key came later).
+fn width(r: &Summary) -> f64 {
+    r.polydispersity
+        .unwrap_or(cg_model::params::Params::default().system.polydispersity)
+}
+
 /// Whether two runs may share one diagram: the same model (drive,
-/// dashpot, drag), size width and box shape, where both summaries know
-/// them (summaries older than version 4 may not say the last two).
+/// dashpot, drag), size width and box shape (a box a summary does not
+/// record, which the migration leaves empty where it was not a cube, is
+/// taken to match).
 fn same_kind(a: &Summary, b: &Summary) -> bool {
     let known = |a: &str, b: &str| a.is_empty() || b.is_empty() || a == b;
-    a.model == b.model
-        && a.polydispersity
-            .zip(b.polydispersity)
-            .is_none_or(|(x, y)| x == y)
-        && known(&a.box_shape, &b.box_shape)
+    a.model == b.model && width(a) == width(b) && known(&a.box_shape, &b.box_shape)
 }
 
 /// The layering diagram of `summaries` into `stem` (.png, .svg): one point
@@ -166,9 +175,28 @@ pub fn layering_diagram(summaries: &[PathBuf], stem: &Path) -> Result<Vec<PathBu
 /// The points of the diagram of `rows`: (verdict, shear rate, volume
 /// fraction), one a point, of several runs the largest N, then the longest.
 fn diagram(rows: &[Summary]) -> Result<Vec<(Verdict, f64, f64)>, CliError> {
+    let odd: Vec<&str> = rows
+        .iter()
+        .filter(|r| !(r.phi.is_finite() && r.shear_rate.is_finite()))
+        .map(|r| r.dir.as_str())
+        .collect();
+    if !odd.is_empty() {
+        eprintln!(
+            "cg plot layering: {} runs with a volume fraction or shear rate that is not a number left \
+             out: {}",
+            odd.len(),
+            odd.join(", ")
+        );
+    }
     let rows: Vec<&Summary> = rows
         .iter()
-        .filter(|r| r.status == Phase::Finished && r.shear_rate > 0.0 && Verdict::of(r).is_some())
+        .filter(|r| {
+            r.status == Phase::Finished
+                && r.phi.is_finite()
+                && r.shear_rate.is_finite()
+                && r.shear_rate > 0.0
+                && Verdict::of(r).is_some()
+        })
         .collect();
     if rows.is_empty() {
         return Err(CliError::Usage(
@@ -188,13 +216,13 @@ fn diagram(rows: &[Summary]) -> Result<Vec<(Verdict, f64, f64)>, CliError> {
             "a layering diagram is of one model, size width and box shape: {} is {:?}, \
              polydispersity {}, box {} where {} is {:?}, polydispersity {}, box {}; \
              plot them apart",
-            odd.name,
+            odd.dir,
             odd.model,
-            show(odd.polydispersity),
+            width(odd),
             show_box(&odd.box_shape),
-            first.name,
+            first.dir,
             first.model,
-            show(first.polydispersity),
+            width(first),
             show_box(&first.box_shape),
         )));
     }
@@ -214,10 +242,6 @@ fn diagram(rows: &[Summary]) -> Result<Vec<(Verdict, f64, f64)>, CliError> {
         .collect())
 }
 
-fn show(v: Option<f64>) -> String {
-    v.map_or_else(|| "unknown".into(), |v| v.to_string())
-}
-
 fn show_box(b: &str) -> &str {
     if b.is_empty() { "unknown" } else { b }
 }
@@ -229,6 +253,7 @@ mod tests {
     fn run(phi: f64, n: i64, strain: f64, layered: Option<bool>, onset: Option<f64>) -> Summary {
         Summary {
             name: format!("phi{phi}_n{n}_s{strain}"),
+            dir: format!("sweep/phi{phi}_n{n}_s{strain}"),
             phi,
             shear_rate: 1e-3,
             n,
@@ -256,8 +281,16 @@ mod tests {
         // planes tilted toward z above the threshold are layers; below it,
         // or along y (the y verdict's own), they change nothing
         long.plane_order = Some(0.5);
+        long.plane_onset = Some(12.0);
         assert_eq!(Verdict::of(&long), Some(Verdict::Tilted));
         long.plane_order = Some(0.19);
+        assert_eq!(Verdict::of(&long), Some(Verdict::None));
+        // planes there from the start, or of a summary without their
+        // onset, are not layers the shear made
+        long.plane_order = Some(0.5);
+        long.plane_onset = Some(0.0);
+        assert_eq!(Verdict::of(&long), Some(Verdict::None));
+        long.plane_onset = None;
         assert_eq!(Verdict::of(&long), Some(Verdict::None));
         long.layered = Some(true);
         long.onset_strain = Some(25.0);
@@ -299,9 +332,16 @@ mod tests {
         let rows = [run(0.55, 4096, 60.0, Some(true), Some(15.0)), wide];
         let e = diagram(&rows).unwrap_err().to_string();
         assert!(
-            e.contains("phi0.55_n4096_s60") && e.contains("polydispersity 2"),
+            e.contains("sweep/phi0.55_n4096_s60") && e.contains("polydispersity 2"),
             "{e}"
         );
+        // a summary that does not record the width had the default, 1.4
+        let mut old = run(0.56, 1000, 20.0, Some(false), None);
+        old.polydispersity = None;
+        assert!(diagram(&[run(0.55, 4096, 60.0, Some(true), Some(15.0)), old.clone()]).is_ok());
+        let mut wide = run(0.55, 4096, 60.0, Some(false), None);
+        wide.polydispersity = Some(2.0);
+        assert!(diagram(&[old, wide]).is_err());
         let mut tall = run(0.56, 4096, 60.0, Some(false), None);
         tall.box_shape = "1:1.0571:1".into();
         let rows = [run(0.55, 4096, 60.0, Some(true), Some(15.0)), tall];
@@ -312,5 +352,9 @@ mod tests {
                 .contains("box 1:1.0571:1")
         );
         assert!(diagram(&[run(0.6, 4096, 60.0, None, None)]).is_err());
+        // a volume fraction that is not a number is left out, not drawn
+        let bad = run(f64::NAN, 4096, 60.0, Some(true), Some(15.0));
+        let points = diagram(&[bad, run(0.55, 4096, 60.0, Some(true), Some(15.0))]).unwrap();
+        assert_eq!(points, vec![(Verdict::Early, 1e-3, 0.55)]);
     }
 }

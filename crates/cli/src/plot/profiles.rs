@@ -41,21 +41,25 @@ pub fn profiles(file: &Path, out: &Path) -> Result<Vec<PathBuf>, CliError> {
 /// lies off the imposed profile (over the velocity difference across the
 /// box), their temperature over the layers' mean, their mean diameter over
 /// the bulk's (size segregation) and their particle count. `rate` is the
-/// imposed shear rate (1/time units); `ly` the box height (length units).
+/// imposed shear rate (1/time units); `ly` the box height (length units);
+/// `window` the strains the layers were averaged over, in the legend.
 pub fn layer_profiles(
     m: &cg_structure::layers::LayerMeasures,
     rate: f64,
     ly: f64,
+    window: (f64, f64),
     out: &Path,
 ) -> Result<Vec<PathBuf>, CliError> {
     register_font();
     let l = &m.layers;
     let y: Vec<f64> = l.iter().map(|l| l.y).collect();
+    let round = |s: f64| (s * 1e4).round() / 1e4;
+    let label = format!("strain {} to {}", round(window.0), round(window.1));
     let panels: Vec<Panel<'_>> = vec![
         (
             "layer vₓ − γ̇ (y − L_y/2), over γ̇ L_y",
             vec![(
-                "off the imposed",
+                &label,
                 l.iter()
                     .map(|l| (l.vx - rate * (l.y - ly / 2.0)) / (rate * ly))
                     .collect(),
@@ -217,7 +221,7 @@ mod tests {
             segregation: None,
         };
         let out = tmp.path().join("layers");
-        let files = layer_profiles(&m, 0.1, 3.0, &out).unwrap();
+        let files = layer_profiles(&m, 0.1, 3.0, (1.0, 2.0), &out).unwrap();
         assert_eq!(files.len(), 2);
         assert!(
             files
