@@ -217,6 +217,22 @@ pub struct Summary {
     pub dir: String,
 }
 
+impl Summary {
+    /// Whether the run layered along planes tilted toward z that the shear
+    /// made, where its y layers did not: the strongest planes' order above
+    /// the layering threshold (as the y verdict's), set in after the first
+    /// snapshot (a small packing's strongest of many wave vectors can pass
+    /// the threshold from the start). False where the summary records no
+    /// planes' onset (before version 5).
+    pub fn tilted_layers(&self) -> bool {
+        self.layered == Some(false)
+            && self
+                .plane_order
+                .is_some_and(|o| o > cg_structure::report::LAYER_THRESHOLD)
+            && self.plane_onset.is_some_and(|o| o > 0.0)
+    }
+}
+
 /// The energy balance of a steady window.
 #[derive(Debug, Clone, Copy)]
 struct Balance {

@@ -1353,7 +1353,10 @@ fn the_layering_diagram_and_the_layer_profiles() {
             .output()
             .unwrap(),
     );
-    assert!(e.contains("is a folder") && e.contains("FOLDER/NAME"), "{e}");
+    assert!(
+        e.contains("is a folder") && e.contains("FOLDER/NAME"),
+        "{e}"
+    );
     std::fs::create_dir(tmp.path().join("q.svg")).unwrap();
     let e = fails(
         cg().args(["plot", "layering"])
@@ -1362,7 +1365,10 @@ fn the_layering_diagram_and_the_layer_profiles() {
             .output()
             .unwrap(),
     );
-    assert!(e.contains("q.svg") && e.contains("not an ordinary file"), "{e}");
+    assert!(
+        e.contains("q.svg") && e.contains("not an ordinary file"),
+        "{e}"
+    );
     assert!(!tmp.path().join("q.png").exists());
     let run = tmp.path().join("r");
     ok(cg().arg("run").args(small_run(&run)).output().unwrap());

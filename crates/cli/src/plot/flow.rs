@@ -57,7 +57,8 @@ fn model_curve(rows: &[usize], x: &[f64], p_star: &[f64]) -> Vec<(f64, f64)> {
 /// and the volume fraction against the inertial number (`phi(I)`, where
 /// runs at fixed volume and at imposed pressure meet). Colour is the
 /// curve (a volume fraction, or an imposed pressure), line style the
-/// model (drive, dashpot, drag); layered or banded runs are open circles. Where several runs of
+/// model (drive, dashpot, drag); layered (along y, or along tilted planes:
+/// `Summary::tilted_layers`) or banded runs are open circles. Where several runs of
 /// one model share a volume fraction and shear rate (seeds, or a run
 /// repeated longer), the longest is drawn (of equals, the first listed).
 pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, CliError> {
@@ -521,7 +522,9 @@ impl FlowTable {
             fabric_angle: opt(|r| r.fabric_angle),
             structured: rows
                 .iter()
-                .map(|r| r.layered.unwrap_or(false) || r.shear_band.unwrap_or(false))
+                .map(|r| {
+                    r.layered.unwrap_or(false) || r.tilted_layers() || r.shear_band.unwrap_or(false)
+                })
                 .collect(),
             steady: rows.iter().map(|r| r.steady).collect(),
             reliable: rows.iter().map(|r| r.errors_reliable).collect(),

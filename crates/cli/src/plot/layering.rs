@@ -45,13 +45,6 @@ impl Verdict {
     ];
 
     fn of(r: &Summary) -> Option<Self> {
-        let threshold = cg_structure::report::LAYER_THRESHOLD;
-        // planes the shear made: above the threshold (as the y verdict),
-        // and set in after the first snapshot (a small packing's strongest
-        // of many wave vectors can pass it from the start); a summary older
-        // than version 5 records no onset, so y alone
-        let tilted =
-            r.plane_order.is_some_and(|o| o > threshold) && r.plane_onset.is_some_and(|o| o > 0.0);
         // strains within rounding of 60 count as 60
         let long = r.strain_total >= LONG_STRAIN * (1.0 - 1e-6);
         Some(match r.layered? {
@@ -59,7 +52,7 @@ impl Verdict {
             // window: early
             true if r.onset_strain.unwrap_or(0.0) <= PAPER_STRAIN => Self::Early,
             true => Self::Late,
-            false if tilted => Self::Tilted,
+            false if r.tilted_layers() => Self::Tilted,
             false if long => Self::None,
             false => Self::NoneShort,
         })
