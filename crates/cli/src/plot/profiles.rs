@@ -149,7 +149,8 @@ where
             .y_desc("height y (xᵤ)")
             .label_style(("sans-serif", 15))
             .axis_desc_style(("sans-serif", 18))
-            .x_label_formatter(&|v| format_tick(*v))
+            // a tick at zero comes out of the axis's arithmetic as 1e-17 or so
+            .x_label_formatter(&|v| format_tick(if v.abs() < 1e-9 * (x1 - x0) { 0.0 } else { *v }))
             .light_line_style(RGBColor(235, 235, 235))
             .draw()
             .map_err(plot_err)?;
