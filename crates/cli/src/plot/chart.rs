@@ -512,8 +512,19 @@ where
         }
         shown.push(s.colour);
         let col = PALETTE[s.colour % PALETTE.len()];
+        // a series drawn open throughout (the layering diagram's layered
+        // verdicts) shows open in the legend too
+        let open = !s.points.is_empty()
+            && s.points
+                .iter()
+                .all(|p| matches!(p.mark, Mark::Open | Mark::OpenCross));
+        let style = if open {
+            col.stroke_width(pz(2))
+        } else {
+            col.filled()
+        };
         legend_area
-            .draw(&Circle::new((px(14), px(y)), marker(), col.filled()))
+            .draw(&Circle::new((px(14), px(y)), marker(), style))
             .map_err(plot_err)?;
         legend_area
             .draw(&text(&s.label, (28, y - 9), 16))

@@ -68,15 +68,15 @@ impl Verdict {
         }
     }
 
-    /// Its colour in the palette: blue, orange, green, black, and sky
-    /// blue for the short runs.
+    /// Its colour in the palette: blue, orange, green, black, and pink for
+    /// the short runs.
     fn colour(self) -> usize {
         match self {
             Self::Early => 0,
             Self::Late => 1,
             Self::Tilted => 2,
             Self::None => 6,
-            Self::NoneShort => 5,
+            Self::NoneShort => 3,
         }
     }
 
