@@ -168,6 +168,9 @@ pub fn layering_diagram(summaries: &[PathBuf], stem: &Path) -> Result<Vec<PathBu
 /// The points of the diagram of `rows`: (verdict, shear rate, volume
 /// fraction), one a point, of several runs the largest N, then the longest.
 fn diagram(rows: &[Summary]) -> Result<Vec<(Verdict, f64, f64)>, CliError> {
+    if rows.is_empty() {
+        return Err(CliError::Usage("no run in these summaries".into()));
+    }
     let odd: Vec<&str> = rows
         .iter()
         .filter(|r| !(r.phi.is_finite() && r.shear_rate.is_finite()))
