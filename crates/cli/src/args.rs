@@ -708,7 +708,7 @@ pub enum PlotCommand {
         run: PathBuf,
         /// Start of the window (strain); default the steady window's start,
         /// else the second half of the snapshots, as `cg layers`.
-        #[arg(long, value_parser = strain_value)]
+        #[arg(long, allow_negative_numbers = true, value_parser = strain_value)]
         from_strain: Option<f64>,
         /// Output path without extension (PNG and SVG are written).
         #[arg(long, value_name = "FILE")]
