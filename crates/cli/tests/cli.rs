@@ -1320,23 +1320,28 @@ fn profiles_in_time_and_their_kymograph() {
 fn the_layering_diagram_and_the_layer_profiles() {
     let tmp = tempfile::tempdir().unwrap();
     let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data");
-    let fig = tmp.path().join("diagram");
-    let said = ok(cg()
-        .args(["plot", "layering"])
-        .arg(data.join("layering_diagram_4096_summary.parquet"))
-        .arg(data.join("layering_diagram_4096_056_summary.parquet"))
-        .args(["--out", fig.to_str().unwrap()])
-        .output()
-        .unwrap());
-    assert!(said.contains("diagram.png") && fig.with_extension("svg").is_file());
-    let e = fails(
+    let layering = |names: &[&str], out: &Path| {
         cg().args(["plot", "layering"])
-            .arg(data.join("layering_diagram_4096_summary.parquet"))
-            .arg(data.join("layering_width_w20_summary.parquet"))
-            .args(["--out", tmp.path().join("mixed").to_str().unwrap()])
+            .args(
+                names
+                    .iter()
+                    .map(|n| data.join(format!("{n}_summary.parquet"))),
+            )
+            .arg("--out")
+            .arg(out)
             .output()
-            .unwrap(),
-    );
+            .unwrap()
+    };
+    let fig = tmp.path().join("diagram");
+    let said = ok(layering(
+        &["layering_diagram_4096", "layering_diagram_4096_056"],
+        &fig,
+    ));
+    assert!(said.contains("diagram.png") && fig.with_extension("svg").is_file());
+    let e = fails(layering(
+        &["layering_diagram_4096", "layering_width_w20"],
+        &tmp.path().join("mixed"),
+    ));
     assert!(
         e.contains("polydispersity 2") && e.contains("plot them apart"),
         "{e}"
@@ -1344,27 +1349,13 @@ fn the_layering_diagram_and_the_layer_profiles() {
     assert!(!tmp.path().join("mixed.png").exists());
     // a folder for --out would name hidden files in it; a folder where the
     // SVG goes refuses both files before either is written
-    let summary = data.join("layering_diagram_4096_summary.parquet");
-    let e = fails(
-        cg().args(["plot", "layering"])
-            .arg(&summary)
-            .arg("--out")
-            .arg(tmp.path())
-            .output()
-            .unwrap(),
-    );
+    let e = fails(layering(&["layering_diagram_4096"], tmp.path()));
     assert!(
         e.contains("is a folder") && e.contains("FOLDER/NAME"),
         "{e}"
     );
     std::fs::create_dir(tmp.path().join("q.svg")).unwrap();
-    let e = fails(
-        cg().args(["plot", "layering"])
-            .arg(&summary)
-            .args(["--out", tmp.path().join("q").to_str().unwrap()])
-            .output()
-            .unwrap(),
-    );
+    let e = fails(layering(&["layering_diagram_4096"], &tmp.path().join("q")));
     assert!(
         e.contains("q.svg") && e.contains("not an ordinary file"),
         "{e}"
