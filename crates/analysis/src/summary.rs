@@ -365,7 +365,8 @@ pub fn analyse(
     let params = cg_format::read::run_params(&paths.dir)?;
     let (strain, p, tau, temp, coord) = (&cols[0], &cols[1], &cols[2], &cols[3], &cols[4]);
     let strain_total = *strain.last().expect("rows");
-    let phase = cg_format::read::phase(&paths.dir, &params, strain_total);
+    let time_end = *series.f64s("time")?.last().expect("rows");
+    let phase = cg_format::read::phase(&paths.dir, &params, (strain_total, time_end));
     let watched = watched(&series, &cols, &params)?;
     let cut = window_start(strain, &watched, from_strain)?;
     let (p_w, tau_w, t_w) = (&p[cut..], &tau[cut..], &temp[cut..]);

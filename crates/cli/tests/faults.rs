@@ -551,7 +551,7 @@ fn damages() -> Vec<Damage> {
             harm: |d| truncate(&d.join("checkpoint.bin")),
             file: Some("checkpoint.bin"),
             says: "checksum mismatch",
-            analyse_ok: false,
+            analyse_ok: true,
             resume_ok: false,
             resume_says: None,
         },
@@ -560,7 +560,7 @@ fn damages() -> Vec<Damage> {
             harm: |d| std::fs::write(d.join("checkpoint.bin"), b"PAR1 what is this").unwrap(),
             file: Some("checkpoint.bin"),
             says: "wrong magic number",
-            analyse_ok: false,
+            analyse_ok: true,
             resume_ok: false,
             resume_says: None,
         },
@@ -702,7 +702,10 @@ fn every_damaged_file_is_named() {
             );
         };
         if d.analyse_ok {
-            ok(analyse);
+            // a finished run stays finished by the evidence left: the
+            // checkpoint's step, else where its series ends
+            let said = ok(analyse);
+            assert!(said.contains("status finished"), "{}: {said}", d.name);
         } else {
             named(analyse, "cg analyse", d.file.unwrap());
         }

@@ -69,6 +69,9 @@ pub struct FolderCheck {
     pub dir: PathBuf,
     /// Every file looked at, in folder order (checkpoint, copies, tables).
     pub files: Vec<FileState>,
+    /// Whether the checkpoint could be read (it may still be another
+    /// run's, which [`Self::files`] says).
+    pub checkpoint_read: bool,
 }
 
 impl FolderCheck {
@@ -79,10 +82,15 @@ impl FolderCheck {
 
     /// The first damage that matters to a reader, as the error it
     /// returns, naming the file: all but a damaged status.json, which says
-    /// only where the run stands.
+    /// only where the run stands, and an unreadable checkpoint, which only a
+    /// resume needs (the readers take the parameters from the tables then,
+    /// [`crate::read::run_params`]). A readable checkpoint of another run
+    /// is refused: its parameters would be read as this run's.
     pub fn first_damage(&self) -> Result<(), FormatError> {
         let status = self.dir.join(files::STATUS);
-        match self.damaged().find(|f| f.path != status) {
+        let ckpt = self.dir.join(files::CHECKPOINT);
+        let harmless = |p: &Path| *p == status || (*p == ckpt && !self.checkpoint_read);
+        match self.damaged().find(|f| !harmless(&f.path)) {
             None => Ok(()),
             Some(f) => Err(FormatError::format(
                 &f.path,
@@ -277,6 +285,7 @@ pub fn check(dir: &Path, depth: Depth) -> Result<FolderCheck, FormatError> {
     Ok(FolderCheck {
         dir: dir.to_path_buf(),
         files: r.files,
+        checkpoint_read: header.is_some(),
     })
 }
 

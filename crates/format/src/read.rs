@@ -300,31 +300,41 @@ pub fn differences(a: &Params, b: &Params) -> Vec<(String, String, String)> {
 
 /// The parameters of the run in `dir`, from its one authority: the
 /// checkpoint (what a resume continues), or where there is none (a run
-/// made elsewhere, or stopped before its first checkpoint) the metadata
-/// embedded in its tables. `run.toml` is a copy for people: where it
-/// disagrees, that is an error naming each value, never silently one or the
-/// other.
+/// made elsewhere, or stopped before its first checkpoint) or it is damaged
+/// the metadata embedded in its tables' last parts, which a damaged
+/// checkpoint does not touch: its readable tables stay readable (only a
+/// resume needs the checkpoint, and refuses it). `run.toml` is a copy for
+/// people: where it disagrees, that is an error naming each value, never
+/// silently one or the other.
 pub fn run_params(dir: &Path) -> Result<Params, FormatError> {
     let ckpt = dir.join(files::CHECKPOINT);
-    let (params, source) = if ckpt.exists() {
-        (crate::checkpoint::read(&ckpt)?.0.params, ckpt)
-    } else {
-        let mut found = None;
-        for table in [files::SERIES, files::PARTICLES] {
-            let t = dir.join(table);
-            if t.exists()
-                && let Some(p) = embedded_params(&t)?
-            {
-                found = Some((p, t));
-                break;
-            }
+    let damaged = match ckpt.exists().then(|| crate::checkpoint::read(&ckpt)) {
+        Some(Ok((header, _))) => {
+            check_copy(dir, &header.params, &ckpt)?;
+            return Ok(header.params);
         }
-        found.ok_or_else(|| {
-            FormatError::format(
+        Some(Err(e)) => Some(e),
+        None => None,
+    };
+    let mut found = None;
+    for table in [files::SERIES, files::PARTICLES] {
+        let t = dir.join(table);
+        if t.exists()
+            && let Some(p) = embedded_params(&t)?
+        {
+            found = Some((p, t));
+            break;
+        }
+    }
+    let (params, source) = match (found, damaged) {
+        (Some(found), _) => found,
+        (None, Some(damaged)) => return Err(damaged),
+        (None, None) => {
+            return Err(FormatError::format(
                 dir,
                 "holds neither a checkpoint nor tables with cg.config metadata: not a cg run folder",
-            )
-        })?
+            ));
+        }
     };
     check_copy(dir, &params, &source)?;
     Ok(params)
@@ -332,23 +342,26 @@ pub fn run_params(dir: &Path) -> Result<Params, FormatError> {
 
 /// Where the run in `dir` (made with `params`) stands, from its own
 /// evidence: its checkpoint's step against the run's last step, or where
-/// there is no checkpoint (an import, a run whose checkpoint was removed)
-/// the strain its series reaches, `series_strain`, against the strain it
-/// was made for. `status.json` is a report for people and monitors and is
-/// believed only for a failure, which no other file records; an unfinished
-/// run is `Shearing`.
-pub fn phase(dir: &Path, params: &Params, series_strain: f64) -> Phase {
+/// there is no readable checkpoint (an import, a run whose checkpoint was
+/// removed or damaged) where its series ends, `series_end` = (strain, time
+/// of the last row), against the run's last step: the strain it was made
+/// for to half a step (the last step is the nearest to the target), or
+/// under the stress control, whose strain is an outcome, its clock.
+/// `status.json` is a report for people and monitors and is believed only
+/// for a failure, which no other file records; an unfinished run is
+/// `Shearing`.
+pub fn phase(dir: &Path, params: &Params, series_end: (f64, f64)) -> Phase {
     let ckpt = dir.join(files::CHECKPOINT);
-    let finished = if ckpt.exists() {
-        crate::checkpoint::read(&ckpt).is_ok_and(|(h, _)| {
-            params
-                .validate()
-                .is_ok_and(|v| h.step >= cg_model::cadence::Cadence::of(&v).total)
-        })
+    let header = ckpt
+        .exists()
+        .then(|| crate::checkpoint::read(&ckpt).ok())
+        .flatten();
+    let finished = if let Some((h, _)) = header {
+        params
+            .validate()
+            .is_ok_and(|v| h.step >= cg_model::cadence::Cadence::of(&v).total)
     } else {
-        // the series' last row is the run's last step, whose strain is the
-        // target to rounding
-        series_strain >= params.shear.strain * (1.0 - 1e-9)
+        series_reaches_the_end(params, series_end)
     };
     if finished {
         Phase::Finished
@@ -356,6 +369,24 @@ pub fn phase(dir: &Path, params: &Params, series_strain: f64) -> Phase {
         Phase::Failed
     } else {
         Phase::Shearing
+    }
+}
+
+/// Whether a series ending at `(strain, time)` holds the last step of a
+/// run made with `params`: every run writes a row at its last step.
+fn series_reaches_the_end(params: &Params, (strain, time): (f64, f64)) -> bool {
+    // parameters refused now (an older version's): the target itself
+    let Ok(v) = params.validate() else {
+        return strain >= params.shear.strain * (1.0 - 1e-9);
+    };
+    let dt = v.derived().dt;
+    let last = cg_model::cadence::Cadence::of(&v).total as f64;
+    // the tolerances are half a step, far above the rounding of the
+    // accumulated strain and clock, far below a step a series row misses
+    if v.shear.shear_stress > 0.0 {
+        time >= (last - 0.5) * dt
+    } else {
+        strain >= v.shear.strain - 0.5 * v.shear.rate * dt
     }
 }
 
@@ -611,4 +642,37 @@ pub fn read_contacts(path: &Path) -> Result<Vec<ContactSnapshot>, FormatError> {
             overlap: overlap[r].to_vec(),
         })
         .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The last step is the one nearest the target strain, up to half a
+    /// step short of it: a series ending there is finished, one ending a
+    /// step before is not; under the stress control the clock decides.
+    #[test]
+    fn a_series_reaches_the_end_at_the_last_step() {
+        for strain in [1.0, 2.0, 0.37] {
+            let mut p = Params::default();
+            p.shear.strain = strain;
+            let v = p.validate().unwrap();
+            let dt = v.derived().dt;
+            let per_step = v.shear.rate * dt;
+            let last = cg_model::cadence::Cadence::of(&v).total as f64;
+            let end = |k: f64| (k * per_step, k * dt);
+            assert!(series_reaches_the_end(&p, end(last)), "strain {strain}");
+            assert!(
+                !series_reaches_the_end(&p, end(last - 1.0)),
+                "strain {strain}"
+            );
+            // the stress control: the strain is an outcome, the clock is not
+            p.shear.shear_stress = 1.0;
+            assert!(series_reaches_the_end(&p, (0.3 * strain, last * dt)));
+            assert!(!series_reaches_the_end(
+                &p,
+                (2.0 * strain, (last - 1.0) * dt)
+            ));
+        }
+    }
 }
