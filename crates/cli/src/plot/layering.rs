@@ -123,10 +123,10 @@ pub fn layering_diagram(summaries: &[PathBuf], stem: &Path) -> Result<Vec<PathBu
         .filter_map(|v| {
             let points: Vec<Pt> = points
                 .iter()
-                .filter(|p| p.0 == v)
-                .map(|&(_, rate, phi)| Pt {
-                    x: rate,
-                    y: phi,
+                .filter(|p| p.verdict == v)
+                .map(|p| Pt {
+                    x: p.rate * SEED_STEP.powf(p.slot as f64 - 0.5 * (p.of - 1) as f64),
+                    y: p.phi,
                     err: 0.0,
                     mark: if v.layered() {
                         Mark::Open
@@ -155,7 +155,7 @@ pub fn layering_diagram(summaries: &[PathBuf], stem: &Path) -> Result<Vec<PathBu
             log_x: true,
             log_y: false,
             series,
-            note: "each point its\nlargest N, then\nits longest run;\nonset read\nalong y",
+            note: "each point its\nlargest N, then\nits longest run,\nequals side by\nside; onset\nread along y",
             levels: &[],
             band: None,
             styles: &[],
@@ -165,9 +165,28 @@ pub fn layering_diagram(summaries: &[PathBuf], stem: &Path) -> Result<Vec<PathBu
     )
 }
 
-/// The points of the diagram of `rows`: (verdict, shear rate, volume
-/// fraction), one a point, of several runs the largest N, then the longest.
-fn diagram(rows: &[Summary]) -> Result<Vec<(Verdict, f64, f64)>, CliError> {
+/// The factor in shear rate between seeds drawn side by side: a tenth of a
+/// decade, apart at a glance yet nearer their own rate than any other.
+const SEED_STEP: f64 = 1.122_018_454_301_963_3; // 10^0.05
+
+/// One marker of the diagram.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Point {
+    verdict: Verdict,
+    /// Shear rate, 1/t_u.
+    rate: f64,
+    phi: f64,
+    /// Its place among the `of` runs drawn at this (phi, rate): seeds or
+    /// repeats (another time step, say) of the largest N and the longest
+    /// strain, in the order listed.
+    slot: usize,
+    of: usize,
+}
+
+/// The points of the diagram of `rows`: of the runs at each (phi, rate)
+/// those of the largest N, then of the longest strain (to rounding), all of
+/// them (seeds disagree, and the diagram shows it), in the order listed.
+fn diagram(rows: &[Summary]) -> Result<Vec<Point>, CliError> {
     if rows.is_empty() {
         return Err(CliError::Usage("no run in these summaries".into()));
     }
@@ -222,19 +241,36 @@ fn diagram(rows: &[Summary]) -> Result<Vec<(Verdict, f64, f64)>, CliError> {
             show_box(&first.box_shape),
         )));
     }
-    Ok(rows
+    // strains within rounding of each other are one length
+    let longer = |q: &Summary, r: &Summary| {
+        q.n > r.n || q.n == r.n && q.strain_total > r.strain_total * (1.0 + 1e-6)
+    };
+    let drawn: Vec<&Summary> = rows
         .iter()
-        .enumerate()
-        .filter(|&(k, r)| {
-            !rows.iter().enumerate().any(|(j, q)| {
-                j != k
-                    && q.phi == r.phi
-                    && q.shear_rate == r.shear_rate
-                    && (q.n, q.strain_total, std::cmp::Reverse(j))
-                        > (r.n, r.strain_total, std::cmp::Reverse(k))
+        .filter(|r| {
+            !rows
+                .iter()
+                .any(|q| q.phi == r.phi && q.shear_rate == r.shear_rate && longer(q, r))
+        })
+        .copied()
+        .collect();
+    Ok(drawn
+        .iter()
+        .filter_map(|r| {
+            let twins = |q: &&&Summary| q.phi == r.phi && q.shear_rate == r.shear_rate;
+            let slot = drawn
+                .iter()
+                .take_while(|q| !std::ptr::eq(**q, *r))
+                .filter(twins)
+                .count();
+            Some(Point {
+                verdict: Verdict::of(r)?,
+                rate: r.shear_rate,
+                phi: r.phi,
+                slot,
+                of: drawn.iter().filter(twins).count(),
             })
         })
-        .filter_map(|(_, r)| Some((Verdict::of(r)?, r.shear_rate, r.phi)))
         .collect())
 }
 
@@ -310,13 +346,54 @@ mod tests {
             run(0.6, 4096, 200.0, None, None),
         ];
         let mut points = diagram(&rows).unwrap();
-        points.sort_by(|a, b| a.2.total_cmp(&b.2));
+        points.sort_by(|a, b| a.phi.total_cmp(&b.phi));
         assert_eq!(
             points,
             vec![
-                (Verdict::Late, 1e-3, 0.55),
-                (Verdict::Late, 1e-3, 0.58),
-                (Verdict::None, 1e-3, 0.59)
+                one(Verdict::Late, 0.55),
+                one(Verdict::Late, 0.58),
+                one(Verdict::None, 0.59)
+            ]
+        );
+    }
+
+    fn one(verdict: Verdict, phi: f64) -> Point {
+        Point {
+            verdict,
+            rate: 1e-3,
+            phi,
+            slot: 0,
+            of: 1,
+        }
+    }
+
+    /// Seeds of one point at its largest N and longest strain are all drawn,
+    /// side by side in the order listed; a shorter seed is not.
+    #[test]
+    fn seeds_of_a_point_are_drawn_side_by_side() {
+        let mut second = run(0.55, 4096, 120.000_000_1, Some(true), Some(16.5));
+        second.seed = 2;
+        let rows = [
+            run(0.55, 4096, 120.0, Some(true), Some(24.0)),
+            run(0.55, 4096, 60.0, Some(false), None),
+            second,
+            run(0.58, 4096, 120.0, Some(false), None),
+        ];
+        let points = diagram(&rows).unwrap();
+        assert_eq!(
+            points,
+            vec![
+                Point {
+                    slot: 0,
+                    of: 2,
+                    ..one(Verdict::Late, 0.55)
+                },
+                Point {
+                    slot: 1,
+                    of: 2,
+                    ..one(Verdict::Early, 0.55)
+                },
+                one(Verdict::None, 0.58),
             ]
         );
     }
@@ -351,6 +428,6 @@ mod tests {
         // a volume fraction that is not a number is left out, not drawn
         let bad = run(f64::NAN, 4096, 60.0, Some(true), Some(15.0));
         let points = diagram(&[bad, run(0.55, 4096, 60.0, Some(true), Some(15.0))]).unwrap();
-        assert_eq!(points, vec![(Verdict::Early, 1e-3, 0.55)]);
+        assert_eq!(points, vec![one(Verdict::Early, 0.55)]);
     }
 }
