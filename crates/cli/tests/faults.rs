@@ -1797,3 +1797,48 @@ fn wrong_kinds_are_named_and_figures_keep_out_of_runs() {
         "{err}"
     );
 }
+
+/// A sweep point whose checkpoint cannot be read is judged by its tables,
+/// as the readers judge it: finished where they reach the point's strain
+/// (skipped, summarised), else damaged: never resumed, its folder left as
+/// it is, named by `--status`, the sweep and `--task`.
+#[test]
+fn a_sweep_point_with_an_unreadable_checkpoint_is_judged_by_its_tables() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sweep = tiny_sweep(tmp.path(), "s");
+    let s = sweep.to_str().unwrap();
+    let point = sweep.join("phi0.600_rate1em1_seed1");
+    std::fs::write(point.join("checkpoint.bin"), b"").unwrap();
+    let out = ok(cg().args(["sweep", s, "--status"]).output().unwrap());
+    assert!(out.contains("1 finished") && out.contains("0 damaged"), "{out}");
+    let before = tree(&point);
+    exits(0, &["sweep", s, "--jobs", "1"]);
+    assert_eq!(tree(&point), before, "a finished point was touched");
+    // the sweep extended: the run cannot go on
+    let longer = tmp.path().join("s.toml");
+    let file = std::fs::read_to_string(&longer).unwrap();
+    std::fs::write(&longer, file.replace("strain = 0.4", "strain = 0.6")).unwrap();
+    let l = longer.to_str().unwrap();
+    let err = exits(0, &["sweep", l, "--out", s, "--jobs", "1"]);
+    assert!(
+        err.contains("1 damaged") && err.contains("damaged: phi0.600_rate1em1_seed1"),
+        "{err}"
+    );
+    let out = ok(cg().args(["sweep", s, "--status"]).output().unwrap());
+    assert!(out.contains("damaged") && out.contains("cannot be read"), "{out}");
+    let err = exits(2, &["sweep", s, "--task", "0"]);
+    assert!(err.contains("cannot go on"), "{err}");
+    // its tables are summarised as they are: a run of the old strain
+    let rows = cg_analysis::table::read(&sweep.join("summary.parquet")).unwrap();
+    assert_eq!(rows.len(), 1);
+    // (to the half step the last step rounds to)
+    assert!((rows[0].strain_total - 0.4).abs() < 1e-3, "{rows:?}");
+    let after = tree(&point);
+    // the task's log is the sweep's, written beside the run
+    let kept = |t: Vec<(PathBuf, &'static str, u64)>| {
+        t.into_iter()
+            .filter(|(p, _, _)| !p.ends_with("log.txt"))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(kept(after), kept(before), "a damaged point was touched");
+}

@@ -585,6 +585,15 @@ pub fn run_point(
                     .into(),
             }.into());
         }
+        PointState::Damaged => {
+            return Err(FormatError::Output {
+                path: rd,
+                message: "is unfinished and its checkpoint.bin cannot be read, so it cannot go on: `cg check` \
+                          it, then move it out of the sweep folder to run the point again"
+                    .into(),
+            }
+            .into());
+        }
         _ => {}
     }
     // before anything is written: a refused point leaves no trace

@@ -42,6 +42,10 @@ pub enum PointState {
     /// Its folder holds another run (other parameters than the point's),
     /// or is not a folder (a file, a link): left alone, never summarised.
     Foreign,
+    /// Unfinished, and its checkpoint cannot be read: it cannot go on
+    /// (`cg check` says what is damaged); left alone, its tables
+    /// summarised as they are.
+    Damaged,
 }
 
 impl PointState {
@@ -54,6 +58,7 @@ impl PointState {
             PointState::Finished => "finished",
             PointState::Failed => "failed",
             PointState::Foreign => "foreign",
+            PointState::Damaged => "damaged",
         }
     }
 }
@@ -142,7 +147,9 @@ fn slurm_job() -> Option<String> {
 /// a point is finished when its checkpoint reaches the point's strain, and
 /// a folder whose checkpoint holds other parameters than the point's holds
 /// another run ([`PointState::Foreign`]), which is neither resumed nor
-/// summarised. `status.json` is only read for what a checkpoint cannot
+/// summarised. A checkpoint that cannot be read leaves the tables, as it
+/// does for the readers: finished where they reach the point's strain,
+/// else [`PointState::Damaged`]. `status.json` is only read for what a checkpoint cannot
 /// say (that a run failed, and the progress it reports).
 pub fn state(dir: &Path, p: &Point) -> (PointState, Option<Status>) {
     let rd = run_dir(dir, p);
@@ -170,6 +177,13 @@ pub fn state(dir: &Path, p: &Point) -> (PointState, Option<Status>) {
         // a task that fails is the only writer of a failed status; a
         // resume that cannot be made fails again with the reason
         _ if failed => PointState::Failed,
+        Err(_) if ckpt.exists() => match cg_format::read::finished_by_tables(&rd) {
+            Ok((theirs, _)) if !is_point(&theirs, &p.params) => PointState::Foreign,
+            Ok((theirs, true)) if theirs.shear.strain >= p.params.shear.strain => {
+                PointState::Finished
+            }
+            _ => PointState::Damaged,
+        },
         _ => PointState::Interrupted,
     };
     (st, status)

@@ -29,6 +29,12 @@ use crate::error::CliError;
 const FOREIGN: &str = "its folder holds another run (a checkpoint of other parameters than the point's) or is \
                        a link or a file: left alone and not summarised; move it out to run the point";
 
+/// What `--status` and the sweep say of an unfinished point whose
+/// checkpoint cannot be read.
+const DAMAGED: &str = "unfinished, and its checkpoint.bin cannot be read: it cannot go on; `cg check` \
+                       its folder, then move the folder out to run the point again (its tables stay \
+                       readable and are summarised as they are)";
+
 /// Dispatch on the flags.
 pub fn run(a: SweepArgs) -> Result<(), CliError> {
     if a.slurm {
@@ -56,7 +62,7 @@ pub fn run(a: SweepArgs) -> Result<(), CliError> {
 }
 
 fn print_status(dir: &Path, m: &Manifest) -> Result<(), CliError> {
-    let mut counts = [0usize; 6];
+    let mut counts = [0usize; 7];
     println!(
         "{:<40} {:<12} {:>10} {:>10}",
         "run", "state", "strain", "of"
@@ -85,15 +91,20 @@ fn print_status(dir: &Path, m: &Manifest) -> Result<(), CliError> {
         if st == PointState::Foreign {
             println!("    {FOREIGN}");
         }
+        if st == PointState::Damaged {
+            println!("    {DAMAGED}");
+        }
     }
     println!(
-        "{} runs: {} finished, {} running, {} interrupted, {} failed, {} foreign, {} not started",
+        "{} runs: {} finished, {} running, {} interrupted, {} failed, {} foreign, {} damaged, {} not \
+         started",
         m.points.len(),
         counts[PointState::Finished as usize],
         counts[PointState::Running as usize],
         counts[PointState::Interrupted as usize],
         counts[PointState::Failed as usize],
         counts[PointState::Foreign as usize],
+        counts[PointState::Damaged as usize],
         counts[PointState::NotStarted as usize]
     );
     Ok(())
@@ -119,7 +130,7 @@ fn submit(dir: &Path, m: &Manifest, a: &SweepArgs) -> Result<(), CliError> {
     let todo = sweep::points_where(dir, m, |s| {
         !matches!(
             s,
-            PointState::Finished | PointState::Running | PointState::Foreign
+            PointState::Finished | PointState::Running | PointState::Foreign | PointState::Damaged
         )
     });
     let exe = std::env::current_exe().map_err(|e| CliError::io("cg", e))?;
@@ -208,11 +219,12 @@ pub fn run_local(
     let threads = threads.unwrap_or((cores / jobs).max(1));
     let skipped = m.points.len() - todo.len();
     let count = |which: PointState| states.iter().filter(|&&s| s == which).count();
-    let (finished, elsewhere, failed_before, foreign) = (
+    let (finished, elsewhere, failed_before, foreign, damaged) = (
         count(PointState::Finished),
         count(PointState::Running),
         count(PointState::Failed),
         count(PointState::Foreign),
+        count(PointState::Damaged),
     );
     let total_strain: f64 = m.points.iter().map(|p| p.params.shear.strain).sum();
     let bar = ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::stderr());
@@ -283,11 +295,20 @@ pub fn run_local(
     }
     bar.finish_and_clear();
     eprintln!(
-        "sweep: {} runs in {:.0} s ({finished} already finished, {elsewhere} being run by \
-         another process, {failed_before} failed before and {foreign} holding another run, left alone)",
-        m.points.len() - skipped,
+        "sweep: {} in {:.0} s ({finished} already finished, {elsewhere} being run by another \
+         process, {failed_before} failed before, {foreign} holding another run and {damaged} \
+         damaged, left alone)",
+        runs(m.points.len() - skipped),
         start.elapsed().as_secs_f64()
     );
+    for (p, _) in m
+        .points
+        .iter()
+        .zip(&states)
+        .filter(|(_, s)| **s == PointState::Damaged)
+    {
+        eprintln!("  damaged: {}: {DAMAGED}", p.name);
+    }
     for name in &failed {
         let log = dir.join(name).join(cg_sweep::LOG);
         let why = std::fs::read_to_string(&log).unwrap_or_default();
@@ -374,7 +395,7 @@ pub fn summarise(dir: &Path, m: &Manifest) -> Result<(), CliError> {
     cg_format::atomic::create_dir(&figures)?;
     cg_analysis::table::write(&path, &summaries)?;
     let written = crate::plot::flow_curves(std::slice::from_ref(&path), &figures)?;
-    println!("{}: {} runs summarised", path.display(), summaries.len());
+    println!("{}: {} summarised", path.display(), runs(summaries.len()));
     for f in written {
         println!("  {}", f.display());
     }
@@ -388,4 +409,13 @@ pub fn summarise(dir: &Path, m: &Manifest) -> Result<(), CliError> {
         )));
     }
     Ok(())
+}
+
+/// "1 run", "2 runs".
+fn runs(n: usize) -> String {
+    if n == 1 {
+        "1 run".into()
+    } else {
+        format!("{n} runs")
+    }
 }
