@@ -585,6 +585,43 @@ fn damages() -> Vec<Damage> {
             resume_says: None,
         },
         Damage {
+            name: "checkpoint of a run with other snapshots, run.toml deleted",
+            harm: |d| {
+                let other = d.with_file_name(format!(
+                    "{}-snapshots",
+                    d.file_name().unwrap().to_string_lossy()
+                ));
+                let mut a = base_case().args(&other);
+                let k = a.iter().position(|s| s == "--snapshot-every").unwrap();
+                a[k + 1] = "0.25".into();
+                ok(cg().args(&a).output().unwrap());
+                std::fs::copy(other.join("checkpoint.bin"), d.join("checkpoint.bin")).unwrap();
+                std::fs::remove_file(d.join("run.toml")).unwrap();
+            },
+            file: Some("checkpoint.bin"),
+            says: "belongs to another run: output.snapshot_every = 0.25 here, 0.2 in the tables",
+            analyse_ok: false,
+            resume_ok: false,
+            resume_says: None,
+        },
+        Damage {
+            name: "checkpoint emptied, the series' last part deleted",
+            harm: |d| {
+                std::fs::write(d.join("checkpoint.bin"), b"").unwrap();
+                let mut parts: Vec<_> = std::fs::read_dir(d.join("series.parquet"))
+                    .unwrap()
+                    .map(|e| e.unwrap().path())
+                    .collect();
+                parts.sort();
+                std::fs::remove_file(parts.last().unwrap()).unwrap();
+            },
+            file: Some("series.parquet"),
+            says: "before the last snapshot",
+            analyse_ok: false,
+            resume_ok: false,
+            resume_says: Some("checkpoint.bin"),
+        },
+        Damage {
             name: "checkpoint deleted",
             harm: |d| std::fs::remove_file(d.join("checkpoint.bin")).unwrap(),
             file: None,
@@ -702,6 +739,11 @@ fn every_damaged_file_is_named() {
             );
         };
         if d.analyse_ok {
+            // read past an unreadable checkpoint, and said so
+            let noted = String::from_utf8_lossy(&analyse.stderr).contains("from its tables alone");
+            let unreadable = dir.join("checkpoint.bin").exists()
+                && cg_format::checkpoint::read(&dir.join("checkpoint.bin")).is_err();
+            assert_eq!(noted, unreadable, "{}", d.name);
             // a finished run stays finished by the evidence left: the
             // checkpoint's step, else where its series ends
             let said = ok(analyse);
@@ -1810,7 +1852,10 @@ fn a_sweep_point_with_an_unreadable_checkpoint_is_judged_by_its_tables() {
     let point = sweep.join("phi0.600_rate1em1_seed1");
     std::fs::write(point.join("checkpoint.bin"), b"").unwrap();
     let out = ok(cg().args(["sweep", s, "--status"]).output().unwrap());
-    assert!(out.contains("1 finished") && out.contains("0 damaged"), "{out}");
+    assert!(
+        out.contains("1 finished") && out.contains("0 damaged"),
+        "{out}"
+    );
     let before = tree(&point);
     exits(0, &["sweep", s, "--jobs", "1"]);
     assert_eq!(tree(&point), before, "a finished point was touched");
@@ -1825,7 +1870,10 @@ fn a_sweep_point_with_an_unreadable_checkpoint_is_judged_by_its_tables() {
         "{err}"
     );
     let out = ok(cg().args(["sweep", s, "--status"]).output().unwrap());
-    assert!(out.contains("damaged") && out.contains("cannot be read"), "{out}");
+    assert!(
+        out.contains("damaged") && out.contains("cannot be read"),
+        "{out}"
+    );
     let err = exits(2, &["sweep", s, "--task", "0"]);
     assert!(err.contains("cannot go on"), "{err}");
     // its tables are summarised as they are: a run of the old strain

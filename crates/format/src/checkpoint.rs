@@ -101,8 +101,15 @@ pub fn write(path: &Path, header: &Header, state: &State) -> Result<(), FormatEr
 pub fn read(path: &Path) -> Result<(Header, State), FormatError> {
     let buf = crate::atomic::read_input(path, u64::MAX)?;
     let bad = |m: &str| FormatError::format(path, format!("not a usable checkpoint: {m}"));
-    if buf.len() < 24 || &buf[..8] != MAGIC {
+    if buf.is_empty() {
+        return Err(bad("empty (truncated to nothing)"));
+    }
+    if !MAGIC.starts_with(&buf[..buf.len().min(8)]) {
         return Err(bad("wrong magic number (not a cg checkpoint)"));
+    }
+    if buf.len() < 24 {
+        let unit = if buf.len() == 1 { "byte" } else { "bytes" };
+        return Err(bad(&format!("truncated ({} {unit})", buf.len())));
     }
     let (body, tail) = buf.split_at(buf.len() - 8);
     if crate::output::fnv1a(body) != u64::from_le_bytes(tail.try_into().expect("8 bytes")) {
@@ -256,6 +263,26 @@ mod tests {
             // Debug prints each double in full, so equal text is equal bits
             // (and -0.0 stays apart from 0.0)
             assert_eq!(format!("{back:?}"), format!("{header:?}"));
+        }
+    }
+
+    /// A file too short to be a checkpoint says which way it is broken:
+    /// empty, cut off after the magic number's start, or not ours at all.
+    #[test]
+    fn short_files_say_how_they_are_broken() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("c.bin");
+        for (bytes, says) in [
+            (&b""[..], "empty"),
+            (&MAGIC[..1], "truncated (1 byte)"),
+            (&MAGIC[..], "truncated (8 bytes)"),
+            (b"PAR1 what is this", "wrong magic number"),
+            (b"C", "truncated"),
+            (b"X", "wrong magic number"),
+        ] {
+            std::fs::write(&path, bytes).unwrap();
+            let e = read(&path).unwrap_err().to_string();
+            assert!(e.contains(says), "{bytes:?}: {e}");
         }
     }
 }

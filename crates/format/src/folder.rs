@@ -232,9 +232,20 @@ pub fn check(dir: &Path, depth: Depth) -> Result<FolderCheck, FormatError> {
     if let Some(h) = header.as_ref().filter(|h| h.next_part > 0) {
         let theirs = steps.keys().find_map(|table| {
             let last = dir.join(table).join(part_name(h.next_part - 1));
-            let p = crate::read::part_params(&last).ok().flatten()?;
-            let diff = crate::read::differences(&h.params, &p);
-            (!diff.is_empty()).then_some((last, diff))
+            if let Some(p) = crate::read::part_params(&last).ok().flatten() {
+                let diff = crate::read::differences(&h.params, &p);
+                return (!diff.is_empty()).then_some((last, diff));
+            }
+            // that part lost (or another run's checkpoint counts more): the
+            // first was written with the same parameters but the strain,
+            // which an extension raises
+            let first = dir.join(table).join(part_name(0));
+            let p = crate::read::part_params(&first).ok().flatten()?;
+            let diff: Vec<_> = crate::read::differences(&h.params, &p)
+                .into_iter()
+                .filter(|(key, _, _)| key != "shear.strain")
+                .collect();
+            (!diff.is_empty()).then_some((first, diff))
         });
         if theirs.is_none() {
             check_embedded(dir, &h.params, &mut r);
@@ -248,8 +259,8 @@ pub fn check(dir: &Path, depth: Depth) -> Result<FolderCheck, FormatError> {
                 .expect("checked first");
             state.health = Health::Damaged;
             state.what = format!(
-                "belongs to another run: {} ({} was written with the others); restore the run's own \
-                 checkpoint, or delete it to read the tables (the run then cannot be resumed)",
+                "belongs to another run: {} ({} says so); restore the run's own checkpoint, or \
+                 delete it to read the tables (the run then cannot be resumed)",
                 crate::read::listed(&diff, "the tables"),
                 last.strip_prefix(dir).unwrap_or(&last).display()
             );
@@ -257,6 +268,31 @@ pub fn check(dir: &Path, depth: Depth) -> Result<FolderCheck, FormatError> {
     }
     if let (None, Some(p)) = (&header, &params) {
         check_embedded(dir, p, &mut r);
+    }
+    // every snapshot step writes a series row: without the checkpoint's
+    // count of parts, a series ending before the last snapshot shows that
+    // its last parts are lost
+    let last_step = |t: &str| {
+        steps
+            .get(t)
+            .and_then(|s| s.iter().rev().find_map(|x| *x))
+            .map(|(_, last)| last)
+    };
+    if let (None, Some(series), Some(snapshot)) = (
+        &header,
+        last_step(files::SERIES),
+        last_step(files::PARTICLES),
+    ) && series < snapshot
+    {
+        r.add(
+            dir.join(files::SERIES),
+            Health::Damaged,
+            format!(
+                "ends at step {series}, before the last snapshot (step {snapshot}): every snapshot \
+                 step writes a series row, so its last parts are lost; restore them from a copy, or \
+                 run the run again"
+            ),
+        );
     }
     // a snapshot's particle and contact parts are taken at the same step
     // (a run's parts, that is: another tool splits each table where it likes)

@@ -7,6 +7,7 @@ use cg_analysis::analyse;
 /// Analyse and print.
 pub fn run(a: AnalyseArgs) -> Result<(), CliError> {
     let s = analyse(&a.run, a.from_strain, !a.no_structure)?;
+    super::note_unreadable_checkpoint(std::path::Path::new(&s.dir));
     if a.json {
         println!("{}", serde_json::to_string_pretty(&s).expect("serialises"));
         return Ok(());

@@ -22,6 +22,21 @@ use cg_format::files::Kind;
 
 use crate::error::CliError;
 
+/// Say on stderr (so that --json stays clean) when the run in `dir` was
+/// read past a checkpoint that cannot be read: its numbers come from the
+/// tables alone, and it cannot be resumed.
+pub fn note_unreadable_checkpoint(dir: &Path) {
+    let ckpt = dir.join(cg_format::files::CHECKPOINT);
+    if ckpt.exists()
+        && let Err(e) = cg_format::checkpoint::read(&ckpt)
+    {
+        eprintln!(
+            "note: {e}: the run was read from its tables alone (its parameters, where it ends); \
+             it cannot be resumed"
+        );
+    }
+}
+
 /// The summary table a command that reads summaries was given: a sweep
 /// folder's `summary.parquet` (which must have been written), or a table
 /// itself. Any other kind of path is refused with what to give instead.
