@@ -129,12 +129,23 @@ pub fn start(
         "system.n",
         params.system.n,
     )?;
-    if dir.join(files::CHECKPOINT).exists() {
+    let ckpt = dir.join(files::CHECKPOINT);
+    if ckpt.exists() {
+        let message = if checkpoint::read(&ckpt).is_ok() {
+            format!(
+                "already holds a run: resume it with `cg run --resume {}`, or choose another --out",
+                dir.display()
+            )
+        } else {
+            format!(
+                "already holds a run whose checkpoint cannot be read, so it cannot be resumed \
+                 (`cg check {}` says what is damaged): choose another --out",
+                dir.display()
+            )
+        };
         return Err(FormatError::Output {
             path: dir.to_path_buf(),
-            message:
-                "already holds a run: resume it with `cg run --resume DIR`, or choose another --out"
-                    .into(),
+            message,
         }
         .into());
     }
