@@ -1,12 +1,17 @@
 //! Opening a run for reading: from its folder or any of its tables to the
 //! paths of its three tables, checked before anything is read. A path of
-//! another kind ([`files::Kind`]) is refused with what to give instead.
+//! another kind ([`files::Kind`]) is refused with what to give instead;
+//! and where a run stands by its tables alone, when its checkpoint cannot
+//! be read.
 
 use std::path::{Path, PathBuf};
 
 use crate::error::FormatError;
 use crate::files;
 use crate::folder;
+use crate::read;
+use crate::status::Phase;
+use cg_model::Params;
 
 /// Where the three tables of a run live.
 #[derive(Debug, Clone, PartialEq)]
@@ -75,4 +80,21 @@ impl RunPaths {
         }
         Ok(paths)
     }
+}
+
+/// Where the run in `dir` stands by its tables alone, as the readers judge
+/// a run whose checkpoint cannot be read: its parameters
+/// ([`read::run_params`]), and whether its series reaches the run's last step
+/// ([`read::phase`]). An error where the tables do not say (damaged, or none).
+pub fn finished_by_tables(dir: &Path) -> Result<(Params, bool), FormatError> {
+    let paths = RunPaths::open(dir)?;
+    let params = read::run_params(dir)?;
+    let series = read::read_table(&paths.series)?;
+    let last = |c: &str| series.f64s(c).map(|v| v.last().copied());
+    let end = match (last("strain")?, last("time")?) {
+        (Some(s), Some(t)) => (s, t),
+        _ => return Err(FormatError::format(&paths.series, "holds no rows")),
+    };
+    let finished = read::phase(dir, &params, end) == Phase::Finished;
+    Ok((params, finished))
 }

@@ -372,22 +372,6 @@ pub fn phase(dir: &Path, params: &Params, series_end: (f64, f64)) -> Phase {
     }
 }
 
-/// Where the run in `dir` stands by its tables alone, as the readers judge
-/// a run whose checkpoint cannot be read: its parameters
-/// ([`run_params`]), and whether its series reaches the run's last step
-/// ([`phase`]). An error where the tables do not say (damaged, or none).
-pub fn finished_by_tables(dir: &Path) -> Result<(Params, bool), FormatError> {
-    let paths = crate::open::RunPaths::open(dir)?;
-    let params = run_params(dir)?;
-    let series = read_table(&paths.series)?;
-    let last = |c: &str| series.f64s(c).map(|v| v.last().copied());
-    let end = match (last("strain")?, last("time")?) {
-        (Some(s), Some(t)) => (s, t),
-        _ => return Err(FormatError::format(&paths.series, "holds no rows")),
-    };
-    Ok((params.clone(), phase(dir, &params, end) == Phase::Finished))
-}
-
 /// Whether a series ending at `(strain, time)` holds the last step of a
 /// run made with `params`: every run writes a row at its last step.
 fn series_reaches_the_end(params: &Params, (strain, time): (f64, f64)) -> bool {

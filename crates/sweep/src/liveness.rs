@@ -177,7 +177,7 @@ pub fn state(dir: &Path, p: &Point) -> (PointState, Option<Status>) {
         // a task that fails is the only writer of a failed status; a
         // resume that cannot be made fails again with the reason
         _ if failed => PointState::Failed,
-        Err(_) if ckpt.exists() => match cg_format::read::finished_by_tables(&rd) {
+        Err(_) if ckpt.exists() => match cg_format::open::finished_by_tables(&rd) {
             Ok((theirs, _)) if !is_point(&theirs, &p.params) => PointState::Foreign,
             Ok((theirs, true)) if theirs.shear.strain >= p.params.shear.strain => {
                 PointState::Finished
