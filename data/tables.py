@@ -101,7 +101,13 @@ def table2():
                 row.append("")
                 continue
             have += 1
-            best = sel.sort(["n", "strain_total", "order"], descending=[True, True, False]).row(0, named=True)
+            # the figures' rule: the largest N, the longest (to rounding),
+            # the finer time step (t_c/50, the paper's), the first listed
+            sel = sel.with_columns(
+                pl.col("strain_total").round(4).alias("length"),
+                pl.col("steps_per_contact").fill_null(50.0).alias("spc"))
+            best = sel.sort(["n", "length", "spc", "order"],
+                            descending=[True, True, True, False]).row(0, named=True)
             seeds = sel.filter(pl.col("n") == best["n"])["seed"].n_unique()
             eta = fmt(best["eta"], star=not best["steady"])
             marks = (" L" if best["layered"] else "") + ("" if best["errors_reliable"] else " (u)")

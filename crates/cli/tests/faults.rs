@@ -1840,7 +1840,8 @@ fn wrong_kinds_are_named_and_figures_keep_out_of_runs() {
     );
 }
 
-/// A sweep point whose checkpoint cannot be read is judged by its tables,
+/// A sweep point whose checkpoint cannot be read (or is gone, past the
+/// first) is judged by its tables,
 /// as the readers judge it: finished where they reach the point's strain
 /// (skipped, summarised), else damaged: never resumed, its folder left as
 /// it is, named by `--status`, the sweep and `--task`.
@@ -1889,4 +1890,15 @@ fn a_sweep_point_with_an_unreadable_checkpoint_is_judged_by_its_tables() {
             .collect::<Vec<_>>()
     };
     assert_eq!(kept(after), kept(before), "a damaged point was touched");
+    // a checkpoint gone from a finished run: judged alike, nothing removed
+    // (a run stopped before its first checkpoint is the one started again)
+    let gone = tiny_sweep(tmp.path(), "g");
+    let point = gone.join("phi0.600_rate1em1_seed1");
+    std::fs::remove_file(point.join("checkpoint.bin")).unwrap();
+    let before = tree(&point);
+    let g = gone.to_str().unwrap();
+    let out = ok(cg().args(["sweep", g, "--status"]).output().unwrap());
+    assert!(out.contains("1 run: 1 finished"), "{out}");
+    exits(0, &["sweep", g, "--jobs", "1"]);
+    assert_eq!(tree(&point), before, "a finished point was touched");
 }

@@ -588,8 +588,8 @@ pub fn run_point(
         PointState::Damaged => {
             return Err(FormatError::Output {
                 path: rd,
-                message: "is unfinished and its checkpoint.bin cannot be read, so it cannot go on: `cg check` \
-                          it, then move it out of the sweep folder to run the point again"
+                message: "is unfinished and its checkpoint.bin cannot be read or is gone, so it cannot go on: \
+                          `cg check` it, then move it out of the sweep folder to run the point again"
                     .into(),
             }
             .into());

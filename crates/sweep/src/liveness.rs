@@ -42,9 +42,10 @@ pub enum PointState {
     /// Its folder holds another run (other parameters than the point's),
     /// or is not a folder (a file, a link): left alone, never summarised.
     Foreign,
-    /// Unfinished, and its checkpoint cannot be read: it cannot go on
-    /// (`cg check` says what is damaged); left alone, its tables
-    /// summarised as they are.
+    /// Unfinished, and its checkpoint cannot be read or is gone (from a
+    /// run past its first): it cannot go on (`cg check` says what is
+    /// damaged); left alone, its tables summarised as they are where they
+    /// pass the check.
     Damaged,
 }
 
@@ -147,9 +148,11 @@ fn slurm_job() -> Option<String> {
 /// a point is finished when its checkpoint reaches the point's strain, and
 /// a folder whose checkpoint holds other parameters than the point's holds
 /// another run ([`PointState::Foreign`]), which is neither resumed nor
-/// summarised. A checkpoint that cannot be read leaves the tables, as it
-/// does for the readers: finished where they reach the point's strain,
-/// else [`PointState::Damaged`]. `status.json` is only read for what a checkpoint cannot
+/// summarised. A checkpoint that cannot be read, or is gone from a run
+/// past its first one, leaves the tables, as it does for the readers:
+/// finished where they reach the point's strain, else
+/// [`PointState::Damaged`]; a run stopped before its first checkpoint is
+/// started again. `status.json` is only read for what a checkpoint cannot
 /// say (that a run failed, and the progress it reports).
 pub fn state(dir: &Path, p: &Point) -> (PointState, Option<Status>) {
     let rd = run_dir(dir, p);
@@ -177,16 +180,31 @@ pub fn state(dir: &Path, p: &Point) -> (PointState, Option<Status>) {
         // a task that fails is the only writer of a failed status; a
         // resume that cannot be made fails again with the reason
         _ if failed => PointState::Failed,
-        Err(_) if ckpt.exists() => match cg_format::open::finished_by_tables(&rd) {
-            Ok((theirs, _)) if !is_point(&theirs, &p.params) => PointState::Foreign,
-            Ok((theirs, true)) if theirs.shear.strain >= p.params.shear.strain => {
-                PointState::Finished
+        Err(_) if ckpt.exists() || past_its_first_checkpoint(&rd) => {
+            match cg_format::open::finished_by_tables(&rd) {
+                Ok((theirs, _)) if !is_point(&theirs, &p.params) => PointState::Foreign,
+                Ok((theirs, true)) if theirs.shear.strain >= p.params.shear.strain => {
+                    PointState::Finished
+                }
+                _ => PointState::Damaged,
             }
-            _ => PointState::Damaged,
-        },
+        }
         _ => PointState::Interrupted,
     };
     (st, status)
+}
+
+/// Whether the run in `rd` wrote more than its first snapshot: it had a
+/// checkpoint then, which a run stopped in its preparation has not (the
+/// folder check's rule).
+fn past_its_first_checkpoint(rd: &Path) -> bool {
+    std::fs::read_dir(rd.join(files::PARTICLES))
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter(|e| cg_format::output::part_index(&e.file_name().to_string_lossy()).is_some())
+        .count()
+        > 1
 }
 
 /// Whether a checkpoint's parameters are those of `point`, strain aside (a

@@ -30,10 +30,10 @@ const FOREIGN: &str = "its folder holds another run (a checkpoint of other param
                        a link or a file: left alone and not summarised; move it out to run the point";
 
 /// What `--status` and the sweep say of an unfinished point whose
-/// checkpoint cannot be read.
-const DAMAGED: &str = "unfinished, and its checkpoint.bin cannot be read: it cannot go on; `cg check` \
-                       its folder, then move the folder out to run the point again (its tables stay \
-                       readable and are summarised as they are)";
+/// checkpoint cannot be read or is gone.
+const DAMAGED: &str = "unfinished, and its checkpoint.bin cannot be read or is gone: it cannot go on; \
+                       `cg check` its folder, then move the folder out to run the point again (its \
+                       tables are summarised as they are where they pass the check)";
 
 /// Dispatch on the flags.
 pub fn run(a: SweepArgs) -> Result<(), CliError> {
@@ -96,9 +96,9 @@ fn print_status(dir: &Path, m: &Manifest) -> Result<(), CliError> {
         }
     }
     println!(
-        "{} runs: {} finished, {} running, {} interrupted, {} failed, {} foreign, {} damaged, {} not \
+        "{}: {} finished, {} running, {} interrupted, {} failed, {} foreign, {} damaged, {} not \
          started",
-        m.points.len(),
+        runs(m.points.len()),
         counts[PointState::Finished as usize],
         counts[PointState::Running as usize],
         counts[PointState::Interrupted as usize],

@@ -60,7 +60,8 @@ fn model_curve(rows: &[usize], x: &[f64], p_star: &[f64]) -> Vec<(f64, f64)> {
 /// model (drive, dashpot, drag); layered (along y, or along tilted planes:
 /// `Summary::tilted_layers`) or banded runs are open circles. Where several runs of
 /// one model share a volume fraction and shear rate (seeds, or a run
-/// repeated longer), the longest is drawn (of equals, the first listed).
+/// repeated longer), the longest is drawn (to rounding; of equals the one
+/// at the paper's smaller time step, then the first listed).
 pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, CliError> {
     if summaries.is_empty() {
         return Err(CliError::Usage("no summary to plot".into()));
@@ -166,7 +167,8 @@ pub fn flow_curves(summaries: &[PathBuf], out: &Path) -> Result<Vec<PathBuf>, Cl
 /// names them; rows of other models, and of volume fractions not in
 /// Table 2, are left out): the paper's model solid
 /// in full colour, ours dotted and faded behind it. Of several runs of one
-/// point the largest N is drawn, then the longest; error bars only where
+/// point the largest N is drawn, then the longest (to rounding), then the
+/// one at the smaller time step (the paper's t_c/50); error bars only where
 /// the errors are reliable; Figure 2 carries the paper's inset over the
 /// rates 0.1 to 10. Each figure at a journal's single-column (85 mm) and
 /// double-column (178 mm) width, PNG at 300 dpi and SVG.
@@ -461,7 +463,9 @@ impl Curve {
 
 impl FlowTable {
     /// The table of `rows`; with `by_size`, of several runs of one point
-    /// the largest N is drawn before the longest.
+    /// the largest N is drawn before the longest. Strains within rounding
+    /// of each other are one length; of equals the run at the smaller time
+    /// step is drawn (the paper's t_c/50 before t_c/20), then the first.
     fn of(rows: &[cg_analysis::Summary], by_size: bool) -> Self {
         let col =
             |get: fn(&cg_analysis::Summary) -> f64| -> Vec<f64> { rows.iter().map(get).collect() };
@@ -474,10 +478,30 @@ impl FlowTable {
         let model: Vec<String> = rows.iter().map(|r| r.model.clone()).collect();
         // only finished runs are points of a flow curve, and of several runs
         // of one point (a run repeated longer in another sweep) the longest,
-        // of equals the first
+        // of equals the finer step, then the first
         let strain_total = col(|r| r.strain_total);
         let size: Vec<i64> = rows.iter().map(|r| if by_size { r.n } else { 0 }).collect();
+        // a summary older than version 4 does not record the step: its runs
+        // had the default
+        let default_step = cg_model::params::Params::default()
+            .numerics
+            .steps_per_contact;
+        let steps: Vec<f64> = rows
+            .iter()
+            .map(|r| r.steps_per_contact.unwrap_or(default_step))
+            .collect();
         let status: Vec<Phase> = rows.iter().map(|r| r.status).collect();
+        let beats = |j: usize, k: usize| {
+            let (a, b) = (strain_total[j], strain_total[k]);
+            let same_length = (a - b).abs() <= 1e-6 * a.abs().max(b.abs());
+            size[j] > size[k]
+                || size[j] == size[k]
+                    && if same_length {
+                        steps[j] > steps[k] || steps[j] == steps[k] && j < k
+                    } else {
+                        a > b
+                    }
+        };
         let finished: Vec<bool> = (0..curve.len())
             .map(|k| {
                 status[k] == Phase::Finished
@@ -487,8 +511,7 @@ impl FlowTable {
                             && model[j] == model[k]
                             && curve[j] == curve[k]
                             && rate[j] == rate[k]
-                            && (size[j], strain_total[j], std::cmp::Reverse(j))
-                                > (size[k], strain_total[k], std::cmp::Reverse(k))
+                            && beats(j, k)
                     })
             })
             .collect();
@@ -630,5 +653,49 @@ mod tests {
         };
         assert_eq!(ys(false), vec![-0.01, 0.0, 0.015]);
         assert_eq!(ys(true), vec![0.015]);
+    }
+
+    /// Of several runs of one point the largest N is drawn, then the
+    /// longest (strains within rounding are one length), then the one at
+    /// the finer time step, then the first listed.
+    #[test]
+    fn a_point_draws_its_largest_then_longest_then_finest_run() {
+        let run = |n: i64, strain: f64, steps: Option<f64>| cg_analysis::Summary {
+            phi: 0.59,
+            shear_rate: 1e-4,
+            n,
+            strain_total: strain,
+            steps_per_contact: steps,
+            status: cg_format::status::Phase::Finished,
+            ..Default::default()
+        };
+        let drawn = |rows: &[cg_analysis::Summary]| FlowTable::of(rows, true).finished;
+        // t_c/20 a hair longer than t_c/50: one length, the finer step wins
+        assert_eq!(
+            drawn(&[
+                run(1000, 20.000_001_2, Some(20.0)),
+                run(1000, 19.999_999_7, Some(50.0))
+            ]),
+            vec![false, true]
+        );
+        // a summary without the step had the default, t_c/50
+        assert_eq!(
+            drawn(&[run(1000, 20.0, Some(20.0)), run(1000, 20.0, None)]),
+            vec![false, true]
+        );
+        // really longer wins over finer, and larger over longer
+        assert_eq!(
+            drawn(&[run(1000, 40.0, Some(20.0)), run(1000, 20.0, Some(50.0))]),
+            vec![true, false]
+        );
+        assert_eq!(
+            drawn(&[run(1000, 40.0, Some(50.0)), run(4096, 20.0, Some(20.0))]),
+            vec![false, true]
+        );
+        // equals: the first listed
+        assert_eq!(
+            drawn(&[run(1000, 20.0, Some(50.0)), run(1000, 20.0, Some(50.0))]),
+            vec![true, false]
+        );
     }
 }

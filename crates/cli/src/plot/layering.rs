@@ -125,7 +125,7 @@ pub fn layering_diagram(summaries: &[PathBuf], stem: &Path) -> Result<Vec<PathBu
                 .iter()
                 .filter(|p| p.verdict == v)
                 .map(|p| Pt {
-                    x: p.rate * SEED_STEP.powf(p.slot as f64 - 0.5 * (p.of - 1) as f64),
+                    x: p.rate * seed_step().powf(p.slot as f64 - 0.5 * (p.of - 1) as f64),
                     y: p.phi,
                     err: 0.0,
                     mark: if v.layered() {
@@ -167,7 +167,9 @@ pub fn layering_diagram(summaries: &[PathBuf], stem: &Path) -> Result<Vec<PathBu
 
 /// The factor in shear rate between seeds drawn side by side: a tenth of a
 /// decade, apart at a glance yet nearer their own rate than any other.
-const SEED_STEP: f64 = 1.122_018_454_301_963_3; // 10^0.05
+fn seed_step() -> f64 {
+    10f64.powf(0.1)
+}
 
 /// One marker of the diagram.
 #[derive(Debug, Clone, Copy, PartialEq)]
