@@ -47,10 +47,12 @@ impl Verdict {
     fn of(r: &Summary) -> Option<Self> {
         // strains within rounding of 60 count as 60
         let long = r.strain_total >= LONG_STRAIN * (1.0 - 1e-6);
+        // a layered run whose y order ends under the threshold (its layers
+        // tilted) has no y onset: its planes' onset stands in; with
+        // neither, it was layered from its first window: early
+        let onset = r.onset_strain.or(r.plane_onset).unwrap_or(0.0);
         Some(match r.layered? {
-            // a layered run with no onset was layered from its first
-            // window: early
-            true if r.onset_strain.unwrap_or(0.0) <= PAPER_STRAIN => Self::Early,
+            true if onset <= PAPER_STRAIN => Self::Early,
             true => Self::Late,
             false if r.tilted_layers() => Self::Tilted,
             false if long => Self::None,
@@ -309,6 +311,10 @@ mod tests {
         assert_eq!(v(Some(true), None), Some(Verdict::Early));
         assert_eq!(v(Some(true), Some(20.0)), Some(Verdict::Early));
         assert_eq!(v(Some(true), Some(20.5)), Some(Verdict::Late));
+        // no y onset (the y order ends under the threshold): the planes'
+        let mut tilted = run(0.55, 4096, 100.0, Some(true), None);
+        tilted.plane_onset = Some(27.0);
+        assert_eq!(Verdict::of(&tilted), Some(Verdict::Late));
         // 60 strain units within rounding is a long run
         let mut long = run(0.55, 1000, 59.999_999_9, Some(false), None);
         assert_eq!(Verdict::of(&long), Some(Verdict::None));
