@@ -566,18 +566,7 @@ fn damages() -> Vec<Damage> {
         },
         Damage {
             name: "checkpoint of another run, run.toml deleted",
-            harm: |d| {
-                let other = d.with_file_name(format!(
-                    "{}-other",
-                    d.file_name().unwrap().to_string_lossy()
-                ));
-                let mut a = base_case().args(&other);
-                let k = a.iter().position(|s| s == "--seed").unwrap();
-                a[k + 1] = "99".into();
-                ok(cg().args(&a).output().unwrap());
-                std::fs::copy(other.join("checkpoint.bin"), d.join("checkpoint.bin")).unwrap();
-                std::fs::remove_file(d.join("run.toml")).unwrap();
-            },
+            harm: |d| take_checkpoint_of_another_run(d, "--seed", "99"),
             file: Some("checkpoint.bin"),
             says: "belongs to another run: system.seed = 99 here, 1 in the tables",
             analyse_ok: false,
@@ -586,18 +575,7 @@ fn damages() -> Vec<Damage> {
         },
         Damage {
             name: "checkpoint of a run with other snapshots, run.toml deleted",
-            harm: |d| {
-                let other = d.with_file_name(format!(
-                    "{}-snapshots",
-                    d.file_name().unwrap().to_string_lossy()
-                ));
-                let mut a = base_case().args(&other);
-                let k = a.iter().position(|s| s == "--snapshot-every").unwrap();
-                a[k + 1] = "0.25".into();
-                ok(cg().args(&a).output().unwrap());
-                std::fs::copy(other.join("checkpoint.bin"), d.join("checkpoint.bin")).unwrap();
-                std::fs::remove_file(d.join("run.toml")).unwrap();
-            },
+            harm: |d| take_checkpoint_of_another_run(d, "--snapshot-every", "0.25"),
             file: Some("checkpoint.bin"),
             says: "belongs to another run: output.snapshot_every = 0.25 here, 0.2 in the tables",
             analyse_ok: false,
@@ -672,6 +650,22 @@ fn damages() -> Vec<Damage> {
             resume_says: None,
         },
     ]
+}
+
+/// Put into `d` the checkpoint of the base case run with `flag` set to
+/// `value`, and delete `d`'s run.toml (whose disagreement would be named
+/// first).
+fn take_checkpoint_of_another_run(d: &Path, flag: &str, value: &str) {
+    let other = d.with_file_name(format!(
+        "{}-other{flag}",
+        d.file_name().unwrap().to_string_lossy()
+    ));
+    let mut a = base_case().args(&other);
+    let k = a.iter().position(|s| s == flag).unwrap();
+    a[k + 1] = value.into();
+    ok(cg().args(&a).output().unwrap());
+    std::fs::copy(other.join("checkpoint.bin"), d.join("checkpoint.bin")).unwrap();
+    std::fs::remove_file(d.join("run.toml")).unwrap();
 }
 
 fn base_case() -> Case {
