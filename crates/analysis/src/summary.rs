@@ -218,6 +218,13 @@ pub struct Summary {
 }
 
 impl Summary {
+    /// Whether this run is longer than `other` beyond rounding (strains
+    /// within 1e-6 of each other are one length): how the figures and the
+    /// layering diagram choose among runs of one point.
+    pub fn longer_than(&self, other: &Summary) -> bool {
+        self.strain_total > other.strain_total * (1.0 + 1e-6)
+    }
+
     /// Whether the run layered along planes tilted toward z that the shear
     /// made, where its y layers did not: the strongest planes' order above
     /// the layering threshold (as the y verdict's), set in after the first

@@ -395,15 +395,22 @@ fn check_links(dir: &Path, r: &mut Report) {
     }
 }
 
+/// How many particle parts (snapshots) the run in `dir` wrote: more than
+/// one means it had a checkpoint, which a run stopped in its preparation
+/// has not.
+pub fn snapshots_written(dir: &Path) -> usize {
+    std::fs::read_dir(dir.join(files::PARTICLES))
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter(|e| part_index(&e.file_name().to_string_lossy()).is_some())
+        .count()
+}
+
 fn check_checkpoint(dir: &Path, r: &mut Report) -> Option<Header> {
     let path = dir.join(files::CHECKPOINT);
     if !path.exists() {
-        let snapshots = std::fs::read_dir(dir.join(files::PARTICLES))
-            .into_iter()
-            .flatten()
-            .flatten()
-            .filter(|e| part_index(&e.file_name().to_string_lossy()).is_some())
-            .count();
+        let snapshots = snapshots_written(dir);
         r.add(
             path,
             Health::Note,

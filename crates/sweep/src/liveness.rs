@@ -180,7 +180,7 @@ pub fn state(dir: &Path, p: &Point) -> (PointState, Option<Status>) {
         // a task that fails is the only writer of a failed status; a
         // resume that cannot be made fails again with the reason
         _ if failed => PointState::Failed,
-        Err(_) if ckpt.exists() || past_its_first_checkpoint(&rd) => {
+        Err(_) if ckpt.exists() || cg_format::folder::snapshots_written(&rd) > 1 => {
             match cg_format::open::finished_by_tables(&rd) {
                 Ok((theirs, _)) if !is_point(&theirs, &p.params) => PointState::Foreign,
                 Ok((theirs, true)) if theirs.shear.strain >= p.params.shear.strain => {
@@ -192,19 +192,6 @@ pub fn state(dir: &Path, p: &Point) -> (PointState, Option<Status>) {
         _ => PointState::Interrupted,
     };
     (st, status)
-}
-
-/// Whether the run in `rd` wrote more than its first snapshot: it had a
-/// checkpoint then, which a run stopped in its preparation has not (the
-/// folder check's rule).
-fn past_its_first_checkpoint(rd: &Path) -> bool {
-    std::fs::read_dir(rd.join(files::PARTICLES))
-        .into_iter()
-        .flatten()
-        .flatten()
-        .filter(|e| cg_format::output::part_index(&e.file_name().to_string_lossy()).is_some())
-        .count()
-        > 1
 }
 
 /// Whether a checkpoint's parameters are those of `point`, strain aside (a

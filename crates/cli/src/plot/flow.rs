@@ -479,7 +479,6 @@ impl FlowTable {
         // only finished runs are points of a flow curve, and of several runs
         // of one point (a run repeated longer in another sweep) the longest,
         // of equals the finer step, then the first
-        let strain_total = col(|r| r.strain_total);
         let size: Vec<i64> = rows.iter().map(|r| if by_size { r.n } else { 0 }).collect();
         // a summary older than version 4 does not record the step: its runs
         // had the default
@@ -492,15 +491,12 @@ impl FlowTable {
             .collect();
         let status: Vec<Phase> = rows.iter().map(|r| r.status).collect();
         let beats = |j: usize, k: usize| {
-            let (a, b) = (strain_total[j], strain_total[k]);
-            let same_length = (a - b).abs() <= 1e-6 * a.abs().max(b.abs());
+            let (a, b) = (&rows[j], &rows[k]);
             size[j] > size[k]
                 || size[j] == size[k]
-                    && if same_length {
-                        steps[j] > steps[k] || steps[j] == steps[k] && j < k
-                    } else {
-                        a > b
-                    }
+                    && (a.longer_than(b)
+                        || !b.longer_than(a)
+                            && (steps[j] > steps[k] || steps[j] == steps[k] && j < k))
         };
         let finished: Vec<bool> = (0..curve.len())
             .map(|k| {

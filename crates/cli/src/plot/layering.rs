@@ -245,10 +245,7 @@ fn diagram(rows: &[Summary]) -> Result<Vec<Point>, CliError> {
             show_box(&first.box_shape),
         )));
     }
-    // strains within rounding of each other are one length
-    let longer = |q: &Summary, r: &Summary| {
-        q.n > r.n || q.n == r.n && q.strain_total > r.strain_total * (1.0 + 1e-6)
-    };
+    let longer = |q: &Summary, r: &Summary| q.n > r.n || q.n == r.n && q.longer_than(r);
     let drawn: Vec<&Summary> = rows
         .iter()
         .filter(|r| {
